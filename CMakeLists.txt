@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(tetstream VERSION 0.1.0 DESCRIPTION "Out-of-core edge-based tetrahedral refinement" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TETSTREAM_WERROR "Treat compiler warnings as errors" OFF)
+option(TETSTREAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETSTREAM_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(TETSTREAM_BUILD_BENCH "Build the benchmarks" ON)
+option(TETSTREAM_PEER_VTK "Build the VTK peer benchmark when VTK is installed" ON)
+
+# Warnings for the project's own targets (not for third-party headers).
+add_library(tetstream_warnings INTERFACE)
+target_compile_options(tetstream_warnings INTERFACE -Wall -Wextra -Wshadow $<$<BOOL:${TETSTREAM_WERROR}>:-Werror>)
+
+if(TETSTREAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(criteria)
+add_subdirectory(stream)
+if(TETSTREAM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(TETSTREAM_BUILD_TESTS)
+  include(CTest)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,18 @@
+# Benchmarks: print figures, assert nothing about speed.
+add_executable(tetstream-bench-engine engine_throughput.cpp)
+target_link_libraries(tetstream-bench-engine PRIVATE tetstream::core tetstream::criteria tetstream_warnings)
+
+add_executable(tetstream-bench-quality uniform_quality.cpp)
+target_link_libraries(tetstream-bench-quality PRIVATE tetstream::core tetstream_warnings)
+
+if(TETSTREAM_PEER_VTK)
+  find_package(VTK 9 QUIET COMPONENTS CommonCore FiltersCore)
+  if(VTK_FOUND)
+    message(STATUS "tetstream: VTK ${VTK_VERSION} found, building the vtkStreamingTessellator peer")
+    target_sources(tetstream-bench-engine PRIVATE peer_vtk_streaming_tessellator.cpp)
+    target_compile_definitions(tetstream-bench-engine PRIVATE TETSTREAM_PEER_VTK=1)
+    target_link_libraries(tetstream-bench-engine PRIVATE VTK::CommonCore VTK::FiltersCore)
+  else()
+    message(STATUS "tetstream: VTK not found, the engine benchmark runs without its peer")
+  endif()
+endif()

@@ -1,0 +1,103 @@
+// tetstream-bench-engine: the depth-first engine alone, leaves to a counting
+// sink, on the core benchmark workload:
+//   jittered Kuhn box of 6·N³ tetrahedra (jitter 0.1 cells, seed 1),
+//   sphere |x - (0.5, 0.5, 0.5)| = 0.3 as an analytic signed distance,
+//   split iff |b - a| > h and (sign phi(a) != sign phi(b) or |phi(m)| < |b - a| / 2),
+//   N = 40, h = 0.005, one thread.
+// Reports leaves per second and criterion evaluations per leaf, best of
+// --repeat runs, and the same for VTK's vtkStreamingTessellator in the same
+// process when built with the peer (bench/CMakeLists.txt).
+//
+//   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--vtk-max-subdivisions D]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "peer.h"
+#include "tetstream/core/kuhn_box.h"
+#include "tetstream/core/refine.h"
+#include "tetstream/criteria/analytic_sphere.h"
+
+using namespace tetstream;
+
+int main(int argc, char** argv) {
+    std::uint32_t cells = 40;
+    double h = 0.005;
+    int repeat = 5;
+    int vtk_max_subdivisions = 10;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&]() -> const char* {
+            if (i + 1 >= argc) {
+                std::fprintf(stderr, "tetstream-bench-engine: %s needs a value\n", a.c_str());
+                std::exit(2);
+            }
+            return argv[++i];
+        };
+        if (a == "--cells") cells = static_cast<std::uint32_t>(std::atoi(value()));
+        else if (a == "--h") h = std::atof(value());
+        else if (a == "--repeat") repeat = std::atoi(value());
+        else if (a == "--vtk-max-subdivisions") vtk_max_subdivisions = std::atoi(value());
+        else {
+            std::fprintf(stderr, "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
+                                 "[--vtk-max-subdivisions D]\n");
+            return 2;
+        }
+    }
+    if (cells == 0 || !(h > 0.0) || repeat < 1) {
+        std::fprintf(stderr, "tetstream-bench-engine: --cells, --h and --repeat must be positive\n");
+        return 2;
+    }
+
+    KuhnBox::Options options;
+    options.cells = {cells, cells, cells};
+    options.jitter = 0.1;
+    options.seed = 1;
+    const KuhnBox box(options);
+    std::vector<std::array<Vertex, 4>> input(box.tet_count());
+    bench::SphereWorkload workload;
+    workload.min_length = h;
+    workload.tets.resize(box.tet_count());
+    for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
+        input[t] = box.tet_vertices(t);
+        for (int k = 0; k < 4; ++k) workload.tets[t][k] = input[t][k].position;
+    }
+    std::printf("workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d\n",
+                cells, static_cast<unsigned long long>(box.tet_count()), h, repeat);
+
+    AnalyticSphereCriterion criterion(workload.center, workload.radius, h);
+    TetRefiner refiner;
+    double best = 1e300;
+    RefineCounters counters;
+    for (int r = 0; r < repeat; ++r) {
+        refiner.reset_counters();
+        CountingTetSink sink;
+        const auto start = std::chrono::steady_clock::now();
+        for (const auto& t : input) refiner.refine(t, criterion, sink);
+        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        if (s < best) best = s;
+        counters = refiner.counters();
+        if (sink.leaves != counters.leaves) return 1;
+    }
+    const double ours = double(counters.leaves) / best;
+    std::printf("%-30s %12s %10s %14s %12s\n", "implementation", "leaves", "seconds", "Mleaves/s", "evals/leaf");
+    std::printf("%-30s %12llu %10.4f %14.2f %12.3f\n", "tetstream TetRefiner",
+                static_cast<unsigned long long>(counters.leaves), best, ours * 1e-6,
+                double(counters.evaluations) / double(counters.leaves));
+#ifdef TETSTREAM_PEER_VTK
+    const bench::PeerResult vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat);
+    const double theirs = double(vtk.leaves) / vtk.seconds;
+    std::printf("%-30s %12llu %10.4f %14.2f %12.3f\n", vtk.name.c_str(), static_cast<unsigned long long>(vtk.leaves),
+                vtk.seconds, theirs * 1e-6, double(vtk.evaluations) / double(vtk.leaves));
+    std::printf("speed-up (leaves/s): %.2fx\n", ours / theirs);
+#else
+    (void)vtk_max_subdivisions;
+    std::printf("(VTK peer not built: install libvtk9-dev and reconfigure)\n");
+#endif
+    std::printf("deepest chain %u splits, stack %u, pool %u\n", counters.max_depth, counters.max_stack,
+                counters.max_pool);
+    return 0;
+}

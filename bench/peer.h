@@ -1,0 +1,31 @@
+// tetstream benchmarks — the interface of an optional peer implementation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tetstream/core/geometry.h"
+
+namespace tetstream::bench {
+
+struct SphereWorkload {
+    std::vector<std::array<Vec3, 4>> tets;  ///< positive input tetrahedra
+    Vec3 center{0.5, 0.5, 0.5};
+    double radius = 0.3;
+    double min_length = 0.005;
+};
+
+struct PeerResult {
+    std::string name;
+    std::uint64_t leaves = 0;
+    std::uint64_t evaluations = 0;
+    double seconds = 0.0;  ///< best of the repetitions
+};
+
+/// VTK 9's vtkStreamingTessellator on the workload (one thread), best of
+/// `repeat` runs. Defined only when built with the peer.
+PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat);
+
+}  // namespace tetstream::bench

@@ -1,0 +1,87 @@
+// tetstream — what the engine asks of a split criterion and a leaf sink.
+//
+// The engine (refine.h) is a template over both: the criterion is inlined
+// into the refinement loop, never called through a virtual function or a
+// std::function.
+//
+// An EdgeCriterion decides whether an edge is split. It is called with the
+// edge's two endpoints, in canonical order (a.key < b.key), and nothing else;
+// its answer must be a pure function of those two vertices (positions, keys,
+// levels, attributes), computed the same way every time, because the same
+// edge is decided again in every tetrahedron that contains it and all of them
+// must agree. Compute the midpoint with midpoint_position() and lengths with
+// squared_length(): they are the canonical computations.
+//
+// A SamplingCriterion also fills vertex attributes (field values) once per
+// vertex, for the input corners and each midpoint as it is created, so that
+// the decision can read values at the endpoints instead of sampling them on
+// every edge. sample() must likewise be a pure function of the vertex.
+//
+// Example, splitting every edge longer than h:
+//
+//     struct LongerThan {
+//         double h2;  // h squared
+//         bool operator()(const tetstream::Vertex& a, const tetstream::Vertex& b) const {
+//             return tetstream::squared_length(a, b) > h2;
+//         }
+//     };
+//     static_assert(tetstream::EdgeCriterion<LongerThan>);
+//
+// The level limit is not a criterion's business: the engine applies it as an
+// edge rule (RefineLimits::max_level) before calling the criterion.
+//
+// Thread safety: the engine calls a criterion from the thread running it
+// only; give each thread its own criterion object if it has mutable state
+// (an OpenVDB accessor, say).
+#pragma once
+
+#include <concepts>
+
+#include "tetstream/core/edge_order.h"
+#include "tetstream/core/vertex.h"
+
+namespace tetstream {
+
+template <class C>
+concept EdgeCriterion = requires(C& c, const Vertex& a, const Vertex& b) {
+    { c(a, b) } -> std::convertible_to<bool>;
+};
+
+template <class C>
+concept SamplingCriterion = EdgeCriterion<C> && requires(C& c, Vertex& v) { c.sample(v); };
+
+/// A sink receives each leaf tetrahedron, positively oriented. The vertex
+/// references are valid only during the call.
+template <class S>
+concept TetLeafSink = requires(S& s, const Vertex& v) { s(v, v, v, v); };
+
+/// A sink receives each leaf triangle, oriented like its input triangle.
+template <class S>
+concept TriLeafSink = requires(S& s, const Vertex& v) { s(v, v, v); };
+
+/// Midpoint position of edge (a, b) exactly as make_midpoint computes it.
+/// Symmetric bit for bit: IEEE addition is commutative.
+inline Vec3 midpoint_position(const Vertex& a, const Vertex& b) {
+    return {0.5 * (a.position[0] + b.position[0]), 0.5 * (a.position[1] + b.position[1]),
+            0.5 * (a.position[2] + b.position[2])};
+}
+
+/// Splits every edge (up to the level limit): uniform refinement.
+struct SplitAll {
+    bool operator()(const Vertex&, const Vertex&) const { return true; }
+};
+
+/// Splits edges longer than a length.
+struct SplitLongerThan {
+    double squared_limit;
+    explicit SplitLongerThan(double length) : squared_limit(length * length) {}
+    bool operator()(const Vertex& a, const Vertex& b) const { return squared_length(a, b) > squared_limit; }
+};
+
+/// Counts leaves; the cheapest sink, for benchmarks.
+struct CountingTetSink {
+    std::uint64_t leaves = 0;
+    void operator()(const Vertex&, const Vertex&, const Vertex&, const Vertex&) { ++leaves; }
+};
+
+}  // namespace tetstream

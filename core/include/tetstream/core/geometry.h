@@ -1,0 +1,47 @@
+// tetstream — small fixed-size geometry: vectors, orientation, volume, shape.
+//
+// Everything here is a pure function of its arguments. Functions that feed a
+// split decision (squared_length) take endpoints in canonical order; see
+// edge_order.h.
+#pragma once
+
+#include <array>
+#include <cmath>
+
+namespace tetstream {
+
+using Vec3 = std::array<double, 3>;
+
+constexpr Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+constexpr Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+constexpr Vec3 scale(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+constexpr double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
+constexpr double squared_distance(const Vec3& a, const Vec3& b) {
+    const Vec3 d = sub(b, a);
+    return dot(d, d);
+}
+
+/// Six times the signed volume of (a, b, c, d); positive when d lies on the
+/// side of triangle (a, b, c) its normal (b-a)x(c-a) points away from, i.e.
+/// det[b-a, c-a, d-a] > 0. tetstream's tetrahedra are positive in this sense.
+constexpr double orient3d(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    return dot(sub(d, a), cross(sub(b, a), sub(c, a)));
+}
+
+constexpr double signed_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    return orient3d(a, b, c, d) / 6.0;
+}
+
+/// Area of triangle (a, b, c).
+inline double triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) {
+    return 0.5 * norm(cross(sub(b, a), sub(c, a)));
+}
+
+/// Radius ratio 3 r_in / r_circ: 1 for the regular tetrahedron, 0 when flat.
+double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+}  // namespace tetstream

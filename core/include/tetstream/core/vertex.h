@@ -1,0 +1,124 @@
+// tetstream — vertices and their canonical identity.
+//
+// Implements the vertex model of Ruprecht & Müller, "A Scheme for Edge-based
+// Adaptive Tetrahedron Subdivision" (1998): every vertex is either an input
+// vertex or the midpoint of exactly one edge, and everything about a midpoint
+// (position, identity, level, which input faces it lies on) is a function of
+// that edge's two endpoints alone. Two tetrahedra that create the same
+// midpoint therefore create the same vertex, bit for bit.
+//
+// Contract:
+// - Input vertices get their identity from their global index
+//   (input_vertex_key): distinct indices give distinct keys (the mapping is a
+//   bijection on each 64-bit lane).
+// - A midpoint's identity is midpoint_key(lo, hi) of its endpoints' keys in
+//   canonical order (lo < hi). It is a 128-bit compression; docs/algorithm.md
+//   gives the collision bound and how verify/export detect a collision.
+// - Positions are midpoint = 0.5 * (lo + hi), computed by make_midpoint only.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstring>
+
+namespace tetstream {
+
+/// 128-bit canonical identity of a vertex.
+struct VertexKey {
+    std::uint64_t hi = 0;
+    std::uint64_t lo = 0;
+
+    friend constexpr bool operator==(const VertexKey&, const VertexKey&) = default;
+    friend constexpr bool operator<(const VertexKey& a, const VertexKey& b) {
+        // Branch-free: the engine orders every edge it decides, and the
+        // outcome is a coin toss the branch predictor cannot learn.
+        return (a.hi < b.hi) | ((a.hi == b.hi) & (a.lo < b.lo));
+    }
+};
+
+/// Number of scalar attributes a vertex can carry (sampled field values).
+inline constexpr int kMaxVertexAttributes = 4;
+
+/// A vertex of an input or refined mesh. Plain data, 80 bytes.
+struct Vertex {
+    std::array<double, 3> position{};
+    VertexKey key{};
+    /// 0 for input vertices of a first refinement; a midpoint has
+    /// max(level a, level b) + 1. Levels survive a round trip through a file,
+    /// so a refined mesh can be refined again under the same level limit.
+    std::uint32_t level = 0;
+    /// Bit f set: the vertex lies on face f (the face opposite corner f) of
+    /// the input tetrahedron being refined. A corner i lies on every face but
+    /// face i; a midpoint on the faces both endpoints lie on.
+    std::uint32_t input_faces = 0;
+    /// Sampled values, filled by a sampling criterion (see criterion.h).
+    std::array<double, kMaxVertexAttributes> attributes{};
+};
+
+namespace detail {
+
+constexpr std::uint64_t fmix64(std::uint64_t k) {
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    k *= 0xc4ceb9fe1a85ec53ULL;
+    k ^= k >> 33;
+    return k;
+}
+
+constexpr std::uint64_t mum(std::uint64_t a, std::uint64_t b) {
+    const unsigned __int128 r = static_cast<unsigned __int128>(a) * b;
+    return static_cast<std::uint64_t>(r) ^ static_cast<std::uint64_t>(r >> 64);
+}
+
+}  // namespace detail
+
+/// Identity of input vertex number `global_index`. Bijective on each lane, so
+/// distinct indices never collide; the two lanes use unrelated constants so
+/// that no input key looks like a structured midpoint key.
+constexpr VertexKey input_vertex_key(std::uint64_t global_index) {
+    return {detail::fmix64(global_index ^ 0x9e3779b97f4a7c15ULL),
+            detail::fmix64(global_index ^ 0x2545f4914f6cdd1dULL) ^ 0x5bd1e9955bd1e995ULL};
+}
+
+/// Identity of the midpoint of the edge (lo, hi); requires lo < hi.
+/// Two independent 64x64->128-bit multiply-folds, each over one word of
+/// each endpoint, then a third that entangles both lanes: every output bit
+/// depends on all 256 input bits. Not symmetric, hence the canonical order.
+constexpr VertexKey midpoint_key(const VertexKey& lo, const VertexKey& hi) {
+    const std::uint64_t x = detail::mum(lo.hi ^ 0xa0761d6478bd642fULL, hi.lo ^ 0xe7037ed1a0b428dbULL);
+    const std::uint64_t y = detail::mum(lo.lo ^ 0x8ebc6af09c88c6e3ULL, hi.hi ^ 0x589965cc75374cc3ULL);
+    const std::uint64_t z = detail::mum(x ^ 0x1d8e4e27c47d124fULL, y ^ 0xd6e8feb86659fd93ULL);
+    return {z, x + (y << 31 | y >> 33) + 0x632be59bd9b4e019ULL};
+}
+
+/// An input vertex: position, identity from its global index, level 0 unless
+/// the input says otherwise.
+inline Vertex make_input_vertex(const std::array<double, 3>& position, std::uint64_t global_index,
+                                std::uint32_t level = 0) {
+    Vertex v;
+    v.position = position;
+    v.key = input_vertex_key(global_index);
+    v.level = level;
+    return v;
+}
+
+/// The midpoint of edge (a, b), independent of argument order: endpoints are
+/// put in canonical key order first, so every tetrahedron sharing the edge
+/// computes the same bits. Attributes are left zero for the criterion to fill.
+/// Bit-identity across call sites relies on no floating-point contraction:
+/// the core target adds -ffp-contract=off to everything that links it.
+inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
+    const bool a_first = a.key < b.key;
+    const Vertex& lo = a_first ? a : b;
+    const Vertex& hi = a_first ? b : a;
+    // The position is symmetric in (a, b) anyway (IEEE addition commutes);
+    // the key is not, hence the canonical order.
+    for (int i = 0; i < 3; ++i) out.position[i] = 0.5 * (lo.position[i] + hi.position[i]);
+    out.key = midpoint_key(lo.key, hi.key);
+    out.level = (lo.level > hi.level ? lo.level : hi.level) + 1;
+    out.input_faces = lo.input_faces & hi.input_faces;
+    out.attributes = {};
+}
+
+}  // namespace tetstream

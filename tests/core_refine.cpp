@@ -1,0 +1,231 @@
+// Tests of core/refine.h: the depth-first engine.
+#include <catch2/catch.hpp>
+#include <random>
+#include <set>
+
+#include "mesh_check.h"
+#include "tetstream/core/refine.h"
+#include "tetstream/core/tet_templates.h"
+#include "tetstream/criteria/analytic_sphere.h"
+
+using namespace tetstream;
+
+namespace {
+
+std::array<Vertex, 4> regular_tet() {
+    return {make_input_vertex({0, 0, 0}, 0), make_input_vertex({1, 1, 0}, 1), make_input_vertex({0, 1, 1}, 2),
+            make_input_vertex({1, 0, 1}, 3)};
+}
+
+// Splits exactly the input edges in `mask`: both endpoints are input corners
+// (level 0) and the edge is one of the chosen ones.
+struct RootEdges {
+    std::array<Vertex, 4> corners;
+    unsigned mask;
+    bool operator()(const Vertex& a, const Vertex& b) const {
+        for (int e = 0; e < 6; ++e) {
+            const Vertex& p = corners[kTetEdgeCorners[e][0]];
+            const Vertex& q = corners[kTetEdgeCorners[e][1]];
+            if ((a.key == p.key && b.key == q.key) || (a.key == q.key && b.key == p.key)) return mask >> e & 1u;
+        }
+        return false;
+    }
+};
+
+struct CollectingSink {
+    std::vector<std::array<Vertex, 4>> leaves;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) { leaves.push_back({a, b, c, d}); }
+};
+
+struct OrderCheckingCriterion {
+    bool canonical = true;
+    bool operator()(const Vertex& a, const Vertex& b) {
+        canonical = canonical && a.key < b.key;
+        return squared_length(a, b) > 0.3;
+    }
+};
+
+// Lemma behind the depth bound: in every template, for every assignment of
+// levels to the corners, each child's level sum exceeds the parent's.
+bool level_sum_grows(const TetSplitTemplate& t, const std::array<unsigned, 4>& level) {
+    std::array<unsigned, 10> l{};
+    for (int i = 0; i < 4; ++i) l[i] = level[i];
+    for (int e = 0; e < 6; ++e) l[4 + e] = std::max(level[kTetEdgeCorners[e][0]], level[kTetEdgeCorners[e][1]]) + 1;
+    const unsigned parent = level[0] + level[1] + level[2] + level[3];
+    for (int c = 0; c < t.child_count; ++c) {
+        unsigned s = 0;
+        for (int k = 0; k < 4; ++k) s += l[t.children[c][k]];
+        if (s <= parent) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+TEST_CASE("refine: each split pattern of an input tetrahedron gives its template", "[core][refine]") {
+    const auto corners = regular_tet();
+    for (unsigned mask = 0; mask < 64; ++mask) {
+        RefineLimits limits;
+        limits.edge_cache_bits = 0;
+        TetRefiner refiner(limits);
+        RootEdges criterion{corners, mask};
+        CollectingSink sink;
+        refiner.refine(corners, criterion, sink);
+        // The child count of the template the edge order selected.
+        std::set<std::size_t> counts;
+        for (int slot = 0; slot < 16; ++slot)
+            if (kTetTemplateIndex[mask][slot] >= 0) counts.insert(kTetTemplates[kTetTemplateIndex[mask][slot]].child_count);
+        CHECK(counts.count(sink.leaves.size()) == 1);
+        double volume = 0;
+        for (const auto& l : sink.leaves) {
+            const double v = signed_volume(l[0].position, l[1].position, l[2].position, l[3].position);
+            REQUIRE(v > 0);
+            volume += v;
+            for (const auto& x : l) REQUIRE(x.level <= 1);
+        }
+        CHECK(volume == Approx(1.0 / 3.0).epsilon(1e-14));
+        CHECK(refiner.counters().leaves == sink.leaves.size());
+        CHECK(refiner.counters().splits == (mask ? 1u : 0u));
+    }
+}
+
+TEST_CASE("refine: the criterion sees canonically ordered endpoints", "[core][refine]") {
+    TetRefiner refiner;
+    OrderCheckingCriterion criterion;
+    CountingTetSink sink;
+    refiner.refine(regular_tet(), criterion, sink);
+    CHECK(sink.leaves > 8);
+    CHECK(criterion.canonical);
+}
+
+TEST_CASE("refine: every child of every template has a larger level sum", "[core][refine]") {
+    for (const TetSplitTemplate& t : kTetTemplates)
+        for (unsigned code = 0; code < 256 && t.child_count > 1; ++code) {  // template 0 is "no split"
+            const std::array<unsigned, 4> level{code & 3u, code >> 2 & 3u, code >> 4 & 3u, code >> 6 & 3u};
+            REQUIRE(level_sum_grows(t, level));
+        }
+}
+
+TEST_CASE("refine: depth, stack and pool stay within the bound on adversarial criteria", "[core][refine]") {
+    struct OneFace {  // split only edges on input face 0
+        bool operator()(const Vertex& a, const Vertex& b) const { return (a.input_faces & b.input_faces & 1u) != 0; }
+    };
+    struct LongestOnly {  // roughly "split only the longest edge": a tight length threshold
+        bool operator()(const Vertex& a, const Vertex& b) const { return squared_length(a, b) > 0.9 * 2.0 / (1 << 6); }
+    };
+    const std::array<Vertex, 4> needle{make_input_vertex({0, 0, 0}, 0), make_input_vertex({8, 0.1, 0}, 1),
+                                       make_input_vertex({4, 1, 0.1}, 2), make_input_vertex({5, 0.2, 1}, 3)};
+    for (std::uint32_t level = 1; level <= 5; ++level) {
+        RefineLimits limits;
+        limits.max_level = level;
+        TetRefiner refiner(limits);
+        REQUIRE(refiner.stack_capacity() == tet_stack_capacity(level));
+        CountingTetSink sink;
+        SplitAll all;
+        OneFace face;
+        LongestOnly longest;
+        test::HashCriterion hash{level, 2};
+        for (const auto& t : {regular_tet(), needle}) {
+            refiner.refine(t, all, sink);
+            refiner.refine(t, face, sink);
+            refiner.refine(t, longest, sink);
+            refiner.refine(t, hash, sink);
+        }
+        const RefineCounters& c = refiner.counters();
+        INFO("max level " << level);
+        CHECK(c.max_depth <= tet_depth_bound(level));
+        CHECK(c.max_depth >= level);  // uniform refinement reaches the level
+        CHECK(c.max_stack <= tet_stack_capacity(level));
+        CHECK(c.max_pool <= tet_pool_capacity(level));
+    }
+    // Levels never exceed the maximum.
+    RefineLimits limits;
+    limits.max_level = 3;
+    TetRefiner refiner(limits);
+    CollectingSink sink;
+    SplitAll all;
+    refiner.refine(regular_tet(), all, sink);
+    CHECK(sink.leaves.size() == 512);  // 8^3: uniform to level 3
+    for (const auto& l : sink.leaves)
+        for (const auto& v : l) REQUIRE(v.level <= 3);
+}
+
+TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
+    const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
+    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3, 0.02);
+    std::vector<std::array<Vertex, 4>> with, without;
+    RefineCounters cached, uncached;
+    for (std::uint32_t bits : {0u, 10u}) {
+        RefineLimits limits;
+        limits.edge_cache_bits = bits;
+        TetRefiner refiner(limits);
+        CollectingSink sink;
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t) refiner.refine(mesh.corners(t), sphere, sink);
+        (bits ? with : without) = sink.leaves;
+        (bits ? cached : uncached) = refiner.counters();
+    }
+    REQUIRE(with.size() == without.size());
+    for (std::size_t i = 0; i < with.size(); ++i)
+        for (int k = 0; k < 4; ++k) REQUIRE(with[i][k].key == without[i][k].key);
+    CHECK(cached.evaluations + cached.cache_hits == uncached.evaluations);
+    CHECK(cached.evaluations < uncached.evaluations);
+}
+
+TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]") {
+    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3, 0.05);
+    TetRefiner refiner;
+    CollectingSink sink;
+    const test::TetMesh mesh = test::kuhn_mesh(2, 0.0, 1);
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) refiner.refine(mesh.corners(t), sphere, sink);
+    REQUIRE(sink.leaves.size() > mesh.tets.size());
+    for (const auto& l : sink.leaves)
+        for (const auto& v : l) REQUIRE(v.attributes[0] == sphere.phi(v.position));
+}
+
+TEST_CASE("refine: bad input and limits are clear errors", "[core][refine]") {
+    auto t = regular_tet();
+    std::swap(t[2], t[3]);
+    TetRefiner refiner;
+    SplitAll all;
+    CountingTetSink sink;
+    CHECK_THROWS_AS(refiner.refine(t, all, sink), RefineError);
+    auto flat = regular_tet();
+    flat[3].position = {0.5, 0.5, 0.0};
+    CHECK_THROWS_WITH(refiner.refine(flat, all, sink), Catch::Contains("inverted or degenerate"));
+    RefineLimits limits;
+    limits.max_level = kLevelCeiling + 1;
+    CHECK_THROWS_AS(TetRefiner(limits), RefineError);
+    std::array<Vertex, 3> line{make_input_vertex({0, 0, 0}, 0), make_input_vertex({1, 0, 0}, 1),
+                               make_input_vertex({2, 0, 0}, 2)};
+    TriRefiner tri;
+    struct Count {
+        int n = 0;
+        void operator()(const Vertex&, const Vertex&, const Vertex&) { ++n; }
+    } count;
+    CHECK_THROWS_AS(tri.refine(line, all, count), RefineError);
+}
+
+TEST_CASE("refine: triangles, uniform and bounded", "[core][refine]") {
+    for (std::uint32_t level = 1; level <= 6; ++level) {
+        RefineLimits limits;
+        limits.max_level = level;
+        TriRefiner refiner(limits);
+        std::array<Vertex, 3> t{make_input_vertex({0, 0, 0}, 0), make_input_vertex({1, 0, 0}, 1),
+                                make_input_vertex({0.2, 0.9, 0}, 2)};
+        struct Area {
+            double sum = 0;
+            std::uint64_t n = 0;
+            void operator()(const Vertex& a, const Vertex& b, const Vertex& c) {
+                sum += (b.position[0] - a.position[0]) * (c.position[1] - a.position[1]) -
+                       (b.position[1] - a.position[1]) * (c.position[0] - a.position[0]);
+                ++n;
+            }
+        } area;
+        SplitAll all;
+        refiner.refine(t, all, area);
+        CHECK(area.n == (std::uint64_t(1) << (2 * level)));
+        CHECK(area.sum == Approx(0.9).epsilon(1e-13));
+        CHECK(refiner.counters().max_depth <= tri_depth_bound(level));
+        CHECK(refiner.counters().max_stack <= tri_stack_capacity(level));
+    }
+}

@@ -1,5 +1,6 @@
 // Tests of core/refine.h: the depth-first engine.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <random>
 #include <set>
 
@@ -98,7 +99,32 @@ TEST_CASE("refine: the criterion sees canonically ordered endpoints", "[core][re
     CHECK(criterion.canonical);
 }
 
+// The matching behind the lemma: each child's midpoints can be paired with
+// distinct corners of the parent that the child does not keep, each midpoint
+// with an endpoint of its own edge. Then every midpoint (level max + 1)
+// outranks the corner it replaces, for any levels whatever.
+bool has_replacement_matching(const std::array<std::uint8_t, 4>& child) {
+    std::vector<int> midpoints, removed;
+    for (int p : child)
+        if (p >= 4) midpoints.push_back(p - 4);
+    for (int c = 0; c < 4; ++c)
+        if (std::find(child.begin(), child.end(), c) == child.end()) removed.push_back(c);
+    if (midpoints.size() != removed.size()) return false;
+    std::sort(removed.begin(), removed.end());
+    do {
+        bool ok = true;
+        for (std::size_t i = 0; i < midpoints.size(); ++i) {
+            const auto& e = kTetEdgeCorners[midpoints[i]];
+            ok = ok && (e[0] == removed[i] || e[1] == removed[i]);
+        }
+        if (ok) return true;
+    } while (std::next_permutation(removed.begin(), removed.end()));
+    return false;
+}
+
 TEST_CASE("refine: every child of every template has a larger level sum", "[core][refine]") {
+    for (const TetSplitTemplate& t : kTetTemplates)
+        for (int c = 0; c < t.child_count && t.child_count > 1; ++c) REQUIRE(has_replacement_matching(t.children[c]));
     for (const TetSplitTemplate& t : kTetTemplates)
         for (unsigned code = 0; code < 256 && t.child_count > 1; ++code) {  // template 0 is "no split"
             const std::array<unsigned, 4> level{code & 3u, code >> 2 & 3u, code >> 4 & 3u, code >> 6 & 3u};

@@ -8,7 +8,8 @@
 // --repeat runs, and the same for VTK's vtkStreamingTessellator in the same
 // process when built with the peer (bench/CMakeLists.txt).
 //
-//   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--vtk-max-subdivisions D]
+//   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--edge-cache-bits B]
+//                          [--vtk-max-subdivisions D]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
     double h = 0.005;
     int repeat = 5;
     int vtk_max_subdivisions = 10;
+    RefineLimits limits;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> const char* {
@@ -37,13 +39,20 @@ int main(int argc, char** argv) {
             }
             return argv[++i];
         };
-        if (a == "--cells") cells = static_cast<std::uint32_t>(std::atoi(value()));
-        else if (a == "--h") h = std::atof(value());
-        else if (a == "--repeat") repeat = std::atoi(value());
-        else if (a == "--vtk-max-subdivisions") vtk_max_subdivisions = std::atoi(value());
+        if (a == "--cells")
+            cells = static_cast<std::uint32_t>(std::atoi(value()));
+        else if (a == "--h")
+            h = std::atof(value());
+        else if (a == "--repeat")
+            repeat = std::atoi(value());
+        else if (a == "--vtk-max-subdivisions")
+            vtk_max_subdivisions = std::atoi(value());
+        else if (a == "--edge-cache-bits")
+            limits.edge_cache_bits = static_cast<std::uint32_t>(std::atoi(value()));
         else {
-            std::fprintf(stderr, "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
-                                 "[--vtk-max-subdivisions D]\n");
+            std::fprintf(stderr,
+                         "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
+                         "[--edge-cache-bits B] [--vtk-max-subdivisions D]\n");
             return 2;
         }
     }
@@ -63,20 +72,24 @@ int main(int argc, char** argv) {
     workload.tets.resize(box.tet_count());
     for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
         input[t] = box.tet_vertices(t);
-        for (int k = 0; k < 4; ++k) workload.tets[t][k] = input[t][k].position;
+        for (int k = 0; k < 4; ++k)
+            workload.tets[t][k] = input[t][k].position;
     }
-    std::printf("workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d\n",
-                cells, static_cast<unsigned long long>(box.tet_count()), h, repeat);
+    std::printf(
+        "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d, "
+        "edge cache bits %u (0: off)\n",
+        cells, static_cast<unsigned long long>(box.tet_count()), h, repeat, limits.edge_cache_bits);
 
     AnalyticSphereCriterion criterion(workload.center, workload.radius, h);
-    TetRefiner refiner;
+    TetRefiner refiner(limits);
     double best = 1e300;
     RefineCounters counters;
     for (int r = 0; r < repeat; ++r) {
         refiner.reset_counters();
         CountingTetSink sink;
         const auto start = std::chrono::steady_clock::now();
-        for (const auto& t : input) refiner.refine(t, criterion, sink);
+        for (const auto& t : input)
+            refiner.refine(t, criterion, sink);
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (s < best) best = s;
         counters = refiner.counters();

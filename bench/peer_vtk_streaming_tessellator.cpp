@@ -57,8 +57,8 @@ vtkStandardNewMacro(SphereEdgeCriterion);
 
 std::uint64_t g_leaves = 0;
 
-void count_tetrahedron(const double*, const double*, const double*, const double*, vtkEdgeSubdivisionCriterion*,
-                       void*, const void*) {
+void count_tetrahedron(const double*, const double*, const double*, const double*, vtkEdgeSubdivisionCriterion*, void*,
+                       const void*) {
     ++g_leaves;
 }
 

@@ -43,7 +43,8 @@ QualitySink refine_uniformly(const std::array<Vertex, 4>& t, std::uint32_t level
 
 int main(int argc, char** argv) {
     std::uint32_t levels = 5;
-    if (argc == 3 && std::strcmp(argv[1], "--levels") == 0) levels = static_cast<std::uint32_t>(std::atoi(argv[2]));
+    if (argc == 3 && std::strcmp(argv[1], "--levels") == 0)
+        levels = static_cast<std::uint32_t>(std::atoi(argv[2]));
     else if (argc != 1) {
         std::fprintf(stderr, "usage: tetstream-bench-quality [--levels L]\n");
         return 2;
@@ -56,7 +57,8 @@ int main(int argc, char** argv) {
         const std::array<Vertex, 4> t{make_input_vertex(p[0], 0), make_input_vertex(p[1], 1),
                                       make_input_vertex(p[2], 2), make_input_vertex(p[3], 3)};
         std::printf("\n%s tetrahedron, radius ratio of the leaves (1 = regular)\n\n", name);
-        std::printf("| level | leaves | worst, shortest diagonal | mean, shortest | worst, fixed diagonal | mean, fixed |\n");
+        std::printf(
+            "| level | leaves | worst, shortest diagonal | mean, shortest | worst, fixed diagonal | mean, fixed |\n");
         std::printf("|---|---|---|---|---|---|\n");
         std::printf("| 0 | 1 | %.4f | %.4f | %.4f | %.4f |\n", radius_ratio(p[0], p[1], p[2], p[3]),
                     radius_ratio(p[0], p[1], p[2], p[3]), radius_ratio(p[0], p[1], p[2], p[3]),

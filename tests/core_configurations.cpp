@@ -1,6 +1,6 @@
 // Tests of core/configurations.h: Theorem 1 of Ruprecht & Müller (1998).
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <set>
 
 #include "tetstream/core/configurations.h"
@@ -11,7 +11,8 @@ namespace {
 int parity(const std::array<int, 4>& p) {
     int inv = 0;
     for (int i = 0; i < 4; ++i)
-        for (int j = i + 1; j < 4; ++j) inv += p[i] > p[j];
+        for (int j = i + 1; j < 4; ++j)
+            inv += p[i] > p[j];
     return inv & 1;
 }
 
@@ -34,7 +35,8 @@ TEST_CASE("configurations: 64 patterns form 11 orbits under S4 and 12 under rota
     CHECK(all.size() == 11);
     CHECK(rotations.size() == 12);
     std::size_t covered = 0;
-    for (const auto& o : all) covered += o.size();
+    for (const auto& o : all)
+        covered += o.size();
     CHECK(covered == 64);  // orbits partition the patterns
 }
 
@@ -42,7 +44,8 @@ TEST_CASE("configurations: names are the orbits; only 3c is chiral", "[core][con
     std::set<std::string_view> names;
     for (unsigned m = 0; m < 64; ++m) {
         names.insert(configuration_name(m));
-        for (unsigned q : orbit(m, false)) REQUIRE(configuration_name(q) == configuration_name(m));
+        for (unsigned q : orbit(m, false))
+            REQUIRE(configuration_name(q) == configuration_name(m));
         const bool chiral = orbit(m, true).size() < orbit(m, false).size();
         CHECK(chiral == (configuration_name(m) == "3c"));
     }

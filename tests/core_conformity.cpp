@@ -36,7 +36,8 @@ test::ConformityReport refine_and_check(const test::TetMesh& mesh, Criterion cri
 
 void require_conforming(const test::ConformityReport& r, std::size_t input_tets) {
     INFO("leaves " << r.leaves << ", interior faces " << r.interior_faces << ", boundary faces " << r.boundary_faces);
-    for (const auto& e : r.errors) UNSCOPED_INFO(e);
+    for (const auto& e : r.errors)
+        UNSCOPED_INFO(e);
     REQUIRE(r.ok());
     CHECK(r.leaves > input_tets);  // the criterion did refine
     CHECK(r.leaf_volume == Approx(r.input_volume).epsilon(1e-12));
@@ -45,29 +46,35 @@ void require_conforming(const test::ConformityReport& r, std::size_t input_tets)
 }  // namespace
 
 TEST_CASE("conformity: the input meshes themselves conform", "[core][conformity]") {
-    for (const auto& mesh : {test::kuhn_mesh(3, 0.1, 1), test::kuhn_mesh(3, 0.0, 1), test::random_delaunay_mesh(150, 5)}) {
+    for (const auto& mesh :
+         {test::kuhn_mesh(3, 0.1, 1), test::kuhn_mesh(3, 0.0, 1), test::random_delaunay_mesh(150, 5)}) {
         std::vector<test::Leaf> leaves;
-        for (std::uint32_t t = 0; t < mesh.tets.size(); ++t) leaves.push_back({mesh.corners(t), t});
+        for (std::uint32_t t = 0; t < mesh.tets.size(); ++t)
+            leaves.push_back({mesh.corners(t), t});
         const auto r = test::check_tet_conformity(mesh, leaves);
-        for (const auto& e : r.errors) UNSCOPED_INFO(e);
+        for (const auto& e : r.errors)
+            UNSCOPED_INFO(e);
         REQUIRE(r.ok());
     }
 }
 
 TEST_CASE("conformity: jittered Kuhn box", "[core][conformity]") {
     const auto mesh = test::kuhn_mesh(5, 0.12, 11);
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30), mesh.tets.size());
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30),
+                       mesh.tets.size());
     require_conforming(refine_and_check(mesh, test::HashCriterion{7, 3}, 4), mesh.tets.size());
     require_conforming(refine_and_check(mesh, SplitAll{}, 2), mesh.tets.size());
 }
 
 TEST_CASE("conformity: unjittered Kuhn box full of equal-length ties", "[core][conformity]") {
     const auto mesh = test::kuhn_mesh(4, 0.0, 1);
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30), mesh.tets.size());
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30),
+                       mesh.tets.size());
     require_conforming(refine_and_check(mesh, test::HashCriterion{3, 2}, 4, true), mesh.tets.size());
     require_conforming(refine_and_check(mesh, SplitAll{}, 2), mesh.tets.size());
     // Sphere centred on a grid vertex: symmetric, so ties everywhere.
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.25, 0.02), 30), mesh.tets.size());
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.25, 0.02), 30),
+                       mesh.tets.size());
 }
 
 TEST_CASE("conformity: random Delaunay meshes", "[core][conformity]") {
@@ -107,7 +114,8 @@ TEST_CASE("conformity: triangle meshes", "[core][conformity]") {
         INFO("jitter " << jitter);
         for (const auto& r : {refine_tris(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.0}, 0.3, 0.01), 30),
                               refine_tris(mesh, test::HashCriterion{5, 2}, 5), refine_tris(mesh, SplitAll{}, 3)}) {
-            for (const auto& e : r.errors) UNSCOPED_INFO(e);
+            for (const auto& e : r.errors)
+                UNSCOPED_INFO(e);
             REQUIRE(r.ok());
             CHECK(r.leaves > mesh.tris.size());
         }

@@ -11,10 +11,12 @@ TEST_CASE("edge_order: strict and total on edges with many equal lengths", "[cor
     std::vector<Vertex> v;
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j)
-            for (int k = 0; k < 2; ++k) v.push_back(make_input_vertex({double(i), double(j), double(k)}, v.size()));
+            for (int k = 0; k < 2; ++k)
+                v.push_back(make_input_vertex({double(i), double(j), double(k)}, v.size()));
     std::vector<EdgeRank> edges;
     for (std::size_t a = 0; a < v.size(); ++a)
-        for (std::size_t b = a + 1; b < v.size(); ++b) edges.push_back(edge_rank(v[b], v[a]));
+        for (std::size_t b = a + 1; b < v.size(); ++b)
+            edges.push_back(edge_rank(v[b], v[a]));
     int ties = 0;
     for (const auto& x : edges)
         for (const auto& y : edges) {

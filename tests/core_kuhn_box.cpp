@@ -42,7 +42,8 @@ TEST_CASE("kuhn_box: counts, positive tetrahedra, exact volume, conforming", "[c
     // Boundary vertices stay on their faces.
     for (std::uint64_t i = 0; i < box.vertex_count(); ++i) {
         const Vec3 p = box.vertex_position(i);
-        for (int a = 0; a < 3; ++a) REQUIRE((p[a] >= 0.0 && p[a] <= 1.0));
+        for (int a = 0; a < 3; ++a)
+            REQUIRE((p[a] >= 0.0 && p[a] <= 1.0));
     }
     CHECK(box.vertex_position(box.vertex_index(3, 4, 5)) == Vec3{1.0, 1.0, 1.0});
 }
@@ -55,12 +56,14 @@ TEST_CASE("kuhn_box: no jitter within the limit can invert a tetrahedron", "[cor
     for (int p = 0; p < 6; ++p) {
         const auto ids = unit.tet(p);
         std::array<Vec3, 4> base;
-        for (int i = 0; i < 4; ++i) base[i] = unit.vertex_position(ids[i]);
+        for (int i = 0; i < 4; ++i)
+            base[i] = unit.vertex_position(ids[i]);
         double worst = 1e300;
         for (int combo = 0; combo < 4096; ++combo) {
             std::array<Vec3, 4> q = base;
             for (int i = 0; i < 4; ++i)
-                for (int a = 0; a < 3; ++a) q[i][a] += ((combo >> (3 * i + a)) & 1 ? 0.15 : -0.15);
+                for (int a = 0; a < 3; ++a)
+                    q[i][a] += ((combo >> (3 * i + a)) & 1 ? 0.15 : -0.15);
             worst = std::min(worst, orient3d(q[0], q[1], q[2], q[3]));
         }
         CHECK(worst == Approx(0.1).margin(1e-12));

@@ -37,13 +37,14 @@ std::vector<double> worst_per_level(const std::array<Vec3, 4>& p, OctahedronDiag
 }  // namespace
 
 TEST_CASE("quality: the shortest octahedron diagonal keeps the worst shape bounded", "[core][quality]") {
-    const std::array<std::array<Vec3, 4>, 2> shapes{{{{{0, 0, 0}, {1, 1, 0}, {0, 1, 1}, {1, 0, 1}}},
-                                                     {{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {1, 1, 1}}}}};
+    const std::array<std::array<Vec3, 4>, 2> shapes{
+        {{{{0, 0, 0}, {1, 1, 0}, {0, 1, 1}, {1, 0, 1}}}, {{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {1, 1, 1}}}}};
     for (const auto& p : shapes) {
         const auto shortest = worst_per_level(p, OctahedronDiagonal::shortest);
         const auto fixed = worst_per_level(p, OctahedronDiagonal::first);
         // Settles: from level 2 on the worst ratio no longer falls.
-        for (int l = 2; l < 5; ++l) CHECK(shortest[l] >= shortest[1] * (1 - 1e-12));
+        for (int l = 2; l < 5; ++l)
+            CHECK(shortest[l] >= shortest[1] * (1 - 1e-12));
         // A fixed diagonal keeps falling and ends well below.
         CHECK(fixed[4] < fixed[2]);
         CHECK(fixed[4] < 0.8 * shortest[4]);

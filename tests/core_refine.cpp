@@ -1,6 +1,6 @@
 // Tests of core/refine.h: the depth-first engine.
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <random>
 #include <set>
 
@@ -35,7 +35,9 @@ struct RootEdges {
 
 struct CollectingSink {
     std::vector<std::array<Vertex, 4>> leaves;
-    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) { leaves.push_back({a, b, c, d}); }
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        leaves.push_back({a, b, c, d});
+    }
 };
 
 struct OrderCheckingCriterion {
@@ -50,12 +52,15 @@ struct OrderCheckingCriterion {
 // levels to the corners, each child's level sum exceeds the parent's.
 bool level_sum_grows(const TetSplitTemplate& t, const std::array<unsigned, 4>& level) {
     std::array<unsigned, 10> l{};
-    for (int i = 0; i < 4; ++i) l[i] = level[i];
-    for (int e = 0; e < 6; ++e) l[4 + e] = std::max(level[kTetEdgeCorners[e][0]], level[kTetEdgeCorners[e][1]]) + 1;
+    for (int i = 0; i < 4; ++i)
+        l[i] = level[i];
+    for (int e = 0; e < 6; ++e)
+        l[4 + e] = std::max(level[kTetEdgeCorners[e][0]], level[kTetEdgeCorners[e][1]]) + 1;
     const unsigned parent = level[0] + level[1] + level[2] + level[3];
     for (int c = 0; c < t.child_count; ++c) {
         unsigned s = 0;
-        for (int k = 0; k < 4; ++k) s += l[t.children[c][k]];
+        for (int k = 0; k < 4; ++k)
+            s += l[t.children[c][k]];
         if (s <= parent) return false;
     }
     return true;
@@ -75,14 +80,16 @@ TEST_CASE("refine: each split pattern of an input tetrahedron gives its template
         // The child count of the template the edge order selected.
         std::set<std::size_t> counts;
         for (int slot = 0; slot < 16; ++slot)
-            if (kTetTemplateIndex[mask][slot] >= 0) counts.insert(kTetTemplates[kTetTemplateIndex[mask][slot]].child_count);
+            if (kTetTemplateIndex[mask][slot] >= 0)
+                counts.insert(kTetTemplates[kTetTemplateIndex[mask][slot]].child_count);
         CHECK(counts.count(sink.leaves.size()) == 1);
         double volume = 0;
         for (const auto& l : sink.leaves) {
             const double v = signed_volume(l[0].position, l[1].position, l[2].position, l[3].position);
             REQUIRE(v > 0);
             volume += v;
-            for (const auto& x : l) REQUIRE(x.level <= 1);
+            for (const auto& x : l)
+                REQUIRE(x.level <= 1);
         }
         CHECK(volume == Approx(1.0 / 3.0).epsilon(1e-14));
         CHECK(refiner.counters().leaves == sink.leaves.size());
@@ -124,7 +131,8 @@ bool has_replacement_matching(const std::array<std::uint8_t, 4>& child) {
 
 TEST_CASE("refine: every child of every template has a larger level sum", "[core][refine]") {
     for (const TetSplitTemplate& t : kTetTemplates)
-        for (int c = 0; c < t.child_count && t.child_count > 1; ++c) REQUIRE(has_replacement_matching(t.children[c]));
+        for (int c = 0; c < t.child_count && t.child_count > 1; ++c)
+            REQUIRE(has_replacement_matching(t.children[c]));
     for (const TetSplitTemplate& t : kTetTemplates)
         for (unsigned code = 0; code < 256 && t.child_count > 1; ++code) {  // template 0 is "no split"
             const std::array<unsigned, 4> level{code & 3u, code >> 2 & 3u, code >> 4 & 3u, code >> 6 & 3u};
@@ -173,7 +181,8 @@ TEST_CASE("refine: depth, stack and pool stay within the bound on adversarial cr
     refiner.refine(regular_tet(), all, sink);
     CHECK(sink.leaves.size() == 512);  // 8^3: uniform to level 3
     for (const auto& l : sink.leaves)
-        for (const auto& v : l) REQUIRE(v.level <= 3);
+        for (const auto& v : l)
+            REQUIRE(v.level <= 3);
 }
 
 TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
@@ -186,13 +195,15 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
         limits.edge_cache_bits = bits;
         TetRefiner refiner(limits);
         CollectingSink sink;
-        for (std::size_t t = 0; t < mesh.tets.size(); ++t) refiner.refine(mesh.corners(t), sphere, sink);
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+            refiner.refine(mesh.corners(t), sphere, sink);
         (bits ? with : without) = sink.leaves;
         (bits ? cached : uncached) = refiner.counters();
     }
     REQUIRE(with.size() == without.size());
     for (std::size_t i = 0; i < with.size(); ++i)
-        for (int k = 0; k < 4; ++k) REQUIRE(with[i][k].key == without[i][k].key);
+        for (int k = 0; k < 4; ++k)
+            REQUIRE(with[i][k].key == without[i][k].key);
     CHECK(cached.evaluations + cached.cache_hits == uncached.evaluations);
     CHECK(cached.evaluations < uncached.evaluations);
 }
@@ -202,10 +213,12 @@ TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]")
     TetRefiner refiner;
     CollectingSink sink;
     const test::TetMesh mesh = test::kuhn_mesh(2, 0.0, 1);
-    for (std::size_t t = 0; t < mesh.tets.size(); ++t) refiner.refine(mesh.corners(t), sphere, sink);
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+        refiner.refine(mesh.corners(t), sphere, sink);
     REQUIRE(sink.leaves.size() > mesh.tets.size());
     for (const auto& l : sink.leaves)
-        for (const auto& v : l) REQUIRE(v.attributes[0] == sphere.phi(v.position));
+        for (const auto& v : l)
+            REQUIRE(v.attributes[0] == sphere.phi(v.position));
 }
 
 TEST_CASE("refine: bad input and limits are clear errors", "[core][refine]") {

@@ -59,7 +59,8 @@ std::set<std::pair<Tri, bool>> prescribed(unsigned mask, const std::array<int, 6
     if (std::popcount(face_mask) == 2) {
         int best = -1;
         for (int k = 0; k < 3; ++k)
-            if ((face_mask >> k & 1u) && (best < 0 || rank[kTetFaceEdges[f][k]] > rank[kTetFaceEdges[f][best]])) best = k;
+            if ((face_mask >> k & 1u) && (best < 0 || rank[kTetFaceEdges[f][k]] > rank[kTetFaceEdges[f][best]]))
+                best = k;
         longer = best;
     }
     std::set<std::pair<Tri, bool>> out;
@@ -90,7 +91,8 @@ std::vector<Shape> shapes() {
     std::uniform_real_distribution<double> u(-1, 1);
     for (int i = 0; i < 3; ++i) {
         Shape r{"random", {}};
-        for (auto& q : r.p) q = {u(rng), u(rng), u(rng)};
+        for (auto& q : r.p)
+            q = {u(rng), u(rng), u(rng)};
         if (orient3d(r.p[0], r.p[1], r.p[2], r.p[3]) < 0) std::swap(r.p[2], r.p[3]);
         s.push_back(r);
     }
@@ -131,19 +133,23 @@ TEST_CASE("tet_templates: 225 cases arise from strict orders, all realisable; 14
     std::set<std::pair<unsigned, unsigned>> arising;
     std::array<int, 6> rank{0, 1, 2, 3, 4, 5};
     do {
-        for (unsigned mask = 0; mask < 64; ++mask) arising.insert({mask, diagonal_bits(mask, rank)});
+        for (unsigned mask = 0; mask < 64; ++mask)
+            arising.insert({mask, diagonal_bits(mask, rank)});
     } while (std::next_permutation(rank.begin(), rank.end()));
     CHECK(arising.size() == 225);
-    for (const auto& [mask, bits] : arising) REQUIRE(kTetTemplateIndex[mask][bits] >= 0);
+    for (const auto& [mask, bits] : arising)
+        REQUIRE(kTetTemplateIndex[mask][bits] >= 0);
     // Configuration 6: one template per octahedron diagonal.
-    for (int d = 0; d < 3; ++d) CHECK(kTetTemplateIndex[63][d] >= 0);
+    for (int d = 0; d < 3; ++d)
+        CHECK(kTetTemplateIndex[63][d] >= 0);
 }
 
 TEST_CASE("tet_templates: every pattern under every strict order, on several shapes", "[core][tet_templates]") {
     for (const Shape& shape : shapes()) {
         INFO("shape " << shape.name);
         std::array<Vec3, 10> point;
-        for (int i = 0; i < 4; ++i) point[i] = shape.p[i];
+        for (int i = 0; i < 4; ++i)
+            point[i] = shape.p[i];
         for (int e = 0; e < 6; ++e)
             point[4 + e] = scale(add(shape.p[kTetEdgeCorners[e][0]], shape.p[kTetEdgeCorners[e][1]]), 0.5);
         const double parent = orient3d(point[0], point[1], point[2], point[3]);
@@ -161,7 +167,8 @@ TEST_CASE("tet_templates: every pattern under every strict order, on several sha
                     std::map<Tri, std::vector<bool>> faces;
                     for (int c = 0; c < t.child_count; ++c) {
                         const auto& ch = t.children[c];
-                        for (int k = 0; k < 4; ++k) REQUIRE((ch[k] < 4 || (mask >> (ch[k] - 4) & 1u)));
+                        for (int k = 0; k < 4; ++k)
+                            REQUIRE((ch[k] < 4 || (mask >> (ch[k] - 4) & 1u)));
                         const double v = orient3d(point[ch[0]], point[ch[1]], point[ch[2]], point[ch[3]]);
                         REQUIRE(v > 0.0);
                         sum += v;
@@ -184,7 +191,8 @@ TEST_CASE("tet_templates: every pattern under every strict order, on several sha
                             REQUIRE(uses[0] != uses[1]);
                         }
                     }
-                    for (int f = 0; f < 4; ++f) REQUIRE(on_parent_face[f] == prescribed(mask, rank, f));
+                    for (int f = 0; f < 4; ++f)
+                        REQUIRE(on_parent_face[f] == prescribed(mask, rank, f));
                     ++checked;
                 }
         } while (std::next_permutation(rank.begin(), rank.end()));

@@ -47,7 +47,8 @@ TEST_CASE("triangle_templates: plans list each new edge once and map every child
             const TriSplitPlan& p = kTriPlans[mask][longer];
             for (int c = 0; c < p.split.child_count; ++c)
                 for (int k = 0; k < 3; ++k) {
-                    const int a = p.split.children[c][kTriEdgeCorners[k][0]], b = p.split.children[c][kTriEdgeCorners[k][1]];
+                    const int a = p.split.children[c][kTriEdgeCorners[k][0]],
+                              b = p.split.children[c][kTriEdgeCorners[k][1]];
                     if (a < 3 && b < 3) {
                         CHECK(p.child_edge[c][k] == kTriParentEdge);
                     } else {

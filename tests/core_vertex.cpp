@@ -41,7 +41,8 @@ TEST_CASE("vertex: identities are distinct across inputs and derived midpoints",
     std::unordered_set<std::uint64_t> lo_words;
     std::unordered_set<std::uint64_t> hi_words;
     std::vector<VertexKey> keys;
-    for (std::uint64_t i = 0; i < 2000; ++i) keys.push_back(input_vertex_key(i));
+    for (std::uint64_t i = 0; i < 2000; ++i)
+        keys.push_back(input_vertex_key(i));
     // Midpoints of all pairs among the first 600 inputs, and midpoints of those with inputs.
     const std::size_t inputs = keys.size();
     for (std::size_t i = 0; i < 600; ++i)
@@ -67,7 +68,8 @@ TEST_CASE("vertex: identities are distinct across inputs and derived midpoints",
 TEST_CASE("vertex: the key order is a strict total order", "[core][vertex]") {
     std::mt19937_64 rng(3);
     std::vector<VertexKey> k;
-    for (int i = 0; i < 200; ++i) k.push_back({rng() % 4, rng() % 4});  // many equal words
+    for (int i = 0; i < 200; ++i)
+        k.push_back({rng() % 4, rng() % 4});  // many equal words
     for (const auto& a : k)
         for (const auto& b : k) {
             const bool lt = a < b, gt = b < a, eq = a == b;

@@ -38,7 +38,8 @@ struct TetMesh {
 
     std::array<Vertex, 4> corners(std::size_t t) const {
         std::array<Vertex, 4> c;
-        for (int k = 0; k < 4; ++k) c[k] = make_input_vertex(points[tets[t][k]], tets[t][k]);
+        for (int k = 0; k < 4; ++k)
+            c[k] = make_input_vertex(points[tets[t][k]], tets[t][k]);
         return c;
     }
     double volume() const;
@@ -50,14 +51,16 @@ struct TriMesh {
 
     std::array<Vertex, 3> corners(std::size_t t) const {
         std::array<Vertex, 3> c;
-        for (int k = 0; k < 3; ++k) c[k] = make_input_vertex(points[tris[t][k]], tris[t][k]);
+        for (int k = 0; k < 3; ++k)
+            c[k] = make_input_vertex(points[tris[t][k]], tris[t][k]);
         return c;
     }
 };
 
 inline double TetMesh::volume() const {
     AccurateSum v;
-    for (const auto& t : tets) v.add(signed_volume(points[t[0]], points[t[1]], points[t[2]], points[t[3]]));
+    for (const auto& t : tets)
+        v.add(signed_volume(points[t[0]], points[t[1]], points[t[2]], points[t[3]]));
     return v.value();
 }
 
@@ -68,7 +71,8 @@ inline TetMesh kuhn_mesh(std::uint32_t n, double jitter, std::uint64_t seed) {
     o.seed = seed;
     const KuhnBox box(o);
     TetMesh m;
-    for (std::uint64_t i = 0; i < box.vertex_count(); ++i) m.points.push_back(box.vertex_position(i));
+    for (std::uint64_t i = 0; i < box.vertex_count(); ++i)
+        m.points.push_back(box.vertex_position(i));
     for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
         const auto ids = box.tet(t);
         m.tets.push_back({std::uint32_t(ids[0]), std::uint32_t(ids[1]), std::uint32_t(ids[2]), std::uint32_t(ids[3])});
@@ -92,7 +96,8 @@ inline TetMesh random_delaunay_mesh(int n, std::uint64_t seed) {
         const Vec3 a = m.points[t[0]];
         const Vec3 b = sub(m.points[t[1]], a), c = sub(m.points[t[2]], a), d = sub(m.points[t[3]], a);
         const double det = 2.0 * dot(b, cross(c, d));
-        const Vec3 num = add(add(scale(cross(c, d), dot(b, b)), scale(cross(d, b), dot(c, c))), scale(cross(b, c), dot(d, d)));
+        const Vec3 num =
+            add(add(scale(cross(c, d), dot(b, b)), scale(cross(d, b), dot(c, c))), scale(cross(b, c), dot(d, d)));
         const Vec3 centre = scale(num, 1.0 / det);
         return squared_distance(centre, sub(p, a)) < dot(centre, centre);
     };
@@ -101,7 +106,8 @@ inline TetMesh random_delaunay_mesh(int n, std::uint64_t seed) {
         const auto pi = static_cast<std::uint32_t>(m.points.size());
         m.points.push_back(p);
         std::vector<std::array<std::uint32_t, 4>> keep, bad;
-        for (const auto& t : tets) (in_sphere(t, p) ? bad : keep).push_back(t);
+        for (const auto& t : tets)
+            (in_sphere(t, p) ? bad : keep).push_back(t);
         std::map<std::array<std::uint32_t, 3>, std::pair<int, std::array<std::uint32_t, 3>>> faces;
         for (const auto& t : bad)
             for (const auto& f : std::array<std::array<int, 3>, 4>{{{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}}}) {
@@ -210,7 +216,8 @@ inline ConformityReport check_tet_conformity(const TetMesh& input, const std::ve
     std::map<std::array<std::uint32_t, 3>, std::pair<int, std::array<std::uint32_t, 2>>> input_faces;
     for (std::uint32_t t = 0; t < input.tets.size(); ++t)
         for (std::uint32_t f = 0; f < 4; ++f) {
-            std::array<std::uint32_t, 3> k{input.tets[t][kFace[f][0]], input.tets[t][kFace[f][1]], input.tets[t][kFace[f][2]]};
+            std::array<std::uint32_t, 3> k{input.tets[t][kFace[f][0]], input.tets[t][kFace[f][1]],
+                                           input.tets[t][kFace[f][2]]};
             std::sort(k.begin(), k.end());
             auto& slot = input_faces[k];
             ++slot.first;
@@ -239,7 +246,8 @@ inline ConformityReport check_tet_conformity(const TetMesh& input, const std::ve
     for (std::size_t l = 0; l < leaves.size(); ++l) {
         const auto& v = leaves[l].v;
         const double vol = signed_volume(v[0].position, v[1].position, v[2].position, v[3].position);
-        if (!(vol > 0.0)) detail::note(r, "leaf " + std::to_string(l) + " is not positive (volume " + std::to_string(vol) + ")");
+        if (!(vol > 0.0))
+            detail::note(r, "leaf " + std::to_string(l) + " is not positive (volume " + std::to_string(vol) + ")");
         leaf_volume.add(vol);
         for (const auto& x : v) {
             auto [it, fresh] = position_of.emplace(x.key, x.position);
@@ -274,7 +282,8 @@ inline ConformityReport check_tet_conformity(const TetMesh& input, const std::ve
             std::array<std::uint32_t, 3> ik{t[kFace[f][0]], t[kFace[f][1]], t[kFace[f][2]]};
             std::sort(ik.begin(), ik.end());
             if (input_faces[ik].first != 1) continue;
-            const Vec3 &a = input.points[t[kFace[f][0]]], &b = input.points[t[kFace[f][1]]], &c = input.points[t[kFace[f][2]]];
+            const Vec3 &a = input.points[t[kFace[f][0]]], &b = input.points[t[kFace[f][1]]],
+                       &c = input.points[t[kFace[f][2]]];
             const Vec3 n = cross(sub(b, a), sub(c, a));
             const double scale_n = norm(n);
             bool on = true;
@@ -299,11 +308,10 @@ inline ConformityReport check_tet_conformity(const TetMesh& input, const std::ve
         const auto* f = kFace[face.second];
         const double want = triangle_area(input.points[t[f[0]]], input.points[t[f[1]]], input.points[t[f[2]]]);
         if (std::fabs(area - want) > 1e-12 * (want + 1e-300) + 1e-15)
-            detail::note(r, "leaf faces cover input boundary face of tet " + std::to_string(face.first) + " with area " +
-                                std::to_string(area) + " instead of " + std::to_string(want));
+            detail::note(r, "leaf faces cover input boundary face of tet " + std::to_string(face.first) +
+                                " with area " + std::to_string(area) + " instead of " + std::to_string(want));
     }
-    if (std::fabs(r.leaf_volume - r.input_volume) > 1e-12 * r.input_volume)
-        detail::note(r, "volume not conserved");
+    if (std::fabs(r.leaf_volume - r.input_volume) > 1e-12 * r.input_volume) detail::note(r, "volume not conserved");
     return r;
 }
 
@@ -316,7 +324,8 @@ inline ConformityReport check_tri_conformity(const TriMesh& input, const std::ve
     auto area2 = [](const Vec3& a, const Vec3& b, const Vec3& c) {
         return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
     };
-    for (const auto& t : input.tris) r.input_volume += 0.5 * area2(input.points[t[0]], input.points[t[1]], input.points[t[2]]);
+    for (const auto& t : input.tris)
+        r.input_volume += 0.5 * area2(input.points[t[0]], input.points[t[1]], input.points[t[2]]);
     std::map<std::array<std::uint32_t, 2>, int> input_edges;
     for (const auto& t : input.tris)
         for (int e = 0; e < 3; ++e) {
@@ -354,7 +363,8 @@ inline ConformityReport check_tri_conformity(const TriMesh& input, const std::ve
         auto on_side = [](const Vec3& x, int axis, double value) { return x[axis] == value; };
         bool on = false;
         for (int axis = 0; axis < 2; ++axis)
-            for (double value : {0.0, 1.0}) on = on || (on_side(p, axis, value) && on_side(q, axis, value));
+            for (double value : {0.0, 1.0})
+                on = on || (on_side(p, axis, value) && on_side(q, axis, value));
         if (!on) detail::note(r, "an unshared leaf edge is not on the input boundary (a crack)");
     }
     if (std::fabs(r.leaf_volume - r.input_volume) > 1e-12 * r.input_volume) detail::note(r, "area not conserved");

@@ -6,8 +6,8 @@ namespace tetstream {
 double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
     const double six_volume = std::fabs(orient3d(a, b, c, d));
     if (six_volume == 0.0) return 0.0;
-    const double area = triangle_area(b, c, d) + triangle_area(a, c, d) + triangle_area(a, b, d) +
-                        triangle_area(a, b, c);
+    const double area =
+        triangle_area(b, c, d) + triangle_area(a, c, d) + triangle_area(a, b, d) + triangle_area(a, b, c);
     const double r_in = 0.5 * six_volume / area;  // 3V / A
     // Circumradius from the products of opposite edge lengths p, q, r:
     // R = sqrt((p+q+r)(p+q-r)(p-q+r)(-p+q+r)) / (24 V).

@@ -24,7 +24,8 @@ IVec reference_point(int p) {
     if (p < 4) return kCorners[p];
     const auto& e = kTetEdgeCorners[p - 4];
     IVec r;
-    for (int i = 0; i < 3; ++i) r[i] = (kCorners[e[0]][i] + kCorners[e[1]][i]) / 2;
+    for (int i = 0; i < 3; ++i)
+        r[i] = (kCorners[e[0]][i] + kCorners[e[1]][i]) / 2;
     return r;
 }
 
@@ -33,8 +34,7 @@ std::int64_t orient(int a, int b, int c, int d) {
     const std::int64_t u[3] = {pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]};
     const std::int64_t v[3] = {pc[0] - pa[0], pc[1] - pa[1], pc[2] - pa[2]};
     const std::int64_t w[3] = {pd[0] - pa[0], pd[1] - pa[1], pd[2] - pa[2]};
-    return w[0] * (u[1] * v[2] - u[2] * v[1]) + w[1] * (u[2] * v[0] - u[0] * v[2]) +
-           w[2] * (u[0] * v[1] - u[1] * v[0]);
+    return w[0] * (u[1] * v[2] - u[2] * v[1]) + w[1] * (u[2] * v[0] - u[0] * v[2]) + w[2] * (u[0] * v[1] - u[1] * v[0]);
 }
 
 // An oriented triangle: its sorted points in 4-bit fields and a parity bit.
@@ -224,7 +224,8 @@ const std::vector<LocalTet>* pick(const std::vector<std::vector<LocalTet>>& solu
 TetSplitTemplate make_template(const std::vector<LocalTet>& children) {
     TetSplitTemplate t;
     t.child_count = static_cast<std::uint8_t>(children.size());
-    for (std::size_t c = 0; c < children.size(); ++c) t.children[c] = children[c];
+    for (std::size_t c = 0; c < children.size(); ++c)
+        t.children[c] = children[c];
     derive_template_edges(t);
     return t;
 }
@@ -244,7 +245,8 @@ void derive_template_edges(TetSplitTemplate& t) {
     edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
     t.new_edge_count = static_cast<std::uint8_t>(edges.size());
     t.new_edges = {};
-    for (std::size_t i = 0; i < edges.size(); ++i) t.new_edges[i] = edges[i];
+    for (std::size_t i = 0; i < edges.size(); ++i)
+        t.new_edges[i] = edges[i];
     t.child_edge = {};
     for (int c = 0; c < t.child_count; ++c)
         for (int k = 0; k < 6; ++k) {
@@ -269,7 +271,8 @@ std::vector<std::vector<LocalTet>> enumerate_tet_subdivisions(unsigned mask, uns
 
 GeneratedTetTemplates generate_tet_templates() {
     GeneratedTetTemplates g;
-    for (auto& row : g.index) row.fill(kNoSuchCase);
+    for (auto& row : g.index)
+        row.fill(kNoSuchCase);
     for (unsigned mask = 0; mask < 64; ++mask) {
         if (mask == 63) {
             const auto solutions = enumerate_tet_subdivisions(mask, 0);
@@ -319,7 +322,8 @@ std::string format_tet_templates(const GeneratedTetTemplates& g) {
         o << "}},\n   {{";
         for (int c = 0; c < t.child_count; ++c) {
             o << (c ? "," : "") << "{";
-            for (int k = 0; k < 6; ++k) o << (k ? "," : "") << int(t.child_edge[c][k]);
+            for (int k = 0; k < 6; ++k)
+                o << (k ? "," : "") << int(t.child_edge[c][k]);
             o << "}";
         }
         o << "}}},\n";
@@ -328,7 +332,8 @@ std::string format_tet_templates(const GeneratedTetTemplates& g) {
     o << "inline constexpr std::int16_t kTetTemplateIndex[64][16] = {\n";
     for (unsigned mask = 0; mask < 64; ++mask) {
         o << "  {";
-        for (int s = 0; s < 16; ++s) o << (s ? "," : "") << g.index[mask][s];
+        for (int s = 0; s < 16; ++s)
+            o << (s ? "," : "") << g.index[mask][s];
         o << "},\n";
     }
     o << "};\n\n}  // namespace tetstream\n";

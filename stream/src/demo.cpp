@@ -44,11 +44,13 @@ int run_demo(const DemoOptions& o) {
     std::printf("tetstream demo: Kuhn box %ux%ux%u (%llu tetrahedra, jitter %g, seed %llu)\n", o.cells, o.cells,
                 o.cells, static_cast<unsigned long long>(box.tet_count()), o.jitter,
                 static_cast<unsigned long long>(o.seed));
-    std::printf("  criterion: sphere |x - (0.5,0.5,0.5)| = 0.3, split iff |b-a| > %g and (sign change or "
-                "|phi(m)| < |b-a|/2), max level %u\n",
-                o.min_length, o.max_level);
+    std::printf(
+        "  criterion: sphere |x - (0.5,0.5,0.5)| = 0.3, split iff |b-a| > %g and (sign change or "
+        "|phi(m)| < |b-a|/2), max level %u\n",
+        o.min_length, o.max_level);
     const auto start = std::chrono::steady_clock::now();
-    for (std::uint64_t t = 0; t < box.tet_count(); ++t) refiner.refine(box.tet_vertices(t), criterion, sink);
+    for (std::uint64_t t = 0; t < box.tet_count(); ++t)
+        refiner.refine(box.tet_vertices(t), criterion, sink);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     const RefineCounters& c = refiner.counters();

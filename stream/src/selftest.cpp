@@ -29,7 +29,8 @@ int run_selftest() {
     for (std::size_t i = 0; table_matches && i < fresh.templates.size(); ++i)
         table_matches = same_template(fresh.templates[i], kTetTemplates[i]);
     for (unsigned m = 0; m < 64; ++m)
-        for (int s = 0; s < 16; ++s) table_matches = table_matches && fresh.index[m][s] == kTetTemplateIndex[m][s];
+        for (int s = 0; s < 16; ++s)
+            table_matches = table_matches && fresh.index[m][s] == kTetTemplateIndex[m][s];
     std::printf("templates: %d compiled, generator agrees: %s\n", kTetTemplateCount, table_matches ? "yes" : "NO");
     failures += !table_matches;
 
@@ -37,7 +38,8 @@ int run_selftest() {
     // volumes adding up exactly (dyadic coordinates, exact in doubles).
     const std::array<Vec3, 4> corner{{{0, 0, 0}, {4, 4, 0}, {0, 4, 4}, {4, 0, 4}}};
     std::array<Vec3, 10> point{};
-    for (int i = 0; i < 4; ++i) point[i] = corner[i];
+    for (int i = 0; i < 4; ++i)
+        point[i] = corner[i];
     for (int e = 0; e < 6; ++e)
         point[4 + e] = scale(add(corner[kTetEdgeCorners[e][0]], corner[kTetEdgeCorners[e][1]]), 0.5);
     const double parent = orient3d(point[0], point[1], point[2], point[3]);
@@ -73,7 +75,8 @@ int run_selftest() {
         do {
             parity = 0;
             for (int i = 0; i < 4; ++i)
-                for (int j = i + 1; j < 4; ++j) parity ^= perm[i] > perm[j];
+                for (int j = i + 1; j < 4; ++j)
+                    parity ^= perm[i] > perm[j];
             const unsigned q = permute_mask(m, perm);
             best_all = std::min(best_all, q);
             if (!parity) best_even = std::min(best_even, q);

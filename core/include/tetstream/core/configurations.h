@@ -42,9 +42,12 @@ constexpr std::string_view configuration_name(unsigned mask) {
     };
     const int n = std::popcount(mask & 63u);
     switch (n) {
-        case 0: return "0";
-        case 1: return "1";
-        case 2: return share_corner(mask) ? "2a" : "2b";
+        case 0:
+            return "0";
+        case 1:
+            return "1";
+        case 2:
+            return share_corner(mask) ? "2a" : "2b";
         case 3: {
             for (int f = 0; f < 4; ++f)
                 if ((mask & 63u) == tet_face_edge_mask(f)) return "3a";
@@ -58,9 +61,12 @@ constexpr std::string_view configuration_name(unsigned mask) {
                 if (c == 3) return "3b";
             return "3c";
         }
-        case 4: return share_corner(~mask & 63u) ? "4a" : "4b";
-        case 5: return "5";
-        default: return "6";
+        case 4:
+            return share_corner(~mask & 63u) ? "4a" : "4b";
+        case 5:
+            return "5";
+        default:
+            return "6";
     }
 }
 

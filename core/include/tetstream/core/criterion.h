@@ -48,16 +48,22 @@ concept EdgeCriterion = requires(C& c, const Vertex& a, const Vertex& b) {
 };
 
 template <class C>
-concept SamplingCriterion = EdgeCriterion<C> && requires(C& c, Vertex& v) { c.sample(v); };
+concept SamplingCriterion = EdgeCriterion<C> && requires(C& c, Vertex& v) {
+    c.sample(v);
+};
 
 /// A sink receives each leaf tetrahedron, positively oriented. The vertex
 /// references are valid only during the call.
 template <class S>
-concept TetLeafSink = requires(S& s, const Vertex& v) { s(v, v, v, v); };
+concept TetLeafSink = requires(S& s, const Vertex& v) {
+    s(v, v, v, v);
+};
 
 /// A sink receives each leaf triangle, oriented like its input triangle.
 template <class S>
-concept TriLeafSink = requires(S& s, const Vertex& v) { s(v, v, v); };
+concept TriLeafSink = requires(S& s, const Vertex& v) {
+    s(v, v, v);
+};
 
 /// Midpoint position of edge (a, b) exactly as make_midpoint computes it.
 /// Symmetric bit for bit: IEEE addition is commutative.

@@ -99,12 +99,24 @@ struct RefineCounters {
 
 /// Longest chain of splits below one tetrahedron when no vertex may exceed
 /// `max_level`.
-constexpr std::uint32_t tet_depth_bound(std::uint32_t max_level) { return max_level == 0 ? 0 : 4 * max_level - 1; }
-constexpr std::uint32_t tet_stack_capacity(std::uint32_t max_level) { return 1 + 7 * tet_depth_bound(max_level); }
-constexpr std::uint32_t tet_pool_capacity(std::uint32_t max_level) { return 4 + 6 * tet_depth_bound(max_level); }
-constexpr std::uint32_t tri_depth_bound(std::uint32_t max_level) { return max_level == 0 ? 0 : 3 * max_level - 1; }
-constexpr std::uint32_t tri_stack_capacity(std::uint32_t max_level) { return 1 + 3 * tri_depth_bound(max_level); }
-constexpr std::uint32_t tri_pool_capacity(std::uint32_t max_level) { return 3 + 3 * tri_depth_bound(max_level); }
+constexpr std::uint32_t tet_depth_bound(std::uint32_t max_level) {
+    return max_level == 0 ? 0 : 4 * max_level - 1;
+}
+constexpr std::uint32_t tet_stack_capacity(std::uint32_t max_level) {
+    return 1 + 7 * tet_depth_bound(max_level);
+}
+constexpr std::uint32_t tet_pool_capacity(std::uint32_t max_level) {
+    return 4 + 6 * tet_depth_bound(max_level);
+}
+constexpr std::uint32_t tri_depth_bound(std::uint32_t max_level) {
+    return max_level == 0 ? 0 : 3 * max_level - 1;
+}
+constexpr std::uint32_t tri_stack_capacity(std::uint32_t max_level) {
+    return 1 + 3 * tri_depth_bound(max_level);
+}
+constexpr std::uint32_t tri_pool_capacity(std::uint32_t max_level) {
+    return 3 + 3 * tri_depth_bound(max_level);
+}
 
 namespace detail {
 
@@ -132,8 +144,7 @@ inline constexpr auto kMaskFaces = make_mask_faces();
 
 /// Strict "edge (a, b) is shorter than edge (c, d)", computing keys only on a
 /// length tie.
-inline bool edge_shorter(double ab2, const Vertex& a, const Vertex& b, double cd2, const Vertex& c,
-                         const Vertex& d) {
+inline bool edge_shorter(double ab2, const Vertex& a, const Vertex& b, double cd2, const Vertex& c, const Vertex& d) {
     if (ab2 != cd2) return ab2 < cd2;
     return shorter(edge_rank(a, b), edge_rank(c, d));
 }
@@ -168,7 +179,8 @@ public:
     };
     explicit EdgeDecisionCache(std::uint32_t bits)
         : mask_(bits ? (std::uint64_t(1) << bits) - 1 : 0), entries_(bits ? new Entry[mask_ + 1] : nullptr) {
-        for (std::uint64_t i = 0; bits && i <= mask_; ++i) entries_[i] = {0, ~std::uint64_t(0)};
+        for (std::uint64_t i = 0; bits && i <= mask_; ++i)
+            entries_[i] = {0, ~std::uint64_t(0)};
     }
     Entry* entries() const { return entries_.get(); }
     std::uint64_t mask() const { return mask_; }
@@ -378,9 +390,11 @@ void TetRefiner::refine(const std::array<Vertex, 4>& corners, Criterion& criteri
         const std::uint32_t depth = frame.depth + 1;
         for (int c = t.child_count - 1; c >= 0; --c) {
             detail::TetFrame& child = stack[sp++];
-            for (int k = 0; k < 4; ++k) child.v[k] = point[t.children[c][k]];
+            for (int k = 0; k < 4; ++k)
+                child.v[k] = point[t.children[c][k]];
             std::uint8_t mask = 0;
-            for (int k = 0; k < 6; ++k) mask |= static_cast<std::uint8_t>((decided >> t.child_edge[c][k] & 1u) << k);
+            for (int k = 0; k < 6; ++k)
+                mask |= static_cast<std::uint8_t>((decided >> t.child_edge[c][k] & 1u) << k);
             child.mask = mask;
             child.pool_mark = static_cast<std::uint16_t>(top);
             child.depth = depth;
@@ -457,16 +471,17 @@ void TriRefiner::refine(const std::array<Vertex, 3>& corners, Criterion& criteri
         const TriSplitPlan& plan = kTriPlans[frame.mask][longer];
         std::uint32_t decided = 0;
         for (int i = 0; i < plan.new_edge_count; ++i)
-            if (decide(pool[point[plan.new_edges[i][0]]], pool[point[plan.new_edges[i][1]]]))
-                decided |= 1u << i;
+            if (decide(pool[point[plan.new_edges[i][0]]], pool[point[plan.new_edges[i][1]]])) decided |= 1u << i;
         if (sp + plan.split.child_count > stack_capacity_)
             throw RefineError("refinement stack capacity " + std::to_string(stack_capacity_) + " exceeded");
         const std::uint32_t depth = frame.depth + 1;
         for (int c = plan.split.child_count - 1; c >= 0; --c) {
             detail::TriFrame& child = stack[sp++];
-            for (int k = 0; k < 3; ++k) child.v[k] = point[plan.split.children[c][k]];
+            for (int k = 0; k < 3; ++k)
+                child.v[k] = point[plan.split.children[c][k]];
             std::uint8_t mask = 0;
-            for (int k = 0; k < 3; ++k) mask |= static_cast<std::uint8_t>((decided >> plan.child_edge[c][k] & 1u) << k);
+            for (int k = 0; k < 3; ++k)
+                mask |= static_cast<std::uint8_t>((decided >> plan.child_edge[c][k] & 1u) << k);
             child.mask = mask;
             child.pool_mark = static_cast<std::uint16_t>(top);
             child.depth = depth;

@@ -2,7 +2,6 @@
 // See tet_templates.h for what the table means and where it comes from.
 #pragma once
 
-
 #include <array>
 #include <cstdint>
 
@@ -32,7 +31,7 @@ struct TetSplitTemplate {
 };
 
 /// kTetTemplateIndex[mask][slot]:
-inline constexpr std::int16_t kNoSuchCase = -1;     ///< slot has a bit on a face without two split edges
+inline constexpr std::int16_t kNoSuchCase = -1;    ///< slot has a bit on a face without two split edges
 inline constexpr std::int16_t kUnrealisable = -2;  ///< no Steiner-free subdivision (twisted prism)
 
 }  // namespace tetstream

@@ -24,8 +24,7 @@ inline constexpr std::array<std::array<std::uint8_t, 3>, 4> kTetFaceCorners{
 
 /// The three tet edges of face f, in the order of the face's own triangle
 /// edges (0,1) (0,2) (1,2) of kTetFaceCorners[f].
-inline constexpr std::array<std::array<std::uint8_t, 3>, 4> kTetFaceEdges{
-    {{3, 4, 5}, {2, 1, 5}, {0, 2, 4}, {1, 0, 3}}};
+inline constexpr std::array<std::array<std::uint8_t, 3>, 4> kTetFaceEdges{{{3, 4, 5}, {2, 1, 5}, {0, 2, 4}, {1, 0, 3}}};
 
 inline constexpr std::array<std::array<std::uint8_t, 2>, 3> kTriEdgeCorners{{{0, 1}, {0, 2}, {1, 2}}};
 

@@ -62,8 +62,8 @@ constexpr TriSplitTemplate tri_split_rule(unsigned mask, int longer) {
         const int shorter_edge = 3 - unsplit - longer;
         // s: the corner both split edges share; the unsplit edge joins t and u.
         const int s = 3 - kTriEdgeCorners[unsplit][0] - kTriEdgeCorners[unsplit][1];
-        const int far_of_longer = kTriEdgeCorners[longer][0] == s ? kTriEdgeCorners[longer][1]
-                                                                   : kTriEdgeCorners[longer][0];
+        const int far_of_longer =
+            kTriEdgeCorners[longer][0] == s ? kTriEdgeCorners[longer][1] : kTriEdgeCorners[longer][0];
         const int far_of_shorter = 3 - s - far_of_longer;
         push(s, 3 + longer, 3 + shorter_edge);
         push(3 + longer, far_of_longer, far_of_shorter);
@@ -119,7 +119,8 @@ constexpr TriSplitPlan make_tri_plan(const TriSplitTemplate& t) {
 constexpr std::array<std::array<TriSplitTemplate, 3>, 8> make_tri_templates() {
     std::array<std::array<TriSplitTemplate, 3>, 8> table{};
     for (unsigned mask = 0; mask < 8; ++mask)
-        for (int longer = 0; longer < 3; ++longer) table[mask][longer] = tri_split_rule(mask, longer);
+        for (int longer = 0; longer < 3; ++longer)
+            table[mask][longer] = tri_split_rule(mask, longer);
     return table;
 }
 }  // namespace detail
@@ -131,7 +132,8 @@ namespace detail {
 constexpr std::array<std::array<TriSplitPlan, 3>, 8> make_tri_plans() {
     std::array<std::array<TriSplitPlan, 3>, 8> table{};
     for (unsigned mask = 0; mask < 8; ++mask)
-        for (int longer = 0; longer < 3; ++longer) table[mask][longer] = make_tri_plan(kTriTemplates[mask][longer]);
+        for (int longer = 0; longer < 3; ++longer)
+            table[mask][longer] = make_tri_plan(kTriTemplates[mask][longer]);
     return table;
 }
 }  // namespace detail

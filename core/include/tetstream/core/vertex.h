@@ -114,7 +114,8 @@ inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
     const Vertex& hi = a_first ? b : a;
     // The position is symmetric in (a, b) anyway (IEEE addition commutes);
     // the key is not, hence the canonical order.
-    for (int i = 0; i < 3; ++i) out.position[i] = 0.5 * (lo.position[i] + hi.position[i]);
+    for (int i = 0; i < 3; ++i)
+        out.position[i] = 0.5 * (lo.position[i] + hi.position[i]);
     out.key = midpoint_key(lo.key, hi.key);
     out.level = (lo.level > hi.level ? lo.level : hi.level) + 1;
     out.input_faces = lo.input_faces & hi.input_faces;

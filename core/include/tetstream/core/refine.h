@@ -234,17 +234,45 @@ inline void check_limits(const RefineLimits& limits) {
 
 }  // namespace detail
 
+namespace detail {
+
+/// What both refiners own: limits, the fixed-capacity stack and vertex pool,
+/// the decision cache and the counters. Capacities come from the depth bound.
+template <class Frame>
+class RefinerState {
+public:
+    const RefineCounters& counters() const { return counters_; }
+    void reset_counters() { counters_ = {}; }
+    const RefineLimits& limits() const { return limits_; }
+    std::uint32_t stack_capacity() const { return stack_capacity_; }
+    std::uint32_t pool_capacity() const { return pool_capacity_; }
+
+protected:
+    RefinerState(RefineLimits limits, std::uint32_t stack_capacity, std::uint32_t pool_capacity)
+        : limits_((check_limits(limits), limits)),
+          stack_capacity_(stack_capacity),
+          pool_capacity_(pool_capacity),
+          stack_(new Frame[stack_capacity]),
+          pool_(new Vertex[pool_capacity]),
+          cache_(limits.edge_cache_bits) {}
+
+    RefineLimits limits_;
+    std::uint32_t stack_capacity_;
+    std::uint32_t pool_capacity_;
+    std::unique_ptr<Frame[]> stack_;
+    std::unique_ptr<Vertex[]> pool_;
+    EdgeDecisionCache cache_;
+    RefineCounters counters_;
+};
+
+}  // namespace detail
+
 /// Refines tetrahedra depth-first. Reuse one object for many inputs: its
 /// buffers are allocated once, in the constructor.
-class TetRefiner {
+class TetRefiner : public detail::RefinerState<detail::TetFrame> {
 public:
     explicit TetRefiner(RefineLimits limits = {})
-        : limits_((detail::check_limits(limits), limits)),
-          stack_capacity_(tet_stack_capacity(limits.max_level)),
-          pool_capacity_(tet_pool_capacity(limits.max_level)),
-          stack_(new detail::TetFrame[stack_capacity_]),
-          pool_(new Vertex[pool_capacity_]),
-          cache_(limits.edge_cache_bits) {}
+        : RefinerState(limits, tet_stack_capacity(limits.max_level), tet_pool_capacity(limits.max_level)) {}
 
     /// Refines the positive tetrahedron (c0, c1, c2, c3) to its leaves and
     /// sends each to `sink`. Corner positions, keys and levels are taken as
@@ -253,52 +281,18 @@ public:
     /// Throws RefineError if the tetrahedron is not positively oriented.
     template <EdgeCriterion Criterion, TetLeafSink Sink>
     void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink);
-
-    const RefineCounters& counters() const { return counters_; }
-    void reset_counters() { counters_ = {}; }
-    const RefineLimits& limits() const { return limits_; }
-    std::uint32_t stack_capacity() const { return stack_capacity_; }
-    std::uint32_t pool_capacity() const { return pool_capacity_; }
-
-private:
-    RefineLimits limits_;
-    std::uint32_t stack_capacity_;
-    std::uint32_t pool_capacity_;
-    std::unique_ptr<detail::TetFrame[]> stack_;
-    std::unique_ptr<Vertex[]> pool_;
-    detail::EdgeDecisionCache cache_;
-    RefineCounters counters_;
 };
 
 /// Refines triangles depth-first by the triangle rule (paper §2); the same
 /// design as TetRefiner. Input triangles must be non-degenerate.
-class TriRefiner {
+class TriRefiner : public detail::RefinerState<detail::TriFrame> {
 public:
     explicit TriRefiner(RefineLimits limits = {})
-        : limits_((detail::check_limits(limits), limits)),
-          stack_capacity_(tri_stack_capacity(limits.max_level)),
-          pool_capacity_(tri_pool_capacity(limits.max_level)),
-          stack_(new detail::TriFrame[stack_capacity_]),
-          pool_(new Vertex[pool_capacity_]),
-          cache_(limits.edge_cache_bits) {}
+        : RefinerState(limits, tri_stack_capacity(limits.max_level), tri_pool_capacity(limits.max_level)) {}
 
     /// input_faces of corner i gets the bits of the triangle edges through it.
     template <EdgeCriterion Criterion, TriLeafSink Sink>
     void refine(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink);
-
-    const RefineCounters& counters() const { return counters_; }
-    void reset_counters() { counters_ = {}; }
-    std::uint32_t stack_capacity() const { return stack_capacity_; }
-    std::uint32_t pool_capacity() const { return pool_capacity_; }
-
-private:
-    RefineLimits limits_;
-    std::uint32_t stack_capacity_;
-    std::uint32_t pool_capacity_;
-    std::unique_ptr<detail::TriFrame[]> stack_;
-    std::unique_ptr<Vertex[]> pool_;
-    detail::EdgeDecisionCache cache_;
-    RefineCounters counters_;
 };
 
 // ---------------------------------------------------------------------------

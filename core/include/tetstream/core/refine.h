@@ -170,8 +170,9 @@ struct TriFrame {
 /// symmetric function of the endpoint keys (xor of the low words, sum of the
 /// high words with the decision in its lowest bit), so no sorting is needed;
 /// two distinct edges share a tag with probability about 2^-127, the order of
-/// a key collision. Empty slots hold a tag no pair of keys is expected to
-/// produce (it would need xor 0 and sum ~1 at once).
+/// a key collision. An empty slot holds t0 = 0, t1 = all ones, which a real
+/// edge matches only if its keys' low words are equal and their high words
+/// sum to all ones (or one less): the same 2^-127.
 class EdgeDecisionCache {
 public:
     struct Entry {

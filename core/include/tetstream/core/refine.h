@@ -309,7 +309,6 @@ void TetRefiner::refine(const std::array<Vertex, 4>& corners, Criterion& criteri
     }
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
         throw RefineError("tetrahedron is inverted or degenerate (orientation <= 0)");
-    ++counters_.inputs;
     detail::EdgeDecider<Criterion> decide{criterion, limits_.max_level, cache_.entries(), cache_.mask()};
     std::uint64_t leaves = 0, splits = 0;
 
@@ -398,13 +397,7 @@ void TetRefiner::refine(const std::array<Vertex, 4>& corners, Criterion& criteri
         max_pool = std::max(max_pool, top);
         max_depth = std::max(max_depth, depth);
     }
-    counters_.leaves += leaves;
-    counters_.splits += splits;
-    counters_.evaluations += decide.evaluations;
-    counters_.cache_hits += decide.cache_hits;
-    counters_.max_stack = std::max(counters_.max_stack, max_stack);
-    counters_.max_pool = std::max(counters_.max_pool, max_pool);
-    counters_.max_depth = std::max(counters_.max_depth, max_depth);
+    counters_.merge({1, leaves, splits, decide.evaluations, decide.cache_hits, max_depth, max_stack, max_pool});
 }
 
 template <EdgeCriterion Criterion, TriLeafSink Sink>
@@ -420,7 +413,6 @@ void TriRefiner::refine(const std::array<Vertex, 3>& corners, Criterion& criteri
     }
     if (!(triangle_area(pool[0].position, pool[1].position, pool[2].position) > 0.0))
         throw RefineError("triangle is degenerate (zero area)");
-    ++counters_.inputs;
     detail::EdgeDecider<Criterion> decide{criterion, limits_.max_level, cache_.entries(), cache_.mask()};
     std::uint64_t leaves = 0, splits = 0;
 
@@ -485,13 +477,7 @@ void TriRefiner::refine(const std::array<Vertex, 3>& corners, Criterion& criteri
         max_pool = std::max(max_pool, top);
         max_depth = std::max(max_depth, depth);
     }
-    counters_.leaves += leaves;
-    counters_.splits += splits;
-    counters_.evaluations += decide.evaluations;
-    counters_.cache_hits += decide.cache_hits;
-    counters_.max_stack = std::max(counters_.max_stack, max_stack);
-    counters_.max_pool = std::max(counters_.max_pool, max_pool);
-    counters_.max_depth = std::max(counters_.max_depth, max_depth);
+    counters_.merge({1, leaves, splits, decide.evaluations, decide.cache_hits, max_depth, max_stack, max_pool});
 }
 
 }  // namespace tetstream

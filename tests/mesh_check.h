@@ -15,22 +15,12 @@
 #include <unordered_map>
 #include <vector>
 
+#include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/kuhn_box.h"
 #include "tetstream/core/vertex.h"
 
 namespace tetstream::test {
-
-/// Compensated (Neumaier) sum: millions of small volumes to the last digits.
-struct AccurateSum {
-    double sum = 0.0, compensation = 0.0;
-    void add(double v) {
-        const double t = sum + v;
-        compensation += std::fabs(sum) >= std::fabs(v) ? (sum - t) + v : (v - t) + sum;
-        sum = t;
-    }
-    double value() const { return sum + compensation; }
-};
 
 struct TetMesh {
     std::vector<Vec3> points;
@@ -58,7 +48,7 @@ struct TriMesh {
 };
 
 inline double TetMesh::volume() const {
-    AccurateSum v;
+    CompensatedSum v;
     for (const auto& t : tets)
         v.add(signed_volume(points[t[0]], points[t[1]], points[t[2]], points[t[3]]));
     return v.value();
@@ -242,7 +232,7 @@ inline ConformityReport check_tet_conformity(const TetMesh& input, const std::ve
         int local = 0;
     };
     std::unordered_map<std::array<VertexKey, 3>, FaceUse, detail::KeyHash> faces;
-    AccurateSum leaf_volume;
+    CompensatedSum leaf_volume;
     for (std::size_t l = 0; l < leaves.size(); ++l) {
         const auto& v = leaves[l].v;
         const double vol = signed_volume(v[0].position, v[1].position, v[2].position, v[3].position);

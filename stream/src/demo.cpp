@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/kuhn_box.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
@@ -12,19 +13,16 @@
 namespace tetstream::cli {
 namespace {
 
-// Volume of the leaves, compensated (Neumaier) so millions of small terms
+// Volume of the leaves, summed with compensation so millions of small terms
 // add up to the last digits.
 struct VolumeSink {
-    double sum = 0.0, compensation = 0.0;
+    CompensatedSum volume;
     std::uint64_t inverted = 0;
     void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
         const double v = signed_volume(a.position, b.position, c.position, d.position);
         if (!(v > 0.0)) ++inverted;
-        const double t = sum + v;
-        compensation += std::fabs(sum) >= std::fabs(v) ? (sum - t) + v : (v - t) + sum;
-        sum = t;
+        volume.add(v);
     }
-    double total() const { return sum + compensation; }
 };
 
 }  // namespace
@@ -54,7 +52,7 @@ int run_demo(const DemoOptions& o) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     const RefineCounters& c = refiner.counters();
-    const double volume = sink.total();
+    const double volume = sink.volume.value();
     const double relative_error = std::fabs(volume - box.volume()) / box.volume();
     std::printf("  leaves             %llu\n", static_cast<unsigned long long>(c.leaves));
     std::printf("  splits             %llu\n", static_cast<unsigned long long>(c.splits));

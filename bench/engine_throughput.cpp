@@ -4,7 +4,7 @@
 //   sphere |x - (0.5, 0.5, 0.5)| = 0.3 as an analytic signed distance,
 //   split iff |b - a| > h and (sign phi(a) != sign phi(b) or |phi(m)| < |b - a| / 2),
 //   N = 40, h = 0.005, one thread.
-// Reports leaves per second and criterion evaluations per leaf, best of
+// Reports leaves per second, edge decisions and criterion calls per leaf, best of
 // --repeat runs, and the same for VTK's vtkStreamingTessellator in the same
 // process when built with the peer (bench/CMakeLists.txt).
 //
@@ -66,21 +66,30 @@ int main(int argc, char** argv) {
     options.jitter = 0.1;
     options.seed = 1;
     const KuhnBox box(options);
-    std::vector<std::array<Vertex, 4>> input(box.tet_count());
+    // An indexed mesh, as a chunk holds it; each vertex is sampled once, as a
+    // chunk's vertices are (refine(..., corners_sampled)).
     bench::SphereWorkload workload;
     workload.min_length = h;
+    AnalyticSphereCriterion criterion(workload.center, workload.radius);
+    limits.min_length = h;
+    std::vector<Vertex> vertices(box.vertex_count());
+    workload.vertices.resize(box.vertex_count());
+    for (std::uint64_t v = 0; v < box.vertex_count(); ++v) {
+        vertices[v] = box.vertex(v);
+        criterion.sample(vertices[v]);
+        workload.vertices[v] = vertices[v].position;
+    }
     workload.tets.resize(box.tet_count());
     for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
-        input[t] = box.tet_vertices(t);
+        const auto corner = box.tet(t);
         for (int k = 0; k < 4; ++k)
-            workload.tets[t][k] = input[t][k].position;
+            workload.tets[t][k] = static_cast<std::uint32_t>(corner[k]);
     }
     std::printf(
         "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d, "
         "edge cache bits %u (0: off)\n",
         cells, static_cast<unsigned long long>(box.tet_count()), h, repeat, limits.edge_cache_bits);
 
-    AnalyticSphereCriterion criterion(workload.center, workload.radius, h);
     TetRefiner refiner(limits);
     double best = 1e300;
     RefineCounters counters;
@@ -88,29 +97,38 @@ int main(int argc, char** argv) {
         refiner.reset_counters();
         CountingTetSink sink;
         const auto start = std::chrono::steady_clock::now();
-        for (const auto& t : input)
-            refiner.refine(t, criterion, sink);
+        for (const auto& t : workload.tets)
+            refiner.refine({vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]]}, criterion, sink,
+                           corners_sampled);
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (s < best) best = s;
         counters = refiner.counters();
         if (sink.leaves != counters.leaves) return 1;
     }
+    // "decisions": every edge decided, by the length and level rules or the
+    // criterion; "calls": the criterion itself, after the rules and the edge
+    // cache. VTK's criterion applies every rule itself, so both are its calls.
     const double ours = double(counters.leaves) / best;
-    std::printf("%-30s %12s %10s %14s %12s\n", "implementation", "leaves", "seconds", "Mleaves/s", "evals/leaf");
-    std::printf("%-30s %12llu %10.4f %14.2f %12.3f\n", "tetstream TetRefiner",
+    std::printf("%-30s %12s %10s %11s %15s %11s\n", "implementation", "leaves", "seconds", "Mleaves/s",
+                "decisions/leaf", "calls/leaf");
+    std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", "tetstream TetRefiner",
                 static_cast<unsigned long long>(counters.leaves), best, ours * 1e-6,
+                double(counters.decisions) / double(counters.leaves),
                 double(counters.evaluations) / double(counters.leaves));
 #ifdef TETSTREAM_PEER_VTK
     const bench::PeerResult vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat);
     const double theirs = double(vtk.leaves) / vtk.seconds;
-    std::printf("%-30s %12llu %10.4f %14.2f %12.3f\n", vtk.name.c_str(), static_cast<unsigned long long>(vtk.leaves),
-                vtk.seconds, theirs * 1e-6, double(vtk.evaluations) / double(vtk.leaves));
+    std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", vtk.name.c_str(),
+                static_cast<unsigned long long>(vtk.leaves), vtk.seconds, theirs * 1e-6,
+                double(vtk.evaluations) / double(vtk.leaves), double(vtk.evaluations) / double(vtk.leaves));
     std::printf("speed-up (leaves/s): %.2fx\n", ours / theirs);
 #else
     (void)vtk_max_subdivisions;
     std::printf("(VTK peer not built: install libvtk9-dev and reconfigure)\n");
 #endif
-    std::printf("deepest chain %u splits, stack %u, pool %u\n", counters.max_depth, counters.max_stack,
+    std::printf("splits %llu, midpoints %llu, edge cache hits %llu; deepest chain %u splits, stack %u, pool %u\n",
+                static_cast<unsigned long long>(counters.splits), static_cast<unsigned long long>(counters.midpoints),
+                static_cast<unsigned long long>(counters.cache_hits), counters.max_depth, counters.max_stack,
                 counters.max_pool);
     return 0;
 }

@@ -10,8 +10,10 @@
 
 namespace tetstream::bench {
 
+/// An indexed mesh, as a chunk of the stream holds it: each vertex once.
 struct SphereWorkload {
-    std::vector<std::array<Vec3, 4>> tets;  ///< positive input tetrahedra
+    std::vector<Vec3> vertices;
+    std::vector<std::array<std::uint32_t, 4>> tets;  ///< positive input tetrahedra
     Vec3 center{0.5, 0.5, 0.5};
     double radius = 0.3;
     double min_length = 0.005;

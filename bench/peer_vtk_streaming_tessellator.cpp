@@ -16,6 +16,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <vector>
 
 #include "peer.h"
 
@@ -83,7 +84,17 @@ PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdiv
     PeerResult r;
     r.name = "VTK vtkStreamingTessellator";
     r.seconds = 1e300;
+    // Vertex records are made once per vertex, as the engine's corners are
+    // sampled once per vertex; each tetrahedron copies its four. The
+    // parametric coordinates are those of a corner of the reference
+    // tetrahedron, which VTK only interpolates.
     constexpr double kParametric[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    std::vector<std::array<double, 5>> vertex_record(w.vertices.size());
+    for (std::size_t v = 0; v < w.vertices.size(); ++v) {
+        const Vec3& x = w.vertices[v];
+        vertex_record[v] = {x[0], x[1], x[2], criterion->phi(x.data()) < 0.0 ? -1.0 : 1.0,
+                            x[0] * x[0] + x[1] * x[1] + x[2] * x[2]};
+    }
     for (int rep = 0; rep < repeat; ++rep) {
         g_leaves = 0;
         criterion->evaluations = 0;
@@ -91,15 +102,15 @@ PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdiv
         for (const auto& t : w.tets) {
             double record[4][8];
             for (int i = 0; i < 4; ++i) {
-                const Vec3& x = t[i];
-                record[i][0] = x[0];
-                record[i][1] = x[1];
-                record[i][2] = x[2];
+                const auto& v = vertex_record[t[i]];
+                record[i][0] = v[0];
+                record[i][1] = v[1];
+                record[i][2] = v[2];
                 record[i][3] = kParametric[i][0];
                 record[i][4] = kParametric[i][1];
                 record[i][5] = kParametric[i][2];
-                record[i][6] = criterion->phi(record[i]) < 0.0 ? -1.0 : 1.0;
-                record[i][7] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                record[i][6] = v[3];
+                record[i][7] = v[4];
             }
             tessellator->AdaptivelySample3Facet(record[0], record[1], record[2], record[3]);
         }

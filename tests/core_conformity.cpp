@@ -20,9 +20,10 @@ struct LeafCollector {
 
 template <class Criterion>
 test::ConformityReport refine_and_check(const test::TetMesh& mesh, Criterion criterion, std::uint32_t max_level,
-                                        bool reverse_order = false) {
+                                        double min_length = 0.0, bool reverse_order = false) {
     RefineLimits limits;
     limits.max_level = max_level;
+    limits.min_length = min_length;
     TetRefiner refiner(limits);
     std::vector<test::Leaf> leaves;
     LeafCollector sink{&leaves};
@@ -60,7 +61,7 @@ TEST_CASE("conformity: the input meshes themselves conform", "[core][conformity]
 
 TEST_CASE("conformity: jittered Kuhn box", "[core][conformity]") {
     const auto mesh = test::kuhn_mesh(5, 0.12, 11);
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30),
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3), 30, 0.03),
                        mesh.tets.size());
     require_conforming(refine_and_check(mesh, test::HashCriterion{7, 3}, 4), mesh.tets.size());
     require_conforming(refine_and_check(mesh, SplitAll{}, 2), mesh.tets.size());
@@ -68,12 +69,12 @@ TEST_CASE("conformity: jittered Kuhn box", "[core][conformity]") {
 
 TEST_CASE("conformity: unjittered Kuhn box full of equal-length ties", "[core][conformity]") {
     const auto mesh = test::kuhn_mesh(4, 0.0, 1);
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.03), 30),
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3), 30, 0.03),
                        mesh.tets.size());
-    require_conforming(refine_and_check(mesh, test::HashCriterion{3, 2}, 4, true), mesh.tets.size());
+    require_conforming(refine_and_check(mesh, test::HashCriterion{3, 2}, 4, 0.0, true), mesh.tets.size());
     require_conforming(refine_and_check(mesh, SplitAll{}, 2), mesh.tets.size());
     // Sphere centred on a grid vertex: symmetric, so ties everywhere.
-    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.25, 0.02), 30),
+    require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.25), 30, 0.02),
                        mesh.tets.size());
 }
 
@@ -81,7 +82,7 @@ TEST_CASE("conformity: random Delaunay meshes", "[core][conformity]") {
     for (std::uint64_t seed : {1u, 2u, 3u}) {
         const auto mesh = test::random_delaunay_mesh(120, seed);
         INFO("seed " << seed << ", " << mesh.tets.size() << " input tetrahedra");
-        require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3, 0.05), 30),
+        require_conforming(refine_and_check(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3), 30, 0.05),
                            mesh.tets.size());
         require_conforming(refine_and_check(mesh, test::HashCriterion{seed, 3}, 3), mesh.tets.size());
         require_conforming(refine_and_check(mesh, SplitAll{}, 1), mesh.tets.size());
@@ -90,9 +91,11 @@ TEST_CASE("conformity: random Delaunay meshes", "[core][conformity]") {
 
 namespace {
 template <class Criterion>
-test::ConformityReport refine_tris(const test::TriMesh& mesh, Criterion criterion, std::uint32_t max_level) {
+test::ConformityReport refine_tris(const test::TriMesh& mesh, Criterion criterion, std::uint32_t max_level,
+                                   double min_length = 0.0) {
     RefineLimits limits;
     limits.max_level = max_level;
+    limits.min_length = min_length;
     TriRefiner refiner(limits);
     std::vector<test::LeafTri> leaves;
     struct Sink {
@@ -112,7 +115,7 @@ TEST_CASE("conformity: triangle meshes", "[core][conformity]") {
     for (double jitter : {0.0, 0.3}) {
         const auto mesh = test::grid_tri_mesh(8, jitter, 4);
         INFO("jitter " << jitter);
-        for (const auto& r : {refine_tris(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.0}, 0.3, 0.01), 30),
+        for (const auto& r : {refine_tris(mesh, AnalyticSphereCriterion({0.5, 0.5, 0.0}, 0.3), 30, 0.01),
                               refine_tris(mesh, test::HashCriterion{5, 2}, 5), refine_tris(mesh, SplitAll{}, 3)}) {
             for (const auto& e : r.errors)
                 UNSCOPED_INFO(e);

@@ -187,12 +187,13 @@ TEST_CASE("refine: depth, stack and pool stay within the bound on adversarial cr
 
 TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
     const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
-    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3, 0.02);
+    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
     std::vector<std::array<Vertex, 4>> with, without;
     RefineCounters cached, uncached;
     for (std::uint32_t bits : {0u, 10u}) {
         RefineLimits limits;
         limits.edge_cache_bits = bits;
+        limits.min_length = 0.02;
         TetRefiner refiner(limits);
         CollectingSink sink;
         for (std::size_t t = 0; t < mesh.tets.size(); ++t)
@@ -209,8 +210,10 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
 }
 
 TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]") {
-    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3, 0.05);
-    TetRefiner refiner;
+    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+    RefineLimits limits;
+    limits.min_length = 0.05;
+    TetRefiner refiner(limits);
     CollectingSink sink;
     const test::TetMesh mesh = test::kuhn_mesh(2, 0.0, 1);
     for (std::size_t t = 0; t < mesh.tets.size(); ++t)
@@ -219,6 +222,68 @@ TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]")
     for (const auto& l : sink.leaves)
         for (const auto& v : l)
             REQUIRE(v.attributes[0] == sphere.phi(v.position));
+}
+
+TEST_CASE("refine: length limits are edge rules around the criterion", "[core][refine]") {
+    struct Never {
+        bool operator()(const Vertex&, const Vertex&) const { return false; }
+    };
+    const test::TetMesh mesh = test::random_delaunay_mesh(60, 4);
+    auto leaves_of = [&](RefineLimits limits, auto criterion) {
+        TetRefiner refiner(limits);
+        CollectingSink sink;
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+            refiner.refine(mesh.corners(t), criterion, sink);
+        return std::make_pair(sink.leaves, refiner.counters());
+    };
+    auto same = [](const std::vector<std::array<Vertex, 4>>& x, const std::vector<std::array<Vertex, 4>>& y) {
+        if (x.size() != y.size()) return false;
+        for (std::size_t i = 0; i < x.size(); ++i)
+            for (int k = 0; k < 4; ++k)
+                if (!(x[i][k].key == y[i][k].key)) return false;
+        return true;
+    };
+    const double h = 0.12;
+    RefineLimits plain;
+    const auto reference = leaves_of(plain, SplitLongerThan(h));
+    REQUIRE(reference.first.size() > 4 * mesh.tets.size());
+
+    // min_length with "split everything" is the length criterion.
+    RefineLimits with_min;
+    with_min.min_length = h;
+    const auto by_min = leaves_of(with_min, SplitAll{});
+    CHECK(same(by_min.first, reference.first));
+    // The same tree, so the same decisions; but the rule screens the short
+    // edges out before the cache and the criterion.
+    CHECK(by_min.second.decisions == reference.second.decisions);
+    CHECK(by_min.second.evaluations + by_min.second.cache_hits <
+          reference.second.evaluations + reference.second.cache_hits);
+
+    // max_length with "never split" is the length criterion too, and the
+    // criterion is never asked about an edge the rule forces.
+    RefineLimits with_max;
+    with_max.max_length = h;
+    const auto by_max = leaves_of(with_max, Never{});
+    CHECK(same(by_max.first, reference.first));
+    for (const auto& l : by_max.first)
+        for (int e = 0; e < 6; ++e)
+            REQUIRE(squared_length(l[kTetEdgeCorners[e][0]], l[kTetEdgeCorners[e][1]]) <= h * h);
+
+    // Both: edges in (h/2, h] are the criterion's; the hash decides them.
+    RefineLimits both;
+    both.min_length = h / 2;
+    both.max_length = h;
+    test::HashCriterion hash{9, 2};
+    const auto by_both = leaves_of(both, hash);
+    for (const auto& l : by_both.first)
+        for (int e = 0; e < 6; ++e) {
+            const Vertex& a = l[kTetEdgeCorners[e][0]];
+            const Vertex& b = l[kTetEdgeCorners[e][1]];
+            const double d2 = squared_length(a, b);
+            REQUIRE(d2 <= h * h);  // nothing longer than max_length survives
+            if (d2 > h * h / 4) REQUIRE_FALSE(hash(a.key < b.key ? a : b, a.key < b.key ? b : a));
+        }
+    CHECK(by_both.first.size() > reference.first.size() / 2);
 }
 
 TEST_CASE("refine: bad input and limits are clear errors", "[core][refine]") {
@@ -234,6 +299,15 @@ TEST_CASE("refine: bad input and limits are clear errors", "[core][refine]") {
     RefineLimits limits;
     limits.max_level = kLevelCeiling + 1;
     CHECK_THROWS_AS(TetRefiner(limits), RefineError);
+    RefineLimits negative;
+    negative.min_length = -1.0;
+    CHECK_THROWS_WITH(TetRefiner(negative), Catch::Contains("min_length"));
+    RefineLimits zero;
+    zero.max_length = 0.0;
+    CHECK_THROWS_WITH(TetRefiner(zero), Catch::Contains("max_length"));
+    RefineLimits nan;
+    nan.min_length = std::nan("");
+    CHECK_THROWS_AS(TetRefiner(nan), RefineError);
     std::array<Vertex, 3> line{make_input_vertex({0, 0, 0}, 0), make_input_vertex({1, 0, 0}, 1),
                                make_input_vertex({2, 0, 0}, 2)};
     TriRefiner tri;

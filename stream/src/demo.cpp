@@ -33,9 +33,10 @@ int run_demo(const DemoOptions& o) {
     box_options.jitter = o.jitter;
     box_options.seed = o.seed;
     const KuhnBox box(box_options);
-    AnalyticSphereCriterion criterion({0.5, 0.5, 0.5}, 0.3, o.min_length);
+    AnalyticSphereCriterion criterion({0.5, 0.5, 0.5}, 0.3);
     RefineLimits limits;
     limits.max_level = o.max_level;
+    limits.min_length = o.min_length;
     TetRefiner refiner(limits);
     VolumeSink sink;
 
@@ -56,7 +57,8 @@ int run_demo(const DemoOptions& o) {
     const double relative_error = std::fabs(volume - box.volume()) / box.volume();
     std::printf("  leaves             %llu\n", static_cast<unsigned long long>(c.leaves));
     std::printf("  splits             %llu\n", static_cast<unsigned long long>(c.splits));
-    std::printf("  evaluations/leaf   %.3f\n", double(c.evaluations) / double(c.leaves));
+    std::printf("  per leaf           %.3f edge decisions, %.3f criterion calls\n",
+                double(c.decisions) / double(c.leaves), double(c.evaluations) / double(c.leaves));
     std::printf("  deepest chain      %u splits (bound %u), stack %u of %u, pool %u of %u\n", c.max_depth,
                 tet_depth_bound(o.max_level), c.max_stack, refiner.stack_capacity(), c.max_pool,
                 refiner.pool_capacity());

@@ -9,20 +9,27 @@
 // time, in any order, on any number of machines, is conforming.
 //
 // Memory: an explicit stack of fixed capacity, allocated once per refiner.
-// Vertices live in a pool used in stack order: a frame remembers the pool
-// height its vertices need, and popping it releases everything above.
+// Vertices live in a pool used in stack order. A split creates the
+// midpoints of the new edges it decides to split, once, for all the children
+// that share them; a frame remembers the pool height its vertices need, and
+// popping it releases everything above. Leaves go to the sink as soon as
+// they are made and never touch the stack.
 //
 // Depth bound (docs/algorithm.md, tested): every child of a split has a
 // larger sum of vertex levels than its parent, and a tetrahedron can split
 // only while two of its corners are below the maximum level L, so a chain of
-// splits from an input tetrahedron is at most 4L - 1 long. The stack then
-// never holds more than 1 + 7 (4L - 1) frames, the pool never more than
-// 4 + 6 (4L - 1) vertices, and the capacity is computed from L: it cannot
-// overflow. The same holds for triangles with 3L - 1.
+// splits from an input tetrahedron is at most D = 4L - 1 long. The stack then
+// never holds more than 1 + 7 D frames and the pool never more than
+// 4 + 6 + 25 D vertices (the corners, the input's midpoints, and at most 25
+// new midpoints per split on the chain); the capacities are computed from L,
+// so they cannot overflow. The same holds for triangles with D = 3L - 1,
+// 1 + 3 D frames and 3 + 3 + 9 D vertices.
 //
 // Split decisions are made once per edge per split: the parent's unsplit
 // edges are known to be unsplit in the children, and each edge a template
-// creates is decided once for all children that share it.
+// creates is decided once for all children that share it. The edge rules of
+// RefineLimits (level, minimum and maximum length) come first; the edge
+// decision cache and the criterion see only the edges they leave open.
 //
 // Thread safety: a refiner owns mutable buffers; use one per thread.
 #pragma once
@@ -30,7 +37,9 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -51,8 +60,11 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-/// Largest accepted maximum level (keeps pool indices in 16 bits).
-inline constexpr std::uint32_t kLevelCeiling = 2048;
+/// Largest accepted maximum level: keeps pool indices in 16 bits
+/// (tet_pool_capacity(512) = 51185). Far beyond any useful refinement: each
+/// level at least halves some edge, and a double runs out of bits to halve
+/// after about a thousand.
+inline constexpr std::uint32_t kLevelCeiling = 512;
 
 /// How configuration 6 cuts its inner octahedron.
 enum class OctahedronDiagonal : std::uint8_t {
@@ -60,17 +72,26 @@ enum class OctahedronDiagonal : std::uint8_t {
     first,     ///< always the diagonal between the midpoints of edges 0 and 5 (for studies)
 };
 
+/// Edge rules the engine applies around every criterion, and engine settings.
+/// An edge (a, b) splits iff
+///     max(level a, level b) < max_level  and  |b - a| > min_length  and
+///     (|b - a| > max_length  or  criterion(a, b)).
+/// Each rule is a function of the edge alone (squared lengths from
+/// squared_length), so they keep conformity.
 struct RefineLimits {
-    /// An edge (a, b) is split only if max(level a, level b) < max_level, so
-    /// no vertex beyond max_level is created. An edge rule, so it keeps
-    /// conformity; it also bounds the stack.
+    /// No vertex beyond max_level is created; this also bounds the stack.
     std::uint32_t max_level = 30;
+    /// Edges no longer than this never split (0: no limit).
+    double min_length = 0.0;
+    /// Edges longer than this always split, whatever the criterion (infinity:
+    /// no limit). Still subject to max_level.
+    double max_length = std::numeric_limits<double>::infinity();
     OctahedronDiagonal octahedron_diagonal = OctahedronDiagonal::shortest;
     /// log2 of the number of entries of the edge decision cache (0: none).
-    /// The cache remembers decisions of recently seen edges, across input
-    /// elements, so an edge shared by neighbouring (sub)tetrahedra is decided
-    /// once instead of once per tetrahedron. Valid because a decision is a
-    /// function of the edge alone; 16 bytes an entry.
+    /// The cache remembers criterion answers for recently seen edges, across
+    /// input elements, so an edge shared by neighbouring (sub)tetrahedra is
+    /// given to the criterion once instead of once per tetrahedron. Valid
+    /// because a decision is a function of the edge alone; 16 bytes an entry.
     std::uint32_t edge_cache_bits = 12;
 };
 
@@ -79,8 +100,10 @@ struct RefineCounters {
     std::uint64_t inputs = 0;       ///< elements refined
     std::uint64_t leaves = 0;       ///< elements sent to the sink
     std::uint64_t splits = 0;       ///< interior nodes of the refinement trees
+    std::uint64_t decisions = 0;    ///< edge decisions (every rule included)
     std::uint64_t evaluations = 0;  ///< criterion calls
-    std::uint64_t cache_hits = 0;   ///< decisions answered by the edge cache
+    std::uint64_t cache_hits = 0;   ///< criterion answers found in the edge cache
+    std::uint64_t midpoints = 0;    ///< vertices created
     std::uint32_t max_depth = 0;    ///< longest chain of splits below an input
     std::uint32_t max_stack = 0;    ///< most frames on the stack at once
     std::uint32_t max_pool = 0;     ///< most vertices in the pool at once
@@ -89,8 +112,10 @@ struct RefineCounters {
         inputs += o.inputs;
         leaves += o.leaves;
         splits += o.splits;
+        decisions += o.decisions;
         evaluations += o.evaluations;
         cache_hits += o.cache_hits;
+        midpoints += o.midpoints;
         max_depth = std::max(max_depth, o.max_depth);
         max_stack = std::max(max_stack, o.max_stack);
         max_pool = std::max(max_pool, o.max_pool);
@@ -106,7 +131,7 @@ constexpr std::uint32_t tet_stack_capacity(std::uint32_t max_level) {
     return 1 + 7 * tet_depth_bound(max_level);
 }
 constexpr std::uint32_t tet_pool_capacity(std::uint32_t max_level) {
-    return 4 + 6 * tet_depth_bound(max_level);
+    return 4 + 6 + kMaxNewEdges * tet_depth_bound(max_level);
 }
 constexpr std::uint32_t tri_depth_bound(std::uint32_t max_level) {
     return max_level == 0 ? 0 : 3 * max_level - 1;
@@ -115,8 +140,10 @@ constexpr std::uint32_t tri_stack_capacity(std::uint32_t max_level) {
     return 1 + 3 * tri_depth_bound(max_level);
 }
 constexpr std::uint32_t tri_pool_capacity(std::uint32_t max_level) {
-    return 3 + 3 * tri_depth_bound(max_level);
+    return 3 + 3 + kMaxTriNewEdges * tri_depth_bound(max_level);
 }
+
+static_assert(tet_pool_capacity(kLevelCeiling) <= 65535 && tet_stack_capacity(kLevelCeiling) <= 65535);
 
 namespace detail {
 
@@ -142,31 +169,64 @@ constexpr std::array<MaskFaces, 64> make_mask_faces() {
 
 inline constexpr auto kMaskFaces = make_mask_faces();
 
+/// kTetChildMaskBits[template][i]: byte c has bit k set iff child c's edge k
+/// is the template's new edge i. The split masks of all children are then
+/// the OR of these words over the new edges that split, one word per split
+/// edge instead of six lookups per child.
+constexpr std::array<std::array<std::uint64_t, kMaxNewEdges>, kTetTemplateCount> make_tet_child_mask_bits() {
+    std::array<std::array<std::uint64_t, kMaxNewEdges>, kTetTemplateCount> table{};
+    for (int t = 0; t < kTetTemplateCount; ++t)
+        for (int c = 0; c < kTetTemplates[t].child_count; ++c)
+            for (int k = 0; k < 6; ++k)
+                if (kTetTemplates[t].child_edge[c][k] != kParentEdge)
+                    table[t][kTetTemplates[t].child_edge[c][k]] |= std::uint64_t(1) << (8 * c + k);
+    return table;
+}
+inline constexpr auto kTetChildMaskBits = make_tet_child_mask_bits();
+
+/// The same for the triangle plans, kTriChildMaskBits[mask][longer][i].
+constexpr std::array<std::array<std::array<std::uint32_t, kMaxTriNewEdges>, 3>, 8> make_tri_child_mask_bits() {
+    std::array<std::array<std::array<std::uint32_t, kMaxTriNewEdges>, 3>, 8> table{};
+    for (int m = 0; m < 8; ++m)
+        for (int l = 0; l < 3; ++l) {
+            const TriSplitPlan& plan = kTriPlans[m][l];
+            for (int c = 0; c < plan.split.child_count; ++c)
+                for (int k = 0; k < 3; ++k)
+                    if (plan.child_edge[c][k] != kTriParentEdge)
+                        table[m][l][plan.child_edge[c][k]] |= std::uint32_t(1) << (8 * c + k);
+        }
+    return table;
+}
+inline constexpr auto kTriChildMaskBits = make_tri_child_mask_bits();
+
 /// Strict "edge (a, b) is shorter than edge (c, d)", computing keys only on a
 /// length tie.
-inline bool edge_shorter(double ab2, const Vertex& a, const Vertex& b, double cd2, const Vertex& c, const Vertex& d) {
+inline bool edge_shorter(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+    const double ab2 = squared_length(a, b), cd2 = squared_length(c, d);
     if (ab2 != cd2) return ab2 < cd2;
     return shorter(edge_rank(a, b), edge_rank(c, d));
 }
 
-struct TetFrame {
-    std::array<std::uint16_t, 4> v;  ///< pool indices
-    std::uint16_t pool_mark;         ///< pool height this frame's vertices need
-    std::uint8_t mask;               ///< decided split pattern
-    std::uint8_t unused = 0;
-    std::uint32_t depth;
+/// A tetrahedron waiting to be split: its corners, the midpoints of its split
+/// edges (valid where mask has the edge's bit), all as pool indices.
+/// 32 bytes, aligned, so that pushing and popping are whole vector moves.
+struct alignas(32) TetFrame {
+    std::array<std::uint16_t, 4> v;
+    std::array<std::uint16_t, 6> mid;
+    std::uint16_t pool_mark;  ///< pool height this frame's vertices need
+    std::uint16_t depth;      ///< splits above it
+    std::uint8_t mask;        ///< decided split pattern, never 0
 };
 
-struct TriFrame {
+struct alignas(16) TriFrame {
     std::array<std::uint16_t, 3> v;
+    std::array<std::uint16_t, 3> mid;
     std::uint16_t pool_mark;
+    std::uint16_t depth;
     std::uint8_t mask;
-    std::uint8_t unused = 0;
-    std::uint16_t unused2 = 0;
-    std::uint32_t depth;
 };
 
-/// Direct-mapped cache of split decisions keyed by edge. The tag is a
+/// Direct-mapped cache of criterion answers keyed by edge. The tag is a
 /// symmetric function of the endpoint keys (xor of the low words, sum of the
 /// high words with the decision in its lowest bit), so no sorting is needed;
 /// two distinct edges share a tag with probability about 2^-127, the order of
@@ -191,17 +251,30 @@ private:
     std::unique_ptr<Entry[]> entries_;
 };
 
-/// Split decisions for one refine() call: the level rule, the cache, the
+/// Split decisions for one refine() call: the edge rules, the cache, the
 /// criterion, with the counters in locals (the compiler cannot keep members
 /// in registers across stores into vertices, which are also 64-bit words).
 template <class Criterion>
 struct EdgeDecider {
     Criterion& criterion;
     std::uint32_t max_level;
+    double min_length2;
+    double max_length2;
+    bool has_max_length;
     EdgeDecisionCache::Entry* cache;
     std::uint64_t cache_mask;
+    std::uint64_t decisions = 0;
     std::uint64_t evaluations = 0;
     std::uint64_t cache_hits = 0;
+
+    EdgeDecider(Criterion& c, const RefineLimits& limits, const EdgeDecisionCache& edge_cache)
+        : criterion(c),
+          max_level(limits.max_level),
+          min_length2(limits.min_length * limits.min_length),
+          max_length2(limits.max_length * limits.max_length),
+          has_max_length(!std::isinf(limits.max_length)),
+          cache(edge_cache.entries()),
+          cache_mask(edge_cache.mask()) {}
 
     bool evaluate(const Vertex& a, const Vertex& b) {
         ++evaluations;
@@ -209,8 +282,9 @@ struct EdgeDecider {
         return static_cast<bool>(criterion(a_first ? a : b, a_first ? b : a));
     }
 
-    bool operator()(const Vertex& a, const Vertex& b) {
-        if ((a.level > b.level ? a.level : b.level) >= max_level) return false;
+    /// The criterion's answer for an edge the rules leave open, through the
+    /// cache.
+    bool ask(const Vertex& a, const Vertex& b) {
         if (!cache) return evaluate(a, b);
         const std::uint64_t t0 = a.key.lo ^ b.key.lo;
         const std::uint64_t t1 = (a.key.hi + b.key.hi) & ~std::uint64_t(1);
@@ -223,6 +297,39 @@ struct EdgeDecider {
         e = {t0, t1 | std::uint64_t(split)};
         return split;
     }
+
+    /// Decides the edges (pool[point[edge[i][0]]], pool[point[edge[i][1]]]),
+    /// i < n; bit i of the result is set iff edge i splits. The rules are
+    /// applied to all edges first, without branches (their outcomes are
+    /// coin tosses to a branch predictor); only the open ones go on.
+    /// `level_below` tells that every endpoint is below max_level, so the
+    /// level rule need not be checked edge by edge.
+    template <class EdgeList>
+    std::uint32_t operator()(const Vertex* pool, const std::uint16_t* point, const EdgeList& edge, int n,
+                             bool level_below) {
+        decisions += static_cast<std::uint64_t>(n);
+        std::uint32_t open = 0;
+        if (level_below)
+            for (int i = 0; i < n; ++i)
+                open |= static_cast<std::uint32_t>(squared_length(pool[point[edge[i][0]]], pool[point[edge[i][1]]]) >
+                                                   min_length2)
+                        << i;
+        else
+            for (int i = 0; i < n; ++i) {
+                const Vertex& a = pool[point[edge[i][0]]];
+                const Vertex& b = pool[point[edge[i][1]]];
+                const bool below = (a.level > b.level ? a.level : b.level) < max_level;
+                open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
+            }
+        std::uint32_t decided = 0;
+        for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
+            const int i = std::countr_zero(rest);
+            const Vertex& a = pool[point[edge[i][0]]];
+            const Vertex& b = pool[point[edge[i][1]]];
+            if ((has_max_length && squared_length(a, b) > max_length2) || ask(a, b)) decided |= 1u << i;
+        }
+        return decided;
+    }
 };
 
 inline void check_limits(const RefineLimits& limits) {
@@ -231,11 +338,10 @@ inline void check_limits(const RefineLimits& limits) {
     if (limits.max_level > kLevelCeiling)
         throw RefineError("max_level " + std::to_string(limits.max_level) + " exceeds the ceiling " +
                           std::to_string(kLevelCeiling));
+    if (!(limits.min_length >= 0.0) || std::isinf(limits.min_length))
+        throw RefineError("min_length must be finite and non-negative");
+    if (!(limits.max_length > 0.0)) throw RefineError("max_length must be positive (infinity: no limit)");
 }
-
-}  // namespace detail
-
-namespace detail {
 
 /// What both refiners own: limits, the fixed-capacity stack and vertex pool,
 /// the decision cache and the counters. Capacities come from the depth bound.
@@ -257,6 +363,10 @@ protected:
           pool_(new Vertex[pool_capacity]),
           cache_(limits.edge_cache_bits) {}
 
+    [[noreturn]] static void throw_capacity(const char* what, std::uint32_t capacity) {
+        throw RefineError(std::string("refinement ") + what + " capacity " + std::to_string(capacity) + " exceeded");
+    }
+
     RefineLimits limits_;
     std::uint32_t stack_capacity_;
     std::uint32_t pool_capacity_;
@@ -267,6 +377,13 @@ protected:
 };
 
 }  // namespace detail
+
+/// Tag for refine(): the corners already carry the criterion's samples
+/// (criterion.sample was applied to each), so the engine does not sample
+/// them again. A caller holding a chunk of vertices samples each once and
+/// saves the work for every other tetrahedron that shares it.
+struct CornersSampled {};
+inline constexpr CornersSampled corners_sampled{};
 
 /// Refines tetrahedra depth-first. Reuse one object for many inputs: its
 /// buffers are allocated once, in the constructor.
@@ -281,7 +398,18 @@ public:
     /// for a sampling criterion, attributes are sampled here.
     /// Throws RefineError if the tetrahedron is not positively oriented.
     template <EdgeCriterion Criterion, TetLeafSink Sink>
-    void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink);
+    void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink) {
+        refine_from<true>(corners, criterion, sink);
+    }
+    /// The same with corners sampled by the caller.
+    template <EdgeCriterion Criterion, TetLeafSink Sink>
+    void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink, CornersSampled) {
+        refine_from<false>(corners, criterion, sink);
+    }
+
+private:
+    template <bool kSampleCorners, class Criterion, class Sink>
+    void refine_from(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink);
 };
 
 /// Refines triangles depth-first by the triangle rule (paper §2); the same
@@ -293,78 +421,87 @@ public:
 
     /// input_faces of corner i gets the bits of the triangle edges through it.
     template <EdgeCriterion Criterion, TriLeafSink Sink>
-    void refine(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink);
+    void refine(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink) {
+        refine_from<true>(corners, criterion, sink);
+    }
+    template <EdgeCriterion Criterion, TriLeafSink Sink>
+    void refine(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink, CornersSampled) {
+        refine_from<false>(corners, criterion, sink);
+    }
+
+private:
+    template <bool kSampleCorners, class Criterion, class Sink>
+    void refine_from(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink);
 };
 
 // ---------------------------------------------------------------------------
 
-template <EdgeCriterion Criterion, TetLeafSink Sink>
-void TetRefiner::refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink) {
+namespace detail {
+
+/// Creates the midpoint of (a, b) at pool[top] and samples it.
+template <class Criterion>
+inline void emit_midpoint(const Vertex& a, const Vertex& b, Vertex& m, Criterion& criterion) {
+    make_midpoint(a, b, m);
+    if constexpr (SamplingCriterion<Criterion>) criterion.sample(m);
+}
+
+}  // namespace detail
+
+template <bool kSampleCorners, class Criterion, class Sink>
+void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink) {
     Vertex* const pool = pool_.get();
     detail::TetFrame* const stack = stack_.get();
     for (int i = 0; i < 4; ++i) {
         pool[i] = corners[i];
         pool[i].input_faces = 0xFu & ~(1u << i);
-        if constexpr (SamplingCriterion<Criterion>) criterion.sample(pool[i]);
+        if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
         throw RefineError("tetrahedron is inverted or degenerate (orientation <= 0)");
-    detail::EdgeDecider<Criterion> decide{criterion, limits_.max_level, cache_.entries(), cache_.mask()};
-    std::uint64_t leaves = 0, splits = 0;
+    detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
 
-    std::uint8_t root_mask = 0;
-    for (int e = 0; e < 6; ++e)
-        if (decide(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]])) root_mask |= 1u << e;
-    stack[0] = {{0, 1, 2, 3}, 4, root_mask, 0, 0};
+    detail::TetFrame root{{0, 1, 2, 3}, {}, 4, 0, 0};
+    std::uint32_t top = 4;
+    const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level, pool[3].level});
+    root.mask =
+        static_cast<std::uint8_t>(decide(pool, root.v.data(), kTetEdgeCorners, 6, root_level < limits_.max_level));
+    for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
+        const int e = std::countr_zero(rest);
+        detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion);
+        root.mid[e] = static_cast<std::uint16_t>(top++);
+    }
+    if (root.mask == 0) {
+        sink(pool[0], pool[1], pool[2], pool[3]);
+        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 1, 4});
+        return;
+    }
+    root.pool_mark = static_cast<std::uint16_t>(top);
+    std::uint64_t leaves = 0, splits = 0, midpoints = top - 4;
+    std::uint32_t max_stack = 1, max_pool = top, max_depth = 0;
+    stack[0] = root;
     std::uint32_t sp = 1;
-    std::uint32_t max_stack = 1, max_pool = 4, max_depth = 0;
 
     while (sp != 0) {
         const detail::TetFrame frame = stack[--sp];
-        if (frame.mask == 0) {
-            sink(pool[frame.v[0]], pool[frame.v[1]], pool[frame.v[2]], pool[frame.v[3]]);
-            ++leaves;
-            continue;
-        }
         ++splits;
         // Local points: corners, then the midpoints of split edges.
-        std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3], 0, 0, 0, 0, 0, 0};
-        std::array<double, 6> length2{};
-        std::uint32_t top = frame.pool_mark;
-        if (top + 6 > pool_capacity_)  // excluded by the depth bound
-            throw RefineError("refinement vertex pool capacity " + std::to_string(pool_capacity_) + " exceeded");
-        for (int e = 0; e < 6; ++e) {
-            if (!(frame.mask >> e & 1u)) continue;
-            const Vertex& a = pool[frame.v[kTetEdgeCorners[e][0]]];
-            const Vertex& b = pool[frame.v[kTetEdgeCorners[e][1]]];
-            length2[e] = squared_length(a, b);
-            Vertex& m = pool[top];
-            make_midpoint(a, b, m);
-            if constexpr (SamplingCriterion<Criterion>) criterion.sample(m);
-            point[4 + e] = static_cast<std::uint16_t>(top++);
-        }
+        std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3]};
+        for (int e = 0; e < 6; ++e)
+            point[4 + e] = frame.mid[e];
         unsigned slot = 0;
         if (frame.mask == 63) {
-            if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest) {
-                double best2 = squared_length(pool[point[4]], pool[point[9]]);
-                for (unsigned d = 1; d < 3; ++d) {
-                    const Vertex& p = pool[point[4 + d]];
-                    const Vertex& q = pool[point[9 - d]];
-                    const double d2 = squared_length(p, q);
-                    if (detail::edge_shorter(d2, p, q, best2, pool[point[4 + slot]], pool[point[9 - slot]])) {
+            if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
+                for (unsigned d = 1; d < 3; ++d)
+                    if (detail::edge_shorter(pool[point[4 + d]], pool[point[9 - d]], pool[point[4 + slot]],
+                                             pool[point[9 - slot]]))
                         slot = d;
-                        best2 = d2;
-                    }
-                }
-            }
         } else {
             const detail::MaskFaces& faces = detail::kMaskFaces[frame.mask];
             for (int i = 0; i < faces.count; ++i) {
                 const auto& fs = faces.face_first_second[i];
                 const int e1 = fs[1], e2 = fs[2];
                 // Bit set when the second edge is the longer one.
-                if (detail::edge_shorter(length2[e1], pool[frame.v[kTetEdgeCorners[e1][0]]],
-                                         pool[frame.v[kTetEdgeCorners[e1][1]]], length2[e2],
+                if (detail::edge_shorter(pool[frame.v[kTetEdgeCorners[e1][0]]], pool[frame.v[kTetEdgeCorners[e1][1]]],
                                          pool[frame.v[kTetEdgeCorners[e2][0]]], pool[frame.v[kTetEdgeCorners[e2][1]]]))
                     slot |= 1u << fs[0];
             }
@@ -375,33 +512,57 @@ void TetRefiner::refine(const std::array<Vertex, 4>& corners, Criterion& criteri
                               std::to_string(slot));
         const TetSplitTemplate& t = kTetTemplates[index];
 
-        std::uint32_t decided = 0;  // bit i: new edge i splits; bit kParentEdge stays 0
-        for (int i = 0; i < t.new_edge_count; ++i)
-            if (decide(pool[point[t.new_edges[i][0]]], pool[point[t.new_edges[i][1]]])) decided |= 1u << i;
+        // Decide the new edges once for all children; create the midpoints
+        // of those that split and gather the children's split masks.
+        top = frame.pool_mark;
+        if (top + t.new_edge_count > pool_capacity_)
+            throw_capacity("vertex pool", pool_capacity_);  // excluded by the bound
+        // The new edges' endpoints are the corners and midpoints one level above.
+        const std::uint32_t corner_level = std::max(std::max(pool[frame.v[0]].level, pool[frame.v[1]].level),
+                                                    std::max(pool[frame.v[2]].level, pool[frame.v[3]].level));
+        const std::uint32_t decided =
+            decide(pool, point.data(), t.new_edges, t.new_edge_count, corner_level + 1 < limits_.max_level);
+        const auto& mask_bits = detail::kTetChildMaskBits[index];
+        std::array<std::uint16_t, 32> new_mid{};  // indexed like child_edge, kParentEdge (31) included
+        std::uint64_t child_masks = 0;
+        for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
+            const int i = std::countr_zero(rest);
+            detail::emit_midpoint(pool[point[t.new_edges[i][0]]], pool[point[t.new_edges[i][1]]], pool[top], criterion);
+            new_mid[i] = static_cast<std::uint16_t>(top++);
+            child_masks |= mask_bits[i];
+        }
+        midpoints += top - frame.pool_mark;
 
-        if (sp + t.child_count > stack_capacity_)  // excluded by the depth bound
-            throw RefineError("refinement stack capacity " + std::to_string(stack_capacity_) + " exceeded");
-        const std::uint32_t depth = frame.depth + 1;
+        if (sp + t.child_count > stack_capacity_) throw_capacity("stack", stack_capacity_);  // excluded by the bound
+        const std::uint16_t depth = static_cast<std::uint16_t>(frame.depth + 1);
         for (int c = t.child_count - 1; c >= 0; --c) {
+            const auto& corner = t.children[c];
+            const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
+            if (mask == 0) {
+                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]], pool[point[corner[3]]]);
+                ++leaves;
+                continue;
+            }
+            const auto& edge = t.child_edge[c];
             detail::TetFrame& child = stack[sp++];
             for (int k = 0; k < 4; ++k)
-                child.v[k] = point[t.children[c][k]];
-            std::uint8_t mask = 0;
+                child.v[k] = point[corner[k]];
             for (int k = 0; k < 6; ++k)
-                mask |= static_cast<std::uint8_t>((decided >> t.child_edge[c][k] & 1u) << k);
+                child.mid[k] = new_mid[edge[k]];
             child.mask = mask;
             child.pool_mark = static_cast<std::uint16_t>(top);
             child.depth = depth;
         }
-        max_stack = std::max(max_stack, sp);
+        max_stack = std::max(max_stack, sp + 1);
         max_pool = std::max(max_pool, top);
-        max_depth = std::max(max_depth, depth);
+        max_depth = std::max<std::uint32_t>(max_depth, depth);
     }
-    counters_.merge({1, leaves, splits, decide.evaluations, decide.cache_hits, max_depth, max_stack, max_pool});
+    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
+                     max_stack, max_pool});
 }
 
-template <EdgeCriterion Criterion, TriLeafSink Sink>
-void TriRefiner::refine(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink) {
+template <bool kSampleCorners, class Criterion, class Sink>
+void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& criterion, Sink& sink) {
     Vertex* const pool = pool_.get();
     detail::TriFrame* const stack = stack_.get();
     for (int i = 0; i < 3; ++i) {
@@ -409,75 +570,93 @@ void TriRefiner::refine(const std::array<Vertex, 3>& corners, Criterion& criteri
         pool[i].input_faces = 0;
         for (int e = 0; e < 3; ++e)
             if (kTriEdgeCorners[e][0] == i || kTriEdgeCorners[e][1] == i) pool[i].input_faces |= 1u << e;
-        if constexpr (SamplingCriterion<Criterion>) criterion.sample(pool[i]);
+        if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
     if (!(triangle_area(pool[0].position, pool[1].position, pool[2].position) > 0.0))
         throw RefineError("triangle is degenerate (zero area)");
-    detail::EdgeDecider<Criterion> decide{criterion, limits_.max_level, cache_.entries(), cache_.mask()};
-    std::uint64_t leaves = 0, splits = 0;
+    detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
 
-    std::uint8_t root_mask = 0;
-    for (int e = 0; e < 3; ++e)
-        if (decide(pool[kTriEdgeCorners[e][0]], pool[kTriEdgeCorners[e][1]])) root_mask |= 1u << e;
-    stack[0] = {{0, 1, 2}, 3, root_mask, 0, 0, 0};
+    detail::TriFrame root{{0, 1, 2}, {}, 3, 0, 0};
+    std::uint32_t top = 3;
+    const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level});
+    root.mask =
+        static_cast<std::uint8_t>(decide(pool, root.v.data(), kTriEdgeCorners, 3, root_level < limits_.max_level));
+    for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
+        const int e = std::countr_zero(rest);
+        detail::emit_midpoint(pool[kTriEdgeCorners[e][0]], pool[kTriEdgeCorners[e][1]], pool[top], criterion);
+        root.mid[e] = static_cast<std::uint16_t>(top++);
+    }
+    if (root.mask == 0) {
+        sink(pool[0], pool[1], pool[2]);
+        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 1, 3});
+        return;
+    }
+    root.pool_mark = static_cast<std::uint16_t>(top);
+    std::uint64_t leaves = 0, splits = 0, midpoints = top - 3;
+    std::uint32_t max_stack = 1, max_pool = top, max_depth = 0;
+    stack[0] = root;
     std::uint32_t sp = 1;
-    std::uint32_t max_stack = 1, max_pool = 3, max_depth = 0;
 
     while (sp != 0) {
         const detail::TriFrame frame = stack[--sp];
-        if (frame.mask == 0) {
-            sink(pool[frame.v[0]], pool[frame.v[1]], pool[frame.v[2]]);
-            ++leaves;
-            continue;
-        }
         ++splits;
-        std::array<std::uint16_t, 6> point{frame.v[0], frame.v[1], frame.v[2], 0, 0, 0};
-        std::array<double, 3> length2{};
-        std::uint32_t top = frame.pool_mark;
-        if (top + 3 > pool_capacity_)
-            throw RefineError("refinement vertex pool capacity " + std::to_string(pool_capacity_) + " exceeded");
-        int first = -1, second = -1;
-        for (int e = 0; e < 3; ++e) {
-            if (!(frame.mask >> e & 1u)) continue;
-            (first < 0 ? first : second) = e;
-            const Vertex& a = pool[frame.v[kTriEdgeCorners[e][0]]];
-            const Vertex& b = pool[frame.v[kTriEdgeCorners[e][1]]];
-            length2[e] = squared_length(a, b);
-            Vertex& m = pool[top];
-            make_midpoint(a, b, m);
-            if constexpr (SamplingCriterion<Criterion>) criterion.sample(m);
-            point[3 + e] = static_cast<std::uint16_t>(top++);
-        }
+        std::array<std::uint16_t, 6> point{frame.v[0],   frame.v[1],   frame.v[2],
+                                           frame.mid[0], frame.mid[1], frame.mid[2]};
         int longer = 0;
         if (std::popcount(static_cast<unsigned>(frame.mask)) == 2) {
+            const int first = std::countr_zero(static_cast<unsigned>(frame.mask));
+            const int second = 31 - std::countl_zero(static_cast<unsigned>(frame.mask));
             const bool second_longer = detail::edge_shorter(
-                length2[first], pool[frame.v[kTriEdgeCorners[first][0]]], pool[frame.v[kTriEdgeCorners[first][1]]],
-                length2[second], pool[frame.v[kTriEdgeCorners[second][0]]], pool[frame.v[kTriEdgeCorners[second][1]]]);
+                pool[frame.v[kTriEdgeCorners[first][0]]], pool[frame.v[kTriEdgeCorners[first][1]]],
+                pool[frame.v[kTriEdgeCorners[second][0]]], pool[frame.v[kTriEdgeCorners[second][1]]]);
             longer = second_longer ? second : first;
         }
         const TriSplitPlan& plan = kTriPlans[frame.mask][longer];
-        std::uint32_t decided = 0;
-        for (int i = 0; i < plan.new_edge_count; ++i)
-            if (decide(pool[point[plan.new_edges[i][0]]], pool[point[plan.new_edges[i][1]]])) decided |= 1u << i;
-        if (sp + plan.split.child_count > stack_capacity_)
-            throw RefineError("refinement stack capacity " + std::to_string(stack_capacity_) + " exceeded");
-        const std::uint32_t depth = frame.depth + 1;
+
+        top = frame.pool_mark;
+        if (top + plan.new_edge_count > pool_capacity_) throw_capacity("vertex pool", pool_capacity_);
+        const std::uint32_t corner_level =
+            std::max({pool[frame.v[0]].level, pool[frame.v[1]].level, pool[frame.v[2]].level});
+        const std::uint32_t decided =
+            decide(pool, point.data(), plan.new_edges, plan.new_edge_count, corner_level + 1 < limits_.max_level);
+        const auto& mask_bits = detail::kTriChildMaskBits[frame.mask][longer];
+        std::array<std::uint16_t, 32> new_mid{};
+        std::uint32_t child_masks = 0;
+        for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
+            const int i = std::countr_zero(rest);
+            detail::emit_midpoint(pool[point[plan.new_edges[i][0]]], pool[point[plan.new_edges[i][1]]], pool[top],
+                                  criterion);
+            new_mid[i] = static_cast<std::uint16_t>(top++);
+            child_masks |= mask_bits[i];
+        }
+        midpoints += top - frame.pool_mark;
+
+        if (sp + plan.split.child_count > stack_capacity_) throw_capacity("stack", stack_capacity_);
+        const std::uint16_t depth = static_cast<std::uint16_t>(frame.depth + 1);
         for (int c = plan.split.child_count - 1; c >= 0; --c) {
+            const auto& corner = plan.split.children[c];
+            const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
+            if (mask == 0) {
+                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]]);
+                ++leaves;
+                continue;
+            }
+            const auto& edge = plan.child_edge[c];
             detail::TriFrame& child = stack[sp++];
             for (int k = 0; k < 3; ++k)
-                child.v[k] = point[plan.split.children[c][k]];
-            std::uint8_t mask = 0;
+                child.v[k] = point[corner[k]];
             for (int k = 0; k < 3; ++k)
-                mask |= static_cast<std::uint8_t>((decided >> plan.child_edge[c][k] & 1u) << k);
+                child.mid[k] = new_mid[edge[k]];
             child.mask = mask;
             child.pool_mark = static_cast<std::uint16_t>(top);
             child.depth = depth;
         }
-        max_stack = std::max(max_stack, sp);
+        max_stack = std::max(max_stack, sp + 1);
         max_pool = std::max(max_pool, top);
-        max_depth = std::max(max_depth, depth);
+        max_depth = std::max<std::uint32_t>(max_depth, depth);
     }
-    counters_.merge({1, leaves, splits, decide.evaluations, decide.cache_hits, max_depth, max_stack, max_pool});
+    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
+                     max_stack, max_pool});
 }
 
 }  // namespace tetstream

@@ -80,11 +80,14 @@ constexpr TriSplitTemplate tri_split_rule(unsigned mask, int longer) {
 /// A triangle template with the edges its children add (each needs a split
 /// decision) and, per child edge, the index of that decision or kTriParentEdge.
 inline constexpr std::uint8_t kTriParentEdge = 31;
+/// Most edges a triangle template creates (three split edges: 6 half edges
+/// and 3 inner edges).
+inline constexpr int kMaxTriNewEdges = 9;
 
 struct TriSplitPlan {
     TriSplitTemplate split;
     std::uint8_t new_edge_count = 0;
-    std::array<std::array<std::uint8_t, 2>, 9> new_edges{};
+    std::array<std::array<std::uint8_t, 2>, kMaxTriNewEdges> new_edges{};
     std::array<std::array<std::uint8_t, 3>, 4> child_edge{};
 };
 

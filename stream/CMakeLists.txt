@@ -1,6 +1,24 @@
-# stream: the command-line program (file format and pipeline come later).
+# stream: the chunked file format, the TBB pipeline, import/export, verify,
+# and the command-line program over them.
 find_package(CLI11 CONFIG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+add_library(tetstream_stream STATIC
+  src/tets_file.cpp
+  src/refine_job.cpp
+  src/gen_box.cpp
+  src/import_mesh.cpp
+  src/export_mesh.cpp
+  src/verify.cpp
+  src/describe.cpp)
+add_library(tetstream::stream ALIAS tetstream_stream)
+target_include_directories(tetstream_stream PUBLIC include PRIVATE src)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria TBB::tbb PRIVATE PkgConfig::XXHASH tetstream_warnings)
+
 add_executable(tetstream src/main.cpp src/demo.cpp src/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(tetstream PRIVATE tetstream::core tetstream::criteria CLI11::CLI11 tetstream_warnings)
+target_link_libraries(tetstream PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json tetstream_warnings)
 target_compile_definitions(tetstream PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")

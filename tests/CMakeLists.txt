@@ -11,11 +11,18 @@ set(TETSTREAM_TEST_SOURCES
   core_configurations.cpp
   core_refine.cpp
   core_conformity.cpp
-  core_quality.cpp)
+  core_quality.cpp
+  stream_tets_file.cpp
+  stream_refine_job.cpp
+  stream_import_export.cpp)
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
-target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria Catch2::Catch2WithMain tetstream_warnings)
+target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
+                                              tetstream_warnings)
 target_include_directories(tetstream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                   TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
+                                                   TETSTREAM_CLI="$<TARGET_FILE:tetstream>")
+add_dependencies(tetstream_tests tetstream)
 catch_discover_tests(tetstream_tests)
 
 # The command-line program: its checks must pass and its errors be clear.
@@ -23,7 +30,13 @@ add_test(NAME cli.version COMMAND tetstream --version)
 set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "tetstream ${PROJECT_VERSION}")
 add_test(NAME cli.selftest COMMAND tetstream selftest)
 set_tests_properties(cli.selftest PROPERTIES PASS_REGULAR_EXPRESSION "selftest: OK")
-add_test(NAME cli.demo_small COMMAND tetstream demo --cells 8 --min-length 0.02)
+add_test(NAME cli.demo_small COMMAND tetstream demo --cells 8 --min-length 0.02 --dir ${CMAKE_CURRENT_BINARY_DIR}/work/cli_demo)
 set_tests_properties(cli.demo_small PROPERTIES PASS_REGULAR_EXPRESSION "demo: OK")
 add_test(NAME cli.bad_option COMMAND tetstream demo --jitter 0.5)
 set_tests_properties(cli.bad_option PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.refine_help COMMAND tetstream refine --help)
+set_tests_properties(cli.refine_help PROPERTIES PASS_REGULAR_EXPRESSION "--min-length")
+add_test(NAME cli.refine_missing_input COMMAND tetstream refine no-such-file.tets -o x.tets)
+set_tests_properties(cli.refine_missing_input PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.info_not_tets COMMAND tetstream info ${PROJECT_SOURCE_DIR}/README.md)
+set_tests_properties(cli.info_not_tets PROPERTIES PASS_REGULAR_EXPRESSION "README.md: header, byte 0: bad magic")

@@ -1,7 +1,8 @@
-// tetstream demo: the built-in main job until the streaming pipeline lands.
+// tetstream demo: the main job on a built-in default, end to end.
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 namespace tetstream::cli {
 
@@ -11,10 +12,14 @@ struct DemoOptions {
     std::uint64_t seed = 1;
     double min_length = 0.005;
     std::uint32_t max_level = 30;
+    std::string directory = "tetstream-demo";
+    unsigned threads = 0;
 };
 
-/// Refines the jittered Kuhn box around the built-in sphere, prints what it
-/// did; returns the process exit code (non-zero if a check fails).
+/// Generates a jittered Kuhn box (.tets), refines it around the built-in
+/// sphere with the streaming pipeline, verifies the leaves against the box,
+/// exports them to .vtu and prints what each step did. Returns the exit code
+/// (non-zero if verification fails).
 int run_demo(const DemoOptions& options);
 
 }  // namespace tetstream::cli

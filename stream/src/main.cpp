@@ -1,19 +1,191 @@
-// tetstream — command-line program. A thin main over the library.
+// tetstream — command-line program. A thin layer over the library: parse,
+// call the job, print a summary, write the --report JSON.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "demo.h"
 #include "selftest.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
+
+namespace {
+
+using nlohmann::json;
+
+std::string hex(std::uint64_t v) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(v));
+    return s;
+}
+
+json summary_json(const tetstream::TetsSummary& s) {
+    return {{"chunks", s.chunk_count}, {"tetrahedra", s.tet_count}, {"vertex_records", s.vertex_records},
+            {"volume", s.volume},      {"bbox_min", s.bbox_min},    {"bbox_max", s.bbox_max},
+            {"digest", hex(s.digest)}};
+}
+
+/// Writes the report under its final name only when complete.
+void write_report(const std::string& path, json report, const std::string& command) {
+    if (path.empty()) return;
+    report["command"] = command;
+    report["version"] = TETSTREAM_VERSION;
+    const std::string partial = path + ".partial";
+    {
+        std::ofstream out(partial);
+        out << report.dump(2) << "\n";
+        if (!out) throw tetstream::IoError(partial + ": cannot write the report");
+    }
+    std::filesystem::rename(partial, path);
+}
+
+/// "40" or "40x20x10".
+std::array<std::uint32_t, 3> parse_cells(const std::string& s) {
+    std::array<std::uint32_t, 3> c{};
+    std::stringstream in(s);
+    std::string part;
+    int n = 0;
+    while (std::getline(in, part, 'x')) {
+        if (n == 3 || part.empty() || part.find_first_not_of("0123456789") != std::string::npos)
+            throw CLI::ValidationError("--cells", "expected N or NxxNyxNz, got '" + s + "'");
+        c[n++] = static_cast<std::uint32_t>(std::stoul(part));
+    }
+    if (n == 1)
+        c[1] = c[2] = c[0];
+    else if (n != 3)
+        throw CLI::ValidationError("--cells", "expected N or NxxNyxNz, got '" + s + "'");
+    for (auto v : c)
+        if (v == 0 || v > 1000000) throw CLI::ValidationError("--cells", "cells must be in 1..1000000");
+    return c;
+}
+
+std::string command_line(int argc, char** argv) {
+    std::string s;
+    for (int i = 0; i < argc; ++i)
+        s += (i ? " " : "") + std::string(argv[i]);
+    return s;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"tetstream: edge-based adaptive refinement of tetrahedral meshes (Ruprecht & Mueller 1998)"};
+    using namespace tetstream;
+    CLI::App app{
+        "tetstream: out-of-core edge-based adaptive refinement of tetrahedral meshes (Ruprecht & Mueller 1998)"};
     app.set_version_flag("--version", std::string("tetstream ") + TETSTREAM_VERSION);
     app.require_subcommand(1);
+    const std::string generator = std::string("tetstream ") + TETSTREAM_VERSION + ": " + command_line(argc, argv);
+    std::string report_path;
+    bool quiet = false;
+    auto common = [&](CLI::App* cmd) {
+        cmd->add_option("--report", report_path, "Write a JSON report of what was done to this file");
+        cmd->add_flag("--quiet", quiet, "No progress lines on stderr");
+    };
 
-    tetstream::cli::DemoOptions demo;
+    // gen box
+    CLI::App* gen = app.add_subcommand("gen", "Generate an input mesh");
+    gen->require_subcommand(1);
+    CLI::App* gen_box_cmd =
+        gen->add_subcommand("box", "A box [0,1]^3 of Kuhn tetrahedra (6 per cell), streamed to disk");
+    GenBoxOptions box;
+    std::string cells_text = "10";
+    gen_box_cmd->add_option("--cells", cells_text, "Cells: N or NxxNyxNz")->capture_default_str();
+    gen_box_cmd
+        ->add_option("--jitter", box.jitter,
+                     "Move vertices by up to this many cell sizes (boundary vertices within their face)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 0.15));
+    gen_box_cmd->add_option("--seed", box.seed, "Jitter seed")->capture_default_str();
+    gen_box_cmd->add_option("--chunk-tets", box.chunk_tets, "Target tetrahedra per chunk")
+        ->capture_default_str()
+        ->check(CLI::Range(6ull, 1ull << 28));
+    gen_box_cmd->add_option("-o,--output", box.output, "Output .tets file")->required();
+    common(gen_box_cmd);
+
+    // import
+    CLI::App* import_cmd =
+        app.add_subcommand("import", "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh or VTK .vtu mesh to .tets");
+    ImportOptions imp;
+    import_cmd->add_option("input", imp.input, "Input mesh")->required()->check(CLI::ExistingFile);
+    import_cmd->add_option("-o,--output", imp.output, "Output .tets file")->required();
+    import_cmd->add_option("--chunk-tets", imp.chunk_tets, "Tetrahedra per chunk (Hilbert order)")
+        ->capture_default_str()
+        ->check(CLI::Range(1ull, 1ull << 28));
+    common(import_cmd);
+
+    // refine
+    CLI::App* refine_cmd =
+        app.add_subcommand("refine", "Refine every tetrahedron of a .tets file, streaming the leaves to disk");
+    RefineJobOptions ref;
+    ref.limits.min_length = 0.005;
+    std::string chunk_range;
+    refine_cmd->add_option("input", ref.input, "Input .tets file")->required()->check(CLI::ExistingFile);
+    refine_cmd->add_option("-o,--output", ref.output, "Output .tets file (appears when complete)")->required();
+    refine_cmd->add_option("--min-length", ref.limits.min_length, "Never split edges no longer than this")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    refine_cmd->add_option("--max-length", ref.limits.max_length, "Always split edges longer than this")
+        ->check(CLI::PositiveNumber);
+    refine_cmd->add_option("--max-level", ref.limits.max_level, "Create no vertex beyond this level")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, kLevelCeiling));
+    refine_cmd->add_option("--sphere-center", ref.sphere.center, "Built-in criterion: sphere centre x y z")
+        ->expected(3)
+        ->capture_default_str();
+    refine_cmd->add_option("--sphere-radius", ref.sphere.radius, "Built-in criterion: sphere radius")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    refine_cmd->add_option("--threads", ref.threads, "Worker threads (0: all cores)")->capture_default_str();
+    refine_cmd->add_option("--chunks", chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
+    std::uint64_t piece_mib = 8;
+    refine_cmd->add_option("--piece-mib", piece_mib, "Flush an output piece at this size")
+        ->capture_default_str()
+        ->check(CLI::Range(1ull, 4096ull));
+    refine_cmd->add_option("--tokens-per-thread", ref.tokens_per_thread, "Chunks in flight per thread")
+        ->capture_default_str()
+        ->check(CLI::Range(1u, 64u));
+    refine_cmd
+        ->add_option("--edge-cache-bits", ref.limits.edge_cache_bits,
+                     "log2 entries of each thread's edge decision cache (0: off)")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, 24u));
+    common(refine_cmd);
+
+    // verify
+    CLI::App* verify_cmd = app.add_subcommand("verify", "Check, out of core, that a .tets file is a conforming mesh");
+    VerifyOptions ver;
+    verify_cmd->add_option("file", ver.input, "Leaves (.tets)")->required()->check(CLI::ExistingFile);
+    verify_cmd
+        ->add_option("--input", ver.reference, "The .tets file they were refined from: check its boundary and volume")
+        ->check(CLI::ExistingFile);
+    verify_cmd->add_option("--volume-tolerance", ver.volume_tolerance, "Relative")->capture_default_str();
+    common(verify_cmd);
+
+    // export
+    CLI::App* export_cmd = app.add_subcommand(
+        "export", "Write a .tets file as an indexed mesh: .vtu, .pvtu, .msh (Gmsh 4.1) or .mesh (MEDIT)");
+    ExportOptions exp;
+    export_cmd->add_option("file", exp.input, "Input .tets file")->required()->check(CLI::ExistingFile);
+    export_cmd->add_option("-o,--output", exp.output, "Output mesh; the extension picks the format")->required();
+    export_cmd->add_option("--chunks-per-piece", exp.chunks_per_piece, ".pvtu: chunks per piece")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber);
+    common(export_cmd);
+
+    // info
+    CLI::App* info_cmd =
+        app.add_subcommand("info", "Describe a .tets file: counts, box, chunks, attributes, completeness");
+    std::string info_path;
+    info_cmd->add_option("file", info_path, "A .tets file")->required()->check(CLI::ExistingFile);
+
+    // demo and selftest
+    cli::DemoOptions demo;
     CLI::App* demo_cmd = app.add_subcommand(
-        "demo", "Refine a built-in jittered Kuhn box around a built-in sphere; print leaves, volume and throughput");
+        "demo", "The main job on a built-in default: generate a box, refine it around a sphere, verify, export .vtu");
     demo_cmd->add_option("--cells", demo.cells, "Cells per axis (6 tetrahedra each)")
         ->capture_default_str()
         ->check(CLI::Range(1u, 2000u));
@@ -26,14 +198,166 @@ int main(int argc, char** argv) {
         ->check(CLI::PositiveNumber);
     demo_cmd->add_option("--max-level", demo.max_level, "Create no vertex beyond this level")
         ->capture_default_str()
-        ->check(CLI::Range(0u, 2048u));
-
+        ->check(CLI::Range(0u, kLevelCeiling));
+    demo_cmd->add_option("--dir", demo.directory, "Where to write the files")->capture_default_str();
+    demo_cmd->add_option("--threads", demo.threads, "Worker threads (0: all cores)")->capture_default_str();
     CLI::App* selftest_cmd = app.add_subcommand("selftest", "Check the compiled subdivision templates");
 
     CLI11_PARSE(app, argc, argv);
     try {
-        if (*demo_cmd) return tetstream::cli::run_demo(demo);
-        if (*selftest_cmd) return tetstream::cli::run_selftest();
+        if (*gen_box_cmd) {
+            box.cells = parse_cells(cells_text);
+            box.generator = generator;
+            box.progress = !quiet;
+            const TetsSummary s = gen_box(box);
+            std::printf("%s: %llu tetrahedra in %llu chunks, volume %.15g\n", box.output.c_str(),
+                        static_cast<unsigned long long>(s.tet_count), static_cast<unsigned long long>(s.chunk_count),
+                        s.volume);
+            write_report(report_path, {{"output", box.output}, {"file", summary_json(s)}}, "gen box");
+            return 0;
+        }
+        if (*import_cmd) {
+            imp.generator = generator;
+            const ImportReport r = import_mesh(imp);
+            std::printf("%s: %llu tetrahedra, %llu vertices (%llu nodes read, %llu reoriented) in %llu chunks\n",
+                        imp.output.c_str(), static_cast<unsigned long long>(r.tetrahedra),
+                        static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.nodes),
+                        static_cast<unsigned long long>(r.reoriented),
+                        static_cast<unsigned long long>(r.summary.chunk_count));
+            if (r.other_cells) {
+                std::fprintf(stderr, "tetstream import: %s: skipped %llu cells that are not 4-node tetrahedra:\n",
+                             imp.input.c_str(), static_cast<unsigned long long>(r.other_cells));
+                for (const auto& k : r.other_cell_kinds)
+                    std::fprintf(stderr, "  %s\n", k.c_str());
+            }
+            write_report(report_path,
+                         {{"input", imp.input},
+                          {"output", imp.output},
+                          {"nodes", r.nodes},
+                          {"vertices", r.vertices},
+                          {"tetrahedra", r.tetrahedra},
+                          {"reoriented", r.reoriented},
+                          {"skipped_cells", r.other_cells},
+                          {"skipped_cell_kinds", r.other_cell_kinds},
+                          {"file", summary_json(r.summary)}},
+                         "import");
+            return 0;
+        }
+        if (*refine_cmd) {
+            if (!chunk_range.empty()) {
+                const auto colon = chunk_range.find(':');
+                if (colon == std::string::npos) throw CLI::ValidationError("--chunks", "expected A:B");
+                ref.first_chunk = std::stoull(chunk_range.substr(0, colon));
+                ref.end_chunk = std::stoull(chunk_range.substr(colon + 1));
+                if (ref.end_chunk < ref.first_chunk) throw CLI::ValidationError("--chunks", "B must not be below A");
+            }
+            ref.piece_bytes = piece_mib << 20;
+            ref.progress = !quiet;
+            ref.generator = generator;
+            const RefineJobResult r = run_refine_job(ref);
+            const RefineCounters& c = r.counters;
+            std::printf(
+                "%s: %llu leaves from %llu tetrahedra (%llu chunks) in %.3f s, %.2f million leaves/s on %u threads\n",
+                ref.output.c_str(), static_cast<unsigned long long>(c.leaves),
+                static_cast<unsigned long long>(r.input_tets), static_cast<unsigned long long>(r.input_chunks),
+                r.seconds, double(c.leaves) / r.seconds * 1e-6, r.threads);
+            std::printf("  %llu pieces, %.1f MB (%.1f bytes a leaf), digest %s\n",
+                        static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
+                        double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)),
+                        hex(r.output.digest).c_str());
+            write_report(
+                report_path,
+                {{"input", ref.input},
+                 {"output", ref.output},
+                 {"chunks", {ref.first_chunk, ref.first_chunk + r.input_chunks}},
+                 {"threads", r.threads},
+                 {"tokens", r.tokens},
+                 {"seconds", r.seconds},
+                 {"input_tetrahedra", r.input_tets},
+                 {"leaves", c.leaves},
+                 {"splits", c.splits},
+                 {"edge_decisions", c.decisions},
+                 {"criterion_calls", c.evaluations},
+                 {"edge_cache_hits", c.cache_hits},
+                 {"midpoints", c.midpoints},
+                 {"deepest_chain", c.max_depth},
+                 {"max_stack", c.max_stack},
+                 {"max_pool", c.max_pool},
+                 {"pieces_flushed_early", r.flushed_pieces},
+                 {"output_bytes", r.output_bytes},
+                 {"limits",
+                  {{"min_length", ref.limits.min_length},
+                   {"max_level", ref.limits.max_level},
+                   {"max_length", std::isinf(ref.limits.max_length) ? json(nullptr) : json(ref.limits.max_length)}}},
+                 {"criterion",
+                  {{"name", "analytic sphere"}, {"center", ref.sphere.center}, {"radius", ref.sphere.radius}}},
+                 {"file", summary_json(r.output)}},
+                "refine");
+            return 0;
+        }
+        if (*verify_cmd) {
+            ver.progress = !quiet;
+            const VerifyReport r = verify_mesh(ver);
+            std::printf(
+                "%s: %llu leaves, %llu interior faces, %llu boundary faces, volume %.15g, boundary area %.15g\n",
+                ver.input.c_str(), static_cast<unsigned long long>(r.leaves),
+                static_cast<unsigned long long>(r.interior_faces), static_cast<unsigned long long>(r.boundary_faces),
+                r.volume, r.boundary_area);
+            if (r.checked_against_reference)
+                std::printf("  input %s: volume %.15g (relative difference %.2e), boundary area %.15g\n",
+                            ver.reference.c_str(), r.reference_volume,
+                            std::fabs(r.volume - r.reference_volume) / std::fabs(r.reference_volume),
+                            r.reference_boundary_area);
+            for (const auto& e : r.errors)
+                std::fprintf(stderr, "tetstream verify: %s\n", e.c_str());
+            if (r.errors_total > r.errors.size())
+                std::fprintf(stderr, "tetstream verify: ... and %llu more\n",
+                             static_cast<unsigned long long>(r.errors_total - r.errors.size()));
+            std::printf("%s\n", r.ok ? "verify: OK" : "verify: FAILED");
+            write_report(report_path,
+                         {{"file", ver.input},
+                          {"input", ver.reference},
+                          {"ok", r.ok},
+                          {"errors", r.errors},
+                          {"errors_total", r.errors_total},
+                          {"leaves", r.leaves},
+                          {"interior_faces", r.interior_faces},
+                          {"boundary_faces", r.boundary_faces},
+                          {"inverted", r.inverted},
+                          {"volume", r.volume},
+                          {"boundary_area", r.boundary_area},
+                          {"input_volume", r.reference_volume},
+                          {"input_boundary_area", r.reference_boundary_area},
+                          {"peak_open_faces", r.peak_open_faces}},
+                         "verify");
+            return r.ok ? 0 : 1;
+        }
+        if (*export_cmd) {
+            exp.progress = !quiet;
+            const ExportReport r = export_mesh(exp);
+            std::printf("%s: %llu points, %llu tetrahedra, %llu pieces (%llu points shared between chunks)\n",
+                        exp.output.c_str(), static_cast<unsigned long long>(r.points),
+                        static_cast<unsigned long long>(r.tetrahedra), static_cast<unsigned long long>(r.pieces),
+                        static_cast<unsigned long long>(r.shared_points));
+            write_report(report_path,
+                         {{"file", exp.input},
+                          {"output", exp.output},
+                          {"points", r.points},
+                          {"tetrahedra", r.tetrahedra},
+                          {"pieces", r.pieces},
+                          {"shared_points", r.shared_points},
+                          {"peak_boundary_map", r.peak_boundary_map}},
+                         "export");
+            return 0;
+        }
+        if (*info_cmd) {
+            std::fputs(describe(info_path).c_str(), stdout);
+            return 0;
+        }
+        if (*demo_cmd) return cli::run_demo(demo);
+        if (*selftest_cmd) return cli::run_selftest();
+    } catch (const CLI::Error& e) {
+        return app.exit(e);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "tetstream: error: %s\n", e.what());
         return 1;

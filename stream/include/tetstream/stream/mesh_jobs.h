@@ -1,0 +1,123 @@
+// tetstream — the file-level jobs besides refine: generate, import, export,
+// verify, describe. Each reads and writes .tets files through
+// tets_file.h, in memory bounded by a chunk (import: by the input mesh, see
+// below), and throws FormatError / IoError / std::invalid_argument with the
+// file and the place in the message.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream {
+
+// --- gen box ---------------------------------------------------------------
+
+struct GenBoxOptions {
+    std::array<std::uint32_t, 3> cells{10, 10, 10};
+    double jitter = 0.0;  ///< cell sizes, [0, 0.15]
+    std::uint64_t seed = 1;
+    std::uint64_t chunk_tets = 24576;  ///< target tetrahedra per chunk (bricks of cells)
+    std::string output;
+    std::string generator;
+    bool progress = true;
+};
+
+/// A box of Kuhn tetrahedra (KuhnBox), written brick by brick as it is
+/// generated: memory holds one chunk.
+TetsSummary gen_box(const GenBoxOptions& options);
+
+// --- import ----------------------------------------------------------------
+
+struct ImportOptions {
+    std::string input;   ///< .msh (Gmsh 4.1 / 2.2, ASCII or binary), .mesh (MEDIT ASCII), .vtu
+    std::string output;  ///< .tets
+    std::uint64_t chunk_tets = 24576;
+    std::string generator;
+};
+
+struct ImportReport {
+    std::uint64_t nodes = 0;     ///< read from the file
+    std::uint64_t vertices = 0;  ///< used by tetrahedra (written)
+    std::uint64_t tetrahedra = 0;
+    std::uint64_t reoriented = 0;               ///< negatively oriented in the file, flipped
+    std::uint64_t other_cells = 0;              ///< cells that are not 4-node tetrahedra, skipped
+    std::vector<std::string> other_cell_kinds;  ///< "type 2 (triangle): 1234", ...
+    TetsSummary summary;
+};
+
+/// Reads the whole mesh (24 bytes a node, 32 a tetrahedron), orders the
+/// tetrahedra along a Hilbert curve through their centroids and cuts the
+/// sequence into chunks: spatially coherent chunks keep the vertices shared
+/// between chunks few. A degenerate tetrahedron, a node index out of range,
+/// a non-finite coordinate or a malformed file is an error naming the file
+/// and the line or byte.
+ImportReport import_mesh(const ImportOptions& options);
+
+// --- export ----------------------------------------------------------------
+
+struct ExportOptions {
+    std::string input;                    ///< .tets
+    std::string output;                   ///< .vtu, .pvtu, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
+    std::uint64_t chunks_per_piece = 64;  ///< .pvtu: chunks per .vtu piece
+    bool progress = true;
+};
+
+struct ExportReport {
+    std::uint64_t points = 0;
+    std::uint64_t tetrahedra = 0;
+    std::uint64_t shared_points = 0;  ///< points found again in a later chunk (deduplicated)
+    std::uint64_t pieces = 1;
+    std::uint64_t peak_boundary_map = 0;  ///< entries of the cross-chunk vertex map at its largest
+};
+
+/// A conforming indexed mesh with shared vertices, deduplicated by canonical
+/// key. Only a vertex on a face that is unmatched inside its chunk can be
+/// shared with another chunk, so only those enter the cross-chunk map:
+/// memory grows with the chunk-boundary surface, never with the volume.
+ExportReport export_mesh(const ExportOptions& options);
+
+// --- verify ----------------------------------------------------------------
+
+struct VerifyOptions {
+    std::string input;               ///< leaves (.tets)
+    std::string reference;           ///< optional: the mesh they were refined from (--input)
+    double volume_tolerance = 1e-9;  ///< relative
+    std::size_t max_reported = 10;
+    bool progress = true;
+};
+
+struct VerifyReport {
+    bool ok = true;
+    std::vector<std::string> errors;  ///< the first max_reported problems, each naming its faces
+    std::uint64_t errors_total = 0;
+    std::uint64_t leaves = 0;
+    std::uint64_t interior_faces = 0;
+    std::uint64_t boundary_faces = 0;
+    std::uint64_t inverted = 0;
+    double volume = 0.0;
+    double boundary_area = 0.0;
+    double reference_volume = 0.0;  ///< over the referenced input chunks, with --input
+    double reference_boundary_area = 0.0;
+    bool checked_against_reference = false;
+    std::uint64_t peak_open_faces = 0;  ///< most faces waiting for their twin at once
+};
+
+/// Out-of-core conformity check: every face shared by exactly two leaves on
+/// opposite sides; every other face on a face of its origin tetrahedron that
+/// is a boundary face of the input (with a reference) and covered with the
+/// right area; no leaf inverted or degenerate; volume conserved. Faces wait
+/// for their twin in a map that holds only faces on the boundary of the
+/// chunks read so far.
+VerifyReport verify_mesh(const VerifyOptions& options);
+
+// --- info ------------------------------------------------------------------
+
+/// Human-readable description (counts, box, chunk table summary, attributes,
+/// completeness). Throws FormatError for an incomplete or damaged file.
+std::string describe(const std::string& path);
+
+}  // namespace tetstream

@@ -1,0 +1,70 @@
+// tetstream — the out-of-core refinement job: .tets in, .tets out.
+//
+// A tbb::parallel_pipeline in the shape of oneTBB's text-filter example:
+//   1. serial in order: read input chunk k (validated by TetsReader);
+//   2. parallel: sample each chunk vertex once, refine every tetrahedron
+//      depth-first (TetRefiner), collect leaves into bounded pieces;
+//   3. serial in order: write the chunk's last piece, count, report progress.
+// At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
+// written at once (TetsWriter is thread safe), so one input tetrahedron that
+// explodes into 10^8 leaves streams out in pieces of `piece_bytes` and is
+// never buffered whole: peak memory is bounded by the settings, not by the
+// mesh or the refinement.
+//
+// Determinism: each input chunk is refined by one task, in order, with
+// decisions that are functions of edges alone, so its pieces (source chunk,
+// sequence) have the same content whatever the thread count; the file's
+// index lists them in that canonical order and the content digest is a sum
+// over pieces (tets_file.h). Refining chunk ranges separately gives files
+// whose digests add up to the digest of the whole run.
+//
+// Errors: an inverted input tetrahedron or a malformed chunk stops the job
+// with an error naming the file, chunk and tetrahedron; the partial output
+// is removed, nothing under the final name is touched.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "tetstream/core/refine.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream {
+
+/// Until the grid criteria land: the analytic sphere of the core benchmark.
+struct SphereCriterionOptions {
+    Vec3 center{0.5, 0.5, 0.5};
+    double radius = 0.3;
+};
+
+struct RefineJobOptions {
+    std::string input;
+    std::string output;
+    unsigned threads = 0;  ///< 0: all hardware threads
+    std::uint64_t first_chunk = 0;
+    std::uint64_t end_chunk = ~std::uint64_t(0);  ///< clipped to the input's chunk count
+    RefineLimits limits;
+    SphereCriterionOptions sphere;
+    std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of an output piece
+    unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
+    bool progress = true;                  ///< progress lines on stderr after 2 s
+    std::string generator;                 ///< recorded in the output header
+};
+
+struct RefineJobResult {
+    RefineCounters counters;
+    TetsSummary output;
+    std::uint64_t input_chunks = 0;
+    std::uint64_t input_tets = 0;
+    std::uint64_t output_bytes = 0;
+    std::uint64_t flushed_pieces = 0;  ///< pieces written before their chunk finished (explosions)
+    unsigned threads = 0;
+    unsigned tokens = 0;
+    double seconds = 0.0;
+};
+
+/// Runs the job. Throws FormatError, IoError, RefineError (with file, chunk
+/// and tetrahedron in the message) or std::invalid_argument.
+RefineJobResult run_refine_job(const RefineJobOptions& options);
+
+}  // namespace tetstream

@@ -1,0 +1,198 @@
+// tetstream — the chunked tetrahedron file (.tets): writer and reader.
+//
+// docs/format.md is the specification; this header is its implementation.
+// One format for inputs and outputs: a header, self-contained chunks (the
+// tetrahedra of a chunk and the vertices they use, each vertex with its
+// canonical key and level), a per-chunk XXH3 checksum, and an index plus a
+// trailer at the end. A file without a valid trailer is incomplete.
+//
+// Contract:
+// - TetsWriter writes to "<path>.partial" and renames it to <path> only in
+//   finish(): an output appears under its final name only when complete. A
+//   writer destroyed without finish() removes its partial file.
+// - TetsReader validates the header, trailer and index when opened and each
+//   chunk when read: sizes against the file length and sane limits before
+//   any allocation, checksums, vertex indices in range, finite coordinates.
+//   Any violation throws FormatError naming the file, the chunk, the byte
+//   offset and what is wrong.
+// - Chunks are listed in the index in canonical order, (source chunk,
+//   sequence), whatever order they were written in; readers see that order.
+//
+// Thread safety: a TetsWriter may be shared by threads (append_chunk locks);
+// a TetsReader is used by one thread at a time (it owns a file position).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "tetstream/core/vertex.h"
+
+namespace tetstream {
+
+/// Malformed, truncated or incomplete file; the message names the file, the
+/// chunk and the byte offset where known.
+class FormatError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+/// Failure of the operating system to read or write (disk full, permission).
+class IoError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+inline constexpr std::uint32_t kTetsVersionMajor = 1;
+inline constexpr std::uint32_t kTetsVersionMinor = 0;
+inline constexpr int kMaxAttributeNameBytes = 31;
+
+/// Face code of a tetrahedron record: 4 bits per face (face i is opposite
+/// vertex i); the value is the face of the origin tetrahedron the face lies
+/// on (0..3), or kInteriorFace if it lies inside the origin.
+inline constexpr std::uint16_t kInteriorFace = 0xF;
+inline constexpr std::uint16_t kOwnFaces = 0x3210;  ///< a tetrahedron that is its own origin
+
+/// What a file holds: an input mesh (made by gen or import; each tetrahedron
+/// is its own origin) or the leaves of a refinement.
+enum class TetsKind : std::uint32_t { mesh = 0, leaves = 1 };
+
+struct TetsHeader {
+    TetsKind kind = TetsKind::mesh;
+    std::uint32_t attribute_count = 0;  ///< doubles per vertex, <= kMaxVertexAttributes
+    std::array<std::string, kMaxVertexAttributes> attribute_names{};
+    std::string generator;  ///< free text: program, version, command (<= 191 bytes)
+};
+
+/// A tetrahedron record: chunk-local vertex indices (positively oriented),
+/// the index of the tetrahedron it came from within its source chunk, and
+/// which faces of that origin tetrahedron its faces lie on.
+struct TetRecord {
+    std::array<std::uint32_t, 4> v;
+    std::uint32_t origin;
+    std::uint16_t faces;
+};
+
+/// One chunk in memory: plain data, reused between reads.
+struct ChunkData {
+    std::uint64_t source_chunk = 0;  ///< chunk of the input it was refined from (own index for a mesh)
+    std::uint64_t sequence = 0;      ///< piece number within the source chunk
+    std::vector<Vertex> vertices;    ///< position, key, level, attributes (input_faces is 0)
+    std::vector<TetRecord> tets;
+    void clear() {
+        vertices.clear();
+        tets.clear();
+    }
+};
+
+/// Index entry of one chunk.
+struct ChunkEntry {
+    std::uint64_t offset = 0;  ///< of the chunk header, from the start of the file
+    std::uint64_t bytes = 0;   ///< header + payload
+    std::uint64_t vertex_count = 0;
+    std::uint64_t tet_count = 0;
+    std::uint64_t source_chunk = 0;
+    std::uint64_t sequence = 0;
+    std::uint64_t checksum = 0;  ///< XXH3-64 of the chunk header (checksum field 0) and payload
+};
+
+/// Totals stored in the trailer.
+struct TetsSummary {
+    std::uint64_t chunk_count = 0;
+    std::uint64_t tet_count = 0;
+    std::uint64_t vertex_records = 0;      ///< sum over chunks (shared vertices counted per chunk)
+    std::uint64_t source_chunk_count = 0;  ///< chunks of the file this one was refined from (0: none)
+    std::array<double, 3> bbox_min{0, 0, 0}, bbox_max{0, 0, 0};
+    double volume = 0.0;       ///< sum of tetrahedron volumes (compensated)
+    std::uint64_t digest = 0;  ///< content digest, see content_digest()
+};
+
+/// Bytes of a vertex record with `attributes` attributes.
+constexpr std::uint64_t vertex_record_bytes(std::uint32_t attributes) {
+    return 48 + 8 * std::uint64_t(attributes);
+}
+inline constexpr std::uint64_t kTetRecordBytes = 24;
+inline constexpr std::uint64_t kChunkHeaderBytes = 64;
+inline constexpr std::uint64_t kFileHeaderBytes = 512;
+inline constexpr std::uint64_t kIndexEntryBytes = 56;
+inline constexpr std::uint64_t kTrailerBytes = 160;
+/// Sane limits checked before any allocation.
+inline constexpr std::uint64_t kMaxChunkTets = std::uint64_t(1) << 28;
+inline constexpr std::uint64_t kMaxChunkVertices = std::uint64_t(1) << 30;
+
+/// Contribution of one chunk to the content digest. The digest of a file is
+/// the sum (mod 2^64) over its chunks, so it depends on the content in
+/// canonical order only, not on the order chunks were written in, and the
+/// digests of files holding disjoint chunk ranges add up to the digest of
+/// the whole (docs/format.md).
+std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, std::uint64_t checksum);
+
+class TetsWriter {
+public:
+    /// Creates "<path>.partial" and writes the header. Throws IoError.
+    TetsWriter(std::string path, const TetsHeader& header);
+    ~TetsWriter();
+    TetsWriter(const TetsWriter&) = delete;
+    TetsWriter& operator=(const TetsWriter&) = delete;
+
+    /// Appends a chunk (any order; the index sorts them). Validates that
+    /// vertex indices are in range and the attribute count matches. Thread
+    /// safe. Returns its index entry.
+    ChunkEntry append_chunk(const ChunkData& chunk);
+
+    /// Writes the index and trailer, flushes, renames to the final path.
+    /// `source_chunk_count` is recorded for refined files.
+    TetsSummary finish(std::uint64_t source_chunk_count = 0);
+
+    const std::string& path() const { return path_; }
+    std::uint64_t bytes_written() const;
+
+private:
+    void write_bytes(const void* data, std::size_t n);
+    std::string path_, partial_;
+    TetsHeader header_;
+    std::FILE* file_ = nullptr;
+    mutable std::mutex mutex_;
+    std::uint64_t offset_ = 0;
+    std::vector<ChunkEntry> index_;
+    std::vector<std::tuple<std::uint64_t, std::uint64_t, double>> chunk_volumes_;  ///< (source, sequence, volume)
+    TetsSummary summary_;
+    bool finished_ = false;
+};
+
+class TetsReader {
+public:
+    /// Opens and validates header, trailer and index. Throws FormatError (or
+    /// IoError if the file cannot be opened).
+    explicit TetsReader(std::string path);
+    ~TetsReader();
+    TetsReader(const TetsReader&) = delete;
+    TetsReader& operator=(const TetsReader&) = delete;
+
+    const std::string& path() const { return path_; }
+    const TetsHeader& header() const { return header_; }
+    const TetsSummary& summary() const { return summary_; }
+    const std::vector<ChunkEntry>& index() const { return index_; }
+    std::uint64_t chunk_count() const { return index_.size(); }
+
+    /// Reads and validates chunk k (index order) into `out`.
+    void read_chunk(std::uint64_t k, ChunkData& out);
+
+private:
+    [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
+    void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);
+    std::string path_;
+    std::FILE* file_ = nullptr;
+    std::uint64_t file_bytes_ = 0;
+    TetsHeader header_;
+    TetsSummary summary_;
+    std::vector<ChunkEntry> index_;
+    std::vector<unsigned char> buffer_;
+};
+
+}  // namespace tetstream

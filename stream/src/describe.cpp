@@ -1,0 +1,50 @@
+// tetstream info: what a .tets file holds; see mesh_jobs.h.
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+#include "tetstream/stream/mesh_jobs.h"
+
+namespace tetstream {
+
+std::string describe(const std::string& path) {
+    TetsReader r(path);  // throws for an incomplete or damaged file
+    const TetsHeader& h = r.header();
+    const TetsSummary& s = r.summary();
+    std::ostringstream out;
+    out.precision(10);
+    out << path << ": tetstream chunked tetrahedra, format " << kTetsVersionMajor << "." << kTetsVersionMinor
+        << ", complete\n";
+    out << "  kind           " << (h.kind == TetsKind::mesh ? "mesh (input)" : "leaves (refined)") << "\n";
+    if (!h.generator.empty()) out << "  generator      " << h.generator << "\n";
+    out << "  tetrahedra     " << s.tet_count << "\n";
+    out << "  vertex records " << s.vertex_records << " (vertices shared between chunks counted per chunk)\n";
+    out << "  chunks         " << s.chunk_count;
+    if (s.source_chunk_count) out << " (from " << s.source_chunk_count << " input chunks)";
+    out << "\n";
+    out << "  bounding box   [" << s.bbox_min[0] << ", " << s.bbox_max[0] << "] x [" << s.bbox_min[1] << ", "
+        << s.bbox_max[1] << "] x [" << s.bbox_min[2] << ", " << s.bbox_max[2] << "]\n";
+    out << "  volume         " << s.volume << "\n";
+    out << "  attributes     " << h.attribute_count;
+    for (std::uint32_t a = 0; a < h.attribute_count; ++a)
+        out << (a ? ", " : " (") << h.attribute_names[a] << (a + 1 == h.attribute_count ? ")" : "");
+    out << " + level\n";
+    char digest[32];
+    std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(s.digest));
+    out << "  content digest " << digest << "\n";
+    if (s.chunk_count) {
+        std::uint64_t lo = ~std::uint64_t(0), hi = 0, bytes = 0;
+        for (const ChunkEntry& e : r.index()) {
+            lo = std::min(lo, e.tet_count);
+            hi = std::max(hi, e.tet_count);
+            bytes += e.bytes;
+        }
+        out << "  chunk table    " << lo << " to " << hi << " tetrahedra a chunk, mean "
+            << double(s.tet_count) / double(s.chunk_count) << "; " << double(bytes) / double(s.chunk_count) * 1e-6
+            << " MB a chunk; " << double(bytes) / double(std::max<std::uint64_t>(1, s.tet_count))
+            << " bytes a tetrahedron\n";
+    }
+    return out.str();
+}
+
+}  // namespace tetstream

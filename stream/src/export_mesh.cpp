@@ -1,0 +1,403 @@
+// tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .msh,
+// .mesh); see mesh_jobs.h.
+//
+// One pass over the chunks numbers the points: a vertex on a face that is
+// unmatched inside its chunk may be shared with another chunk and is looked
+// up by key in the cross-chunk map; every other vertex is new. Points,
+// their data and the connectivity are spooled to temporary files next to the
+// output, because each format wants each array (or section) contiguous and
+// prefixed by its size; the output is then assembled from the spools under
+// "<output>.partial" and renamed when complete.
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <unordered_map>
+
+#include "face_matching.h"
+#include "progress.h"
+#include "tetstream/stream/mesh_jobs.h"
+
+namespace tetstream {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct KeyHash {
+    std::size_t operator()(const VertexKey& k) const { return static_cast<std::size_t>(k.lo ^ (k.hi >> 3)); }
+};
+
+/// A binary temporary file, removed on destruction.
+class Spool {
+public:
+    explicit Spool(std::string path) : path_(std::move(path)) {
+        file_ = std::fopen(path_.c_str(), "w+b");
+        if (!file_) throw IoError(path_ + ": cannot create temporary file: " + std::strerror(errno));
+    }
+    ~Spool() {
+        if (file_) std::fclose(file_);
+        std::remove(path_.c_str());
+    }
+    Spool(const Spool&) = delete;
+    Spool& operator=(const Spool&) = delete;
+    void write(const void* data, std::size_t n) {
+        if (n && std::fwrite(data, 1, n, file_) != n)
+            throw IoError(path_ + ": write failed (disk full?): " + std::strerror(errno));
+        bytes_ += n;
+    }
+    template <class T>
+    void put(const T& v) {
+        write(&v, sizeof v);
+    }
+    std::uint64_t bytes() const { return bytes_; }
+    void rewind() {
+        if (std::fflush(file_) != 0 || std::fseek(file_, 0, SEEK_SET) != 0)
+            throw IoError(path_ + ": cannot rewind: " + std::strerror(errno));
+    }
+    void read(void* data, std::size_t n) {
+        if (n && std::fread(data, 1, n, file_) != n) throw IoError(path_ + ": read failed");
+    }
+    /// Copies the whole spool to `out`, through `transform(buffer, n)` if given.
+    template <class Out>
+    void copy_to(Out&& out) {
+        if (std::fflush(file_) != 0 || std::fseek(file_, 0, SEEK_SET) != 0)
+            throw IoError(path_ + ": cannot rewind: " + std::strerror(errno));
+        std::vector<unsigned char> buf(1 << 20);
+        std::uint64_t left = bytes_;
+        while (left) {
+            const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, buf.size()));
+            if (std::fread(buf.data(), 1, n, file_) != n) throw IoError(path_ + ": read failed");
+            out(buf.data(), n);
+            left -= n;
+        }
+    }
+
+private:
+    std::string path_;
+    std::FILE* file_ = nullptr;
+    std::uint64_t bytes_ = 0;
+};
+
+/// The output file, written under "<path>.partial" and renamed by commit().
+class Output {
+public:
+    explicit Output(std::string path) : path_(std::move(path)), partial_(path_ + ".partial") {
+        file_ = std::fopen(partial_.c_str(), "wb");
+        if (!file_) throw IoError(partial_ + ": cannot create: " + std::strerror(errno));
+    }
+    ~Output() {
+        if (file_) std::fclose(file_);
+        if (!committed_) std::remove(partial_.c_str());
+    }
+    void operator()(const void* data, std::size_t n) {
+        if (n && std::fwrite(data, 1, n, file_) != n)
+            throw IoError(partial_ + ": write failed (disk full?): " + std::strerror(errno));
+    }
+    void text(const std::string& s) { (*this)(s.data(), s.size()); }
+    template <class T>
+    void put(const T& v) {
+        (*this)(&v, sizeof v);
+    }
+    void commit() {
+        const int rc = std::fclose(file_);
+        file_ = nullptr;
+        if (rc != 0) throw IoError(partial_ + ": close failed: " + std::strerror(errno));
+        std::error_code ec;
+        fs::rename(partial_, path_, ec);
+        if (ec) throw IoError(partial_ + ": cannot rename to " + path_ + ": " + ec.message());
+        committed_ = true;
+    }
+
+private:
+    std::string path_, partial_;
+    std::FILE* file_ = nullptr;
+    bool committed_ = false;
+};
+
+/// Points, point data and connectivity of a chunk range, numbered.
+struct Spools {
+    explicit Spools(const std::string& stem, std::uint32_t attributes)
+        : points(stem + ".points.tmp"), levels(stem + ".levels.tmp"), connectivity(stem + ".cells.tmp") {
+        for (std::uint32_t a = 0; a < attributes; ++a)
+            attribute.push_back(std::make_unique<Spool>(stem + ".attr" + std::to_string(a) + ".tmp"));
+    }
+    Spool points, levels, connectivity;
+    std::vector<std::unique_ptr<Spool>> attribute;
+    std::uint64_t point_count = 0, tet_count = 0;
+};
+
+/// Numbers and spools chunks [first, end) of the file.
+void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools& s, ExportReport& report,
+                  ProgressReporter& progress) {
+    std::unordered_map<VertexKey, std::uint64_t, KeyHash> shared;
+    ChunkData c;
+    std::vector<std::uint64_t> global;
+    std::vector<std::uint8_t> on_boundary;
+    const std::uint32_t attributes = in.header().attribute_count;
+    for (std::uint64_t k = first; k < end; ++k) {
+        in.read_chunk(k, c);
+        on_boundary.assign(c.vertices.size(), 0);
+        std::uint64_t interior = 0;
+        detail::match_chunk_faces(
+            c,
+            [&](std::uint32_t t, std::uint8_t f, bool) {
+                for (int i = 0; i < 3; ++i)
+                    on_boundary[c.tets[t].v[kTetFaceCorners[f][i]]] = 1;
+            },
+            [&](const std::string& msg) {
+                throw FormatError(in.path() + ": chunk " + std::to_string(k) + ": " + msg + " (run tetstream verify)");
+            },
+            interior);
+        global.resize(c.vertices.size());
+        for (std::size_t i = 0; i < c.vertices.size(); ++i) {
+            const Vertex& v = c.vertices[i];
+            if (on_boundary[i]) {
+                auto [it, inserted] = shared.try_emplace(v.key, s.point_count);
+                if (!inserted) {
+                    global[i] = it->second;
+                    ++report.shared_points;
+                    continue;
+                }
+            }
+            global[i] = s.point_count++;
+            s.points.write(v.position.data(), 3 * sizeof(double));
+            s.levels.put(static_cast<std::int32_t>(v.level));
+            for (std::uint32_t a = 0; a < attributes; ++a)
+                s.attribute[a]->put(v.attributes[a]);
+        }
+        for (const TetRecord& t : c.tets)
+            for (int j = 0; j < 4; ++j)
+                s.connectivity.put(global[t.v[j]]);
+        s.tet_count += c.tets.size();
+        report.peak_boundary_map = std::max<std::uint64_t>(report.peak_boundary_map, shared.size());
+        progress.advance(1, 0);
+    }
+}
+
+// --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------
+
+void write_vtu(const std::string& path, const TetsHeader& header, Spools& s) {
+    struct Array {
+        std::string name, type;
+        int components;
+        std::uint64_t bytes;
+        bool point_data;
+    };
+    std::vector<Array> arrays;
+    arrays.push_back({"Points", "Float64", 3, s.points.bytes(), false});
+    arrays.push_back({"connectivity", "Int64", 1, s.connectivity.bytes(), false});
+    arrays.push_back({"offsets", "Int64", 1, s.tet_count * 8, false});
+    arrays.push_back({"types", "UInt8", 1, s.tet_count, false});
+    arrays.push_back({"level", "Int32", 1, s.levels.bytes(), true});
+    for (std::uint32_t a = 0; a < header.attribute_count; ++a)
+        arrays.push_back(
+            {header.attribute_names[a].empty() ? "attribute" + std::to_string(a) : header.attribute_names[a], "Float64",
+             1, s.attribute[a]->bytes(), true});
+    std::vector<std::uint64_t> offset(arrays.size());
+    std::uint64_t at = 0;
+    for (std::size_t i = 0; i < arrays.size(); ++i) {
+        offset[i] = at;
+        at += 8 + arrays[i].bytes;
+    }
+    auto data_array = [&](std::size_t i) {
+        const Array& a = arrays[i];
+        return "<DataArray type=\"" + a.type + "\" Name=\"" + a.name + "\" NumberOfComponents=\"" +
+               std::to_string(a.components) + "\" format=\"appended\" offset=\"" + std::to_string(offset[i]) + "\"/>\n";
+    };
+    std::string xml =
+        "<?xml version=\"1.0\"?>\n"
+        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+        "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" +
+        std::to_string(s.point_count) + "\" NumberOfCells=\"" + std::to_string(s.tet_count) + "\">\n<PointData>\n";
+    for (std::size_t i = 4; i < arrays.size(); ++i)
+        xml += data_array(i);
+    xml += "</PointData>\n<Points>\n" + data_array(0) + "</Points>\n<Cells>\n" + data_array(1) + data_array(2) +
+           data_array(3) + "</Cells>\n</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
+    Output out(path);
+    out.text(xml);
+    for (std::size_t i = 0; i < arrays.size(); ++i) {
+        out.put<std::uint64_t>(arrays[i].bytes);
+        if (i == 0) s.points.copy_to(out);
+        if (i == 1) s.connectivity.copy_to(out);
+        if (i == 2) {
+            std::vector<std::int64_t> buf;
+            for (std::uint64_t c = 0; c < s.tet_count;) {
+                buf.clear();
+                for (; c < s.tet_count && buf.size() < (1u << 16); ++c)
+                    buf.push_back(static_cast<std::int64_t>(4 * (c + 1)));
+                out(buf.data(), buf.size() * 8);
+            }
+        }
+        if (i == 3) {
+            std::vector<std::uint8_t> buf(1 << 16, 10);  // VTK_TETRA
+            for (std::uint64_t left = s.tet_count; left;) {
+                const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, buf.size()));
+                out(buf.data(), n);
+                left -= n;
+            }
+        }
+        if (i == 4) s.levels.copy_to(out);
+        if (i >= 5) s.attribute[i - 5]->copy_to(out);
+    }
+    out.text("\n</AppendedData>\n</VTKFile>\n");
+    out.commit();
+}
+
+// --- Gmsh MSH 4.1 binary ------------------------------------------------------
+
+void write_msh(const std::string& path, Spools& s) {
+    Output out(path);
+    out.text("$MeshFormat\n4.1 1 8\n");
+    out.put<std::int32_t>(1);
+    out.text("\n$EndMeshFormat\n$Nodes\n");
+    const std::uint64_t n = s.point_count, m = s.tet_count;
+    for (std::uint64_t v : {std::uint64_t(1), n, std::uint64_t(n ? 1 : 0), n})
+        out.put(v);
+    out.put<std::int32_t>(3);  // entity dimension
+    out.put<std::int32_t>(1);  // entity tag
+    out.put<std::int32_t>(0);  // not parametric
+    out.put<std::uint64_t>(n);
+    std::vector<std::uint64_t> buf;
+    for (std::uint64_t t = 0; t < n;) {
+        buf.clear();
+        for (; t < n && buf.size() < (1u << 16); ++t)
+            buf.push_back(t + 1);
+        out(buf.data(), buf.size() * 8);
+    }
+    s.points.copy_to(out);
+    out.text("\n$EndNodes\n$Elements\n");
+    for (std::uint64_t v : {std::uint64_t(1), m, std::uint64_t(m ? 1 : 0), m})
+        out.put(v);
+    out.put<std::int32_t>(3);
+    out.put<std::int32_t>(1);
+    out.put<std::int32_t>(4);  // 4-node tetrahedron
+    out.put<std::uint64_t>(m);
+    std::uint64_t tag = 0;
+    std::uint64_t in_row = 0;
+    std::vector<std::uint64_t> row;
+    s.connectivity.copy_to([&](const unsigned char* data, std::size_t bytes) {
+        for (std::size_t i = 0; i < bytes; i += 8) {
+            std::uint64_t id;
+            std::memcpy(&id, data + i, 8);
+            if (in_row == 0) row.push_back(++tag);
+            row.push_back(id + 1);
+            in_row = (in_row + 1) % 4;
+        }
+        out(row.data(), row.size() * 8);
+        row.clear();
+    });
+    out.text("\n$EndElements\n");
+    out.commit();
+}
+
+// --- MEDIT .mesh ASCII --------------------------------------------------------
+
+void write_medit(const std::string& path, Spools& s) {
+    Output out(path);
+    out.text("MeshVersionFormatted 2\nDimension 3\nVertices\n" + std::to_string(s.point_count) + "\n");
+    // Levels go in the reference column: read points and levels in step.
+    s.points.rewind();
+    s.levels.rewind();
+    std::vector<double> xyz(3 << 16);
+    std::vector<std::int32_t> level(1 << 16);
+    char line[160];
+    std::string text;
+    for (std::uint64_t done = 0; done < s.point_count;) {
+        const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(s.point_count - done, level.size()));
+        s.points.read(xyz.data(), n * 24);
+        s.levels.read(level.data(), n * 4);
+        text.clear();
+        for (std::size_t i = 0; i < n; ++i) {
+            const int len = std::snprintf(line, sizeof line, "%.17g %.17g %.17g %d\n", xyz[3 * i], xyz[3 * i + 1],
+                                          xyz[3 * i + 2], level[i]);
+            text.append(line, static_cast<std::size_t>(len));
+        }
+        out.text(text);
+        done += n;
+    }
+    out.text("Tetrahedra\n" + std::to_string(s.tet_count) + "\n");
+    int in_row = 0;
+    s.connectivity.copy_to([&](const unsigned char* data, std::size_t bytes) {
+        text.clear();
+        for (std::size_t i = 0; i < bytes; i += 8) {
+            std::uint64_t id;
+            std::memcpy(&id, data + i, 8);
+            text += std::to_string(id + 1);
+            text += ++in_row == 4 ? " 1\n" : " ";
+            if (in_row == 4) in_row = 0;
+        }
+        out.text(text);
+    });
+    out.text("End\n");
+    out.commit();
+}
+
+std::string extension_of(const std::string& path) {
+    const std::string ext = fs::path(path).extension().string();
+    std::string lower;
+    for (char ch : ext)
+        lower += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return lower;
+}
+
+}  // namespace
+
+ExportReport export_mesh(const ExportOptions& o) {
+    TetsReader in(o.input);
+    const std::string ext = extension_of(o.output);
+    if (ext != ".vtu" && ext != ".pvtu" && ext != ".msh" && ext != ".mesh")
+        throw std::invalid_argument(o.output + ": unknown output format '" + ext +
+                                    "' (expected .vtu, .pvtu, .msh or .mesh)");
+    ExportReport report;
+    ProgressReporter progress(o.progress, "export", in.chunk_count());
+    if (ext != ".pvtu") {
+        Spools s(o.output + ".partial", in.header().attribute_count);
+        spool_chunks(in, 0, in.chunk_count(), s, report, progress);
+        report.points = s.point_count;
+        report.tetrahedra = s.tet_count;
+        if (ext == ".vtu") write_vtu(o.output, in.header(), s);
+        if (ext == ".msh") write_msh(o.output, s);
+        if (ext == ".mesh") write_medit(o.output, s);
+        progress.finish(0);
+        return report;
+    }
+    // .pvtu: one .vtu per group of chunks, each numbering its points itself.
+    if (o.chunks_per_piece == 0) throw std::invalid_argument("--chunks-per-piece must be positive");
+    const fs::path index_path(o.output);
+    const std::string stem = index_path.stem().string();
+    const std::uint64_t pieces =
+        std::max<std::uint64_t>(1, (in.chunk_count() + o.chunks_per_piece - 1) / o.chunks_per_piece);
+    std::vector<std::string> names;
+    for (std::uint64_t p = 0; p < pieces; ++p) {
+        char suffix[32];
+        std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
+        const std::string name = stem + suffix;
+        const fs::path piece_path = index_path.parent_path() / name;
+        Spools s(piece_path.string() + ".partial", in.header().attribute_count);
+        const std::uint64_t first = p * o.chunks_per_piece;
+        spool_chunks(in, first, std::min(in.chunk_count(), first + o.chunks_per_piece), s, report, progress);
+        report.points += s.point_count;
+        report.tetrahedra += s.tet_count;
+        write_vtu(piece_path.string(), in.header(), s);
+        names.push_back(name);
+    }
+    std::string xml =
+        "<?xml version=\"1.0\"?>\n"
+        "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+        "<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n<PDataArray type=\"Int32\" Name=\"level\"/>\n";
+    for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
+        xml += "<PDataArray type=\"Float64\" Name=\"" + in.header().attribute_names[a] + "\"/>\n";
+    xml += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+    for (const std::string& name : names)
+        xml += "<Piece Source=\"" + name + "\"/>\n";
+    xml += "</PUnstructuredGrid>\n</VTKFile>\n";
+    Output out(o.output);
+    out.text(xml);
+    out.commit();
+    report.pieces = pieces;
+    progress.finish(0);
+    return report;
+}
+
+}  // namespace tetstream

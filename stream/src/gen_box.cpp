@@ -1,0 +1,74 @@
+// tetstream gen box: a Kuhn box written brick by brick; see mesh_jobs.h.
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "progress.h"
+#include "tetstream/core/kuhn_box.h"
+#include "tetstream/stream/mesh_jobs.h"
+
+namespace tetstream {
+
+TetsSummary gen_box(const GenBoxOptions& o) {
+    KuhnBox::Options box_options;
+    box_options.cells = o.cells;
+    box_options.jitter = o.jitter;
+    box_options.seed = o.seed;
+    const KuhnBox box(box_options);  // validates cells and jitter
+    if (o.chunk_tets < 6) throw std::invalid_argument("--chunk-tets must be at least 6 (one cell)");
+    // Cubic bricks of about chunk_tets / 6 cells: spatially coherent chunks.
+    const auto edge = static_cast<std::uint32_t>(std::max(1.0, std::floor(std::cbrt(double(o.chunk_tets) / 6.0))));
+    std::array<std::uint32_t, 3> brick{}, bricks{};
+    for (int a = 0; a < 3; ++a) {
+        brick[a] = std::min(edge, o.cells[a]);
+        bricks[a] = (o.cells[a] + brick[a] - 1) / brick[a];
+    }
+    const std::uint64_t brick_count = std::uint64_t(bricks[0]) * bricks[1] * bricks[2];
+    if (brick_count > (std::uint64_t(1) << 40)) throw std::invalid_argument("box has too many chunks");
+
+    TetsHeader header;
+    header.kind = TetsKind::mesh;
+    header.generator = o.generator;
+    TetsWriter writer(o.output, header);
+    ProgressReporter progress(o.progress, "gen box", brick_count);
+    ChunkData chunk;
+    const std::uint64_t nx = std::uint64_t(o.cells[0]) + 1, ny = std::uint64_t(o.cells[1]) + 1;
+    for (std::uint64_t b = 0; b < brick_count; ++b) {
+        const std::uint32_t bi = static_cast<std::uint32_t>(b % bricks[0]);
+        const std::uint32_t bj = static_cast<std::uint32_t>((b / bricks[0]) % bricks[1]);
+        const std::uint32_t bk = static_cast<std::uint32_t>(b / (std::uint64_t(bricks[0]) * bricks[1]));
+        const std::array<std::uint32_t, 3> lo{bi * brick[0], bj * brick[1], bk * brick[2]};
+        std::array<std::uint32_t, 3> hi{};
+        for (int a = 0; a < 3; ++a)
+            hi[a] = std::min(o.cells[a], lo[a] + brick[a]);
+        const std::uint32_t vx = hi[0] - lo[0] + 1, vy = hi[1] - lo[1] + 1, vz = hi[2] - lo[2] + 1;
+        chunk.clear();
+        chunk.source_chunk = b;
+        chunk.sequence = 0;
+        chunk.vertices.reserve(std::uint64_t(vx) * vy * vz);
+        for (std::uint32_t k = lo[2]; k <= hi[2]; ++k)
+            for (std::uint32_t j = lo[1]; j <= hi[1]; ++j)
+                for (std::uint32_t i = lo[0]; i <= hi[0]; ++i)
+                    chunk.vertices.push_back(box.vertex(box.vertex_index(i, j, k)));
+        auto local = [&](std::uint64_t g) {
+            const std::uint64_t i = g % nx, j = (g / nx) % ny, k = g / (nx * ny);
+            return static_cast<std::uint32_t>(((k - lo[2]) * vy + (j - lo[1])) * vx + (i - lo[0]));
+        };
+        for (std::uint32_t k = lo[2]; k < hi[2]; ++k)
+            for (std::uint32_t j = lo[1]; j < hi[1]; ++j)
+                for (std::uint32_t i = lo[0]; i < hi[0]; ++i) {
+                    const std::uint64_t cell = (std::uint64_t(k) * o.cells[1] + j) * o.cells[0] + i;
+                    for (std::uint64_t p = 0; p < 6; ++p) {
+                        const auto g = box.tet(6 * cell + p);
+                        const auto origin = static_cast<std::uint32_t>(chunk.tets.size());
+                        chunk.tets.push_back({{local(g[0]), local(g[1]), local(g[2]), local(g[3])}, origin, kOwnFaces});
+                    }
+                }
+        writer.append_chunk(chunk);
+        progress.advance(1, writer.bytes_written());
+    }
+    progress.finish(writer.bytes_written());
+    return writer.finish();
+}
+
+}  // namespace tetstream

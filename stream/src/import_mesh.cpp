@@ -1,0 +1,677 @@
+// tetstream import: Gmsh MSH 4.1 / 2.2 (ASCII and binary), MEDIT .mesh
+// (ASCII) and VTK .vtu (ASCII or appended raw) into a .tets file whose
+// chunks follow a Hilbert curve; see mesh_jobs.h. Format notes in
+// docs/format.md and shared/reference/formats.md.
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numeric>
+#include <unordered_map>
+
+#include "tetstream/core/geometry.h"
+#include "tetstream/stream/mesh_jobs.h"
+
+namespace tetstream {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// The whole input file, with a cursor and error messages that name the
+/// line (text) or byte (binary) where something is wrong.
+class Source {
+public:
+    explicit Source(std::string path) : path_(std::move(path)) {
+        std::ifstream in(path_, std::ios::binary);
+        if (!in) throw IoError(path_ + ": cannot open: " + std::strerror(errno));
+        data_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+        if (in.bad()) throw IoError(path_ + ": read failed");
+    }
+    const std::string& path() const { return path_; }
+    std::size_t pos = 0;
+    const std::string& data() const { return data_; }
+    bool at_end() {
+        skip_space();
+        return pos >= data_.size();
+    }
+
+    [[noreturn]] void fail(const std::string& what, bool binary = false) const {
+        if (binary) throw FormatError(path_ + ": byte " + std::to_string(pos) + ": " + what);
+        const std::size_t line =
+            1 + static_cast<std::size_t>(std::count(
+                    data_.begin(), data_.begin() + static_cast<std::ptrdiff_t>(std::min(pos, data_.size())), '\n'));
+        throw FormatError(path_ + ": line " + std::to_string(line) + ": " + what);
+    }
+
+    void skip_space() {
+        while (pos < data_.size() && std::isspace(static_cast<unsigned char>(data_[pos])))
+            ++pos;
+    }
+    /// Skips white space and '#' comments (MEDIT).
+    void skip_space_and_comments() {
+        while (true) {
+            skip_space();
+            if (pos < data_.size() && data_[pos] == '#') {
+                while (pos < data_.size() && data_[pos] != '\n')
+                    ++pos;
+                continue;
+            }
+            return;
+        }
+    }
+    std::string word() {
+        skip_space();
+        const std::size_t start = pos;
+        while (pos < data_.size() && !std::isspace(static_cast<unsigned char>(data_[pos])))
+            ++pos;
+        if (start == pos) fail("unexpected end of file");
+        return data_.substr(start, pos - start);
+    }
+    template <class T>
+    T number(const char* what) {
+        skip_space();
+        const char* first = data_.data() + pos;
+        const char* last = data_.data() + data_.size();
+        T v{};
+        if constexpr (std::is_floating_point_v<T>) {
+            // from_chars for double is available in GCC 11+.
+            auto [p, ec] = std::from_chars(first, last, v);
+            if (ec != std::errc() || p == first) fail(std::string("expected ") + what);
+            pos += static_cast<std::size_t>(p - first);
+        } else {
+            if (first != last && *first == '+') ++first, ++pos;
+            auto [p, ec] = std::from_chars(first, last, v);
+            if (ec != std::errc() || p == first) fail(std::string("expected ") + what);
+            pos += static_cast<std::size_t>(p - first);
+        }
+        return v;
+    }
+    template <class T>
+    T binary(const char* what) {
+        if (data_.size() - std::min(pos, data_.size()) < sizeof(T))
+            fail(std::string("truncated reading ") + what, true);
+        T v;
+        std::memcpy(&v, data_.data() + pos, sizeof v);
+        pos += sizeof v;
+        return v;
+    }
+    /// Consumes the rest of the current line (after binary data, the newline).
+    void end_line() {
+        while (pos < data_.size() && data_[pos] != '\n')
+            ++pos;
+        if (pos < data_.size()) ++pos;
+    }
+    void expect(const std::string& token) {
+        const std::string w = word();
+        if (w != token) fail("expected '" + token + "', found '" + w.substr(0, 40) + "'");
+    }
+    /// Moves past the next occurrence of `token` (skipping an unknown section).
+    void skip_past(const std::string& token) {
+        const std::size_t at = data_.find(token, pos);
+        if (at == std::string::npos) fail("missing '" + token + "'");
+        pos = at + token.size();
+    }
+
+private:
+    std::string path_;
+    std::string data_;
+};
+
+struct RawMesh {
+    std::vector<Vec3> nodes;
+    std::vector<std::array<std::uint64_t, 4>> tets;  ///< node indices
+    std::vector<std::uint64_t> tet_tags;             ///< element tag or line, for messages
+    std::map<std::string, std::uint64_t> other;      ///< skipped cells by kind
+};
+
+/// Nodes of Gmsh element types (the ones Gmsh writes for meshes).
+int gmsh_nodes(int type) {
+    static const std::map<int, int> n{
+        {1, 2},   {2, 3},   {3, 4},   {4, 4},  {5, 8},  {6, 6},   {7, 5},   {8, 3},   {9, 6},   {10, 9},  {11, 10},
+        {12, 27}, {13, 18}, {14, 14}, {15, 1}, {16, 8}, {17, 20}, {18, 15}, {19, 13}, {20, 9},  {21, 10}, {22, 12},
+        {23, 15}, {24, 15}, {25, 21}, {26, 4}, {27, 5}, {28, 6},  {29, 20}, {30, 35}, {31, 56}, {92, 64}, {93, 125}};
+    auto it = n.find(type);
+    return it == n.end() ? -1 : it->second;
+}
+std::string gmsh_kind(int type) {
+    static const std::map<int, std::string> name{
+        {1, "line"},    {2, "triangle"}, {3, "quadrangle"}, {4, "tetrahedron"},    {5, "hexahedron"}, {6, "prism"},
+        {7, "pyramid"}, {8, "line3"},    {9, "triangle6"},  {11, "tetrahedron10"}, {15, "point"}};
+    auto it = name.find(type);
+    return "gmsh type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
+}
+
+class NodeIndex {
+public:
+    void add(Source& src, std::uint64_t tag, RawMesh& mesh, const Vec3& x, bool binary) {
+        for (double c : x)
+            if (!std::isfinite(c)) src.fail("node " + std::to_string(tag) + " has a non-finite coordinate", binary);
+        if (!index_.try_emplace(tag, mesh.nodes.size()).second)
+            src.fail("node tag " + std::to_string(tag) + " appears twice", binary);
+        mesh.nodes.push_back(x);
+    }
+    std::uint64_t find(Source& src, std::uint64_t tag, std::uint64_t element, bool binary) const {
+        auto it = index_.find(tag);
+        if (it == index_.end())
+            src.fail("element " + std::to_string(element) + " refers to node " + std::to_string(tag) +
+                         ", which is not defined",
+                     binary);
+        return it->second;
+    }
+
+private:
+    std::unordered_map<std::uint64_t, std::uint64_t> index_;
+};
+
+void read_msh(Source& src, RawMesh& mesh) {
+    src.expect("$MeshFormat");
+    const std::string version = src.word();
+    const int file_type = src.number<int>("file type");
+    const int data_size = src.number<int>("data size");
+    if (version != "4.1" && version != "2.2" && version != "2.1" && version != "2")
+        src.fail("MSH version " + version + " is not supported (4.1 and 2.2 are)");
+    if (data_size != 8) src.fail("data size " + std::to_string(data_size) + " is not supported (8)");
+    const bool binary = file_type == 1;
+    const bool v4 = version == "4.1";
+    if (binary) {
+        src.end_line();
+        if (src.binary<std::int32_t>("endianness check") != 1)
+            src.fail("binary file of the other endianness is not supported", true);
+        src.end_line();
+    }
+    src.expect("$EndMeshFormat");
+    NodeIndex nodes;
+    bool have_nodes = false, have_elements = false;
+    while (!src.at_end()) {
+        const std::string section = src.word();
+        if (section.empty() || section[0] != '$') src.fail("expected a section, found '" + section.substr(0, 40) + "'");
+        if (section == "$Nodes") {
+            have_nodes = true;
+            if (v4) {
+                std::uint64_t blocks, count;
+                if (binary) {
+                    src.end_line();
+                    blocks = src.binary<std::uint64_t>("node block count");
+                    count = src.binary<std::uint64_t>("node count");
+                    src.binary<std::uint64_t>("min tag");
+                    src.binary<std::uint64_t>("max tag");
+                } else {
+                    blocks = src.number<std::uint64_t>("node block count");
+                    count = src.number<std::uint64_t>("node count");
+                    src.number<std::uint64_t>("min tag");
+                    src.number<std::uint64_t>("max tag");
+                }
+                if (count > src.data().size()) src.fail("node count " + std::to_string(count) + " exceeds the file");
+                mesh.nodes.reserve(count);
+                for (std::uint64_t b = 0; b < blocks; ++b) {
+                    int dim, parametric;
+                    std::uint64_t n;
+                    if (binary) {
+                        dim = src.binary<std::int32_t>("entity dimension");
+                        src.binary<std::int32_t>("entity tag");
+                        parametric = src.binary<std::int32_t>("parametric");
+                        n = src.binary<std::uint64_t>("nodes in block");
+                    } else {
+                        dim = src.number<int>("entity dimension");
+                        src.number<int>("entity tag");
+                        parametric = src.number<int>("parametric");
+                        n = src.number<std::uint64_t>("nodes in block");
+                    }
+                    if (n > src.data().size())
+                        src.fail("node block of " + std::to_string(n) + " exceeds the file", binary);
+                    std::vector<std::uint64_t> tags(n);
+                    for (auto& t : tags)
+                        t = binary ? src.binary<std::uint64_t>("node tag") : src.number<std::uint64_t>("node tag");
+                    const int extra = parametric ? std::max(0, std::min(dim, 3)) : 0;
+                    for (std::uint64_t i = 0; i < n; ++i) {
+                        Vec3 x;
+                        for (auto& c : x)
+                            c = binary ? src.binary<double>("coordinate") : src.number<double>("coordinate");
+                        for (int e = 0; e < extra; ++e)
+                            binary ? (void)src.binary<double>("parameter") : (void)src.number<double>("parameter");
+                        nodes.add(src, tags[i], mesh, x, binary);
+                    }
+                }
+            } else {
+                const auto count = src.number<std::uint64_t>("node count");
+                if (count > src.data().size()) src.fail("node count exceeds the file");
+                if (binary) src.end_line();
+                for (std::uint64_t i = 0; i < count; ++i) {
+                    std::uint64_t tag;
+                    Vec3 x;
+                    if (binary) {
+                        tag = static_cast<std::uint64_t>(src.binary<std::int32_t>("node tag"));
+                        for (auto& c : x)
+                            c = src.binary<double>("coordinate");
+                    } else {
+                        tag = src.number<std::uint64_t>("node tag");
+                        for (auto& c : x)
+                            c = src.number<double>("coordinate");
+                    }
+                    nodes.add(src, tag, mesh, x, binary);
+                }
+            }
+            src.expect("$EndNodes");
+        } else if (section == "$Elements") {
+            have_elements = true;
+            if (!have_nodes) src.fail("$Elements before $Nodes");
+            if (v4) {
+                std::uint64_t blocks;
+                if (binary) {
+                    src.end_line();
+                    blocks = src.binary<std::uint64_t>("element block count");
+                    src.binary<std::uint64_t>("element count");
+                    src.binary<std::uint64_t>("min tag");
+                    src.binary<std::uint64_t>("max tag");
+                } else {
+                    blocks = src.number<std::uint64_t>("element block count");
+                    src.number<std::uint64_t>("element count");
+                    src.number<std::uint64_t>("min tag");
+                    src.number<std::uint64_t>("max tag");
+                }
+                for (std::uint64_t b = 0; b < blocks; ++b) {
+                    int type;
+                    std::uint64_t n;
+                    if (binary) {
+                        src.binary<std::int32_t>("entity dimension");
+                        src.binary<std::int32_t>("entity tag");
+                        type = src.binary<std::int32_t>("element type");
+                        n = src.binary<std::uint64_t>("elements in block");
+                    } else {
+                        src.number<int>("entity dimension");
+                        src.number<int>("entity tag");
+                        type = src.number<int>("element type");
+                        n = src.number<std::uint64_t>("elements in block");
+                    }
+                    const int per = gmsh_nodes(type);
+                    if (per < 0) src.fail("unknown element type " + std::to_string(type), binary);
+                    if (n > src.data().size()) src.fail("element block exceeds the file", binary);
+                    if (type != 4) mesh.other[gmsh_kind(type)] += n;
+                    for (std::uint64_t e = 0; e < n; ++e) {
+                        const std::uint64_t tag = binary ? src.binary<std::uint64_t>("element tag")
+                                                         : src.number<std::uint64_t>("element tag");
+                        std::array<std::uint64_t, 4> v{};
+                        for (int k = 0; k < per; ++k) {
+                            const std::uint64_t node =
+                                binary ? src.binary<std::uint64_t>("node") : src.number<std::uint64_t>("node");
+                            if (type == 4) v[k] = nodes.find(src, node, tag, binary);
+                        }
+                        if (type == 4) {
+                            mesh.tets.push_back(v);
+                            mesh.tet_tags.push_back(tag);
+                        }
+                    }
+                }
+            } else {
+                const auto count = src.number<std::uint64_t>("element count");
+                if (binary) {
+                    src.end_line();
+                    for (std::uint64_t done = 0; done < count;) {
+                        const int type = src.binary<std::int32_t>("element type");
+                        const auto n = static_cast<std::uint64_t>(src.binary<std::int32_t>("elements in block"));
+                        const int ntags = src.binary<std::int32_t>("tag count");
+                        const int per = gmsh_nodes(type);
+                        if (per < 0) src.fail("unknown element type " + std::to_string(type), true);
+                        if (n == 0 || n > count - done || ntags < 0) src.fail("bad element block header", true);
+                        if (type != 4) mesh.other[gmsh_kind(type)] += n;
+                        for (std::uint64_t e = 0; e < n; ++e) {
+                            const auto tag = static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"));
+                            for (int t = 0; t < ntags; ++t)
+                                src.binary<std::int32_t>("element tag list");
+                            std::array<std::uint64_t, 4> v{};
+                            for (int k = 0; k < per; ++k) {
+                                const auto node = static_cast<std::uint64_t>(src.binary<std::int32_t>("node"));
+                                if (type == 4) v[k] = nodes.find(src, node, tag, true);
+                            }
+                            if (type == 4) {
+                                mesh.tets.push_back(v);
+                                mesh.tet_tags.push_back(tag);
+                            }
+                        }
+                        done += n;
+                    }
+                } else {
+                    for (std::uint64_t e = 0; e < count; ++e) {
+                        const auto tag = src.number<std::uint64_t>("element tag");
+                        const int type = src.number<int>("element type");
+                        const int ntags = src.number<int>("tag count");
+                        for (int t = 0; t < ntags; ++t)
+                            src.number<long long>("element tag list");
+                        const int per = gmsh_nodes(type);
+                        if (per < 0) src.fail("unknown element type " + std::to_string(type));
+                        std::array<std::uint64_t, 4> v{};
+                        for (int k = 0; k < per; ++k) {
+                            const auto node = src.number<std::uint64_t>("node");
+                            if (type == 4) v[k] = nodes.find(src, node, tag, false);
+                        }
+                        if (type == 4) {
+                            mesh.tets.push_back(v);
+                            mesh.tet_tags.push_back(tag);
+                        } else {
+                            mesh.other[gmsh_kind(type)] += 1;
+                        }
+                    }
+                }
+            }
+            src.expect("$EndElements");
+        } else {
+            src.skip_past("$End" + section.substr(1));
+        }
+    }
+    if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
+}
+
+void read_medit(Source& src, RawMesh& mesh) {
+    // Records per keyword: integers after the coordinates (or only integers).
+    static const std::map<std::string, int> skip_ints{
+        {"Edges", 3},   {"Triangles", 4}, {"Quadrilaterals", 5},   {"Hexahedra", 9},     {"Prisms", 7},
+        {"Corners", 1}, {"Ridges", 1},    {"RequiredVertices", 1}, {"RequiredEdges", 1}, {"RequiredTriangles", 1}};
+    bool have_vertices = false;
+    while (true) {
+        src.skip_space_and_comments();
+        if (src.at_end()) break;
+        const std::string keyword = src.word();
+        if (keyword == "End") break;
+        if (keyword == "MeshVersionFormatted") {
+            const int v = src.number<int>("version");
+            if (v < 1 || v > 4) src.fail("MeshVersionFormatted " + std::to_string(v) + " is not supported");
+        } else if (keyword == "Dimension") {
+            const int d = src.number<int>("dimension");
+            if (d != 3) src.fail("dimension " + std::to_string(d) + ": only 3-D meshes hold tetrahedra");
+        } else if (keyword == "Vertices") {
+            have_vertices = true;
+            const auto n = src.number<std::uint64_t>("vertex count");
+            if (n > src.data().size()) src.fail("vertex count exceeds the file");
+            mesh.nodes.reserve(n);
+            for (std::uint64_t i = 0; i < n; ++i) {
+                Vec3 x;
+                for (auto& c : x)
+                    c = src.number<double>("coordinate");
+                src.number<long long>("vertex reference");
+                for (double c : x)
+                    if (!std::isfinite(c)) src.fail("vertex " + std::to_string(i + 1) + " has a non-finite coordinate");
+                mesh.nodes.push_back(x);
+            }
+        } else if (keyword == "Tetrahedra") {
+            if (!have_vertices) src.fail("Tetrahedra before Vertices");
+            const auto n = src.number<std::uint64_t>("tetrahedron count");
+            if (n > src.data().size()) src.fail("tetrahedron count exceeds the file");
+            for (std::uint64_t i = 0; i < n; ++i) {
+                std::array<std::uint64_t, 4> v;
+                for (auto& x : v) {
+                    x = src.number<std::uint64_t>("vertex index");
+                    if (x < 1 || x > mesh.nodes.size())
+                        src.fail("tetrahedron " + std::to_string(i + 1) + " refers to vertex " + std::to_string(x) +
+                                 " of " + std::to_string(mesh.nodes.size()));
+                    --x;
+                }
+                src.number<long long>("tetrahedron reference");
+                mesh.tets.push_back(v);
+                mesh.tet_tags.push_back(i + 1);
+            }
+        } else if (auto it = skip_ints.find(keyword); it != skip_ints.end()) {
+            const auto n = src.number<std::uint64_t>("count");
+            for (std::uint64_t i = 0; i < n; ++i)
+                for (int k = 0; k < it->second; ++k)
+                    src.number<long long>("index");
+            if (keyword != "Corners" && keyword.rfind("Required", 0) != 0 && keyword != "Ridges")
+                mesh.other[keyword] += n;
+        } else {
+            src.fail("unknown MEDIT keyword '" + keyword.substr(0, 40) + "'");
+        }
+    }
+    if (!have_vertices) src.fail("no Vertices section");
+}
+
+/// Value of attribute `name` in the XML tag that starts at `tag`, or "".
+std::string xml_attribute(const std::string& data, std::size_t tag, const std::string& name) {
+    const std::size_t end = data.find('>', tag);
+    const std::string key = " " + name + "=\"";
+    const std::size_t at = data.find(key, tag);
+    if (at == std::string::npos || at > end) return "";
+    const std::size_t close = data.find('"', at + key.size());
+    return data.substr(at + key.size(), close - at - key.size());
+}
+
+void read_vtu(Source& src, RawMesh& mesh) {
+    const std::string& d = src.data();
+    const std::size_t file = d.find("<VTKFile");
+    if (file == std::string::npos) src.fail("not a VTK XML file");
+    if (xml_attribute(d, file, "type") != "UnstructuredGrid") src.fail("not an UnstructuredGrid .vtu file");
+    if (!xml_attribute(d, file, "compressor").empty()) src.fail("compressed .vtu files are not supported");
+    const bool header64 = xml_attribute(d, file, "header_type") == "UInt64";
+    if (xml_attribute(d, file, "byte_order") == "BigEndian") src.fail("big-endian .vtu files are not supported");
+    const std::size_t piece = d.find("<Piece");
+    if (piece == std::string::npos) src.fail("no <Piece>");
+    if (d.find("<Piece", piece + 1) != std::string::npos) src.fail("more than one <Piece> is not supported");
+    const std::uint64_t np = std::stoull(xml_attribute(d, piece, "NumberOfPoints"));
+    const std::uint64_t nc = std::stoull(xml_attribute(d, piece, "NumberOfCells"));
+    const std::size_t appended = d.find("<AppendedData");
+    std::size_t base = std::string::npos;
+    if (appended != std::string::npos) {
+        if (xml_attribute(d, appended, "encoding") != "raw") src.fail("only raw appended data is supported");
+        base = d.find('_', d.find('>', appended)) + 1;
+    }
+    // Reads the DataArray inside `section` (or named `name`) as doubles.
+    auto read_array = [&](std::size_t from, const std::string& name, std::uint64_t count) {
+        std::size_t at = from;
+        while (true) {
+            at = d.find("<DataArray", at);
+            if (at == std::string::npos || (appended != std::string::npos && at > appended))
+                src.fail("no DataArray " + name);
+            if (name.empty() || xml_attribute(d, at, "Name") == name) break;
+            ++at;
+        }
+        const std::string type = xml_attribute(d, at, "type");
+        const std::string format = xml_attribute(d, at, "format");
+        std::vector<double> out;
+        out.reserve(count);
+        if (format == "ascii") {
+            src.pos = d.find('>', at) + 1;
+            for (std::uint64_t i = 0; i < count; ++i)
+                out.push_back(src.number<double>(("value of " + name).c_str()));
+            return out;
+        }
+        if (format != "appended" || base == std::string::npos)
+            src.fail("DataArray " + name + ": format " + format + " is not supported");
+        src.pos = base + std::stoull(xml_attribute(d, at, "offset"));
+        const std::uint64_t bytes =
+            header64 ? src.binary<std::uint64_t>("array size") : src.binary<std::uint32_t>("array size");
+        const std::map<std::string, int> size{{"Float64", 8}, {"Float32", 4}, {"Int64", 8}, {"UInt64", 8},
+                                              {"Int32", 4},   {"UInt32", 4},  {"UInt8", 1}, {"Int8", 1}};
+        auto it = size.find(type);
+        if (it == size.end()) src.fail("DataArray " + name + ": type " + type + " is not supported");
+        if (bytes != count * std::uint64_t(it->second)) src.fail("DataArray " + name + " has the wrong size", true);
+        for (std::uint64_t i = 0; i < count; ++i) {
+            if (type == "Float64")
+                out.push_back(src.binary<double>("value"));
+            else if (type == "Float32")
+                out.push_back(src.binary<float>("value"));
+            else if (type == "Int64")
+                out.push_back(double(src.binary<std::int64_t>("value")));
+            else if (type == "UInt64")
+                out.push_back(double(src.binary<std::uint64_t>("value")));
+            else if (type == "Int32")
+                out.push_back(src.binary<std::int32_t>("value"));
+            else if (type == "UInt32")
+                out.push_back(src.binary<std::uint32_t>("value"));
+            else if (type == "UInt8")
+                out.push_back(src.binary<std::uint8_t>("value"));
+            else
+                out.push_back(src.binary<std::int8_t>("value"));
+        }
+        return out;
+    };
+    const std::size_t points = d.find("<Points", piece);
+    const std::size_t cells = d.find("<Cells", piece);
+    if (points == std::string::npos || cells == std::string::npos) src.fail("no <Points> or no <Cells>");
+    const auto xyz = read_array(points, "", 3 * np);
+    const auto offsets = read_array(cells, "offsets", nc);
+    const auto types = read_array(cells, "types", nc);
+    const std::uint64_t conn_count = nc ? static_cast<std::uint64_t>(offsets.back()) : 0;
+    const auto conn = read_array(cells, "connectivity", conn_count);
+    for (std::uint64_t i = 0; i < np; ++i) {
+        const Vec3 x{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
+        for (double c : x)
+            if (!std::isfinite(c)) src.fail("point " + std::to_string(i) + " has a non-finite coordinate");
+        mesh.nodes.push_back(x);
+    }
+    std::uint64_t start = 0;
+    for (std::uint64_t c = 0; c < nc; ++c) {
+        const auto end = static_cast<std::uint64_t>(offsets[c]);
+        if (end < start || end > conn.size()) src.fail("cell " + std::to_string(c) + " has bad offsets");
+        if (types[c] == 10 && end - start == 4) {
+            std::array<std::uint64_t, 4> v;
+            for (int k = 0; k < 4; ++k) {
+                const double id = conn[start + k];
+                if (!(id >= 0 && id < double(np))) src.fail("cell " + std::to_string(c) + " refers to a missing point");
+                v[k] = static_cast<std::uint64_t>(id);
+            }
+            mesh.tets.push_back(v);
+            mesh.tet_tags.push_back(c);
+        } else {
+            mesh.other["VTK cell type " + std::to_string(int(types[c]))] += 1;
+        }
+        start = end;
+    }
+}
+
+/// Position along a 3-D Hilbert curve of a point with 21-bit coordinates
+/// (Skilling, "Programming the Hilbert curve", 2004).
+std::uint64_t hilbert_index(std::array<std::uint32_t, 3> x) {
+    constexpr int bits = 21;
+    for (std::uint32_t q = 1u << (bits - 1); q > 1; q >>= 1) {
+        const std::uint32_t p = q - 1;
+        for (int i = 0; i < 3; ++i) {
+            if (x[i] & q)
+                x[0] ^= p;
+            else {
+                const std::uint32_t t = (x[0] ^ x[i]) & p;
+                x[0] ^= t;
+                x[i] ^= t;
+            }
+        }
+    }
+    for (int i = 1; i < 3; ++i)
+        x[i] ^= x[i - 1];
+    std::uint32_t t = 0;
+    for (std::uint32_t q = 1u << (bits - 1); q > 1; q >>= 1)
+        if (x[2] & q) t ^= q - 1;
+    for (int i = 0; i < 3; ++i)
+        x[i] ^= t;
+    std::uint64_t h = 0;
+    for (int b = bits - 1; b >= 0; --b)
+        for (int i = 0; i < 3; ++i)
+            h = (h << 1) | ((x[i] >> b) & 1u);
+    return h;
+}
+
+std::string lower_extension(const std::string& path) {
+    std::string e = fs::path(path).extension().string();
+    for (char& ch : e)
+        ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return e;
+}
+
+}  // namespace
+
+ImportReport import_mesh(const ImportOptions& o) {
+    if (o.chunk_tets == 0 || o.chunk_tets > kMaxChunkTets)
+        throw std::invalid_argument("--chunk-tets must be between 1 and " + std::to_string(kMaxChunkTets));
+    const std::string ext = lower_extension(o.input);
+    if (ext != ".msh" && ext != ".mesh" && ext != ".vtu")
+        throw std::invalid_argument(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
+    RawMesh mesh;
+    {
+        Source src(o.input);
+        if (ext == ".msh") read_msh(src, mesh);
+        if (ext == ".mesh") read_medit(src, mesh);
+        if (ext == ".vtu") read_vtu(src, mesh);
+    }
+    ImportReport report;
+    report.nodes = mesh.nodes.size();
+    report.tetrahedra = mesh.tets.size();
+    for (const auto& [kind, count] : mesh.other) {
+        report.other_cells += count;
+        report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
+    }
+    if (mesh.tets.empty())
+        throw FormatError(o.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells)");
+
+    // Orientation: flip negative tetrahedra, refuse degenerate ones.
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+        auto& v = mesh.tets[t];
+        const double d = orient3d(mesh.nodes[v[0]], mesh.nodes[v[1]], mesh.nodes[v[2]], mesh.nodes[v[3]]);
+        if (d == 0.0 || !std::isfinite(d))
+            throw FormatError(o.input + ": tetrahedron (element " + std::to_string(mesh.tet_tags[t]) +
+                              ") is degenerate: its four nodes are coplanar");
+        if (d < 0.0) {
+            std::swap(v[2], v[3]);
+            ++report.reoriented;
+        }
+    }
+    // Global vertex ids: used nodes in file order.
+    std::vector<std::uint64_t> id(mesh.nodes.size(), ~std::uint64_t(0));
+    for (const auto& v : mesh.tets)
+        for (std::uint64_t n : v)
+            id[n] = 0;
+    std::uint64_t used = 0;
+    for (auto& i : id)
+        if (i == 0) i = used++;
+    report.vertices = used;
+
+    // Hilbert order of the centroids over the bounding box.
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    for (const Vec3& x : mesh.nodes)
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], x[a]);
+            hi[a] = std::max(hi[a], x[a]);
+        }
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> order(mesh.tets.size());
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+        std::array<std::uint32_t, 3> q{};
+        for (int a = 0; a < 3; ++a) {
+            double c = 0;
+            for (int k = 0; k < 4; ++k)
+                c += mesh.nodes[mesh.tets[t][k]][a];
+            const double span = hi[a] - lo[a];
+            const double u = span > 0 ? (0.25 * c - lo[a]) / span : 0.0;
+            q[a] = static_cast<std::uint32_t>(std::clamp(u, 0.0, 1.0) * double((1u << 21) - 1));
+        }
+        order[t] = {hilbert_index(q), t};
+    }
+    std::sort(order.begin(), order.end());
+
+    TetsHeader header;
+    header.kind = TetsKind::mesh;
+    header.generator = o.generator;
+    TetsWriter writer(o.output, header);
+    ChunkData chunk;
+    std::unordered_map<std::uint64_t, std::uint32_t> local;
+    for (std::uint64_t first = 0, k = 0; first < order.size(); first += o.chunk_tets, ++k) {
+        chunk.clear();
+        chunk.source_chunk = k;
+        chunk.sequence = 0;
+        local.clear();
+        const std::uint64_t end = std::min<std::uint64_t>(order.size(), first + o.chunk_tets);
+        for (std::uint64_t i = first; i < end; ++i) {
+            const auto& v = mesh.tets[order[i].second];
+            TetRecord r{{0, 0, 0, 0}, static_cast<std::uint32_t>(i - first), kOwnFaces};
+            for (int c = 0; c < 4; ++c) {
+                auto [it, inserted] = local.try_emplace(v[c], static_cast<std::uint32_t>(chunk.vertices.size()));
+                if (inserted) chunk.vertices.push_back(make_input_vertex(mesh.nodes[v[c]], id[v[c]]));
+                r.v[c] = it->second;
+            }
+            chunk.tets.push_back(r);
+        }
+        writer.append_chunk(chunk);
+    }
+    report.summary = writer.finish();
+    return report;
+}
+
+}  // namespace tetstream

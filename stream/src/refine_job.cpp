@@ -1,0 +1,153 @@
+// tetstream — the out-of-core refinement job; see refine_job.h.
+#include "tetstream/stream/refine_job.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "progress.h"
+#include "tetstream/criteria/analytic_sphere.h"
+#include "tetstream/stream/piece_builder.h"
+
+namespace tetstream {
+namespace {
+
+/// One chunk in flight: its input and the piece being filled. Reused.
+struct Work {
+    Work(std::uint32_t attributes, std::uint64_t piece_bytes) : builder(attributes, piece_bytes) {}
+    std::uint64_t chunk = 0;
+    ChunkData input;
+    PieceBuilder builder;
+    std::uint64_t sequence = 0;
+    std::uint64_t flushed = 0;
+};
+
+/// Per-thread engine state: refiner (with its edge cache), criterion, and
+/// the chunk's corners sampled once.
+struct Worker {
+    Worker(const RefineLimits& limits, const SphereCriterionOptions& s)
+        : refiner(limits), criterion(s.center, s.radius) {}
+    TetRefiner refiner;
+    AnalyticSphereCriterion criterion;
+    std::vector<Vertex> corners;
+};
+
+/// The leaf sink: into the piece, flushing it to the writer when full.
+struct FlushingSink {
+    Work& work;
+    TetsWriter& writer;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        work.builder(a, b, c, d);
+        if (work.builder.full()) {
+            writer.append_chunk(work.builder.piece());
+            work.builder.reset(work.chunk, ++work.sequence);
+            ++work.flushed;
+        }
+    }
+};
+
+}  // namespace
+
+RefineJobResult run_refine_job(const RefineJobOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    TetsReader reader(o.input);
+    const std::uint64_t end_chunk = std::min(o.end_chunk, reader.chunk_count());
+    if (o.first_chunk > end_chunk)
+        throw std::invalid_argument(o.input + ": chunk range starts at " + std::to_string(o.first_chunk) +
+                                    " but the file has " + std::to_string(reader.chunk_count()) + " chunks");
+    const unsigned threads = o.threads ? o.threads : static_cast<unsigned>(tbb::info::default_concurrency());
+    const unsigned tokens = std::max(1u, threads * std::max(1u, o.tokens_per_thread));
+    if (o.piece_bytes < (1u << 16)) throw std::invalid_argument("piece size must be at least 64 KiB");
+
+    TetsHeader header;
+    header.kind = TetsKind::leaves;
+    header.attribute_count = 1;
+    header.attribute_names[0] = "phi";
+    header.generator = o.generator;
+    TetsWriter writer(o.output, header);
+
+    RefineJobResult result;
+    result.threads = threads;
+    result.tokens = tokens;
+    // One Work per token, owned here; the pipeline passes them around by
+    // pointer and returns each to the free list in its last stage.
+    std::vector<std::unique_ptr<Work>> storage;
+    std::vector<Work*> free_work;
+    std::mutex pool_mutex;
+    for (unsigned i = 0; i < tokens; ++i) {
+        storage.push_back(std::make_unique<Work>(header.attribute_count, o.piece_bytes));
+        free_work.push_back(storage.back().get());
+    }
+    tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(o.limits, o.sphere); });
+    ProgressReporter progress(o.progress, "refine", end_chunk - o.first_chunk);
+
+    std::uint64_t next = o.first_chunk;
+    tbb::task_arena arena(static_cast<int>(threads));
+    arena.execute([&] {
+        tbb::parallel_pipeline(
+            tokens,
+            tbb::make_filter<void, Work*>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> Work* {
+                if (next == end_chunk) {
+                    fc.stop();
+                    return nullptr;
+                }
+                Work* w;
+                {
+                    std::lock_guard lock(pool_mutex);
+                    w = free_work.back();
+                    free_work.pop_back();
+                }
+                w->chunk = next++;
+                reader.read_chunk(w->chunk, w->input);
+                return w;
+            }) & tbb::make_filter<Work*, Work*>(tbb::filter_mode::parallel, [&](Work* w) -> Work* {
+                Worker& worker = workers.local();
+                w->sequence = 0;
+                w->flushed = 0;
+                w->builder.reset(w->chunk, 0);
+                worker.corners.assign(w->input.vertices.begin(), w->input.vertices.end());
+                for (Vertex& v : worker.corners)
+                    worker.criterion.sample(v);
+                FlushingSink sink{*w, writer};
+                for (std::size_t t = 0; t < w->input.tets.size(); ++t) {
+                    const TetRecord& r = w->input.tets[t];
+                    w->builder.set_origin(static_cast<std::uint32_t>(t));
+                    try {
+                        worker.refiner.refine({worker.corners[r.v[0]], worker.corners[r.v[1]], worker.corners[r.v[2]],
+                                               worker.corners[r.v[3]]},
+                                              worker.criterion, sink, corners_sampled);
+                    } catch (const RefineError& e) {
+                        throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", tetrahedron " +
+                                          std::to_string(t) + ": " + e.what());
+                    }
+                }
+                return w;
+            }) & tbb::make_filter<Work*, void>(tbb::filter_mode::serial_in_order, [&](Work* w) {
+                if (!w->builder.empty()) writer.append_chunk(w->builder.piece());
+                result.flushed_pieces += w->flushed;
+                result.input_tets += w->input.tets.size();
+                ++result.input_chunks;
+                progress.advance(1, writer.bytes_written());
+                std::lock_guard lock(pool_mutex);
+                free_work.push_back(w);
+            }));
+    });
+    progress.finish(writer.bytes_written());
+    for (const Worker& w : workers)
+        result.counters.merge(w.refiner.counters());
+    result.output = writer.finish(reader.chunk_count());
+    result.output_bytes = std::filesystem::file_size(o.output);
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+}  // namespace tetstream

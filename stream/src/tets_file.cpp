@@ -1,0 +1,437 @@
+// tetstream — the chunked tetrahedron file; see tets_file.h and docs/format.md.
+#include "tetstream/stream/tets_file.h"
+
+#define XXH_STATIC_LINKING_ONLY  // XXH3_state_t on the stack
+#include <xxhash.h>
+
+#include <algorithm>
+#include <bit>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include "tetstream/core/compensated_sum.h"
+#include "tetstream/core/geometry.h"
+
+static_assert(std::endian::native == std::endian::little, "the .tets codec assumes a little-endian host");
+
+namespace tetstream {
+namespace {
+
+constexpr unsigned char kFileMagic[8] = {0x89, 'T', 'E', 'T', 'S', 0x0D, 0x0A, 0x1A};
+constexpr unsigned char kChunkMagic[4] = {'C', 'H', 'N', 'K'};
+constexpr unsigned char kTrailerMagic[8] = {'T', 'E', 'T', 'S', '-', 'E', 'N', 'D'};
+
+template <class T>
+void put(unsigned char* p, T v) {
+    std::memcpy(p, &v, sizeof v);
+}
+template <class T>
+T get(const unsigned char* p) {
+    T v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+
+std::string errno_text() {
+    return std::strerror(errno);
+}
+
+void encode_header(const TetsHeader& h, unsigned char* out) {
+    std::memset(out, 0, kFileHeaderBytes);
+    std::memcpy(out, kFileMagic, 8);
+    put<std::uint32_t>(out + 8, kTetsVersionMajor);
+    put<std::uint32_t>(out + 12, kTetsVersionMinor);
+    put<std::uint32_t>(out + 16, static_cast<std::uint32_t>(kFileHeaderBytes));
+    put<std::uint32_t>(out + 20, static_cast<std::uint32_t>(h.kind));
+    put<std::uint32_t>(out + 24, h.attribute_count);
+    put<std::uint32_t>(out + 28, static_cast<std::uint32_t>(vertex_record_bytes(h.attribute_count)));
+    put<std::uint32_t>(out + 32, static_cast<std::uint32_t>(kTetRecordBytes));
+    for (std::uint32_t a = 0; a < h.attribute_count; ++a)
+        std::memcpy(out + 40 + 32 * a, h.attribute_names[a].data(),
+                    std::min<std::size_t>(h.attribute_names[a].size(), kMaxAttributeNameBytes));
+    std::memcpy(out + 168, h.generator.data(), std::min<std::size_t>(h.generator.size(), 191));
+    put<std::uint64_t>(out + 504, XXH3_64bits(out, 504));
+}
+
+void encode_trailer(const TetsSummary& s, std::uint64_t index_offset, std::uint64_t index_checksum,
+                    std::uint64_t file_bytes, unsigned char* out) {
+    std::memset(out, 0, kTrailerBytes);
+    put<std::uint64_t>(out + 0, index_offset);
+    put<std::uint64_t>(out + 8, s.chunk_count);
+    put<std::uint64_t>(out + 16, s.tet_count);
+    put<std::uint64_t>(out + 24, s.vertex_records);
+    put<std::uint64_t>(out + 32, s.source_chunk_count);
+    for (int a = 0; a < 3; ++a) {
+        put<double>(out + 40 + 8 * a, s.bbox_min[a]);
+        put<double>(out + 64 + 8 * a, s.bbox_max[a]);
+    }
+    put<double>(out + 88, s.volume);
+    put<std::uint64_t>(out + 96, s.digest);
+    put<std::uint64_t>(out + 104, index_checksum);
+    put<std::uint64_t>(out + 112, file_bytes);
+    std::memcpy(out + 144, kTrailerMagic, 8);
+    put<std::uint64_t>(out + 152, XXH3_64bits(out, 152));
+}
+
+void encode_entry(const ChunkEntry& e, unsigned char* out) {
+    put<std::uint64_t>(out + 0, e.offset);
+    put<std::uint64_t>(out + 8, e.bytes);
+    put<std::uint64_t>(out + 16, e.vertex_count);
+    put<std::uint64_t>(out + 24, e.tet_count);
+    put<std::uint64_t>(out + 32, e.source_chunk);
+    put<std::uint64_t>(out + 40, e.sequence);
+    put<std::uint64_t>(out + 48, e.checksum);
+}
+
+ChunkEntry decode_entry(const unsigned char* in) {
+    ChunkEntry e;
+    e.offset = get<std::uint64_t>(in + 0);
+    e.bytes = get<std::uint64_t>(in + 8);
+    e.vertex_count = get<std::uint64_t>(in + 16);
+    e.tet_count = get<std::uint64_t>(in + 24);
+    e.source_chunk = get<std::uint64_t>(in + 32);
+    e.sequence = get<std::uint64_t>(in + 40);
+    e.checksum = get<std::uint64_t>(in + 48);
+    return e;
+}
+
+bool canonical_less(const ChunkEntry& a, const ChunkEntry& b) {
+    return a.source_chunk != b.source_chunk ? a.source_chunk < b.source_chunk : a.sequence < b.sequence;
+}
+
+std::string fixed_string(const unsigned char* p, std::size_t n) {
+    std::size_t len = 0;
+    while (len < n && p[len] != 0)
+        ++len;
+    return std::string(reinterpret_cast<const char*>(p), len);
+}
+
+}  // namespace
+
+std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, std::uint64_t checksum) {
+    const std::uint64_t words[3] = {source_chunk, sequence, checksum};
+    return XXH3_64bits(words, sizeof words);
+}
+
+// ---------------------------------------------------------------------------
+
+TetsWriter::TetsWriter(std::string path, const TetsHeader& header)
+    : path_(std::move(path)), partial_(path_ + ".partial"), header_(header) {
+    if (header_.attribute_count > kMaxVertexAttributes)
+        throw std::invalid_argument("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
+    file_ = std::fopen(partial_.c_str(), "wb");
+    if (!file_) throw IoError(partial_ + ": cannot create: " + errno_text());
+    unsigned char h[kFileHeaderBytes];
+    encode_header(header_, h);
+    write_bytes(h, sizeof h);
+    summary_.bbox_min = {INFINITY, INFINITY, INFINITY};
+    summary_.bbox_max = {-INFINITY, -INFINITY, -INFINITY};
+}
+
+TetsWriter::~TetsWriter() {
+    if (file_) std::fclose(file_);
+    if (!finished_) std::remove(partial_.c_str());
+}
+
+void TetsWriter::write_bytes(const void* data, std::size_t n) {
+    if (n && std::fwrite(data, 1, n, file_) != n)
+        throw IoError(partial_ + ": write failed at byte " + std::to_string(offset_) + ": " + errno_text());
+    offset_ += n;
+}
+
+std::uint64_t TetsWriter::bytes_written() const {
+    std::lock_guard lock(mutex_);
+    return offset_;
+}
+
+ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
+    const std::uint32_t attributes = header_.attribute_count;
+    const std::uint64_t vc = chunk.vertices.size(), tc = chunk.tets.size();
+    if (vc > kMaxChunkVertices || tc > kMaxChunkTets)
+        throw std::invalid_argument(path_ + ": chunk too large (" + std::to_string(vc) + " vertices, " +
+                                    std::to_string(tc) + " tetrahedra)");
+    const std::uint64_t vrec = vertex_record_bytes(attributes);
+    const std::uint64_t payload = vc * vrec + tc * kTetRecordBytes;
+    std::vector<unsigned char> buf(kChunkHeaderBytes + payload);
+    unsigned char* h = buf.data();
+    std::memcpy(h, kChunkMagic, 4);
+    put<std::uint32_t>(h + 4, attributes);
+    put<std::uint64_t>(h + 8, vc);
+    put<std::uint64_t>(h + 16, tc);
+    put<std::uint64_t>(h + 24, chunk.source_chunk);
+    put<std::uint64_t>(h + 32, chunk.sequence);
+    put<std::uint64_t>(h + 40, payload);
+    unsigned char* p = h + kChunkHeaderBytes;
+    std::array<double, 3> lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    for (const Vertex& v : chunk.vertices) {
+        for (int a = 0; a < 3; ++a) {
+            put<double>(p + 8 * a, v.position[a]);
+            lo[a] = std::min(lo[a], v.position[a]);
+            hi[a] = std::max(hi[a], v.position[a]);
+        }
+        put<std::uint64_t>(p + 24, v.key.hi);
+        put<std::uint64_t>(p + 32, v.key.lo);
+        put<std::uint32_t>(p + 40, v.level);
+        for (std::uint32_t a = 0; a < attributes; ++a)
+            put<double>(p + 48 + 8 * a, v.attributes[a]);
+        p += vrec;
+    }
+    CompensatedSum volume;
+    for (const TetRecord& t : chunk.tets) {
+        for (int k = 0; k < 4; ++k) {
+            if (t.v[k] >= vc)
+                throw std::invalid_argument(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
+                                            " of a chunk with " + std::to_string(vc));
+            put<std::uint32_t>(p + 4 * k, t.v[k]);
+        }
+        put<std::uint32_t>(p + 16, t.origin);
+        put<std::uint16_t>(p + 20, t.faces);
+        volume.add(signed_volume(chunk.vertices[t.v[0]].position, chunk.vertices[t.v[1]].position,
+                                 chunk.vertices[t.v[2]].position, chunk.vertices[t.v[3]].position));
+        p += kTetRecordBytes;
+    }
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    XXH3_64bits_update(&state, h, 56);
+    XXH3_64bits_update(&state, h + kChunkHeaderBytes, payload);
+    const std::uint64_t checksum = XXH3_64bits_digest(&state);
+    put<std::uint64_t>(h + 56, checksum);
+
+    std::lock_guard lock(mutex_);
+    if (finished_) throw std::logic_error("TetsWriter::append_chunk after finish");
+    ChunkEntry e{offset_, buf.size(), vc, tc, chunk.source_chunk, chunk.sequence, checksum};
+    write_bytes(buf.data(), buf.size());
+    index_.push_back(e);
+    summary_.chunk_count += 1;
+    summary_.tet_count += tc;
+    summary_.vertex_records += vc;
+    for (int a = 0; a < 3; ++a) {
+        summary_.bbox_min[a] = std::min(summary_.bbox_min[a], lo[a]);
+        summary_.bbox_max[a] = std::max(summary_.bbox_max[a], hi[a]);
+    }
+    // Volumes are added per chunk in arrival order; to keep the trailer
+    // independent of thread timing, the total is recomputed in index order
+    // in finish() from these per-chunk sums.
+    chunk_volumes_.emplace_back(e.source_chunk, e.sequence, volume.value());
+    summary_.digest += chunk_digest(e.source_chunk, e.sequence, checksum);
+    return e;
+}
+
+TetsSummary TetsWriter::finish(std::uint64_t source_chunk_count) {
+    std::lock_guard lock(mutex_);
+    if (finished_) throw std::logic_error("TetsWriter::finish called twice");
+    std::sort(index_.begin(), index_.end(), canonical_less);
+    for (std::size_t i = 1; i < index_.size(); ++i)
+        if (!canonical_less(index_[i - 1], index_[i]))
+            throw std::logic_error(path_ + ": two chunks with source chunk " + std::to_string(index_[i].source_chunk) +
+                                   " and sequence " + std::to_string(index_[i].sequence));
+    std::sort(chunk_volumes_.begin(), chunk_volumes_.end());
+    CompensatedSum volume;
+    for (const auto& [source, sequence, v] : chunk_volumes_)
+        volume.add(v);
+    summary_.volume = volume.value();
+    summary_.source_chunk_count = source_chunk_count;
+    if (summary_.chunk_count == 0) summary_.bbox_min = summary_.bbox_max = {0, 0, 0};
+
+    const std::uint64_t index_offset = offset_;
+    std::vector<unsigned char> index(index_.size() * kIndexEntryBytes);
+    for (std::size_t i = 0; i < index_.size(); ++i)
+        encode_entry(index_[i], index.data() + i * kIndexEntryBytes);
+    write_bytes(index.data(), index.size());
+    unsigned char t[kTrailerBytes];
+    encode_trailer(summary_, index_offset, XXH3_64bits(index.data(), index.size()), offset_ + kTrailerBytes, t);
+    write_bytes(t, sizeof t);
+    if (std::fflush(file_) != 0) throw IoError(partial_ + ": flush failed: " + errno_text());
+    if (std::fclose(file_) != 0) {
+        file_ = nullptr;
+        throw IoError(partial_ + ": close failed: " + errno_text());
+    }
+    file_ = nullptr;
+    std::error_code ec;
+    std::filesystem::rename(partial_, path_, ec);
+    if (ec) throw IoError(partial_ + ": cannot rename to " + path_ + ": " + ec.message());
+    finished_ = true;
+    return summary_;
+}
+
+// ---------------------------------------------------------------------------
+
+TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
+    file_ = std::fopen(path_.c_str(), "rb");
+    if (!file_) throw IoError(path_ + ": cannot open: " + errno_text());
+    std::error_code ec;
+    file_bytes_ = std::filesystem::file_size(path_, ec);
+    if (ec) throw IoError(path_ + ": cannot stat: " + ec.message());
+    if (file_bytes_ < kFileHeaderBytes)
+        fail("header", 0,
+             "file is " + std::to_string(file_bytes_) + " bytes, shorter than the " + std::to_string(kFileHeaderBytes) +
+                 "-byte header: not a .tets file or truncated");
+    unsigned char h[kFileHeaderBytes];
+    read_at(0, h, sizeof h, "header");
+    if (std::memcmp(h, kFileMagic, 8) != 0) fail("header", 0, "bad magic: not a .tets file");
+    const auto major = get<std::uint32_t>(h + 8);
+    if (major != kTetsVersionMajor)
+        fail("header", 8,
+             "format version " + std::to_string(major) +
+                 " is not supported (this reader: " + std::to_string(kTetsVersionMajor) + ")");
+    if (get<std::uint64_t>(h + 504) != XXH3_64bits(h, 504)) fail("header", 504, "header checksum mismatch");
+    if (get<std::uint32_t>(h + 16) != kFileHeaderBytes) fail("header", 16, "unexpected header size");
+    const auto kind = get<std::uint32_t>(h + 20);
+    if (kind > 1) fail("header", 20, "unknown file kind " + std::to_string(kind));
+    header_.kind = static_cast<TetsKind>(kind);
+    header_.attribute_count = get<std::uint32_t>(h + 24);
+    if (header_.attribute_count > kMaxVertexAttributes)
+        fail("header", 24,
+             std::to_string(header_.attribute_count) + " vertex attributes (at most " +
+                 std::to_string(kMaxVertexAttributes) + ")");
+    if (get<std::uint32_t>(h + 28) != vertex_record_bytes(header_.attribute_count) ||
+        get<std::uint32_t>(h + 32) != kTetRecordBytes)
+        fail("header", 28, "record sizes do not match the attribute count");
+    for (std::uint32_t a = 0; a < header_.attribute_count; ++a)
+        header_.attribute_names[a] = fixed_string(h + 40 + 32 * a, 32);
+    header_.generator = fixed_string(h + 168, 192);
+
+    if (file_bytes_ < kFileHeaderBytes + kTrailerBytes)
+        fail("trailer", file_bytes_, "incomplete file: no trailer (the writer did not finish)");
+    unsigned char t[kTrailerBytes];
+    const std::uint64_t trailer_at = file_bytes_ - kTrailerBytes;
+    read_at(trailer_at, t, sizeof t, "trailer");
+    if (std::memcmp(t + 144, kTrailerMagic, 8) != 0)
+        fail("trailer", trailer_at, "incomplete file: no valid trailer (the writer did not finish)");
+    if (get<std::uint64_t>(t + 152) != XXH3_64bits(t, 152)) fail("trailer", trailer_at, "trailer checksum mismatch");
+    if (get<std::uint64_t>(t + 112) != file_bytes_)
+        fail("trailer", trailer_at,
+             "file is " + std::to_string(file_bytes_) + " bytes, the trailer says " +
+                 std::to_string(get<std::uint64_t>(t + 112)));
+    const auto index_offset = get<std::uint64_t>(t + 0);
+    summary_.chunk_count = get<std::uint64_t>(t + 8);
+    summary_.tet_count = get<std::uint64_t>(t + 16);
+    summary_.vertex_records = get<std::uint64_t>(t + 24);
+    summary_.source_chunk_count = get<std::uint64_t>(t + 32);
+    for (int a = 0; a < 3; ++a) {
+        summary_.bbox_min[a] = get<double>(t + 40 + 8 * a);
+        summary_.bbox_max[a] = get<double>(t + 64 + 8 * a);
+    }
+    summary_.volume = get<double>(t + 88);
+    summary_.digest = get<std::uint64_t>(t + 96);
+    if (summary_.chunk_count > (trailer_at - kFileHeaderBytes) / kIndexEntryBytes ||
+        index_offset != trailer_at - summary_.chunk_count * kIndexEntryBytes || index_offset < kFileHeaderBytes)
+        fail("trailer", trailer_at,
+             "index of " + std::to_string(summary_.chunk_count) + " chunks at byte " + std::to_string(index_offset) +
+                 " does not fit the file");
+    std::vector<unsigned char> index(summary_.chunk_count * kIndexEntryBytes);
+    read_at(index_offset, index.data(), index.size(), "index");
+    if (XXH3_64bits(index.data(), index.size()) != get<std::uint64_t>(t + 104))
+        fail("index", index_offset, "index checksum mismatch");
+    index_.resize(summary_.chunk_count);
+    const std::uint64_t vrec = vertex_record_bytes(header_.attribute_count);
+    std::uint64_t tets = 0, vertices = 0, digest = 0;
+    for (std::uint64_t k = 0; k < summary_.chunk_count; ++k) {
+        const ChunkEntry e = decode_entry(index.data() + k * kIndexEntryBytes);
+        const std::string where = "index entry " + std::to_string(k);
+        const std::uint64_t at = index_offset + k * kIndexEntryBytes;
+        if (e.vertex_count > kMaxChunkVertices || e.tet_count > kMaxChunkTets)
+            fail(where, at, "chunk counts exceed the limits");
+        if (e.bytes != kChunkHeaderBytes + e.vertex_count * vrec + e.tet_count * kTetRecordBytes)
+            fail(where, at, "chunk size does not match its counts");
+        if (e.offset < kFileHeaderBytes || e.offset > index_offset || e.bytes > index_offset - e.offset)
+            fail(where, at, "chunk at byte " + std::to_string(e.offset) + " lies outside the data area");
+        if (k > 0 && !canonical_less(index_[k - 1], e)) fail(where, at, "index is not in canonical order");
+        index_[k] = e;
+        tets += e.tet_count;
+        vertices += e.vertex_count;
+        digest += chunk_digest(e.source_chunk, e.sequence, e.checksum);
+    }
+    if (tets != summary_.tet_count || vertices != summary_.vertex_records || digest != summary_.digest)
+        fail("trailer", trailer_at, "totals or digest do not match the index");
+    std::vector<ChunkEntry> by_offset = index_;
+    std::sort(by_offset.begin(), by_offset.end(),
+              [](const ChunkEntry& a, const ChunkEntry& b) { return a.offset < b.offset; });
+    for (std::size_t k = 1; k < by_offset.size(); ++k)
+        if (by_offset[k - 1].offset + by_offset[k - 1].bytes > by_offset[k].offset)
+            fail("index", index_offset,
+                 "chunks at bytes " + std::to_string(by_offset[k - 1].offset) + " and " +
+                     std::to_string(by_offset[k].offset) + " overlap");
+}
+
+TetsReader::~TetsReader() {
+    if (file_) std::fclose(file_);
+}
+
+void TetsReader::fail(const std::string& where, std::uint64_t offset, const std::string& what) const {
+    throw FormatError(path_ + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
+}
+
+void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where) {
+    if (offset > file_bytes_ || n > file_bytes_ - offset)
+        fail(where, offset,
+             "truncated: needs " + std::to_string(n) + " bytes, the file has " +
+                 std::to_string(file_bytes_ - std::min(offset, file_bytes_)));
+    if (fseeko(file_, static_cast<off_t>(offset), SEEK_SET) != 0 || std::fread(data, 1, n, file_) != n)
+        throw IoError(path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
+}
+
+void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
+    if (k >= index_.size())
+        throw std::out_of_range(path_ + ": chunk " + std::to_string(k) + " of " + std::to_string(index_.size()));
+    const ChunkEntry& e = index_[k];
+    const std::string where = "chunk " + std::to_string(k);
+    buffer_.resize(e.bytes);  // bounded: the index entry was checked against the limits and the file size
+    read_at(e.offset, buffer_.data(), e.bytes, where);
+    const unsigned char* h = buffer_.data();
+    if (std::memcmp(h, kChunkMagic, 4) != 0) fail(where, e.offset, "bad chunk magic");
+    if (get<std::uint32_t>(h + 4) != header_.attribute_count || get<std::uint64_t>(h + 8) != e.vertex_count ||
+        get<std::uint64_t>(h + 16) != e.tet_count || get<std::uint64_t>(h + 24) != e.source_chunk ||
+        get<std::uint64_t>(h + 32) != e.sequence || get<std::uint64_t>(h + 40) != e.bytes - kChunkHeaderBytes ||
+        get<std::uint64_t>(h + 56) != e.checksum)
+        fail(where, e.offset, "chunk header does not match the index");
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    XXH3_64bits_update(&state, h, 56);
+    XXH3_64bits_update(&state, h + kChunkHeaderBytes, e.bytes - kChunkHeaderBytes);
+    if (XXH3_64bits_digest(&state) != e.checksum) fail(where, e.offset, "checksum mismatch: the chunk is corrupt");
+
+    const std::uint32_t attributes = header_.attribute_count;
+    const std::uint64_t vrec = vertex_record_bytes(attributes);
+    out.source_chunk = e.source_chunk;
+    out.sequence = e.sequence;
+    out.vertices.resize(e.vertex_count);
+    out.tets.resize(e.tet_count);
+    const unsigned char* p = h + kChunkHeaderBytes;
+    for (std::uint64_t i = 0; i < e.vertex_count; ++i, p += vrec) {
+        Vertex& v = out.vertices[i];
+        for (int a = 0; a < 3; ++a) {
+            v.position[a] = get<double>(p + 8 * a);
+            if (!std::isfinite(v.position[a]))
+                fail(where, e.offset + (p - h), "vertex " + std::to_string(i) + " has a non-finite coordinate");
+        }
+        v.key.hi = get<std::uint64_t>(p + 24);
+        v.key.lo = get<std::uint64_t>(p + 32);
+        v.level = get<std::uint32_t>(p + 40);
+        v.input_faces = 0;
+        v.attributes = {};
+        for (std::uint32_t a = 0; a < attributes; ++a)
+            v.attributes[a] = get<double>(p + 48 + 8 * a);
+    }
+    for (std::uint64_t i = 0; i < e.tet_count; ++i, p += kTetRecordBytes) {
+        TetRecord& t = out.tets[i];
+        for (int c = 0; c < 4; ++c) {
+            t.v[c] = get<std::uint32_t>(p + 4 * c);
+            if (t.v[c] >= e.vertex_count)
+                fail(where, e.offset + (p - h),
+                     "tetrahedron " + std::to_string(i) + " refers to vertex " + std::to_string(t.v[c]) + " of " +
+                         std::to_string(e.vertex_count));
+        }
+        t.origin = get<std::uint32_t>(p + 16);
+        t.faces = get<std::uint16_t>(p + 20);
+        for (int f = 0; f < 4; ++f) {
+            const unsigned code = t.faces >> (4 * f) & 0xFu;
+            if (code > 3 && code != kInteriorFace)
+                fail(where, e.offset + (p - h), "tetrahedron " + std::to_string(i) + " has a bad face code");
+        }
+    }
+}
+
+}  // namespace tetstream

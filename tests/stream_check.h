@@ -1,0 +1,121 @@
+// Test helpers for the stream layer: temporary directories, running the
+// command-line program and outside tools, and reading .tets files into the
+// independent conformity checker of mesh_check.h.
+#pragma once
+
+#include <sys/wait.h>
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <unordered_map>
+
+#include "mesh_check.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream::test {
+
+/// A fresh directory per test case under the build tree.
+inline std::filesystem::path work_dir(const std::string& name) {
+    const std::filesystem::path dir = std::filesystem::path(TETSTREAM_TEST_WORK_DIR) / name;
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    return dir;
+}
+
+struct Run {
+    int status;
+    std::string output;  ///< stdout and stderr
+};
+
+/// Runs a shell command, capturing its output.
+inline Run run(const std::string& command) {
+    std::FILE* pipe = popen(("(" + command + ") 2>&1").c_str(), "r");
+    REQUIRE(pipe != nullptr);
+    std::string out;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;)
+        out.append(buf, n);
+    const int rc = pclose(pipe);
+    return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, out};
+}
+
+/// The tetstream program built with the tests.
+inline std::string cli() {
+    return TETSTREAM_CLI;
+}
+
+/// An input .tets file as a TetMesh with global point ids (one per key), and
+/// the global index of each chunk's first tetrahedron.
+struct LoadedMesh {
+    TetMesh mesh;
+    std::vector<std::uint64_t> chunk_first_tet;
+};
+
+inline LoadedMesh load_mesh(const std::string& path) {
+    LoadedMesh m;
+    TetsReader r(path);
+    std::unordered_map<VertexKey, std::uint32_t, detail::KeyHash> id;
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        m.chunk_first_tet.push_back(m.mesh.tets.size());
+        for (const TetRecord& t : c.tets) {
+            std::array<std::uint32_t, 4> g;
+            for (int j = 0; j < 4; ++j) {
+                const Vertex& v = c.vertices[t.v[j]];
+                auto [it, fresh] = id.try_emplace(v.key, static_cast<std::uint32_t>(m.mesh.points.size()));
+                if (fresh) m.mesh.points.push_back(v.position);
+                g[j] = it->second;
+            }
+            m.mesh.tets.push_back(g);
+        }
+    }
+    return m;
+}
+
+/// The leaves of a refined file, each with the global index of its origin
+/// in `input`.
+inline std::vector<Leaf> load_leaves(const std::string& path, const LoadedMesh& input) {
+    std::vector<Leaf> leaves;
+    TetsReader r(path);
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (const TetRecord& t : c.tets)
+            leaves.push_back({{c.vertices[t.v[0]], c.vertices[t.v[1]], c.vertices[t.v[2]], c.vertices[t.v[3]]},
+                              static_cast<std::uint32_t>(input.chunk_first_tet.at(c.source_chunk) + t.origin)});
+    }
+    return leaves;
+}
+
+inline void require_conforming(const ConformityReport& r) {
+    INFO("leaves " << r.leaves << ", interior faces " << r.interior_faces << ", boundary faces " << r.boundary_faces);
+    for (const auto& e : r.errors)
+        UNSCOPED_INFO(e);
+    REQUIRE(r.ok());
+}
+
+/// Meshes a gmsh tutorial geometry with `gmsh -3` (extra options appended).
+inline std::string gmsh_tutorial(const std::filesystem::path& dir, const std::string& name,
+                                 const std::string& options) {
+    const std::string doc = "/usr/share/doc/gmsh-doc/doc/gmsh/tutorial/";
+    // t3 includes t1: bring both.
+    for (const std::string& file : {name, std::string("t1")}) {
+        const std::string geo = (dir / (file + ".geo")).string();
+        if (std::filesystem::exists(doc + file + ".geo"))
+            std::filesystem::copy_file(doc + file + ".geo", geo, std::filesystem::copy_options::overwrite_existing);
+        else
+            REQUIRE(run("gzip -dc " + doc + file + ".geo.gz > " + geo).status == 0);
+    }
+    const std::string geo = (dir / (name + ".geo")).string();
+    const std::string msh = (dir / (name + ".msh")).string();
+    const Run g = run("cd " + dir.string() + " && gmsh -3 -v 1 " + geo + " -o " + msh + " " + options);
+    INFO(g.output);
+    REQUIRE(g.status == 0);
+    return msh;
+}
+
+}  // namespace tetstream::test

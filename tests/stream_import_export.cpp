@@ -1,0 +1,223 @@
+// Tests of stream/mesh_jobs.h's import and export, against meshes and
+// readers no one here wrote: gmsh's tutorial geometries meshed by gmsh, read
+// back by gmsh and by meshio (/usr/bin/python3).
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+
+#include "stream_check.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// A mesh as the sorted list of its tetrahedra, each as its sorted corner
+/// positions: equal for the same mesh whatever the numbering and order.
+/// Sorting uses positions rounded to 2^-20 of the box, so that the last-digit
+/// differences between ASCII and binary files do not reorder the list.
+using Canonical = std::vector<std::array<Vec3, 4>>;
+Canonical canonical(const std::string& tets_path) {
+    Canonical out;
+    TetsReader r(tets_path);
+    const TetsSummary& s = r.summary();
+    const double scale =
+        std::max({s.bbox_max[0] - s.bbox_min[0], s.bbox_max[1] - s.bbox_min[1], s.bbox_max[2] - s.bbox_min[2]});
+    auto rounded = [&](const Vec3& p) {
+        return std::array<long long, 3>{std::llround(p[0] / scale * 0x1p20), std::llround(p[1] / scale * 0x1p20),
+                                        std::llround(p[2] / scale * 0x1p20)};
+    };
+    auto less = [&](const Vec3& a, const Vec3& b) { return rounded(a) < rounded(b); };
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (const TetRecord& t : c.tets) {
+            std::array<Vec3, 4> p{c.vertices[t.v[0]].position, c.vertices[t.v[1]].position, c.vertices[t.v[2]].position,
+                                  c.vertices[t.v[3]].position};
+            std::sort(p.begin(), p.end(), less);
+            out.push_back(p);
+        }
+    }
+    std::sort(out.begin(), out.end(), [&](const std::array<Vec3, 4>& a, const std::array<Vec3, 4>& b) {
+        return std::lexicographical_compare(a.begin(), a.end(), b.begin(), b.end(), less);
+    });
+    return out;
+}
+
+/// Same tetrahedra, positions equal to 1e-12 of the box (text formats
+/// print 16 or 17 significant digits).
+bool same_mesh(const Canonical& a, const Canonical& b, double tolerance = 1e-12) {
+    if (a.size() != b.size()) return false;
+    for (std::size_t t = 0; t < a.size(); ++t)
+        for (int k = 0; k < 4; ++k)
+            for (int i = 0; i < 3; ++i)
+                if (!(std::fabs(a[t][k][i] - b[t][k][i]) <= tolerance)) return false;
+    return true;
+}
+
+ImportReport import_file(const std::string& in, const std::string& out, std::uint64_t chunk_tets = 2000) {
+    ImportOptions o;
+    o.input = in;
+    o.output = out;
+    o.chunk_tets = chunk_tets;
+    return import_mesh(o);
+}
+
+void export_file(const std::string& in, const std::string& out) {
+    ExportOptions o;
+    o.input = in;
+    o.output = out;
+    o.progress = false;
+    o.chunks_per_piece = 3;
+    export_mesh(o);
+}
+
+/// meshio's counts: "points tetrahedra".
+std::string meshio_counts(const std::string& path) {
+    const auto r = test::run("/usr/bin/python3 -c \"import meshio; m = meshio.read('" + path +
+                             "'); print(len(m.points), sum(len(c.data) for c in m.cells if c.type == 'tetra'))\"");
+    INFO(r.output);
+    REQUIRE(r.status == 0);
+    // The last line: meshio may print warnings first.
+    std::string out = r.output;
+    while (!out.empty() && out.back() == '\n')
+        out.pop_back();
+    return out.substr(out.rfind('\n') + 1);
+}
+
+}  // namespace
+
+TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh", "[stream][import]") {
+    const auto dir = test::work_dir("import_flavours");
+    const std::string msh41 = test::gmsh_tutorial(dir, "t5", "-format msh41");
+    const ImportReport r = import_file(msh41, (dir / "t5.tets").string());
+    CHECK(r.tetrahedra > 5000);
+    const auto reference = canonical((dir / "t5.tets").string());
+    REQUIRE(reference.size() == r.tetrahedra);
+    for (const std::string options : {"-format msh41 -bin", "-format msh22", "-format msh22 -bin", "-format mesh"}) {
+        INFO(options);
+        const std::string ext =
+            options.find("mesh") != std::string::npos && options.find("msh") == std::string::npos ? ".mesh" : ".msh";
+        const std::string name = "t5_" + std::to_string(std::hash<std::string>{}(options) % 100000);
+        const std::string file = (dir / (name + ext)).string();
+        const auto g = test::run("cd " + dir.string() + " && gmsh -3 -v 1 t5.geo -o " + file + " " + options);
+        INFO(g.output);
+        REQUIRE(g.status == 0);
+        const std::string tets = (dir / (name + ".tets")).string();
+        import_file(file, tets, 777);
+        CHECK(same_mesh(canonical(tets), reference));
+    }
+    // The chunks follow a space-filling curve: neighbouring chunks share few vertices.
+    TetsReader t((dir / "t5.tets").string());
+    CHECK(double(t.summary().vertex_records) < 1.5 * double(r.vertices));
+}
+
+TEST_CASE("export: gmsh and meshio read what export writes, and import reads it back", "[stream][export]") {
+    const auto dir = test::work_dir("export_round_trip");
+    const std::string msh = test::gmsh_tutorial(dir, "t5", "-format msh41");
+    const std::string mesh = (dir / "t5.tets").string();
+    import_file(msh, mesh);
+    // Refine toward a sphere in the middle of the part, then export the leaves.
+    TetsReader in(mesh);
+    const TetsSummary& s = in.summary();
+    RefineJobOptions o;
+    o.input = mesh;
+    o.output = (dir / "leaves.tets").string();
+    o.threads = 2;
+    o.progress = false;
+    Vec3 extent{};
+    for (int a = 0; a < 3; ++a) {
+        o.sphere.center[a] = 0.5 * (s.bbox_min[a] + s.bbox_max[a]);
+        extent[a] = s.bbox_max[a] - s.bbox_min[a];
+    }
+    o.sphere.radius = 0.3 * std::min({extent[0], extent[1], extent[2]});
+    o.limits.min_length = 0.02 * std::max({extent[0], extent[1], extent[2]});
+    const RefineJobResult refined = run_refine_job(o);
+    REQUIRE(refined.counters.leaves > 2 * s.tet_count);
+
+    VerifyOptions v;
+    v.input = o.output;
+    v.reference = mesh;
+    v.progress = false;
+    const VerifyReport report = verify_mesh(v);
+    for (const auto& e : report.errors)
+        UNSCOPED_INFO(e);
+    REQUIRE(report.ok);
+    const test::LoadedMesh loaded = test::load_mesh(mesh);
+    test::require_conforming(test::check_tet_conformity(loaded.mesh, test::load_leaves(o.output, loaded)));
+
+    const auto leaves = canonical(o.output);
+    for (const std::string ext : {".vtu", ".msh", ".mesh"}) {
+        INFO(ext);
+        const std::string out = (dir / ("leaves" + ext)).string();
+        export_file(o.output, out);
+        REQUIRE(fs::exists(out));
+        CHECK_FALSE(fs::exists(out + ".partial"));
+        // Counts as meshio sees them: every point once (shared, not duplicated).
+        TetsReader leaf_file(o.output);
+        const std::string counts = meshio_counts(out);
+        const std::string tets_count = std::to_string(leaf_file.summary().tet_count);
+        CHECK(counts.substr(counts.find(' ') + 1) == tets_count);
+        // Re-imported, the same mesh.
+        const std::string back = (dir / ("back" + std::string(ext.substr(1)) + ".tets")).string();
+        const ImportReport r = import_file(out, back);
+        CHECK(r.vertices == std::stoull(counts.substr(0, counts.find(' '))));
+        CHECK(r.nodes == r.vertices);                    // no duplicate or unused points
+        CHECK(same_mesh(canonical(back), leaves, 0.0));  // 17 digits: exact
+    }
+    // gmsh reads the .msh with the same counts.
+    const auto g = test::run("gmsh -v 2 " + (dir / "leaves.msh").string() + " -0 -o " + (dir / "g.msh").string() +
+                             " -format msh22 && grep -A1 '^\\$Elements' " + (dir / "g.msh").string());
+    INFO(g.output);
+    REQUIRE(g.status == 0);
+    CHECK_THAT(g.output, Catch::Contains(std::to_string(refined.counters.leaves)));
+    // .pvtu: pieces that VTK's reader would stitch; each piece is a valid .vtu.
+    export_file(o.output, (dir / "leaves.pvtu").string());
+    CHECK(fs::exists(dir / "leaves_00000.vtu"));
+    std::uint64_t piece_tets = 0;
+    for (int p = 0; fs::exists(dir / ("leaves_0000" + std::to_string(p) + ".vtu")); ++p) {
+        const std::string c = meshio_counts((dir / ("leaves_0000" + std::to_string(p) + ".vtu")).string());
+        piece_tets += std::stoull(c.substr(c.find(' ') + 1));
+    }
+    CHECK(piece_tets == refined.counters.leaves);
+}
+
+TEST_CASE("import: non-tetrahedral cells are reported, bad files are clear errors", "[stream][import]") {
+    const auto dir = test::work_dir("import_errors");
+    SECTION("t3 mixes tetrahedra and prisms") {
+        const std::string msh = test::gmsh_tutorial(dir, "t3", "-format msh41");
+        const auto r = test::run(test::cli() + " import " + msh + " -o " + (dir / "t3.tets").string());
+        INFO(r.output);
+        CHECK(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("skipped") && Catch::Contains("prism"));
+    }
+    SECTION("a truncated .msh") {
+        const std::string msh = test::gmsh_tutorial(dir, "t5", "-format msh41");
+        fs::resize_file(msh, fs::file_size(msh) / 2);
+        const auto r = test::run(test::cli() + " import " + msh + " -o " + (dir / "x.tets").string());
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains(msh) && Catch::Contains("line"));
+        CHECK_FALSE(fs::exists(dir / "x.tets"));
+    }
+    SECTION("a node that does not exist") {
+        const std::string bad = (dir / "bad.mesh").string();
+        std::ofstream(bad) << "MeshVersionFormatted 2\nDimension 3\nVertices\n4\n0 0 0 0\n1 0 0 0\n0 1 0 0\n0 0 1 0\n"
+                              "Tetrahedra\n1\n1 2 3 9 0\nEnd\n";
+        CHECK_THROWS_WITH(import_file(bad, (dir / "bad.tets").string()),
+                          Catch::Contains(bad) && Catch::Contains("line 11") && Catch::Contains("vertex 9"));
+    }
+    SECTION("a degenerate tetrahedron") {
+        const std::string bad = (dir / "flat.mesh").string();
+        std::ofstream(bad) << "MeshVersionFormatted 2\nDimension 3\nVertices\n4\n0 0 0 0\n1 0 0 0\n0 1 0 0\n1 1 0 0\n"
+                              "Tetrahedra\n1\n1 2 3 4 0\nEnd\n";
+        CHECK_THROWS_WITH(import_file(bad, (dir / "flat.tets").string()), Catch::Contains("degenerate"));
+    }
+    SECTION("an unknown format") {
+        const std::string bad = (dir / "mesh.obj").string();
+        std::ofstream(bad) << "v 0 0 0\n";
+        CHECK_THROWS_WITH(import_file(bad, (dir / "obj.tets").string()), Catch::Contains("unknown input format"));
+    }
+}

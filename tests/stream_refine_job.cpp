@@ -1,0 +1,224 @@
+// Tests of stream/refine_job.h (the pipeline) and stream/mesh_jobs.h's
+// gen box and verify: conformity, determinism, bounded pieces, errors.
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+#include "stream_check.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string make_box(const fs::path& dir, std::uint32_t n, double jitter, std::uint64_t chunk_tets) {
+    GenBoxOptions o;
+    o.cells = {n, n, n};
+    o.jitter = jitter;
+    o.seed = 7;
+    o.chunk_tets = chunk_tets;
+    o.output = (dir / "box.tets").string();
+    o.progress = false;
+    gen_box(o);
+    return o.output;
+}
+
+RefineJobResult refine(const std::string& in, const std::string& out, unsigned threads, double h,
+                       std::uint64_t first = 0, std::uint64_t end = ~std::uint64_t(0)) {
+    RefineJobOptions o;
+    o.input = in;
+    o.output = out;
+    o.threads = threads;
+    o.limits.min_length = h;
+    o.first_chunk = first;
+    o.end_chunk = end;
+    o.progress = false;
+    return run_refine_job(o);
+}
+
+VerifyReport verify(const std::string& leaves, const std::string& input) {
+    VerifyOptions o;
+    o.input = leaves;
+    o.reference = input;
+    o.progress = false;
+    return verify_mesh(o);
+}
+
+void require_ok(const VerifyReport& r) {
+    for (const auto& e : r.errors)
+        UNSCOPED_INFO(e);
+    REQUIRE(r.ok);
+}
+
+}  // namespace
+
+TEST_CASE("refine_job: a generated box conforms and refines to conforming leaves", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_job_box");
+    const std::string box = make_box(dir, 6, 0.12, 200);
+    {
+        TetsReader r(box);
+        CHECK(r.summary().tet_count == 6 * 216);
+        CHECK(r.chunk_count() > 4);
+        CHECK(r.summary().volume == Approx(1.0).epsilon(1e-14));
+    }
+    const std::string leaves = (dir / "leaves.tets").string();
+    const RefineJobResult result = refine(box, leaves, 2, 0.04);
+    CHECK(result.counters.leaves > 20 * 6 * 216 / 10);
+    const VerifyReport v = verify(leaves, box);
+    require_ok(v);
+    CHECK(v.leaves == result.counters.leaves);
+    CHECK(v.boundary_faces > 0);
+    CHECK(v.boundary_area == Approx(6.0).epsilon(1e-12));
+    CHECK(v.volume == Approx(1.0).epsilon(1e-12));
+    // The independent checker of the core tests agrees.
+    const test::LoadedMesh input = test::load_mesh(box);
+    test::require_conforming(test::check_tet_conformity(input.mesh, test::load_leaves(leaves, input)));
+
+    // The leaves refine again (levels carry over), and still conform.
+    const std::string again = (dir / "again.tets").string();
+    refine(leaves, again, 2, 0.02);
+    require_ok(verify(again, leaves));
+}
+
+TEST_CASE("refine_job: the content is the same for any thread count and any chunk split", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_job_determinism");
+    const std::string box = make_box(dir, 7, 0.1, 300);
+    const auto one = refine(box, (dir / "t1.tets").string(), 1, 0.03);
+    const auto two = refine(box, (dir / "t2.tets").string(), 2, 0.03);
+    const auto four = refine(box, (dir / "t4.tets").string(), 4, 0.03);
+    CHECK(one.output.digest == two.output.digest);
+    CHECK(one.output.digest == four.output.digest);
+    CHECK(one.output.volume == two.output.volume);
+    // Chunk by chunk, byte for byte.
+    TetsReader a((dir / "t1.tets").string()), b((dir / "t2.tets").string());
+    REQUIRE(a.chunk_count() == b.chunk_count());
+    for (std::uint64_t k = 0; k < a.chunk_count(); ++k)
+        CHECK(a.index()[k].checksum == b.index()[k].checksum);
+
+    const std::uint64_t chunks = TetsReader(box).chunk_count();
+    const std::uint64_t half = chunks / 2;
+    const auto low = refine(box, (dir / "low.tets").string(), 2, 0.03, 0, half);
+    const auto high = refine(box, (dir / "high.tets").string(), 2, 0.03, half);
+    CHECK(low.input_chunks + high.input_chunks == chunks);
+    CHECK(low.output.digest + high.output.digest == one.output.digest);
+    CHECK(low.counters.leaves + high.counters.leaves == one.counters.leaves);
+    // Each half verifies against the part of the input it covers.
+    require_ok(verify((dir / "low.tets").string(), box));
+    require_ok(verify((dir / "high.tets").string(), box));
+}
+
+TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_job_explosion");
+    const std::string box = make_box(dir, 1, 0.0, 6);  // six tetrahedra, one per chunk
+    const std::string small = (dir / "small.tets").string(), big = (dir / "big.tets").string();
+    RefineJobOptions o;
+    o.input = box;
+    o.output = small;
+    o.threads = 2;
+    o.limits.min_length = 0.03;
+    o.sphere.radius = 0.35;
+    o.piece_bytes = 1 << 16;
+    o.progress = false;
+    const RefineJobResult r = run_refine_job(o);
+    o.output = big;
+    o.piece_bytes = 64u << 20;
+    const RefineJobResult whole = run_refine_job(o);
+    CHECK(r.counters.leaves == whole.counters.leaves);
+    CHECK(r.counters.leaves > 20000);
+    CHECK(r.flushed_pieces > 10);
+    CHECK(whole.flushed_pieces == 0);
+    TetsReader reader(small);
+    for (const ChunkEntry& e : reader.index())
+        CHECK(e.bytes <= (1u << 16) + 4 * 56 + 24 + kChunkHeaderBytes);
+    require_ok(verify(small, box));
+    CHECK(verify(small, box).volume == Approx(verify(big, box).volume).epsilon(1e-14));
+}
+
+TEST_CASE("refine_job: bad input stops the job with a clear error and no output", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_job_errors");
+    // A mesh with one inverted tetrahedron in chunk 1.
+    const std::string mesh = (dir / "inverted.tets").string();
+    {
+        TetsWriter w(mesh, TetsHeader{});
+        for (std::uint64_t k = 0; k < 2; ++k) {
+            ChunkData c;
+            c.source_chunk = k;
+            c.vertices = {make_input_vertex({0, 0, 0}, 4 * k), make_input_vertex({1, 0, 0}, 4 * k + 1),
+                          make_input_vertex({0, 1, 0}, 4 * k + 2), make_input_vertex({0, 0, 1}, 4 * k + 3)};
+            c.tets = {{{0, 1, 2, 3}, 0, kOwnFaces}, {{0, 2, 1, 3}, 1, kOwnFaces}};
+            if (k == 0) c.tets.pop_back();
+            w.append_chunk(c);
+        }
+        w.finish();
+    }
+    const std::string out = (dir / "out.tets").string();
+    CHECK_THROWS_WITH(refine(mesh, out, 2, 0.1), Catch::Contains(mesh) && Catch::Contains("chunk 1") &&
+                                                     Catch::Contains("tetrahedron 1") && Catch::Contains("inverted"));
+    CHECK_FALSE(fs::exists(out));
+    CHECK_FALSE(fs::exists(out + ".partial"));
+    CHECK_THROWS_AS(refine((dir / "missing.tets").string(), out, 1, 0.1), IoError);
+}
+
+TEST_CASE("refine_job: verify finds cracks, inverted leaves and lost volume", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_job_verify_negative");
+    const std::string box = make_box(dir, 2, 0.0, 12);
+    // Leaves from a box refined with two different criteria in two halves:
+    // chunk 0 by one sphere, the rest by another; the shared faces crack.
+    const std::string a = (dir / "a.tets").string(), b = (dir / "b.tets").string();
+    RefineJobOptions o;
+    o.input = box;
+    o.threads = 1;
+    o.limits.min_length = 0.1;
+    o.progress = false;
+    o.output = a;
+    o.end_chunk = 1;
+    run_refine_job(o);
+    o.output = b;
+    o.first_chunk = 1;
+    o.end_chunk = ~std::uint64_t(0);
+    o.sphere.radius = 0.21;
+    run_refine_job(o);
+    // Splice: chunks of a, then those of b, into one file.
+    const std::string cracked = (dir / "cracked.tets").string();
+    {
+        TetsReader ra(a), rb(b);
+        TetsHeader h = ra.header();
+        TetsWriter w(cracked, h);
+        ChunkData c;
+        for (std::uint64_t k = 0; k < ra.chunk_count(); ++k) {
+            ra.read_chunk(k, c);
+            w.append_chunk(c);
+        }
+        for (std::uint64_t k = 0; k < rb.chunk_count(); ++k) {
+            rb.read_chunk(k, c);
+            w.append_chunk(c);
+        }
+        w.finish();
+    }
+    const VerifyReport r = verify(cracked, box);
+    CHECK_FALSE(r.ok);
+    REQUIRE_FALSE(r.errors.empty());
+    CHECK_THAT(r.errors[0], Catch::Contains("crack") || Catch::Contains("no twin"));
+    // The CLI says so and exits non-zero.
+    const auto cli = test::run(test::cli() + " verify " + cracked + " --input " + box);
+    CHECK(cli.status != 0);
+    CHECK_THAT(cli.output, Catch::Contains("verify: FAILED") && Catch::Contains("chunk"));
+
+    // An inverted leaf.
+    const std::string flipped = (dir / "flipped.tets").string();
+    {
+        TetsReader ra(a);
+        TetsWriter w(flipped, ra.header());
+        ChunkData c;
+        for (std::uint64_t k = 0; k < ra.chunk_count(); ++k) {
+            ra.read_chunk(k, c);
+            if (k == 0) std::swap(c.tets[3].v[0], c.tets[3].v[1]);
+            w.append_chunk(c);
+        }
+        w.finish();
+    }
+    const VerifyReport f = verify(flipped, box);
+    CHECK_FALSE(f.ok);
+    CHECK(f.inverted == 1);
+}

@@ -221,3 +221,54 @@ TEST_CASE("import: non-tetrahedral cells are reported, bad files are clear error
         CHECK_THROWS_WITH(import_file(bad, (dir / "obj.tets").string()), Catch::Contains("unknown input format"));
     }
 }
+
+TEST_CASE("refine: gmsh's meshes refined with several criteria stay conforming", "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_gmsh_meshes");
+    for (const std::string name : {"t5", "t16"}) {
+        INFO(name);
+        const std::string msh = test::gmsh_tutorial(dir, name, "-format msh41");
+        const std::string mesh = (dir / (name + ".tets")).string();
+        import_file(msh, mesh, 1500);
+        const TetsSummary s = TetsReader(mesh).summary();
+        double size = 0;
+        Vec3 mid{};
+        for (int a = 0; a < 3; ++a) {
+            size = std::max(size, s.bbox_max[a] - s.bbox_min[a]);
+            mid[a] = 0.5 * (s.bbox_min[a] + s.bbox_max[a]);
+        }
+        struct Variant {
+            const char* what;
+            double radius, min_length, max_length;
+            std::uint32_t max_level;
+        };
+        const Variant variants[] = {{"surface of a small sphere", 0.2, 0.01, INFINITY, 30},
+                                    {"uniform by maximum length", 10.0, 0.0, 0.08, 30},
+                                    {"surface, two levels at most", 0.35, 0.0, INFINITY, 2}};
+        for (const Variant& v : variants) {
+            INFO(v.what);
+            RefineJobOptions o;
+            o.input = mesh;
+            o.output = (dir / (name + "_leaves.tets")).string();
+            o.threads = 2;
+            o.progress = false;
+            o.sphere.center = mid;
+            o.sphere.radius = v.radius * size;
+            o.limits.min_length = v.min_length * size;
+            o.limits.max_length = v.max_length * size;
+            o.limits.max_level = v.max_level;
+            const RefineJobResult r = run_refine_job(o);
+            CHECK(r.counters.leaves > s.tet_count);
+            VerifyOptions vo;
+            vo.input = o.output;
+            vo.reference = mesh;
+            vo.progress = false;
+            const VerifyReport report = verify_mesh(vo);
+            for (const auto& e : report.errors)
+                UNSCOPED_INFO(e);
+            REQUIRE(report.ok);
+            CHECK(report.volume == Approx(s.volume).epsilon(1e-12));
+            const test::LoadedMesh loaded = test::load_mesh(mesh);
+            test::require_conforming(test::check_tet_conformity(loaded.mesh, test::load_leaves(o.output, loaded)));
+        }
+    }
+}

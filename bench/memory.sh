@@ -61,10 +61,10 @@ run "input 10^7" 119 0.0034
 # Leaves grow as 1/h^2 (a band around the sphere): 3.3e6 at h = 0.005.
 run "output 10^7" 40 0.00286
 run "output 10^8" 40 0.000906
-run "output 5x10^8" 40 0.000405
+run "output 5x10^8" 40 0.00037
 if ((huge)); then
-  # Leaves of about 35 bytes: aim at 1.2x this machine's RAM.
+  # Leaves of about 35 bytes; 1/h^2 overestimates by ~15 %: aim at about 1.2x this machine's RAM.
   ram=$(awk '/MemTotal/ {print $2 * 1024}' /proc/meminfo)
-  h=$(awk -v ram="$ram" 'BEGIN { printf "%.6g", 0.005 * sqrt(3.3e6 * 35 / (ram * 1.2)) }')
+  h=$(awk -v ram="$ram" 'BEGIN { printf "%.6g", 0.005 * sqrt(3.3e6 * 35 / (ram * 1.4)) }')
   run "output > RAM" 40 "$h"
 fi

@@ -13,6 +13,7 @@
 #include <unordered_map>
 
 #include "mesh_check.h"
+#include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream::test {
@@ -96,6 +97,22 @@ inline void require_conforming(const ConformityReport& r) {
     for (const auto& e : r.errors)
         UNSCOPED_INFO(e);
     REQUIRE(r.ok());
+}
+
+/// `tetstream verify` of leaves against their input (must pass), then the
+/// independent checker of the core tests on the same files.
+inline VerifyReport require_verified(const std::string& leaves, const std::string& input) {
+    VerifyOptions o;
+    o.input = leaves;
+    o.reference = input;
+    o.progress = false;
+    const VerifyReport report = verify_mesh(o);
+    for (const auto& e : report.errors)
+        UNSCOPED_INFO(e);
+    REQUIRE(report.ok);
+    const LoadedMesh loaded = load_mesh(input);
+    require_conforming(check_tet_conformity(loaded.mesh, load_leaves(leaves, loaded)));
+    return report;
 }
 
 /// Meshes a gmsh tutorial geometry with `gmsh -3` (extra options appended).

@@ -63,6 +63,7 @@ ImportReport import_file(const std::string& in, const std::string& out, std::uin
     o.input = in;
     o.output = out;
     o.chunk_tets = chunk_tets;
+    o.progress = false;
     return import_mesh(o);
 }
 
@@ -110,6 +111,15 @@ TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh"
         import_file(file, tets, 777);
         CHECK(same_mesh(canonical(tets), reference));
     }
+    // A .vtu written by meshio (ASCII: tetstream reads ASCII and raw appended data).
+    const std::string vtu = (dir / "t5_meshio.vtu").string();
+    const auto m = test::run("/usr/bin/python3 -c \"import meshio; m = meshio.read('" + msh41 +
+                             "'); meshio.write('" + vtu + "', meshio.Mesh(m.points, [c for c in m.cells if c.type == "
+                             "'tetra']), binary=False)\"");
+    INFO(m.output);
+    REQUIRE(m.status == 0);
+    import_file(vtu, (dir / "t5_meshio.tets").string());
+    CHECK(same_mesh(canonical((dir / "t5_meshio.tets").string()), reference));
     // The chunks follow a space-filling curve: neighbouring chunks share few vertices.
     TetsReader t((dir / "t5.tets").string());
     CHECK(double(t.summary().vertex_records) < 1.5 * double(r.vertices));
@@ -138,16 +148,7 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
     const RefineJobResult refined = run_refine_job(o);
     REQUIRE(refined.counters.leaves > 2 * s.tet_count);
 
-    VerifyOptions v;
-    v.input = o.output;
-    v.reference = mesh;
-    v.progress = false;
-    const VerifyReport report = verify_mesh(v);
-    for (const auto& e : report.errors)
-        UNSCOPED_INFO(e);
-    REQUIRE(report.ok);
-    const test::LoadedMesh loaded = test::load_mesh(mesh);
-    test::require_conforming(test::check_tet_conformity(loaded.mesh, test::load_leaves(o.output, loaded)));
+    test::require_verified(o.output, mesh);
 
     const auto leaves = canonical(o.output);
     for (const std::string ext : {".vtu", ".msh", ".mesh"}) {
@@ -183,6 +184,18 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
         piece_tets += std::stoull(c.substr(c.find(' ') + 1));
     }
     CHECK(piece_tets == refined.counters.leaves);
+    // VTK's own XML readers (what ParaView uses) read both, with the same counts.
+    for (const std::string file : {"leaves.vtu", "leaves.pvtu"}) {
+        INFO(file);
+        const std::string reader = file.ends_with(".pvtu") ? "vtkXMLPUnstructuredGridReader" : "vtkXMLUnstructuredGridReader";
+        const auto r = test::run("/usr/bin/python3 -c \"import vtk; r = vtk." + reader + "(); r.SetFileName('" +
+                                 (dir / file).string() +
+                                 "'); r.Update(); g = r.GetOutput(); print(g.GetNumberOfCells(), "
+                                 "g.GetPointData().GetArray('level').GetNumberOfTuples() == g.GetNumberOfPoints())\"");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains(std::to_string(refined.counters.leaves) + " True"));
+    }
 }
 
 TEST_CASE("import: non-tetrahedral cells are reported, bad files are clear errors", "[stream][import]") {
@@ -258,17 +271,7 @@ TEST_CASE("refine: gmsh's meshes refined with several criteria stay conforming",
             o.limits.max_level = v.max_level;
             const RefineJobResult r = run_refine_job(o);
             CHECK(r.counters.leaves > s.tet_count);
-            VerifyOptions vo;
-            vo.input = o.output;
-            vo.reference = mesh;
-            vo.progress = false;
-            const VerifyReport report = verify_mesh(vo);
-            for (const auto& e : report.errors)
-                UNSCOPED_INFO(e);
-            REQUIRE(report.ok);
-            CHECK(report.volume == Approx(s.volume).epsilon(1e-12));
-            const test::LoadedMesh loaded = test::load_mesh(mesh);
-            test::require_conforming(test::check_tet_conformity(loaded.mesh, test::load_leaves(o.output, loaded)));
+            CHECK(test::require_verified(o.output, mesh).volume == Approx(s.volume).epsilon(1e-12));
         }
     }
 }

@@ -65,20 +65,16 @@ TEST_CASE("refine_job: a generated box conforms and refines to conforming leaves
     const std::string leaves = (dir / "leaves.tets").string();
     const RefineJobResult result = refine(box, leaves, 2, 0.04);
     CHECK(result.counters.leaves > 20 * 6 * 216 / 10);
-    const VerifyReport v = verify(leaves, box);
-    require_ok(v);
+    const VerifyReport v = test::require_verified(leaves, box);  // and the independent checker agrees
     CHECK(v.leaves == result.counters.leaves);
     CHECK(v.boundary_faces > 0);
     CHECK(v.boundary_area == Approx(6.0).epsilon(1e-12));
     CHECK(v.volume == Approx(1.0).epsilon(1e-12));
-    // The independent checker of the core tests agrees.
-    const test::LoadedMesh input = test::load_mesh(box);
-    test::require_conforming(test::check_tet_conformity(input.mesh, test::load_leaves(leaves, input)));
 
     // The leaves refine again (levels carry over), and still conform.
     const std::string again = (dir / "again.tets").string();
     refine(leaves, again, 2, 0.02);
-    require_ok(verify(again, leaves));
+    test::require_verified(again, leaves);
 }
 
 TEST_CASE("refine_job: the content is the same for any thread count and any chunk split", "[stream][refine_job]") {
@@ -131,7 +127,7 @@ TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces",
     TetsReader reader(small);
     for (const ChunkEntry& e : reader.index())
         CHECK(e.bytes <= (1u << 16) + 4 * 56 + 24 + kChunkHeaderBytes);
-    require_ok(verify(small, box));
+    test::require_verified(small, box);
     CHECK(verify(small, box).volume == Approx(verify(big, box).volume).epsilon(1e-14));
 }
 

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -13,6 +15,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "progress.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/stream/mesh_jobs.h"
 
@@ -448,8 +451,18 @@ void read_vtu(Source& src, RawMesh& mesh) {
     const std::size_t piece = d.find("<Piece");
     if (piece == std::string::npos) src.fail("no <Piece>");
     if (d.find("<Piece", piece + 1) != std::string::npos) src.fail("more than one <Piece> is not supported");
-    const std::uint64_t np = std::stoull(xml_attribute(d, piece, "NumberOfPoints"));
-    const std::uint64_t nc = std::stoull(xml_attribute(d, piece, "NumberOfCells"));
+    auto count_attribute = [&](std::size_t tag, const char* name) {
+        const std::string v = xml_attribute(d, tag, name);
+        std::uint64_t n = 0;
+        auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
+        src.pos = tag;
+        if (v.empty() || ec != std::errc() || p != v.data() + v.size())
+            src.fail(std::string("attribute ") + name + " is missing or not a number");
+        return n;
+    };
+    const std::uint64_t np = count_attribute(piece, "NumberOfPoints");
+    const std::uint64_t nc = count_attribute(piece, "NumberOfCells");
+    if (np > d.size() || nc > d.size()) src.fail("point or cell count exceeds the file");
     const std::size_t appended = d.find("<AppendedData");
     std::size_t base = std::string::npos;
     if (appended != std::string::npos) {
@@ -478,7 +491,8 @@ void read_vtu(Source& src, RawMesh& mesh) {
         }
         if (format != "appended" || base == std::string::npos)
             src.fail("DataArray " + name + ": format " + format + " is not supported");
-        src.pos = base + std::stoull(xml_attribute(d, at, "offset"));
+        src.pos = base + count_attribute(at, "offset");
+        if (src.pos > d.size()) src.fail("DataArray " + name + ": offset beyond the file");
         const std::uint64_t bytes =
             header64 ? src.binary<std::uint64_t>("array size") : src.binary<std::uint32_t>("array size");
         const std::map<std::string, int> size{{"Float64", 8}, {"Float32", 4}, {"Int64", 8}, {"UInt64", 8},
@@ -585,6 +599,7 @@ ImportReport import_mesh(const ImportOptions& o) {
     const std::string ext = lower_extension(o.input);
     if (ext != ".msh" && ext != ".mesh" && ext != ".vtu")
         throw std::invalid_argument(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
+    const auto start = std::chrono::steady_clock::now();
     RawMesh mesh;
     {
         Source src(o.input);
@@ -592,6 +607,10 @@ ImportReport import_mesh(const ImportOptions& o) {
         if (ext == ".mesh") read_medit(src, mesh);
         if (ext == ".vtu") read_vtu(src, mesh);
     }
+    const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (o.progress && read_seconds > 2.0)
+        std::fprintf(stderr, "import: read %zu nodes and %zu tetrahedra in %.1f s\n", mesh.nodes.size(),
+                     mesh.tets.size(), read_seconds);
     ImportReport report;
     report.nodes = mesh.nodes.size();
     report.tetrahedra = mesh.tets.size();
@@ -650,6 +669,7 @@ ImportReport import_mesh(const ImportOptions& o) {
     header.kind = TetsKind::mesh;
     header.generator = o.generator;
     TetsWriter writer(o.output, header);
+    ProgressReporter progress(o.progress, "import", (order.size() + o.chunk_tets - 1) / o.chunk_tets);
     ChunkData chunk;
     std::unordered_map<std::uint64_t, std::uint32_t> local;
     for (std::uint64_t first = 0, k = 0; first < order.size(); first += o.chunk_tets, ++k) {
@@ -669,7 +689,9 @@ ImportReport import_mesh(const ImportOptions& o) {
             chunk.tets.push_back(r);
         }
         writer.append_chunk(chunk);
+        progress.advance(1, writer.bytes_written());
     }
+    progress.finish(writer.bytes_written());
     report.summary = writer.finish();
     return report;
 }

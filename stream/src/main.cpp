@@ -218,6 +218,7 @@ int main(int argc, char** argv) {
         }
         if (*import_cmd) {
             imp.generator = generator;
+            imp.progress = !quiet;
             const ImportReport r = import_mesh(imp);
             std::printf("%s: %llu tetrahedra, %llu vertices (%llu nodes read, %llu reoriented) in %llu chunks\n",
                         imp.output.c_str(), static_cast<unsigned long long>(r.tetrahedra),

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 #include <unordered_map>
 
@@ -84,14 +85,13 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     };
     TetsReader leaves(o.input);
     std::unordered_map<FaceKey, OpenFace, FaceKeyHash> open;
-    std::vector<bool> referenced;
+    std::set<std::uint64_t> referenced;  // source chunks the leaves name (not trusted to be small)
     ChunkData c;
     CompensatedSum volume;
     ProgressReporter progress(o.progress, "verify", leaves.chunk_count());
     for (std::uint64_t k = 0; k < leaves.chunk_count(); ++k) {
         leaves.read_chunk(k, c);
-        if (c.source_chunk >= referenced.size()) referenced.resize(c.source_chunk + 1, false);
-        referenced[c.source_chunk] = true;
+        referenced.insert(c.source_chunk);
         // Vertices must be unique per chunk for the in-chunk matching.
         {
             std::vector<VertexKey> keys;
@@ -169,8 +169,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     std::unordered_map<FaceKey, InputFace, FaceKeyHash> input_open;
     CompensatedSum input_volume;
     std::uint64_t input_interior = 0;
-    for (std::uint64_t k = 0; k < input.chunk_count() && k < referenced.size(); ++k) {
-        if (!referenced[k]) continue;
+    for (const std::uint64_t k : referenced) {
+        if (k >= input.chunk_count()) break;  // reported below, per face
         input.read_chunk(k, c);
         for (const TetRecord& t : c.tets)
             input_volume.add(signed_volume(c.vertices[t.v[0]].position, c.vertices[t.v[1]].position,

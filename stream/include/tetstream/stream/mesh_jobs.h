@@ -37,6 +37,7 @@ struct ImportOptions {
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;
+    bool progress = true;
 };
 
 struct ImportReport {

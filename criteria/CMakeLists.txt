@@ -1,5 +1,14 @@
-# criteria: split criteria (analytic now; OpenVDB-sampled ones build on core).
+# criteria: split criteria.
+#   tetstream::criteria       header-only analytic criteria (core only)
+#   tetstream::grid_criteria  criteria sampled from OpenVDB grids (core, OpenVDB)
 add_library(tetstream_criteria INTERFACE)
 add_library(tetstream::criteria ALIAS tetstream_criteria)
 target_include_directories(tetstream_criteria INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(tetstream_criteria INTERFACE tetstream::core)
+
+# Debian's OpenVDB ships a Find module, no config package (shared/reference/environment.md).
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/field_criterion.cpp)
+add_library(tetstream::grid_criteria ALIAS tetstream_grid_criteria)
+target_link_libraries(tetstream_grid_criteria PUBLIC tetstream::criteria OpenVDB::openvdb PRIVATE tetstream_warnings)

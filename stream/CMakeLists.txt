@@ -16,9 +16,9 @@ add_library(tetstream_stream STATIC
   src/describe.cpp)
 add_library(tetstream::stream ALIAS tetstream_stream)
 target_include_directories(tetstream_stream PUBLIC include PRIVATE src)
-target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria TBB::tbb PRIVATE PkgConfig::XXHASH tetstream_warnings)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH tetstream_warnings)
 
-add_executable(tetstream src/main.cpp src/demo.cpp src/selftest.cpp)
+add_executable(tetstream src/main.cpp src/demo.cpp src/selftest.cpp src/grid_commands.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tetstream PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json tetstream_warnings)
 target_compile_definitions(tetstream PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")

@@ -113,9 +113,10 @@ TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh"
     }
     // A .vtu written by meshio (ASCII: tetstream reads ASCII and raw appended data).
     const std::string vtu = (dir / "t5_meshio.vtu").string();
-    const auto m = test::run("/usr/bin/python3 -c \"import meshio; m = meshio.read('" + msh41 +
-                             "'); meshio.write('" + vtu + "', meshio.Mesh(m.points, [c for c in m.cells if c.type == "
-                             "'tetra']), binary=False)\"");
+    const auto m =
+        test::run("/usr/bin/python3 -c \"import meshio; m = meshio.read('" + msh41 + "'); meshio.write('" + vtu +
+                  "', meshio.Mesh(m.points, [c for c in m.cells if c.type == "
+                  "'tetra']), binary=False)\"");
     INFO(m.output);
     REQUIRE(m.status == 0);
     import_file(vtu, (dir / "t5_meshio.tets").string());
@@ -187,7 +188,8 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
     // VTK's own XML readers (what ParaView uses) read both, with the same counts.
     for (const std::string file : {"leaves.vtu", "leaves.pvtu"}) {
         INFO(file);
-        const std::string reader = file.ends_with(".pvtu") ? "vtkXMLPUnstructuredGridReader" : "vtkXMLUnstructuredGridReader";
+        const std::string reader =
+            file.ends_with(".pvtu") ? "vtkXMLPUnstructuredGridReader" : "vtkXMLUnstructuredGridReader";
         const auto r = test::run("/usr/bin/python3 -c \"import vtk; r = vtk." + reader + "(); r.SetFileName('" +
                                  (dir / file).string() +
                                  "'); r.Update(); g = r.GetOutput(); print(g.GetNumberOfCells(), "

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "demo.h"
+#include "grid_commands.h"
 #include "selftest.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
@@ -139,6 +140,17 @@ int main(int argc, char** argv) {
     refine_cmd->add_option("--sphere-radius", ref.sphere.radius, "Built-in criterion: sphere radius")
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
+    refine_cmd
+        ->add_option("--grid", ref.grid_files, "Load grids: FILE.vdb (all its scalar and vec3 grids) or FILE.vdb:NAME")
+        ->check(CLI::ExistingFile | CLI::Validator(
+                                        [](std::string& s) {
+                                            return s.find(".vdb:") != std::string::npos ? std::string()
+                                                                                        : std::string("not a file");
+                                        },
+                                        "FILE.vdb[:NAME]"));
+    refine_cmd->add_option("--split", ref.split_rules,
+                           "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
+                           "error:TOL or error:P%, size, deform:TOL (docs/criteria.md)");
     refine_cmd->add_option("--threads", ref.threads, "Worker threads (0: all cores)")->capture_default_str();
     refine_cmd->add_option("--chunks", chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
     std::uint64_t piece_mib = 8;
@@ -175,6 +187,46 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::PositiveNumber);
     common(export_cmd);
+
+    // grid
+    CLI::App* grid_cmd = app.add_subcommand("grid", "Make OpenVDB level sets, describe .vdb files");
+    grid_cmd->require_subcommand(1);
+    cli::GridMakeOptions grid_make;
+    std::array<double, 3> grid_center{0.5, 0.5, 0.5}, grid_min{0.2, 0.2, 0.2}, grid_max{0.8, 0.8, 0.8};
+    double grid_radius = 0.3, grid_scale = 0.3;
+    int grid_faces = 12;
+    std::string grid_surface, grid_info_path;
+    auto grid_common = [&](CLI::App* c) {
+        c->add_option("--voxel", grid_make.voxel, "Voxel size")->capture_default_str()->check(CLI::PositiveNumber);
+        c->add_option("--half-width", grid_make.half_width, "Narrow band half-width in voxels")
+            ->capture_default_str()
+            ->check(CLI::Range(1.0, 1000.0));
+        c->add_option("--name", grid_make.name, "Grid name")->capture_default_str();
+        c->add_option("-o,--output", grid_make.output, "Output .vdb file")->required();
+    };
+    CLI::App* grid_sphere_cmd = grid_cmd->add_subcommand("sphere", "A sphere level set (tools::createLevelSetSphere)");
+    grid_sphere_cmd->add_option("--center", grid_center, "Centre x y z")->expected(3)->capture_default_str();
+    grid_sphere_cmd->add_option("--radius", grid_radius, "Radius")->capture_default_str()->check(CLI::PositiveNumber);
+    grid_common(grid_sphere_cmd);
+    CLI::App* grid_box_cmd =
+        grid_cmd->add_subcommand("box", "An axis-aligned box level set (tools::createLevelSetBox)");
+    grid_box_cmd->add_option("--min", grid_min, "Lower corner x y z")->expected(3)->capture_default_str();
+    grid_box_cmd->add_option("--max", grid_max, "Upper corner x y z")->expected(3)->capture_default_str();
+    grid_common(grid_box_cmd);
+    CLI::App* grid_platonic_cmd =
+        grid_cmd->add_subcommand("platonic", "A platonic solid level set (tools::createLevelSetPlatonic)");
+    grid_platonic_cmd->add_option("--faces", grid_faces, "4, 6, 8, 12 or 20")->capture_default_str();
+    grid_platonic_cmd->add_option("--scale", grid_scale, "Size")->capture_default_str()->check(CLI::PositiveNumber);
+    grid_platonic_cmd->add_option("--center", grid_center, "Centre x y z")->expected(3)->capture_default_str();
+    grid_common(grid_platonic_cmd);
+    CLI::App* grid_mesh_cmd =
+        grid_cmd->add_subcommand("from-mesh", "A level set of a closed surface (tools::meshToLevelSet)");
+    grid_mesh_cmd->add_option("surface", grid_surface, "Surface .stl, .obj or .ply")
+        ->required()
+        ->check(CLI::ExistingFile);
+    grid_common(grid_mesh_cmd);
+    CLI::App* grid_info_cmd = grid_cmd->add_subcommand("info", "Describe the grids of a .vdb file");
+    grid_info_cmd->add_option("file", grid_info_path, "A .vdb file")->required()->check(CLI::ExistingFile);
 
     // info
     CLI::App* info_cmd =
@@ -262,6 +314,11 @@ int main(int argc, char** argv) {
                 ref.output.c_str(), static_cast<unsigned long long>(c.leaves),
                 static_cast<unsigned long long>(r.input_tets), static_cast<unsigned long long>(r.input_chunks),
                 r.seconds, double(c.leaves) / r.seconds * 1e-6, r.threads);
+            for (const auto& w : r.widened)
+                std::printf("  widened the narrow band of %s to cover half the longest input edge\n", w.c_str());
+            if (!ref.split_rules.empty())
+                std::printf("  %.3f grid samples a leaf\n",
+                            double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)));
             std::printf("  %llu pieces, %.1f MB (%.1f bytes a leaf), digest %s\n",
                         static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
                         double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)),
@@ -351,6 +408,11 @@ int main(int argc, char** argv) {
                          "export");
             return 0;
         }
+        if (*grid_sphere_cmd) return cli::run_grid_sphere(grid_make, grid_center, grid_radius);
+        if (*grid_box_cmd) return cli::run_grid_box(grid_make, grid_min, grid_max);
+        if (*grid_platonic_cmd) return cli::run_grid_platonic(grid_make, grid_faces, grid_scale, grid_center);
+        if (*grid_mesh_cmd) return cli::run_grid_from_mesh(grid_make, grid_surface);
+        if (*grid_info_cmd) return cli::run_grid_info(grid_info_path);
         if (*info_cmd) {
             std::fputs(describe(info_path).c_str(), stdout);
             return 0;

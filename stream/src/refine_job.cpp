@@ -16,6 +16,7 @@
 
 #include "progress.h"
 #include "tetstream/criteria/analytic_sphere.h"
+#include "tetstream/criteria/field_criterion.h"
 #include "tetstream/stream/piece_builder.h"
 
 namespace tetstream {
@@ -31,13 +32,13 @@ struct Work {
     std::uint64_t flushed = 0;
 };
 
-/// Per-thread engine state: refiner (with its edge cache), criterion, and
-/// the chunk's corners sampled once.
+/// Per-thread engine state: refiner (with its edge cache), criterion (with
+/// its grid accessors), and the chunk's corners sampled once.
+template <class Criterion>
 struct Worker {
-    Worker(const RefineLimits& limits, const SphereCriterionOptions& s)
-        : refiner(limits), criterion(s.center, s.radius) {}
+    Worker(const RefineLimits& limits, const Criterion& prototype) : refiner(limits), criterion(prototype) {}
     TetRefiner refiner;
-    AnalyticSphereCriterion criterion;
+    Criterion criterion;
     std::vector<Vertex> corners;
 };
 
@@ -55,24 +56,15 @@ struct FlushingSink {
     }
 };
 
-}  // namespace
-
-RefineJobResult run_refine_job(const RefineJobOptions& o) {
-    const auto start = std::chrono::steady_clock::now();
-    TetsReader reader(o.input);
+/// The pipeline for one criterion type; `prototype` is copied per thread.
+template <class Criterion>
+RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, const TetsHeader& header,
+                             const Criterion& prototype, std::chrono::steady_clock::time_point start) {
     const std::uint64_t end_chunk = std::min(o.end_chunk, reader.chunk_count());
-    if (o.first_chunk > end_chunk)
-        throw std::invalid_argument(o.input + ": chunk range starts at " + std::to_string(o.first_chunk) +
-                                    " but the file has " + std::to_string(reader.chunk_count()) + " chunks");
     const unsigned threads = o.threads ? o.threads : static_cast<unsigned>(tbb::info::default_concurrency());
     const unsigned tokens = std::max(1u, threads * std::max(1u, o.tokens_per_thread));
     if (o.piece_bytes < (1u << 16)) throw std::invalid_argument("piece size must be at least 64 KiB");
 
-    TetsHeader header;
-    header.kind = TetsKind::leaves;
-    header.attribute_count = 1;
-    header.attribute_names[0] = "phi";
-    header.generator = o.generator;
     TetsWriter writer(o.output, header);
 
     RefineJobResult result;
@@ -87,7 +79,7 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
         storage.push_back(std::make_unique<Work>(header.attribute_count, o.piece_bytes));
         free_work.push_back(storage.back().get());
     }
-    tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(o.limits, o.sphere); });
+    tbb::enumerable_thread_specific<Worker<Criterion>> workers([&] { return Worker<Criterion>(o.limits, prototype); });
     ProgressReporter progress(o.progress, "refine", end_chunk - o.first_chunk);
 
     std::uint64_t next = o.first_chunk;
@@ -110,7 +102,7 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
                 reader.read_chunk(w->chunk, w->input);
                 return w;
             }) & tbb::make_filter<Work*, Work*>(tbb::filter_mode::parallel, [&](Work* w) -> Work* {
-                Worker& worker = workers.local();
+                Worker<Criterion>& worker = workers.local();
                 w->sequence = 0;
                 w->flushed = 0;
                 w->builder.reset(w->chunk, 0);
@@ -142,11 +134,73 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
             }));
     });
     progress.finish(writer.bytes_written());
-    for (const Worker& w : workers)
+    for (const Worker<Criterion>& w : workers) {
         result.counters.merge(w.refiner.counters());
+        if constexpr (requires { w.criterion.samples(); }) result.grid_samples += w.criterion.samples();
+    }
     result.output = writer.finish(reader.chunk_count());
     result.output_bytes = std::filesystem::file_size(o.output);
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+/// The longest edge of the input chunks [first, end): no edge of their
+/// refinement is longer (a child's edges are no longer than its parent's).
+double longest_edge(TetsReader& reader, std::uint64_t first, std::uint64_t end) {
+    ChunkData c;
+    double longest2 = 0.0;
+    for (std::uint64_t k = first; k < end; ++k) {
+        reader.read_chunk(k, c);
+        for (const TetRecord& t : c.tets)
+            for (const auto& e : kTetEdgeCorners)
+                longest2 = std::max(longest2, squared_length(c.vertices[t.v[e[0]]], c.vertices[t.v[e[1]]]));
+    }
+    return std::sqrt(longest2);
+}
+
+}  // namespace
+
+RefineJobResult run_refine_job(const RefineJobOptions& o) {
+    const auto start = std::chrono::steady_clock::now();
+    TetsReader reader(o.input);
+    const std::uint64_t end_chunk = std::min(o.end_chunk, reader.chunk_count());
+    if (o.first_chunk > end_chunk)
+        throw std::invalid_argument(o.input + ": chunk range starts at " + std::to_string(o.first_chunk) +
+                                    " but the file has " + std::to_string(reader.chunk_count()) + " chunks");
+    TetsHeader header;
+    header.kind = TetsKind::leaves;
+    header.generator = o.generator;
+    if (o.split_rules.empty()) {
+        if (!o.grid_files.empty()) throw GridError("--grid given without --split: say which criterion reads it");
+        header.attribute_count = 1;
+        header.attribute_names[0] = "phi";
+        const AnalyticSphereCriterion sphere(o.sphere.center, o.sphere.radius);
+        return run_pipeline(o, reader, header, sphere, start);
+    }
+    // Grid criteria: everything checked before any work starts.
+    GridSet grids = o.grids ? *o.grids : GridSet{};
+    for (const std::string& file : o.grid_files)
+        grids.load(file);
+    std::vector<SplitRule> rules;
+    for (const std::string& text : o.split_rules)
+        rules.push_back(parse_split_rule(text));
+    FieldPlan plan = plan_fields(rules, grids);
+    std::vector<std::string> widened;
+    bool surface = false;
+    for (const FieldPlan::Rule& r : plan.rules)
+        surface = surface || r.test == SplitTest::surface;
+    if (surface) {
+        const double half = 0.5 * longest_edge(reader, o.first_chunk, end_chunk) * (1.0 + 1e-6);
+        for (const FieldPlan::Rule& r : plan.rules)
+            if (r.test == SplitTest::surface && grids.widen_band(static_cast<std::size_t>(r.field), half))
+                widened.push_back(grids.fields()[r.field].label());
+    }
+    header.attribute_count = static_cast<std::uint32_t>(plan.attribute_names.size());
+    for (std::size_t a = 0; a < plan.attribute_names.size(); ++a)
+        header.attribute_names[a] = plan.attribute_names[a];
+    const FieldCriterion prototype(grids, plan);
+    RefineJobResult result = run_pipeline(o, reader, header, prototype, start);
+    result.widened = widened;
     return result;
 }
 

@@ -24,14 +24,18 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream {
 
-/// Until the grid criteria land: the analytic sphere of the core benchmark.
+class GridSet;
+
+/// Without split rules: the analytic sphere of the core benchmark.
 struct SphereCriterionOptions {
     Vec3 center{0.5, 0.5, 0.5};
     double radius = 0.3;
@@ -45,6 +49,11 @@ struct RefineJobOptions {
     std::uint64_t end_chunk = ~std::uint64_t(0);  ///< clipped to the input's chunk count
     RefineLimits limits;
     SphereCriterionOptions sphere;
+    /// Grid criteria: "FILE.vdb[:NAME]" files to load, "NAME[:VALUE][@GRID]"
+    /// rules (field_criterion.h), OR-combined. With rules, the sphere is not used.
+    std::vector<std::string> grid_files;
+    std::vector<std::string> split_rules;
+    std::shared_ptr<const GridSet> grids;  ///< grids made in memory, searched with the loaded ones
     std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of an output piece
     unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
     bool progress = true;                  ///< progress lines on stderr after 2 s
@@ -61,6 +70,8 @@ struct RefineJobResult {
     unsigned threads = 0;
     unsigned tokens = 0;
     double seconds = 0.0;
+    std::uint64_t grid_samples = 0;    ///< with grid criteria
+    std::vector<std::string> widened;  ///< level sets whose band was widened for `surface`
 };
 
 /// Runs the job. Throws FormatError, IoError, RefineError (with file, chunk

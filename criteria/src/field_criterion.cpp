@@ -1,0 +1,111 @@
+// tetstream — parsing and planning of grid criteria; see field_criterion.h.
+#include "tetstream/criteria/field_criterion.h"
+
+#include <algorithm>
+#include <charconv>
+
+namespace tetstream {
+
+SplitRule parse_split_rule(const std::string& text) {
+    SplitRule r;
+    std::string rest = text;
+    const auto at = rest.find('@');
+    if (at != std::string::npos) {
+        r.grid = rest.substr(at + 1);
+        rest = rest.substr(0, at);
+        if (r.grid.empty()) throw GridError("--split " + text + ": empty grid name after '@'");
+    }
+    std::string name = rest, value;
+    const auto colon = rest.find(':');
+    if (colon != std::string::npos) {
+        name = rest.substr(0, colon);
+        value = rest.substr(colon + 1);
+    }
+    if (name == "crossing")
+        r.test = SplitTest::crossing;
+    else if (name == "surface")
+        r.test = SplitTest::surface;
+    else if (name == "error")
+        r.test = SplitTest::error;
+    else if (name == "size")
+        r.test = SplitTest::size;
+    else if (name == "deform")
+        r.test = SplitTest::deform;
+    else
+        throw GridError("--split " + text + ": unknown criterion '" + name +
+                        "' (crossing, surface, error, size, deform)");
+    if (!value.empty()) {
+        if (value.back() == '%') {
+            if (r.test != SplitTest::error) throw GridError("--split " + text + ": only error takes a percentage");
+            r.relative = true;
+            value.pop_back();
+        }
+        const char* end = value.data() + value.size();
+        auto [p, ec] = std::from_chars(value.data(), end, r.value);
+        if (ec != std::errc() || p != end || !std::isfinite(r.value))
+            throw GridError("--split " + text + ": '" + value + "' is not a number");
+        if (r.relative) r.value *= 0.01;
+    }
+    if (r.test == SplitTest::size && !value.empty()) throw GridError("--split " + text + ": size takes no value");
+    if ((r.test == SplitTest::error || r.test == SplitTest::deform) && value.empty())
+        throw GridError("--split " + text + ": " + name + " needs a tolerance, e.g. " + name + ":0.01");
+    if ((r.test == SplitTest::error || r.test == SplitTest::deform) && !(r.value > 0.0))
+        throw GridError("--split " + text + ": the tolerance must be positive");
+    return r;
+}
+
+FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids) {
+    FieldPlan plan;
+    plan.slot.assign(grids.fields().size(), -1);
+    int next_slot = 0;
+    for (const SplitRule& r : rules) {
+        const bool vector = r.test == SplitTest::deform;
+        const char* names[] = {"crossing", "surface", "error", "size", "deform"};
+        const std::string use = std::string("--split ") + names[static_cast<int>(r.test)];
+        const auto f = static_cast<int>(grids.find(r.grid, vector ? FieldKind::vector : FieldKind::scalar, use));
+        const Field& field = grids.fields()[f];
+        if (r.test == SplitTest::surface && !field.level_set)
+            throw GridError(use + " needs a signed distance, but " + field.label() +
+                            " is not a level set grid (class " +
+                            openvdb::GridBase::gridClassToString(field.scalar->getGridClass()) +
+                            "); use crossing, or error for a general field");
+        if (plan.slot[f] < 0) {
+            const int width = vector ? 3 : 1;
+            if (next_slot + width > kMaxVertexAttributes)
+                throw GridError(use + ": the criteria sample more than " + std::to_string(kMaxVertexAttributes) +
+                                " values a vertex");
+            plan.slot[f] = next_slot;
+            next_slot += width;
+            plan.sampled.push_back(f);
+            if (vector)
+                for (const char* c : {".x", ".y", ".z"})
+                    plan.attribute_names.push_back(field.name + c);
+            else
+                plan.attribute_names.push_back(field.name);
+        }
+        double value = r.value;
+        if (r.relative) value *= field.max_value - field.min_value;
+        plan.rules.push_back({r.test, value, f});
+    }
+    // Cheap rules first: crossing needs no sample.
+    std::stable_sort(plan.rules.begin(), plan.rules.end(), [](const FieldPlan::Rule& a, const FieldPlan::Rule& b) {
+        return (a.test == SplitTest::crossing) > (b.test == SplitTest::crossing);
+    });
+    return plan;
+}
+
+FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : grids_(&grids), plan_(&plan) {
+    samplers_.resize(grids.fields().size());
+    background_.assign(grids.fields().size(), 0.0);
+    for (int f : plan.sampled) {
+        const Field& field = grids.fields()[f];
+        if (field.kind == FieldKind::scalar) {
+            samplers_[f].scalar = std::make_unique<ScalarSampler>(*field.scalar);
+            background_[f] = std::fabs(field.scalar->background());
+        } else {
+            samplers_[f].vector = std::make_unique<VectorSampler>(*field.vector);
+        }
+    }
+}
+
+}  // namespace tetstream

@@ -1,0 +1,170 @@
+// tetstream — loading and preparing OpenVDB grids; see grid_set.h.
+#include "tetstream/criteria/grid_set.h"
+
+#include <openvdb/tools/Count.h>
+#include <openvdb/tools/FastSweeping.h>
+#include <openvdb/tools/LevelSetSphere.h>
+
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+
+namespace tetstream {
+namespace {
+
+void initialize_openvdb() {
+    static std::once_flag once;
+    std::call_once(once, [] { openvdb::initialize(); });
+}
+
+template <class SourceGrid>
+openvdb::DoubleGrid::Ptr to_double(const SourceGrid& g) {
+    auto tree = std::make_shared<openvdb::DoubleTree>(g.tree());  // converts values, keeps topology
+    openvdb::DoubleGrid::Ptr d = openvdb::DoubleGrid::create(tree);
+    d->setTransform(g.transform().copy());
+    d->setGridClass(g.getGridClass());
+    d->setName(g.getName());
+    return d;
+}
+
+template <class SourceGrid>
+openvdb::Vec3DGrid::Ptr to_vec3d(const SourceGrid& g) {
+    auto tree = std::make_shared<openvdb::Vec3DTree>(g.tree());
+    openvdb::Vec3DGrid::Ptr d = openvdb::Vec3DGrid::create(tree);
+    d->setTransform(g.transform().copy());
+    d->setGridClass(g.getGridClass());
+    d->setName(g.getName());
+    return d;
+}
+
+void finish_scalar(Field& f) {
+    f.level_set = f.scalar->getGridClass() == openvdb::GRID_LEVEL_SET;
+    const auto range = openvdb::tools::minMax(f.scalar->tree());
+    f.min_value = range.min();
+    f.max_value = range.max();
+    f.voxel = f.scalar->voxelSize()[0];
+}
+
+}  // namespace
+
+void GridSet::load(const std::string& spec) {
+    initialize_openvdb();
+    std::string path = spec, name;
+    // FILE.vdb:NAME; a colon inside a path before ".vdb" is part of the path.
+    const auto dot = spec.rfind(".vdb");
+    if (dot != std::string::npos && dot + 4 < spec.size() && spec[dot + 4] == ':') {
+        path = spec.substr(0, dot + 4);
+        name = spec.substr(dot + 5);
+    }
+    if (!std::filesystem::exists(path)) throw GridError(path + ": no such grid file");
+    openvdb::io::File file(path);
+    try {
+        file.open();
+    } catch (const std::exception& e) {
+        throw GridError(path + ": cannot read as an OpenVDB file: " + e.what());
+    }
+    std::vector<std::string> names;
+    for (auto it = file.beginName(); it != file.endName(); ++it)
+        names.push_back(it.gridName());
+    std::vector<std::string> wanted;
+    if (!name.empty()) {
+        if (std::find(names.begin(), names.end(), name) == names.end()) {
+            std::string list;
+            for (const auto& n : names)
+                list += (list.empty() ? "" : ", ") + n;
+            throw GridError(path + ": no grid named '" + name + "'; the file has: " + (list.empty() ? "none" : list));
+        }
+        wanted.push_back(name);
+    } else {
+        wanted = names;
+    }
+    std::size_t loaded = 0;
+    for (const std::string& n : wanted) {
+        openvdb::GridBase::Ptr base = file.readGrid(n);
+        Field f;
+        f.file = path;
+        f.name = n;
+        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
+            f.scalar = to_double(*g);
+        } else if (auto gd = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+            f.scalar = gd;
+        } else if (auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) {
+            f.kind = FieldKind::vector;
+            f.vector = to_vec3d(*v);
+        } else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) {
+            f.kind = FieldKind::vector;
+            f.vector = vd;
+        } else {
+            if (!name.empty())
+                throw GridError(path + ":" + n + ": value type " + base->valueType() +
+                                " is not supported (float, double, vec3s, vec3d)");
+            continue;  // a whole file may hold other grids; skip them
+        }
+        if (f.kind == FieldKind::scalar) {
+            finish_scalar(f);
+        } else {
+            f.voxel = f.vector->voxelSize()[0];
+        }
+        const openvdb::Vec3d vs = f.kind == FieldKind::scalar ? f.scalar->voxelSize() : f.vector->voxelSize();
+        if (!(std::fabs(vs[0] - vs[1]) <= 1e-12 * vs[0] && std::fabs(vs[0] - vs[2]) <= 1e-12 * vs[0]))
+            throw GridError(f.label() + ": voxels are not cubes; resample the grid to a uniform scale");
+        fields_.push_back(std::move(f));
+        ++loaded;
+    }
+    file.close();
+    if (loaded == 0) throw GridError(path + ": no float, double or vec3 grid in the file");
+}
+
+void GridSet::add(Field field) {
+    fields_.push_back(std::move(field));
+}
+
+std::size_t GridSet::find(const std::string& name, FieldKind kind, const std::string& use) const {
+    const char* kind_name = kind == FieldKind::scalar ? "scalar" : "vec3";
+    for (std::size_t i = 0; i < fields_.size(); ++i)
+        if ((name.empty() || fields_[i].name == name) && fields_[i].kind == kind) return i;
+    std::string list;
+    for (const Field& f : fields_)
+        list += (list.empty() ? "" : ", ") + f.name + (f.kind == FieldKind::scalar ? " (scalar)" : " (vec3)");
+    if (name.empty())
+        throw GridError(use + " needs a " + kind_name +
+                        " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
+    throw GridError(use + " reads grid '" + name + "', which is not a loaded " + kind_name +
+                    " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
+}
+
+bool GridSet::widen_band(std::size_t index, double distance) {
+    Field& f = fields_.at(index);
+    if (!f.level_set) return false;
+    const double background = f.scalar->background();
+    if (background >= distance) return false;
+    // Fast sweeping (tools::dilateSdf) extends the signed distance outwards
+    // from the band it has, keeping the values inside; it is deterministic,
+    // so every run and every shard samples the same grid.
+    const int voxels = static_cast<int>(std::ceil((distance - background) / f.voxel)) + 1;
+    openvdb::DoubleGrid::Ptr wide = openvdb::tools::dilateSdf(*f.scalar, voxels);
+    wide->setName(f.name);
+    wide->setGridClass(openvdb::GRID_LEVEL_SET);
+    f.scalar = wide;
+    finish_scalar(f);
+    if (f.scalar->background() < distance)
+        throw GridError(f.label() + ": could not widen the narrow band to " + std::to_string(distance));
+    return true;
+}
+
+Field make_sphere_level_set(const openvdb::Vec3d& center, double radius, double voxel, double half_width_voxels,
+                            const std::string& name) {
+    initialize_openvdb();
+    auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(static_cast<float>(radius),
+                                                                      openvdb::Vec3f(center), static_cast<float>(voxel),
+                                                                      static_cast<float>(half_width_voxels));
+    g->setName(name);
+    Field f;
+    f.file = "(built in)";
+    f.name = name;
+    f.scalar = to_double(*g);
+    finish_scalar(f);
+    return f;
+}
+
+}  // namespace tetstream

@@ -1,0 +1,23 @@
+// tetstream grid: level sets from OpenVDB's tools, and .vdb descriptions.
+#pragma once
+
+#include <array>
+#include <string>
+
+namespace tetstream::cli {
+
+struct GridMakeOptions {
+    double voxel = 0.0025;
+    double half_width = 3.0;  ///< narrow band half-width, in voxels
+    std::string name = "surface";
+    std::string output;
+};
+
+int run_grid_sphere(const GridMakeOptions& o, const std::array<double, 3>& center, double radius);
+int run_grid_box(const GridMakeOptions& o, const std::array<double, 3>& lo, const std::array<double, 3>& hi);
+int run_grid_platonic(const GridMakeOptions& o, int faces, double scale, const std::array<double, 3>& center);
+/// STL (ASCII or binary), OBJ, PLY (ASCII or binary little-endian) to a level set.
+int run_grid_from_mesh(const GridMakeOptions& o, const std::string& surface);
+int run_grid_info(const std::string& path);
+
+}  // namespace tetstream::cli

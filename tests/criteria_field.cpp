@@ -1,0 +1,332 @@
+// Tests of criteria/field_criterion.h and grid_set.h: criteria sampled from
+// OpenVDB grids, against analytic fields.
+#include <openvdb/openvdb.h>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+
+#include "stream_check.h"
+#include "tetstream/core/kuhn_box.h"
+#include "tetstream/core/refine.h"
+#include "tetstream/criteria/analytic_sphere.h"
+#include "tetstream/criteria/field_criterion.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// A dense scalar grid of f over [-0.1, 1.1]^3 with voxel v (class: fog or level set).
+template <class F>
+Field dense_scalar(const std::string& name, double v, F f, bool level_set = false) {
+    openvdb::initialize();
+    // A dense level set knows every distance in the box: its background
+    // (the band limit) is beyond them all.
+    auto g = openvdb::DoubleGrid::create(level_set ? 10.0 : 0.0);
+    g->setTransform(openvdb::math::Transform::createLinearTransform(v));
+    const int lo = static_cast<int>(std::floor(-0.1 / v)), hi = static_cast<int>(std::ceil(1.1 / v));
+    auto acc = g->getAccessor();
+    for (int i = lo; i <= hi; ++i)
+        for (int j = lo; j <= hi; ++j)
+            for (int k = lo; k <= hi; ++k)
+                acc.setValue(openvdb::Coord(i, j, k), f(i * v, j * v, k * v));
+    g->setGridClass(level_set ? openvdb::GRID_LEVEL_SET : openvdb::GRID_FOG_VOLUME);
+    g->setName(name);
+    Field field;
+    field.file = "(test)";
+    field.name = name;
+    field.scalar = g;
+    field.level_set = level_set;
+    field.voxel = v;
+    field.min_value = 1e300;
+    field.max_value = -1e300;
+    for (auto it = g->cbeginValueOn(); it; ++it) {
+        field.min_value = std::min(field.min_value, *it);
+        field.max_value = std::max(field.max_value, *it);
+    }
+    return field;
+}
+
+Field dense_vector(const std::string& name, double v) {
+    openvdb::initialize();
+    auto g = openvdb::Vec3DGrid::create(openvdb::Vec3d(0.0));
+    g->setTransform(openvdb::math::Transform::createLinearTransform(v));
+    const int lo = static_cast<int>(std::floor(-0.1 / v)), hi = static_cast<int>(std::ceil(1.1 / v));
+    auto acc = g->getAccessor();
+    for (int i = lo; i <= hi; ++i)
+        for (int j = lo; j <= hi; ++j)
+            for (int k = lo; k <= hi; ++k) {
+                const double x = i * v;
+                acc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3d(0.0, 0.0, 0.2 * x * x));  // a bending
+            }
+    g->setName(name);
+    Field field;
+    field.file = "(test)";
+    field.name = name;
+    field.kind = FieldKind::vector;
+    field.vector = g;
+    field.voxel = v;
+    return field;
+}
+
+std::string make_box(const fs::path& dir, std::uint32_t n) {
+    GenBoxOptions o;
+    o.cells = {n, n, n};
+    o.jitter = 0.1;
+    o.chunk_tets = 600;
+    o.output = (dir / "box.tets").string();
+    o.progress = false;
+    gen_box(o);
+    return o.output;
+}
+
+RefineJobResult refine_with(const std::string& box, const std::string& out, std::shared_ptr<GridSet> grids,
+                            std::vector<std::string> rules, unsigned threads = 2, double min_length = 0.0,
+                            std::uint32_t max_level = 4) {
+    RefineJobOptions o;
+    o.input = box;
+    o.output = out;
+    o.threads = threads;
+    o.grids = grids;
+    o.split_rules = std::move(rules);
+    o.limits.min_length = min_length;
+    o.limits.max_level = max_level;
+    o.progress = false;
+    return run_refine_job(o);
+}
+
+/// Every edge of every leaf, re-evaluated from its true endpoints with a
+/// fresh criterion: an unsplit edge satisfies the criterion, unless a limit
+/// stopped it.
+void require_unsplit_edges_satisfy(const std::string& leaves, const GridSet& grids,
+                                   const std::vector<std::string>& rules, double min_length, std::uint32_t max_level) {
+    std::vector<SplitRule> parsed;
+    for (const auto& r : rules)
+        parsed.push_back(parse_split_rule(r));
+    const FieldPlan plan = plan_fields(parsed, grids);
+    FieldCriterion criterion(grids, plan);
+    TetsReader r(leaves);
+    ChunkData c;
+    std::uint64_t edges = 0, limited = 0;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (const TetRecord& t : c.tets)
+            for (const auto& e : kTetEdgeCorners) {
+                Vertex a = c.vertices[t.v[e[0]]], b = c.vertices[t.v[e[1]]];
+                if (b.key < a.key) std::swap(a, b);
+                ++edges;
+                if (std::max(a.level, b.level) >= max_level || squared_length(a, b) <= min_length * min_length) {
+                    ++limited;
+                    continue;
+                }
+                INFO("edge " << a.position[0] << " " << a.position[1] << " " << a.position[2] << " -- " << b.position[0]
+                             << " " << b.position[1] << " " << b.position[2]);
+                REQUIRE_FALSE(criterion(a, b));
+            }
+    }
+    CHECK(edges > limited);
+}
+
+}  // namespace
+
+TEST_CASE("criteria: --split syntax", "[criteria][field]") {
+    const SplitRule s = parse_split_rule("surface");
+    CHECK(s.test == SplitTest::surface);
+    CHECK(s.value == 0.0);
+    CHECK(s.grid.empty());
+    const SplitRule e = parse_split_rule("error:0.01@temperature");
+    CHECK(e.test == SplitTest::error);
+    CHECK(e.value == 0.01);
+    CHECK(e.grid == "temperature");
+    const SplitRule p = parse_split_rule("error:2%");
+    CHECK(p.relative);
+    CHECK(p.value == Approx(0.02));
+    CHECK(parse_split_rule("crossing:0.5").value == 0.5);
+    CHECK(parse_split_rule("deform:0.001@D").test == SplitTest::deform);
+    CHECK_THROWS_WITH(parse_split_rule("sufrace"), Catch::Contains("unknown criterion 'sufrace'"));
+    CHECK_THROWS_WITH(parse_split_rule("error"), Catch::Contains("needs a tolerance"));
+    CHECK_THROWS_WITH(parse_split_rule("error:abc"), Catch::Contains("not a number"));
+    CHECK_THROWS_WITH(parse_split_rule("surface:1%"), Catch::Contains("percentage"));
+    CHECK_THROWS_WITH(parse_split_rule("size:3"), Catch::Contains("no value"));
+    CHECK_THROWS_WITH(parse_split_rule("error:-1"), Catch::Contains("positive"));
+}
+
+TEST_CASE("criteria: grids that do not fit are errors before any work", "[criteria][field]") {
+    GridSet grids;
+    grids.add(dense_scalar("temperature", 0.05, [](double x, double, double) { return x; }));
+    grids.add(dense_vector("D", 0.05));
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("surface@temperature")}, grids),
+                      Catch::Contains("not a level set"));
+    CHECK_THROWS_WITH(
+        plan_fields({parse_split_rule("error:0.1@pressure")}, grids),
+        Catch::Contains("'pressure'") && Catch::Contains("temperature (scalar)") && Catch::Contains("D (vec3)"));
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("deform:0.1@temperature")}, grids), Catch::Contains("vec3"));
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("error:0.1"), parse_split_rule("deform:0.1")}, GridSet{}),
+                      Catch::Contains("needs a scalar grid"));
+    const FieldPlan plan = plan_fields({parse_split_rule("error:0.1"), parse_split_rule("deform:0.1")}, grids);
+    REQUIRE(plan.attribute_names.size() == 4);
+    CHECK(plan.attribute_names[0] == "temperature");
+    CHECK(plan.attribute_names[1] == "D.x");
+    GridSet files;
+    CHECK_THROWS_WITH(files.load("/nonexistent/grid.vdb"), Catch::Contains("no such grid file"));
+
+    // From a file: a missing grid name lists the grids that are there.
+    const auto dir = test::work_dir("criteria_grid_file");
+    const std::string vdb = (dir / "s.vdb").string();
+    const auto r = test::run(test::cli() + " grid sphere --voxel 0.02 --name phi -o " + vdb);
+    INFO(r.output);
+    REQUIRE(r.status == 0);
+    CHECK_THROWS_WITH(files.load(vdb + ":density"),
+                      Catch::Contains("no grid named 'density'") && Catch::Contains("phi"));
+    files.load(vdb + ":phi");
+    CHECK(files.fields().at(0).level_set);
+    const auto cli = test::run(test::cli() + " refine " + make_box(dir, 2) + " -o " + (dir / "x.tets").string() +
+                               " --grid " + vdb + " --split error:0.1@phi --split deform:0.1");
+    CHECK(cli.status != 0);
+    CHECK_THAT(cli.output, Catch::Contains("deform needs a vec3 grid") && Catch::Contains("phi (scalar)"));
+    CHECK_FALSE(fs::exists(dir / "x.tets"));
+}
+
+TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
+    const double v = 1.0 / 32;
+    GridSet grids;
+    grids.add(dense_scalar("plane", v, [](double x, double y, double) { return x + 0.5 * y - 0.61; }));
+    grids.add(dense_scalar("quadratic", v, [](double x, double, double) { return x * x; }));
+    grids.add(dense_scalar(
+        "sphere", v,
+        [](double x, double y, double z) {
+            return std::sqrt((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5) + (z - 0.5) * (z - 0.5)) - 0.3;
+        },
+        true));
+    grids.add(dense_scalar("h", v, [](double x, double, double) { return 0.05 + 0.1 * x; }));
+    grids.add(dense_vector("D", v));
+    auto decide = [&](const std::string& rule, Vertex a, Vertex b) {
+        const FieldPlan plan = plan_fields({parse_split_rule(rule)}, grids);
+        FieldCriterion c(grids, plan);
+        c.sample(a);
+        c.sample(b);
+        return c(a, b);
+    };
+    auto vtx = [](double x, double y, double z, std::uint64_t id) { return make_input_vertex({x, y, z}, id); };
+    // crossing on a plane: trilinear interpolation of a linear field is exact.
+    CHECK(decide("crossing@plane", vtx(0.5, 0.2, 0.3, 1), vtx(0.6, 0.2, 0.3, 2)));  // 0.61 - 0.1 = 0.51 crossed
+    CHECK_FALSE(decide("crossing@plane", vtx(0.1, 0.2, 0.3, 1), vtx(0.4, 0.2, 0.3, 2)));
+    CHECK(decide("crossing:-0.2@plane", vtx(0.1, 0.2, 0.3, 1), vtx(0.4, 0.2, 0.3, 2)));  // -0.41 .. -0.11
+    // error: exact (0) for the linear field, (b - a)^2 / 4 for x^2 (up to the grid's own interpolation, O(v^2)).
+    CHECK_FALSE(decide("error:1e-9@plane", vtx(0.1, 0.1, 0.1, 1), vtx(0.9, 0.8, 0.7, 2)));
+    CHECK(decide("error:0.02@quadratic", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));  // 0.16/4 = 0.04
+    CHECK_FALSE(decide("error:0.06@quadratic", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));
+    CHECK(decide("error:10%@quadratic", vtx(0.1, 0.5, 0.5, 1), vtx(0.9, 0.5, 0.5, 2)));  // 0.16 > 0.1 * 1.21
+    // surface catches a sphere that enters and leaves between two outside endpoints.
+    CHECK(decide("surface@sphere", vtx(0.1, 0.5, 0.5, 1), vtx(0.9, 0.5, 0.5, 2)));
+    CHECK_FALSE(decide("crossing@sphere", vtx(0.1, 0.5, 0.5, 1), vtx(0.9, 0.5, 0.5, 2)));
+    CHECK_FALSE(decide("surface@sphere", vtx(0.0, 0.0, 0.0, 1), vtx(0.05, 0.0, 0.0, 2)));
+    // size: h(m) = 0.05 + 0.1 x.
+    CHECK(decide("size@h", vtx(0.0, 0.5, 0.5, 1), vtx(0.07, 0.5, 0.5, 2)));        // h(0.035) = 0.0535
+    CHECK_FALSE(decide("size@h", vtx(0.9, 0.5, 0.5, 1), vtx(0.96, 0.5, 0.5, 2)));  // h(0.93) = 0.143
+    // deform: D = (0, 0, 0.2 x^2), midpoint deviation 0.2 (b - a)^2 / 4 along x.
+    CHECK(decide("deform:0.004@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));  // 0.008
+    CHECK_FALSE(decide("deform:0.012@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));
+}
+
+TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge the criterion would split",
+          "[criteria][field]") {
+    const auto dir = test::work_dir("criteria_refine");
+    const std::string box = make_box(dir, 3);
+    const double v = 1.0 / 48;
+    auto grids = std::make_shared<GridSet>();
+    grids->add(dense_scalar("plane", v, [](double x, double y, double) { return x + 0.5 * y - 0.61; }));
+    grids->add(dense_scalar("quadratic", v, [](double x, double y, double) { return x * x + 0.5 * y * y; }));
+    // Band wide enough for the box's longest edge, so the job need not widen
+    // it and the re-evaluation below reads the same grid.
+    grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 32.0, "sphere"));
+    grids->add(dense_scalar("h", v, [](double x, double, double) { return 0.08 + 0.2 * x; }));
+    grids->add(dense_vector("D", v));
+    struct Case {
+        std::vector<std::string> rules;
+        double min_length;
+        std::uint32_t max_level;
+    };
+    const Case cases[] = {{{"crossing@plane"}, 0.02, 6},       {{"surface@sphere"}, 0.03, 6},
+                          {{"error:0.002@quadratic"}, 0.0, 6}, {{"size@h"}, 0.0, 8},
+                          {{"deform:0.0005@D"}, 0.0, 6},       {{"crossing@plane", "deform:0.001@D"}, 0.0, 5}};
+    for (const Case& c : cases) {
+        INFO(c.rules[0] << (c.rules.size() > 1 ? " + " + c.rules[1] : ""));
+        const std::string out = (dir / "leaves.tets").string();
+        const RefineJobResult r = refine_with(box, out, grids, c.rules, 2, c.min_length, c.max_level);
+        CHECK(r.counters.leaves > 2 * r.input_tets);
+        CHECK(r.grid_samples > 0);
+        test::require_verified(out, box);
+        require_unsplit_edges_satisfy(out, *grids, c.rules, c.min_length, c.max_level);
+        // Sampled values travel with the leaves and are the grid's values at the vertices.
+        TetsReader reader(out);
+        CHECK(reader.header().attribute_count >= 1);
+    }
+}
+
+TEST_CASE("criteria: sampling is bit-reproducible across threads, runs and chunk orders", "[criteria][field]") {
+    const auto dir = test::work_dir("criteria_reproducible");
+    const std::string box = make_box(dir, 4);
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({0.45, 0.5, 0.52}, 0.28, 0.01, 3.0, "sphere"));
+    grids->add(dense_scalar("quadratic", 1.0 / 40, [](double x, double y, double z) { return x * y + z * z; }));
+    const std::vector<std::string> rules{"surface@sphere", "error:0.003@quadratic"};
+    const auto one = refine_with(box, (dir / "a.tets").string(), grids, rules, 1, 0.03, 6);
+    const auto two = refine_with(box, (dir / "b.tets").string(), grids, rules, 2, 0.03, 6);
+    const auto again = refine_with(box, (dir / "c.tets").string(), grids, rules, 2, 0.03, 6);
+    CHECK(one.output.digest == two.output.digest);
+    CHECK(two.output.digest == again.output.digest);
+    const std::uint64_t chunks = TetsReader(box).chunk_count();
+    RefineJobOptions o;
+    o.input = box;
+    o.grids = grids;
+    o.split_rules = rules;
+    o.limits.min_length = 0.03;
+    o.limits.max_level = 6;
+    o.progress = false;
+    o.first_chunk = chunks / 2;
+    o.output = (dir / "high.tets").string();
+    const auto high = run_refine_job(o);  // the second half first
+    o.first_chunk = 0;
+    o.end_chunk = chunks / 2;
+    o.output = (dir / "low.tets").string();
+    const auto low = run_refine_job(o);
+    CHECK(low.output.digest + high.output.digest == one.output.digest);
+    // The same edge decided in different tetrahedra: conformity (verify) is exactly that.
+    test::require_verified((dir / "b.tets").string(), box);
+}
+
+TEST_CASE("criteria: a narrow-band level set refines like the analytic sphere", "[criteria][field]") {
+    // The core benchmark's workload at a smaller size: same leaves within 2 %.
+    KuhnBox::Options options;
+    options.cells = {12, 12, 12};
+    options.jitter = 0.1;
+    const KuhnBox box(options);
+    for (double h : {0.02, 0.01}) {
+        INFO("h " << h);
+        RefineLimits limits;
+        limits.min_length = h;
+        TetRefiner analytic_refiner(limits), grid_refiner(limits);
+        AnalyticSphereCriterion analytic({0.5, 0.5, 0.5}, 0.3);
+        GridSet grids;
+        grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, h / 2, 3.0, "sphere"));
+        double longest = 0;
+        for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
+            const auto c = box.tet_vertices(t);
+            for (const auto& e : kTetEdgeCorners)
+                longest = std::max(longest, std::sqrt(squared_length(c[e[0]], c[e[1]])));
+        }
+        CHECK(grids.widen_band(0, 0.5 * longest));
+        const FieldPlan plan = plan_fields({parse_split_rule("surface")}, grids);
+        FieldCriterion field(grids, plan);
+        CountingTetSink a, g;
+        for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
+            analytic_refiner.refine(box.tet_vertices(t), analytic, a);
+            grid_refiner.refine(box.tet_vertices(t), field, g);
+        }
+        CHECK(std::fabs(double(g.leaves) - double(a.leaves)) <= 0.02 * double(a.leaves));
+        CHECK(a.leaves > 10 * box.tet_count() / 6);
+    }
+}

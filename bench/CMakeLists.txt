@@ -2,6 +2,10 @@
 add_executable(tetstream-bench-engine engine_throughput.cpp)
 target_link_libraries(tetstream-bench-engine PRIVATE tetstream::core tetstream::criteria tetstream_warnings)
 
+find_package(TBB CONFIG REQUIRED)
+add_executable(tetstream-bench-grid grid_throughput.cpp)
+target_link_libraries(tetstream-bench-grid PRIVATE tetstream::grid_criteria TBB::tbb tetstream_warnings)
+
 add_executable(tetstream-bench-quality uniform_quality.cpp)
 target_link_libraries(tetstream-bench-quality PRIVATE tetstream::core tetstream_warnings)
 
@@ -12,6 +16,9 @@ if(TETSTREAM_PEER_VTK)
     target_sources(tetstream-bench-engine PRIVATE peer_vtk_streaming_tessellator.cpp)
     target_compile_definitions(tetstream-bench-engine PRIVATE TETSTREAM_PEER_VTK=1)
     target_link_libraries(tetstream-bench-engine PRIVATE VTK::CommonCore VTK::FiltersCore)
+    target_sources(tetstream-bench-grid PRIVATE peer_vtk_grid.cpp)
+    target_compile_definitions(tetstream-bench-grid PRIVATE TETSTREAM_PEER_VTK=1)
+    target_link_libraries(tetstream-bench-grid PRIVATE VTK::CommonCore VTK::FiltersCore)
   else()
     message(STATUS "tetstream: VTK not found, the engine benchmark runs without its peer")
   endif()

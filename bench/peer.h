@@ -23,7 +23,8 @@ struct PeerResult {
     std::string name;
     std::uint64_t leaves = 0;
     std::uint64_t evaluations = 0;
-    double seconds = 0.0;  ///< best of the repetitions
+    std::uint64_t samples = 0;  ///< grid samples (grid workload)
+    double seconds = 0.0;       ///< best of the repetitions
 };
 
 /// VTK 9's vtkStreamingTessellator on the workload (one thread), best of

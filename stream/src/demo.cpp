@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
 
@@ -28,31 +29,42 @@ int run_demo(const DemoOptions& o) {
                 box_path.c_str(), o.cells, o.cells, o.cells, static_cast<unsigned long long>(b.tet_count),
                 static_cast<unsigned long long>(b.chunk_count), o.jitter, static_cast<unsigned long long>(o.seed));
 
+    // A narrow-band level set of the sphere, built in memory with OpenVDB's
+    // tools (voxel h/2), sampled by the `surface` criterion.
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, o.min_length / 2, 3.0, "phi"));
+    std::printf("  2. grid        sphere level set r = 0.3 built in memory: voxel %g, %llu active voxels\n",
+                o.min_length / 2, static_cast<unsigned long long>(grids->fields()[0].scalar->activeVoxelCount()));
+
     RefineJobOptions ref;
     ref.input = box_path;
     ref.output = leaves_path;
     ref.threads = o.threads;
     ref.limits.min_length = o.min_length;
     ref.limits.max_level = o.max_level;
+    ref.grids = grids;
+    ref.split_rules = {"surface@phi"};
     ref.generator = "tetstream demo";
+    ref.progress = false;
     const RefineJobResult r = run_refine_job(ref);
     std::printf(
-        "  2. refine      %s: sphere |x - (0.5,0.5,0.5)| = 0.3, split iff |b-a| > %g and (sign change or "
-        "|phi(m)| < |b-a|/2), max level %u\n",
-        leaves_path.c_str(), o.min_length, o.max_level);
+        "  3. refine      %s: --split surface (sign change or |phi(m)| < |b-a|/2), --min-length %g, "
+        "max level %u; band widened in %.2f s\n",
+        leaves_path.c_str(), o.min_length, o.max_level, r.prepare_seconds);
     std::printf(
-        "                 %llu leaves in %.3f s (%.2f million leaves/s, %u threads), %.1f MB, %.3f criterion "
-        "calls a leaf, digest %016llx\n",
+        "                 %llu leaves in %.3f s (%.2f million leaves/s, %u threads), %.1f MB; per leaf %.3f "
+        "criterion calls, %.3f grid samples; digest %016llx\n",
         static_cast<unsigned long long>(r.counters.leaves), r.seconds, double(r.counters.leaves) / r.seconds * 1e-6,
         r.threads, double(r.output_bytes) * 1e-6, double(r.counters.evaluations) / double(r.counters.leaves),
-        static_cast<unsigned long long>(r.output.digest));
+        double(r.grid_samples) / double(r.counters.leaves), static_cast<unsigned long long>(r.output.digest));
 
     VerifyOptions ver;
     ver.input = leaves_path;
     ver.reference = box_path;
+    ver.progress = false;
     const VerifyReport v = verify_mesh(ver);
     std::printf(
-        "  3. verify      %llu interior faces shared by two leaves, %llu boundary faces on the box, %llu "
+        "  4. verify      %llu interior faces shared by two leaves, %llu boundary faces on the box, %llu "
         "inverted; volume %.15f (box %.15f, relative error %.1e)\n",
         static_cast<unsigned long long>(v.interior_faces), static_cast<unsigned long long>(v.boundary_faces),
         static_cast<unsigned long long>(v.inverted), v.volume, v.reference_volume,
@@ -63,8 +75,9 @@ int run_demo(const DemoOptions& o) {
     ExportOptions exp;
     exp.input = leaves_path;
     exp.output = vtu_path;
+    exp.progress = false;
     const ExportReport x = export_mesh(exp);
-    std::printf("  4. export      %s: %llu points, %llu tetrahedra, point data level and phi (open it in ParaView)\n",
+    std::printf("  5. export      %s: %llu points, %llu tetrahedra, point data level and phi (open it in ParaView)\n",
                 vtu_path.c_str(), static_cast<unsigned long long>(x.points),
                 static_cast<unsigned long long>(x.tetrahedra));
     std::printf("%s\n", v.ok ? "demo: OK" : "demo: FAILED (verification)");

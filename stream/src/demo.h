@@ -16,9 +16,10 @@ struct DemoOptions {
     unsigned threads = 0;
 };
 
-/// Generates a jittered Kuhn box (.tets), refines it around the built-in
-/// sphere with the streaming pipeline, verifies the leaves against the box,
-/// exports them to .vtu and prints what each step did. Returns the exit code
+/// Generates a jittered Kuhn box (.tets), builds a sphere level set in
+/// memory, refines the box toward it with the streaming pipeline (`surface`
+/// criterion), verifies the leaves against the box, exports them to .vtu and
+/// prints what each step did. Returns the exit code
 /// (non-zero if verification fails).
 int run_demo(const DemoOptions& options);
 

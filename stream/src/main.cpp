@@ -315,7 +315,10 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(r.input_tets), static_cast<unsigned long long>(r.input_chunks),
                 r.seconds, double(c.leaves) / r.seconds * 1e-6, r.threads);
             for (const auto& w : r.widened)
-                std::printf("  widened the narrow band of %s to cover half the longest input edge\n", w.c_str());
+                std::printf(
+                    "  widened the narrow band of %s to cover half the longest input edge (%.2f s before the "
+                    "pipeline)\n",
+                    w.c_str(), r.prepare_seconds);
             if (!ref.split_rules.empty())
                 std::printf("  %.3f grid samples a leaf\n",
                             double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)));

@@ -199,8 +199,10 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
     for (std::size_t a = 0; a < plan.attribute_names.size(); ++a)
         header.attribute_names[a] = plan.attribute_names[a];
     const FieldCriterion prototype(grids, plan);
-    RefineJobResult result = run_pipeline(o, reader, header, prototype, start);
+    const auto prepared = std::chrono::steady_clock::now();
+    RefineJobResult result = run_pipeline(o, reader, header, prototype, prepared);
     result.widened = widened;
+    result.prepare_seconds = std::chrono::duration<double>(prepared - start).count();
     return result;
 }
 

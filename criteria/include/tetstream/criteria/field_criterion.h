@@ -96,7 +96,7 @@ public:
             ++samples_;
             const openvdb::Vec3d p(v.position[0], v.position[1], v.position[2]);
             if (samplers_[f].scalar) {
-                v.attributes[plan_->slot[f]] = samplers_[f].scalar->sampler.wsSample(p);
+                v.attributes[plan_->slot[f]] = samplers_[f].scalar->sample(v.position);
             } else {
                 const openvdb::Vec3d d = samplers_[f].vector->sampler.wsSample(p);
                 for (int c = 0; c < 3; ++c)
@@ -161,11 +161,56 @@ private:
     static constexpr int kMemo = 32;  ///< more than the new edges of any split (25)
     static constexpr int kMaxFields = kMaxVertexAttributes;
 
+    /// Trilinear sampling as BoxSampler does it, with a fast path for the
+    /// common case: a uniform scale (+ translation) transform and all eight
+    /// voxels in one leaf node, read straight from its buffer. Both paths
+    /// interpolate the same eight values the same way
+    /// (BoxSampler::trilinearInterpolation), so which one runs never changes
+    /// a result, and the path is itself a function of the point.
     struct ScalarSampler {
+        using Leaf = openvdb::DoubleTree::LeafNodeType;
         explicit ScalarSampler(const openvdb::DoubleGrid& g)
-            : accessor(g.getConstAccessor()), sampler(accessor, g.transform()) {}
+            : accessor(g.getConstAccessor()), sampler(accessor, g.transform()) {
+            const openvdb::math::Transform& xf = g.transform();
+            if (auto m = xf.constMap<openvdb::math::UniformScaleMap>()) {
+                fast = true;
+                inverse_scale = m->getInvScale()[0];
+            } else if (auto mt = xf.constMap<openvdb::math::UniformScaleTranslateMap>()) {
+                fast = true;
+                inverse_scale = mt->getInvScale()[0];
+                translation = mt->getTranslation();
+            }
+        }
+        double sample(const Vec3& p) {
+            if (!fast) return sampler.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
+            const openvdb::Vec3d x((p[0] - translation[0]) * inverse_scale, (p[1] - translation[1]) * inverse_scale,
+                                   (p[2] - translation[2]) * inverse_scale);
+            const openvdb::Coord base(static_cast<openvdb::Int32>(std::floor(x[0])),
+                                      static_cast<openvdb::Int32>(std::floor(x[1])),
+                                      static_cast<openvdb::Int32>(std::floor(x[2])));
+            const openvdb::Vec3d uvw = x - base.asVec3d();
+            double data[2][2][2];
+            const Leaf* leaf = accessor.probeConstLeaf(base);
+            if (leaf && (base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
+                const double* v = leaf->buffer().data() + Leaf::coordToOffset(base);
+                data[0][0][0] = v[0];
+                data[0][0][1] = v[1];
+                data[0][1][0] = v[8];
+                data[0][1][1] = v[9];
+                data[1][0][0] = v[64];
+                data[1][0][1] = v[65];
+                data[1][1][0] = v[72];
+                data[1][1][1] = v[73];
+            } else {
+                openvdb::tools::BoxSampler::getValues(data, accessor, base);
+            }
+            return openvdb::tools::BoxSampler::trilinearInterpolation(data, uvw);
+        }
         openvdb::DoubleGrid::ConstAccessor accessor;
         openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler;
+        bool fast = false;
+        double inverse_scale = 1.0;
+        openvdb::Vec3d translation{0.0, 0.0, 0.0};
     };
     struct VectorSampler {
         explicit VectorSampler(const openvdb::Vec3DGrid& g)
@@ -204,8 +249,7 @@ private:
         const int s = plan_->slot[f];
         if (!m.have[s]) {
             ++samples_;
-            m.value[s][0] =
-                samplers_[f].scalar->sampler.wsSample(openvdb::Vec3d(m.position[0], m.position[1], m.position[2]));
+            m.value[s][0] = samplers_[f].scalar->sample(m.position);
             m.have[s] = true;
         }
         return m.value[s][0];

@@ -69,7 +69,8 @@ struct RefineJobResult {
     std::uint64_t flushed_pieces = 0;  ///< pieces written before their chunk finished (explosions)
     unsigned threads = 0;
     unsigned tokens = 0;
-    double seconds = 0.0;
+    double seconds = 0.0;              ///< the pipeline, from the first chunk read to the output complete
+    double prepare_seconds = 0.0;      ///< loading grids, widening bands, before the pipeline
     std::uint64_t grid_samples = 0;    ///< with grid criteria
     std::vector<std::string> widened;  ///< level sets whose band was widened for `surface`
 };

@@ -1,0 +1,181 @@
+// tetstream-bench-grid: the core benchmark's workload with phi sampled from
+// an OpenVDB sphere level set (voxel h/2) instead of computed analytically:
+//   jittered Kuhn box of 6·N³ tetrahedra (jitter 0.1, seed 1), the `surface`
+//   criterion (split iff |b - a| > h and (sign phi(a) != sign phi(b) or
+//   |phi(m)| < |b - a| / 2)), trilinear BoxSampler in world space, the band
+//   widened to half the longest input edge; engine to a counting sink.
+// Reports leaves per second and grid samples per leaf on 1 and 2 threads,
+// the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
+// with the same grid and sampler in the same run when built with the peer.
+//
+//   tetstream-bench-grid [--cells N] [--h H] [--repeat R]
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "peer_grid.h"
+#include "tetstream/core/kuhn_box.h"
+#include "tetstream/core/refine.h"
+#include "tetstream/criteria/analytic_sphere.h"
+#include "tetstream/criteria/field_criterion.h"
+
+using namespace tetstream;
+
+namespace {
+
+struct Run {
+    std::uint64_t leaves = 0, samples = 0, calls = 0;
+    double seconds = 1e300;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::uint32_t cells = 40;
+    double h = 0.005;
+    int repeat = 3;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (i + 1 >= argc) {
+            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R]\n");
+            return 2;
+        }
+        if (a == "--cells")
+            cells = static_cast<std::uint32_t>(std::atoi(argv[++i]));
+        else if (a == "--h")
+            h = std::atof(argv[++i]);
+        else if (a == "--repeat")
+            repeat = std::atoi(argv[++i]);
+        else {
+            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R]\n");
+            return 2;
+        }
+    }
+    KuhnBox::Options options;
+    options.cells = {cells, cells, cells};
+    options.jitter = 0.1;
+    options.seed = 1;
+    const KuhnBox box(options);
+
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, h / 2, 3.0, "phi"));
+    std::vector<Vertex> vertices(box.vertex_count());
+    bench::SphereWorkload workload;
+    workload.min_length = h;
+    workload.vertices.resize(box.vertex_count());
+    for (std::uint64_t v = 0; v < box.vertex_count(); ++v) {
+        vertices[v] = box.vertex(v);
+        workload.vertices[v] = vertices[v].position;
+    }
+    workload.tets.resize(box.tet_count());
+    double longest2 = 0;
+    for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
+        const auto c = box.tet(t);
+        for (int k = 0; k < 4; ++k)
+            workload.tets[t][k] = static_cast<std::uint32_t>(c[k]);
+        for (const auto& e : kTetEdgeCorners)
+            longest2 = std::max(longest2, squared_length(vertices[c[e[0]]], vertices[c[e[1]]]));
+    }
+    const auto widen_start = std::chrono::steady_clock::now();
+    grids.widen_band(0, 0.5 * std::sqrt(longest2) * (1 + 1e-6));
+    const double widen_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - widen_start).count();
+    const FieldPlan plan = plan_fields({parse_split_rule("surface@phi")}, grids);
+    {
+        // Each vertex sampled once before timing, as a chunk's vertices are in
+        // the pipeline (refine(..., corners_sampled)); VTK's records likewise.
+        FieldCriterion sampler(grids, plan);
+        for (Vertex& v : vertices)
+            sampler.sample(v);
+    }
+    std::printf(
+        "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere level set r=0.3 voxel %g (band widened to "
+        "%g in %.2f s), h=%g, best of %d\n",
+        cells, static_cast<unsigned long long>(box.tet_count()), h / 2, grids.fields()[0].scalar->background(),
+        widen_seconds, h, repeat);
+
+    RefineLimits limits;
+    limits.min_length = h;
+    auto run = [&](unsigned threads) {
+        Run best;
+        for (int r = 0; r < repeat; ++r) {
+            struct Worker {
+                Worker(const RefineLimits& l, const GridSet& g, const FieldPlan& p) : refiner(l), criterion(g, p) {}
+                TetRefiner refiner;
+                FieldCriterion criterion;
+                CountingTetSink sink;
+            };
+            tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, grids, plan); });
+            tbb::task_arena arena(static_cast<int>(threads));
+            const auto start = std::chrono::steady_clock::now();
+            arena.execute([&] {
+                tbb::parallel_for(tbb::blocked_range<std::size_t>(0, workload.tets.size(), 2048),
+                                  [&](const tbb::blocked_range<std::size_t>& range) {
+                                      Worker& w = workers.local();
+                                      for (std::size_t t = range.begin(); t != range.end(); ++t) {
+                                          const auto& c = workload.tets[t];
+                                          std::array<Vertex, 4> corners{vertices[c[0]], vertices[c[1]], vertices[c[2]],
+                                                                        vertices[c[3]]};
+                                          w.refiner.refine(corners, w.criterion, w.sink, corners_sampled);
+                                      }
+                                  });
+            });
+            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            Run now;
+            now.seconds = s;
+            for (const Worker& w : workers) {
+                now.leaves += w.sink.leaves;
+                now.samples += w.criterion.samples();
+                now.calls += w.refiner.counters().evaluations;
+            }
+            if (s < best.seconds) best = now;
+        }
+        return best;
+    };
+    const Run one = run(1), two = run(2);
+    // The analytic sphere on the same workload, for the leaf count.
+    std::uint64_t analytic_leaves = 0;
+    {
+        TetRefiner refiner(limits);
+        AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+        CountingTetSink sink;
+        for (const auto& c : workload.tets) {
+            std::array<Vertex, 4> corners{vertices[c[0]], vertices[c[1]], vertices[c[2]], vertices[c[3]]};
+            refiner.refine(corners, sphere, sink);
+        }
+        analytic_leaves = sink.leaves;
+    }
+    std::printf("%-34s %12s %9s %11s %14s %11s\n", "implementation", "leaves", "seconds", "Mleaves/s", "samples/leaf",
+                "calls/leaf");
+    auto row = [](const char* name, const Run& r) {
+        std::printf("%-34s %12llu %9.4f %11.2f %14.3f %11.3f\n", name, static_cast<unsigned long long>(r.leaves),
+                    r.seconds, double(r.leaves) / r.seconds * 1e-6, double(r.samples) / double(r.leaves),
+                    double(r.calls) / double(r.leaves));
+    };
+    row("tetstream, 1 thread", one);
+    row("tetstream, 2 threads", two);
+    std::printf("2 threads / 1 thread: %.2fx; leaves vs the analytic sphere (%llu): %+.3f %%\n",
+                one.seconds / two.seconds, static_cast<unsigned long long>(analytic_leaves),
+                100.0 * (double(one.leaves) - double(analytic_leaves)) / double(analytic_leaves));
+#ifdef TETSTREAM_PEER_VTK
+    const bench::PeerResult vtk =
+        bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat);
+    Run v;
+    v.leaves = vtk.leaves;
+    v.seconds = vtk.seconds;
+    v.samples = vtk.samples;
+    v.calls = vtk.evaluations;
+    row("VTK vtkStreamingTessellator, 1 thr", v);
+    std::printf("speed-up over VTK on one thread (leaves/s): %.2fx\n",
+                (double(one.leaves) / one.seconds) / (double(vtk.leaves) / vtk.seconds));
+#else
+    std::printf("(VTK peer not built: install libvtk9-dev and reconfigure)\n");
+#endif
+    return 0;
+}

@@ -1,0 +1,16 @@
+// tetstream benchmarks — the VTK peer on the grid workload.
+#pragma once
+
+#include <openvdb/openvdb.h>
+
+#include "peer.h"
+
+namespace tetstream::bench {
+
+/// VTK 9's vtkStreamingTessellator on the sphere workload with phi sampled
+/// from `grid` by a BoxSampler in world space at each midpoint VTK
+/// evaluates (one thread), best of `repeat` runs. Defined only with the peer.
+PeerResult run_vtk_streaming_tessellator_grid(const SphereWorkload& w, const openvdb::DoubleGrid& grid,
+                                              int max_subdivisions, int repeat);
+
+}  // namespace tetstream::bench

@@ -11,6 +11,7 @@ endif()
 
 option(TETSTREAM_WERROR "Treat compiler warnings as errors" OFF)
 option(TETSTREAM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETSTREAM_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 option(TETSTREAM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(TETSTREAM_BUILD_BENCH "Build the benchmarks" ON)
 option(TETSTREAM_PEER_VTK "Build the VTK peer benchmark when VTK is installed" ON)
@@ -22,6 +23,10 @@ target_compile_options(tetstream_warnings INTERFACE -Wall -Wextra -Wshadow $<$<B
 if(TETSTREAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(TETSTREAM_SANITIZE_THREAD)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 add_subdirectory(core)

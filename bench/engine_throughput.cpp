@@ -17,10 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "peer.h"
 #include "tetstream/core/kuhn_box.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
+#include "workload.h"
 
 using namespace tetstream;
 
@@ -61,34 +61,19 @@ int main(int argc, char** argv) {
         return 2;
     }
 
-    KuhnBox::Options options;
-    options.cells = {cells, cells, cells};
-    options.jitter = 0.1;
-    options.seed = 1;
-    const KuhnBox box(options);
     // An indexed mesh, as a chunk holds it; each vertex is sampled once, as a
     // chunk's vertices are (refine(..., corners_sampled)).
     bench::SphereWorkload workload;
-    workload.min_length = h;
+    std::vector<Vertex> vertices;
+    bench::make_kuhn_workload(cells, h, workload, vertices);
     AnalyticSphereCriterion criterion(workload.center, workload.radius);
     limits.min_length = h;
-    std::vector<Vertex> vertices(box.vertex_count());
-    workload.vertices.resize(box.vertex_count());
-    for (std::uint64_t v = 0; v < box.vertex_count(); ++v) {
-        vertices[v] = box.vertex(v);
-        criterion.sample(vertices[v]);
-        workload.vertices[v] = vertices[v].position;
-    }
-    workload.tets.resize(box.tet_count());
-    for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
-        const auto corner = box.tet(t);
-        for (int k = 0; k < 4; ++k)
-            workload.tets[t][k] = static_cast<std::uint32_t>(corner[k]);
-    }
+    for (Vertex& v : vertices)
+        criterion.sample(v);
     std::printf(
         "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d, "
         "edge cache bits %u (0: off)\n",
-        cells, static_cast<unsigned long long>(box.tet_count()), h, repeat, limits.edge_cache_bits);
+        cells, static_cast<unsigned long long>(workload.tets.size()), h, repeat, limits.edge_cache_bits);
 
     TetRefiner refiner(limits);
     double best = 1e300;

@@ -25,6 +25,7 @@
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
+#include "workload.h"
 
 using namespace tetstream;
 
@@ -58,33 +59,13 @@ int main(int argc, char** argv) {
             return 2;
         }
     }
-    KuhnBox::Options options;
-    options.cells = {cells, cells, cells};
-    options.jitter = 0.1;
-    options.seed = 1;
-    const KuhnBox box(options);
-
+    bench::SphereWorkload workload;
+    std::vector<Vertex> vertices;
+    const double longest = bench::make_kuhn_workload(cells, h, workload, vertices);
     GridSet grids;
     grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, h / 2, 3.0, "phi"));
-    std::vector<Vertex> vertices(box.vertex_count());
-    bench::SphereWorkload workload;
-    workload.min_length = h;
-    workload.vertices.resize(box.vertex_count());
-    for (std::uint64_t v = 0; v < box.vertex_count(); ++v) {
-        vertices[v] = box.vertex(v);
-        workload.vertices[v] = vertices[v].position;
-    }
-    workload.tets.resize(box.tet_count());
-    double longest2 = 0;
-    for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
-        const auto c = box.tet(t);
-        for (int k = 0; k < 4; ++k)
-            workload.tets[t][k] = static_cast<std::uint32_t>(c[k]);
-        for (const auto& e : kTetEdgeCorners)
-            longest2 = std::max(longest2, squared_length(vertices[c[e[0]]], vertices[c[e[1]]]));
-    }
     const auto widen_start = std::chrono::steady_clock::now();
-    grids.widen_band(0, 0.5 * std::sqrt(longest2) * (1 + 1e-6));
+    grids.widen_band(0, 0.5 * longest * (1 + 1e-6));
     const double widen_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - widen_start).count();
     const FieldPlan plan = plan_fields({parse_split_rule("surface@phi")}, grids);
     {
@@ -97,7 +78,7 @@ int main(int argc, char** argv) {
     std::printf(
         "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere level set r=0.3 voxel %g (band widened to "
         "%g in %.2f s), h=%g, best of %d\n",
-        cells, static_cast<unsigned long long>(box.tet_count()), h / 2, grids.fields()[0].scalar->background(),
+        cells, static_cast<unsigned long long>(workload.tets.size()), h / 2, grids.fields()[0].scalar->background(),
         widen_seconds, h, repeat);
 
     RefineLimits limits;

@@ -27,8 +27,12 @@ struct PeerResult {
     double seconds = 0.0;       ///< best of the repetitions
 };
 
+/// phi at a point, read from `field` (a grid sampler); nullptr: the analytic sphere.
+using PhiSampler = double (*)(const void* field, const double* x);
+
 /// VTK 9's vtkStreamingTessellator on the workload (one thread), best of
 /// `repeat` runs. Defined only when built with the peer.
-PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat);
+PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat,
+                                         PhiSampler sample = nullptr, const void* field = nullptr);
 
 }  // namespace tetstream::bench

@@ -8,7 +8,8 @@
 //   s = |x|^2           -> avg(s) - |m|^2 = |b - a|^2 / 4.
 // When the criterion splits, it writes the true sigma and s of the midpoint,
 // as VTK expects of EvaluateLocationAndFields. One virtual call per edge per
-// sub-tetrahedron, as in any vtkEdgeSubdivisionCriterion.
+// sub-tetrahedron, as in any vtkEdgeSubdivisionCriterion. phi is the
+// analytic sphere, or a grid sample through `sample` (peer_vtk_grid.cpp).
 #include <vtkEdgeSubdivisionCriterion.h>
 #include <vtkNew.h>
 #include <vtkObjectFactory.h>
@@ -28,9 +29,12 @@ public:
     vtkTypeMacro(SphereEdgeCriterion, vtkEdgeSubdivisionCriterion);
 
     double cx = 0.5, cy = 0.5, cz = 0.5, radius = 0.3, min_length2 = 0.0;
-    std::uint64_t evaluations = 0;
+    std::uint64_t evaluations = 0, samples = 0;
+    tetstream::bench::PhiSampler sample = nullptr;
+    const void* field = nullptr;
 
     double phi(const double* x) const {
+        if (sample) return sample(field, x);
         const double dx = x[0] - cx, dy = x[1] - cy, dz = x[2] - cz;
         return std::sqrt(dx * dx + dy * dy + dz * dz) - radius;
     }
@@ -41,6 +45,7 @@ public:
         const double m2 = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
         const double length2 = 4.0 * (f[1] - m2);
         if (!(length2 > min_length2)) return false;
+        ++samples;
         const double phi_m = phi(m);
         if (f[0] == 0.0 || 4.0 * phi_m * phi_m < length2) {
             f[0] = phi_m < 0.0 ? -1.0 : 1.0;
@@ -67,9 +72,12 @@ void count_tetrahedron(const double*, const double*, const double*, const double
 
 namespace tetstream::bench {
 
-PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat) {
+PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat, PhiSampler sample,
+                                         const void* field) {
     vtkNew<vtkStreamingTessellator> tessellator;
     vtkNew<SphereEdgeCriterion> criterion;
+    criterion->sample = sample;
+    criterion->field = field;
     criterion->cx = w.center[0];
     criterion->cy = w.center[1];
     criterion->cz = w.center[2];
@@ -98,6 +106,7 @@ PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdiv
     for (int rep = 0; rep < repeat; ++rep) {
         g_leaves = 0;
         criterion->evaluations = 0;
+        criterion->samples = 0;
         const auto start = std::chrono::steady_clock::now();
         for (const auto& t : w.tets) {
             double record[4][8];
@@ -118,6 +127,7 @@ PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdiv
         r.seconds = std::min(r.seconds, s);
         r.leaves = g_leaves;
         r.evaluations = criterion->evaluations;
+        r.samples = criterion->samples;
     }
     return r;
 }

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
 
 #include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/tets_file.h"
@@ -54,6 +55,29 @@ void check_point(const std::string& path, const openvdb::Vec3s& p, std::size_t n
         if (!std::isfinite(p[a])) bad(path, "vertex " + std::to_string(n), "non-finite coordinate");
 }
 
+/// STL stores each triangle with its own three corners: weld equal
+/// positions so the surface is one connected, closed mesh.
+Surface weld(Surface soup) {
+    struct Hash {
+        std::size_t operator()(const openvdb::Vec3s& p) const {
+            std::uint32_t b[3];
+            std::memcpy(b, p.asPointer(), 12);
+            return (std::size_t(b[0]) * 0x9e3779b1u) ^ (std::size_t(b[1]) * 0x85ebca6bu) ^ b[2];
+        }
+    };
+    std::unordered_map<openvdb::Vec3s, openvdb::Index32, Hash> index;
+    Surface out;
+    std::vector<openvdb::Index32> remap(soup.points.size());
+    for (std::size_t i = 0; i < soup.points.size(); ++i) {
+        auto [it, fresh] = index.try_emplace(soup.points[i], static_cast<openvdb::Index32>(out.points.size()));
+        if (fresh) out.points.push_back(soup.points[i]);
+        remap[i] = it->second;
+    }
+    for (const auto& t : soup.triangles)
+        out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
+    return out;
+}
+
 Surface read_stl(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw IoError(path + ": cannot open");
@@ -75,7 +99,7 @@ Surface read_stl(const std::string& path) {
                 }
                 s.triangles.emplace_back(3 * t, 3 * t + 1, 3 * t + 2);
             }
-            return s;
+            return weld(std::move(s));
         }
     }
     std::istringstream text(data);
@@ -95,7 +119,7 @@ Surface read_stl(const std::string& path) {
         }
     }
     if (s.triangles.empty()) bad(path, "file", "no triangles (not an STL file?)");
-    return s;
+    return weld(std::move(s));
 }
 
 Surface read_obj(const std::string& path) {

@@ -18,6 +18,7 @@
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
 #include "tetstream/stream/piece_builder.h"
+#include "tsan_handoff.h"
 
 namespace tetstream {
 namespace {
@@ -83,13 +84,22 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
     ProgressReporter progress(o.progress, "refine", end_chunk - o.first_chunk);
 
     std::uint64_t next = o.first_chunk;
+    // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
+    // input stage's state, &result for the output stage's, each Work for the
+    // item it carries.
+    TETSTREAM_HANDOFF_RELEASE(&next);
+    TETSTREAM_HANDOFF_RELEASE(&result);
+    for (Work* w : free_work)
+        TETSTREAM_HANDOFF_RELEASE(w);
     tbb::task_arena arena(static_cast<int>(threads));
     arena.execute([&] {
         tbb::parallel_pipeline(
             tokens,
             tbb::make_filter<void, Work*>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> Work* {
+                TETSTREAM_HANDOFF_ACQUIRE(&next);
                 if (next == end_chunk) {
                     fc.stop();
+                    TETSTREAM_HANDOFF_RELEASE(&next);
                     return nullptr;
                 }
                 Work* w;
@@ -98,11 +108,25 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
                     w = free_work.back();
                     free_work.pop_back();
                 }
+                TETSTREAM_HANDOFF_ACQUIRE(w);
                 w->chunk = next++;
                 reader.read_chunk(w->chunk, w->input);
+                TETSTREAM_HANDOFF_RELEASE(&next);
+                TETSTREAM_HANDOFF_RELEASE(w);
                 return w;
             }) & tbb::make_filter<Work*, Work*>(tbb::filter_mode::parallel, [&](Work* w) -> Work* {
+                TETSTREAM_HANDOFF_ACQUIRE(w);
                 Worker<Criterion>& worker = workers.local();
+                // On an error the item never reaches the last stage: hand
+                // it (and the worker) back to the thread that cleans up.
+                struct Release {
+                    Work* w;
+                    Worker<Criterion>* worker;
+                    ~Release() {
+                        TETSTREAM_HANDOFF_RELEASE(worker);
+                        TETSTREAM_HANDOFF_RELEASE(w);
+                    }
+                } release{w, &worker};
                 w->sequence = 0;
                 w->flushed = 0;
                 w->builder.reset(w->chunk, 0);
@@ -124,17 +148,29 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
                 }
                 return w;
             }) & tbb::make_filter<Work*, void>(tbb::filter_mode::serial_in_order, [&](Work* w) {
+                TETSTREAM_HANDOFF_ACQUIRE(w);
+                TETSTREAM_HANDOFF_ACQUIRE(&result);
                 if (!w->builder.empty()) writer.append_chunk(w->builder.piece());
                 result.flushed_pieces += w->flushed;
                 result.input_tets += w->input.tets.size();
                 ++result.input_chunks;
                 progress.advance(1, writer.bytes_written());
+                TETSTREAM_HANDOFF_RELEASE(&result);
+                TETSTREAM_HANDOFF_RELEASE(w);
                 std::lock_guard lock(pool_mutex);
                 free_work.push_back(w);
             }));
     });
+    TETSTREAM_HANDOFF_ACQUIRE(&next);
+    TETSTREAM_HANDOFF_ACQUIRE(&result);
+    {
+        std::lock_guard lock(pool_mutex);
+        for (Work* w : free_work)
+            TETSTREAM_HANDOFF_ACQUIRE(w);
+    }
     progress.finish(writer.bytes_written());
     for (const Worker<Criterion>& w : workers) {
+        TETSTREAM_HANDOFF_ACQUIRE(&w);
         result.counters.merge(w.refiner.counters());
         if constexpr (requires { w.criterion.samples(); }) result.grid_samples += w.criterion.samples();
     }

@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "tetstream/core/kuhn_box.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "workload.h"

@@ -21,7 +21,6 @@
 #include <vector>
 
 #include "peer_grid.h"
-#include "tetstream/core/kuhn_box.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"

@@ -61,8 +61,7 @@ public:
     /// Copies the whole spool to `out`, through `transform(buffer, n)` if given.
     template <class Out>
     void copy_to(Out&& out) {
-        if (std::fflush(file_) != 0 || std::fseek(file_, 0, SEEK_SET) != 0)
-            throw IoError(path_ + ": cannot rewind: " + std::strerror(errno));
+        rewind();
         std::vector<unsigned char> buf(1 << 20);
         std::uint64_t left = bytes_;
         while (left) {

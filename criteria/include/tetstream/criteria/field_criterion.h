@@ -93,15 +93,7 @@ public:
                     v.attributes[slot + c] = memo->value[slot][c];
                 continue;
             }
-            ++samples_;
-            const openvdb::Vec3d p(v.position[0], v.position[1], v.position[2]);
-            if (samplers_[f].scalar) {
-                v.attributes[plan_->slot[f]] = samplers_[f].scalar->sample(v.position);
-            } else {
-                const openvdb::Vec3d d = samplers_[f].vector->sampler.wsSample(p);
-                for (int c = 0; c < 3; ++c)
-                    v.attributes[plan_->slot[f] + c] = d[c];
-            }
+            sample_field(f, v.position, v.attributes.data() + slot);
         }
     }
 
@@ -245,26 +237,28 @@ private:
         }
         return nullptr;
     }
-    double scalar_at(Memo& m, int f) {
-        const int s = plan_->slot[f];
-        if (!m.have[s]) {
-            ++samples_;
-            m.value[s][0] = samplers_[f].scalar->sample(m.position);
-            m.have[s] = true;
+    /// Samples field f at p into out[0] (scalar) or out[0..2] (vec3).
+    void sample_field(int f, const Vec3& p, double* out) {
+        ++samples_;
+        if (samplers_[f].scalar) {
+            out[0] = samplers_[f].scalar->sample(p);
+            return;
         }
-        return m.value[s][0];
+        const openvdb::Vec3d d = samplers_[f].vector->sampler.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
+        for (int c = 0; c < 3; ++c)
+            out[c] = d[c];
     }
-    const std::array<double, 3>& vector_at(Memo& m, int f) {
+    /// Field f at the memo's midpoint, sampled on first use.
+    const std::array<double, 3>& memo_value(Memo& m, int f) {
         const int s = plan_->slot[f];
         if (!m.have[s]) {
-            ++samples_;
-            const openvdb::Vec3d d =
-                samplers_[f].vector->sampler.wsSample(openvdb::Vec3d(m.position[0], m.position[1], m.position[2]));
-            m.value[s] = {d[0], d[1], d[2]};
+            sample_field(f, m.position, m.value[s].data());
             m.have[s] = true;
         }
         return m.value[s];
     }
+    double scalar_at(Memo& m, int f) { return memo_value(m, f)[0]; }
+    const std::array<double, 3>& vector_at(Memo& m, int f) { return memo_value(m, f); }
 
     const GridSet* grids_;
     const FieldPlan* plan_;

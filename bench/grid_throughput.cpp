@@ -8,7 +8,7 @@
 // the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
 // with the same grid and sampler in the same run when built with the peer.
 //
-//   tetstream-bench-grid [--cells N] [--h H] [--repeat R]
+//   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -41,10 +41,15 @@ int main(int argc, char** argv) {
     std::uint32_t cells = 40;
     double h = 0.005;
     int repeat = 3;
+    bool peer = true;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
+        if (a == "--no-peer") {
+            peer = false;
+            continue;
+        }
         if (i + 1 >= argc) {
-            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R]\n");
+            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]\n");
             return 2;
         }
         if (a == "--cells")
@@ -54,7 +59,7 @@ int main(int argc, char** argv) {
         else if (a == "--repeat")
             repeat = std::atoi(argv[++i]);
         else {
-            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R]\n");
+            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]\n");
             return 2;
         }
     }
@@ -144,6 +149,7 @@ int main(int argc, char** argv) {
                 one.seconds / two.seconds, static_cast<unsigned long long>(analytic_leaves),
                 100.0 * (double(one.leaves) - double(analytic_leaves)) / double(analytic_leaves));
 #ifdef TETSTREAM_PEER_VTK
+    if (!peer) return 0;
     const bench::PeerResult vtk =
         bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat);
     Run v;
@@ -155,6 +161,7 @@ int main(int argc, char** argv) {
     std::printf("speed-up over VTK on one thread (leaves/s): %.2fx\n",
                 (double(one.leaves) / one.seconds) / (double(vtk.leaves) / vtk.seconds));
 #else
+    (void)peer;
     std::printf("(VTK peer not built: install libvtk9-dev and reconfigure)\n");
 #endif
     return 0;

@@ -286,6 +286,51 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
     CHECK(by_both.first.size() > reference.first.size() / 2);
 }
 
+TEST_CASE("refine: the two-lane length rule answers as squared_length does, to the last bit", "[core][refine]") {
+    // Random points, and limits set to the exact squared length of some edge
+    // and to its neighbours one ulp away, where any change in the order of
+    // operations would show.
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-3.0, 3.0);
+    std::array<Vertex, 12> pool;
+    for (std::size_t i = 0; i < pool.size(); ++i)
+        pool[i] = make_input_vertex({u(rng), u(rng), u(rng)}, i);
+    std::array<std::uint16_t, 12> point;
+    for (std::uint16_t i = 0; i < 12; ++i)
+        point[i] = i;
+    int checked = 0;
+    for (int round = 0; round < 2000; ++round) {
+        std::array<std::array<std::uint8_t, 2>, kMaxNewEdges> edge{};
+        const int n = 1 + static_cast<int>(rng() % kMaxNewEdges);
+        for (int i = 0; i < n; ++i) {
+            edge[i][0] = static_cast<std::uint8_t>(rng() % 12);
+            do
+                edge[i][1] = static_cast<std::uint8_t>(rng() % 12);
+            while (edge[i][1] == edge[i][0]);
+        }
+        const double exact = squared_length(pool[edge[0][0]], pool[edge[0][1]]);
+        for (const double limit : {exact, std::nextafter(exact, 0.0), std::nextafter(exact, 1e300), 9.0}) {
+            std::uint32_t scalar = 0;
+            for (int i = 0; i < n; ++i)
+                scalar |= static_cast<std::uint32_t>(squared_length(pool[edge[i][0]], pool[edge[i][1]]) > limit) << i;
+            REQUIRE(detail::EdgeDecider<SplitAll>::longer_than(pool.data(), point.data(), edge, n, limit) == scalar);
+            ++checked;
+        }
+    }
+    CHECK(checked == 8000);
+}
+
+TEST_CASE("refine: canonical_edge orders endpoints by key without a branch", "[core][refine]") {
+    for (std::uint64_t i = 0; i < 200; ++i) {
+        const Vertex a = make_input_vertex({0, 0, 0}, i), b = make_input_vertex({1, 0, 0}, i + 1000);
+        const CanonicalEdge ab = canonical_edge(a, b), ba = canonical_edge(b, a);
+        CHECK(ab.lo == ba.lo);
+        CHECK(ab.hi == ba.hi);
+        CHECK(ab.lo->key < ab.hi->key);
+        CHECK((ab.lo == &a) == (a.key < b.key));
+    }
+}
+
 TEST_CASE("refine: bad input and limits are clear errors", "[core][refine]") {
     auto t = regular_tet();
     std::swap(t[2], t[3]);

@@ -3,6 +3,7 @@
 #include <openvdb/openvdb.h>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include "stream_check.h"
@@ -229,6 +230,54 @@ TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
     // deform: D = (0, 0, 0.2 x^2), midpoint deviation 0.2 (b - a)^2 / 4 along x.
     CHECK(decide("deform:0.004@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));  // 0.008
     CHECK_FALSE(decide("deform:0.012@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));
+}
+
+TEST_CASE("criteria: the fast trilinear paths give BoxSampler's bits, cached or not", "[criteria][field]") {
+    // A narrow-band sphere has leaves, inside and outside tiles and plain
+    // background; a translated copy takes the scale-and-translate map. Points
+    // are random, and snapped to the last voxel of a leaf on some axes, where
+    // the stencil crosses blocks.
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    Field moved = make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "moved");
+    moved.scalar->transform().postTranslate(openvdb::Vec3d(0.0037, -0.0021, 0.0013));
+    grids.add(moved);
+    for (const char* name : {"phi", "moved"}) {
+        const Field& field = grids.fields()[grids.find(name, FieldKind::scalar, "test")];
+        const FieldPlan plan = plan_fields({parse_split_rule(std::string("crossing@") + name)}, grids);
+        FieldCriterion criterion(grids, plan);
+        auto acc = field.scalar->getConstAccessor();
+        openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> box(
+            acc, field.scalar->transform());
+        std::uint64_t state = 12345;
+        auto uniform = [&] {
+            state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+            return double(state >> 11) * 0x1.0p-53;
+        };
+        int mismatches = 0, crossing_blocks = 0;
+        for (int n = 0; n < 20000; ++n) {
+            Vec3 p{1.2 * uniform() - 0.1, 1.2 * uniform() - 0.1, 1.2 * uniform() - 0.1};
+            if (n % 3 == 0) {  // into the last voxel of a block along x (and y every ninth point)
+                const openvdb::Vec3d ix = field.scalar->transform().worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
+                const double bx = std::floor(ix.x() / 8) * 8 + 7.5, by = std::floor(ix.y() / 8) * 8 + 7.5;
+                const openvdb::Vec3d w =
+                    field.scalar->transform().indexToWorld(openvdb::Vec3d(bx, n % 9 == 0 ? by : ix.y(), ix.z()));
+                p = {w.x(), w.y(), w.z()};
+                ++crossing_blocks;
+            }
+            const double expected = box.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
+            Vertex v = make_input_vertex(p, static_cast<std::uint64_t>(n));
+            criterion.sample(v);
+            Vertex again = make_input_vertex(p, static_cast<std::uint64_t>(n));
+            criterion.sample(again);  // from the sample cache
+            if (std::memcmp(&v.attributes[0], &expected, sizeof expected) != 0 ||
+                std::memcmp(&again.attributes[0], &expected, sizeof expected) != 0)
+                ++mismatches;
+        }
+        INFO(name);
+        CHECK(mismatches == 0);
+        CHECK(crossing_blocks > 6000);
+    }
 }
 
 TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge the criterion would split",

@@ -57,6 +57,10 @@ struct FlushingSink {
     }
 };
 
+/// ThreadSanitizer hand-off token for the pipeline's stage objects
+/// (tsan_handoff.h); its address is all that is used.
+constexpr char kStagesBuilt = 0;
+
 /// The pipeline for one criterion type; `prototype` is copied per thread.
 template <class Criterion>
 RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, const TetsHeader& header,
@@ -91,76 +95,101 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
     TETSTREAM_HANDOFF_RELEASE(&result);
     for (Work* w : free_work)
         TETSTREAM_HANDOFF_RELEASE(w);
+    // Reader: serial, in chunk order.
+    auto read_stage = [&](tbb::flow_control& fc) -> Work* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&next);
+        if (next == end_chunk) {
+            fc.stop();
+            TETSTREAM_HANDOFF_RELEASE(&next);
+            return nullptr;
+        }
+        Work* w;
+        {
+            std::lock_guard lock(pool_mutex);
+            w = free_work.back();
+            free_work.pop_back();
+        }
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        w->chunk = next++;
+        reader.read_chunk(w->chunk, w->input);
+        TETSTREAM_HANDOFF_RELEASE(&next);
+        TETSTREAM_HANDOFF_RELEASE(w);
+        return w;
+    };
+    // Engine: parallel, one worker (refiner, criterion) per thread.
+    auto refine_stage = [&](Work* w) -> Work* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        Worker<Criterion>& worker = workers.local();
+        // On an error the item never reaches the last stage: hand
+        // it (and the worker) back to the thread that cleans up.
+        struct Release {
+            Work* w;
+            Worker<Criterion>* worker;
+            ~Release() {
+                TETSTREAM_HANDOFF_RELEASE(worker);
+                TETSTREAM_HANDOFF_RELEASE(w);
+            }
+        } release{w, &worker};
+        w->sequence = 0;
+        w->flushed = 0;
+        w->builder.reset(w->chunk, 0);
+        worker.corners.assign(w->input.vertices.begin(), w->input.vertices.end());
+        for (Vertex& v : worker.corners)
+            worker.criterion.sample(v);
+        FlushingSink sink{*w, writer};
+        for (std::size_t t = 0; t < w->input.tets.size(); ++t) {
+            const TetRecord& r = w->input.tets[t];
+            w->builder.set_origin(static_cast<std::uint32_t>(t));
+            try {
+                worker.refiner.refine(
+                    {worker.corners[r.v[0]], worker.corners[r.v[1]], worker.corners[r.v[2]], worker.corners[r.v[3]]},
+                    worker.criterion, sink, corners_sampled);
+            } catch (const RefineError& e) {
+                throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", tetrahedron " +
+                                  std::to_string(t) + ": " + e.what());
+            }
+        }
+        return w;
+    };
+    // Writer: serial, in chunk order.
+    auto write_stage = [&](Work* w) {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        TETSTREAM_HANDOFF_ACQUIRE(&result);
+        if (!w->builder.empty()) writer.append_chunk(w->builder.piece());
+        result.flushed_pieces += w->flushed;
+        result.input_tets += w->input.tets.size();
+        ++result.input_chunks;
+        progress.advance(1, writer.bytes_written());
+        TETSTREAM_HANDOFF_RELEASE(&result);
+        TETSTREAM_HANDOFF_RELEASE(w);
+        std::lock_guard lock(pool_mutex);
+        free_work.push_back(w);
+    };
+
     tbb::task_arena arena(static_cast<int>(threads));
-    arena.execute([&] {
-        tbb::parallel_pipeline(
-            tokens,
-            tbb::make_filter<void, Work*>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> Work* {
-                TETSTREAM_HANDOFF_ACQUIRE(&next);
-                if (next == end_chunk) {
-                    fc.stop();
-                    TETSTREAM_HANDOFF_RELEASE(&next);
-                    return nullptr;
-                }
-                Work* w;
-                {
-                    std::lock_guard lock(pool_mutex);
-                    w = free_work.back();
-                    free_work.pop_back();
-                }
-                TETSTREAM_HANDOFF_ACQUIRE(w);
-                w->chunk = next++;
-                reader.read_chunk(w->chunk, w->input);
-                TETSTREAM_HANDOFF_RELEASE(&next);
-                TETSTREAM_HANDOFF_RELEASE(w);
-                return w;
-            }) & tbb::make_filter<Work*, Work*>(tbb::filter_mode::parallel, [&](Work* w) -> Work* {
-                TETSTREAM_HANDOFF_ACQUIRE(w);
-                Worker<Criterion>& worker = workers.local();
-                // On an error the item never reaches the last stage: hand
-                // it (and the worker) back to the thread that cleans up.
-                struct Release {
-                    Work* w;
-                    Worker<Criterion>* worker;
-                    ~Release() {
-                        TETSTREAM_HANDOFF_RELEASE(worker);
-                        TETSTREAM_HANDOFF_RELEASE(w);
-                    }
-                } release{w, &worker};
-                w->sequence = 0;
-                w->flushed = 0;
-                w->builder.reset(w->chunk, 0);
-                worker.corners.assign(w->input.vertices.begin(), w->input.vertices.end());
-                for (Vertex& v : worker.corners)
-                    worker.criterion.sample(v);
-                FlushingSink sink{*w, writer};
-                for (std::size_t t = 0; t < w->input.tets.size(); ++t) {
-                    const TetRecord& r = w->input.tets[t];
-                    w->builder.set_origin(static_cast<std::uint32_t>(t));
-                    try {
-                        worker.refiner.refine({worker.corners[r.v[0]], worker.corners[r.v[1]], worker.corners[r.v[2]],
-                                               worker.corners[r.v[3]]},
-                                              worker.criterion, sink, corners_sampled);
-                    } catch (const RefineError& e) {
-                        throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", tetrahedron " +
-                                          std::to_string(t) + ": " + e.what());
-                    }
-                }
-                return w;
-            }) & tbb::make_filter<Work*, void>(tbb::filter_mode::serial_in_order, [&](Work* w) {
-                TETSTREAM_HANDOFF_ACQUIRE(w);
-                TETSTREAM_HANDOFF_ACQUIRE(&result);
-                if (!w->builder.empty()) writer.append_chunk(w->builder.piece());
-                result.flushed_pieces += w->flushed;
-                result.input_tets += w->input.tets.size();
-                ++result.input_chunks;
-                progress.advance(1, writer.bytes_written());
-                TETSTREAM_HANDOFF_RELEASE(&result);
-                TETSTREAM_HANDOFF_RELEASE(w);
-                std::lock_guard lock(pool_mutex);
-                free_work.push_back(w);
-            }));
-    });
+    try {
+        arena.execute([&] {
+            const tbb::filter<void, void> stages =
+                tbb::make_filter<void, Work*>(tbb::filter_mode::serial_in_order, read_stage) &
+                tbb::make_filter<Work*, Work*>(tbb::filter_mode::parallel, refine_stage) &
+                tbb::make_filter<Work*, void>(tbb::filter_mode::serial_in_order, write_stage);
+            // The stage objects (TBB's copies of them) are written here and
+            // read by the workers.
+            TETSTREAM_HANDOFF_RELEASE(&kStagesBuilt);
+            tbb::parallel_pipeline(tokens, stages);
+        });
+    } catch (...) {
+        // A stage threw: the items and workers it let go of are destroyed
+        // here, whichever stage they were in.
+        for (const auto& w : storage)
+            TETSTREAM_HANDOFF_ACQUIRE(w.get());
+        for (const Worker<Criterion>& w : workers)
+            TETSTREAM_HANDOFF_ACQUIRE(&w);
+        throw;
+    }
     TETSTREAM_HANDOFF_ACQUIRE(&next);
     TETSTREAM_HANDOFF_ACQUIRE(&result);
     {

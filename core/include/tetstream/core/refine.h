@@ -30,6 +30,10 @@
 // creates is decided once for all children that share it. The edge rules of
 // RefineLimits (level, minimum and maximum length) come first; the edge
 // decision cache and the criterion see only the edges they leave open.
+// Outcomes no branch predictor can learn (the rules, endpoint order, the
+// criterion's answer) are combined with bit operations instead of branches,
+// and bisections (two thirds of all splits on a surface workload) run with
+// their counts fixed at compile time.
 //
 // Thread safety: a refiner owns mutable buffers; use one per thread.
 #pragma once
@@ -43,6 +47,10 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "tetstream/core/criterion.h"
 #include "tetstream/core/edge_order.h"
@@ -199,6 +207,21 @@ constexpr std::array<std::array<std::array<std::uint32_t, kMaxTriNewEdges>, 3>, 
 }
 inline constexpr auto kTriChildMaskBits = make_tri_child_mask_bits();
 
+/// A bisection (one split edge) creates its two half edges and the two edges
+/// from the midpoint to the opposite corners, and has two children: the
+/// engine's bisection path relies on these counts, checked here on the table.
+inline constexpr int kBisectionNewEdges = 4;
+constexpr bool bisection_counts_hold() {
+    for (int e = 0; e < 6; ++e) {
+        const std::int16_t index = kTetTemplateIndex[1u << e][0];
+        if (index < 0 || kTetTemplates[index].new_edge_count != kBisectionNewEdges ||
+            kTetTemplates[index].child_count != 2)
+            return false;
+    }
+    return true;
+}
+static_assert(bisection_counts_hold());
+
 /// Strict "edge (a, b) is shorter than edge (c, d)", computing keys only on a
 /// length tie.
 inline bool edge_shorter(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
@@ -278,8 +301,8 @@ struct EdgeDecider {
 
     bool evaluate(const Vertex& a, const Vertex& b) {
         ++evaluations;
-        const bool a_first = a.key < b.key;
-        return static_cast<bool>(criterion(a_first ? a : b, a_first ? b : a));
+        const CanonicalEdge edge = canonical_edge(a, b);
+        return static_cast<bool>(criterion(*edge.lo, *edge.hi));
     }
 
     /// The criterion's answer for an edge the rules leave open, through the
@@ -298,6 +321,37 @@ struct EdgeDecider {
         return split;
     }
 
+    /// Bit i set iff edge i is longer than sqrt(limit2). Two edges at a time
+    /// in the two lanes of an SSE2 register: each lane does squared_length's
+    /// operations in its order, so the bits are the scalar ones.
+    template <class EdgeList>
+    [[gnu::always_inline]] static std::uint32_t longer_than(const Vertex* pool, const std::uint16_t* point,
+                                                            const EdgeList& edge, int n, double limit2) {
+        std::uint32_t bits = 0;
+        int i = 0;
+#if defined(__SSE2__)
+        const __m128d limit = _mm_set1_pd(limit2);
+        for (; i + 1 < n; i += 2) {
+            const double* a0 = pool[point[edge[i][0]]].position.data();
+            const double* b0 = pool[point[edge[i][1]]].position.data();
+            const double* a1 = pool[point[edge[i + 1][0]]].position.data();
+            const double* b1 = pool[point[edge[i + 1][1]]].position.data();
+            const __m128d dx = _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0), b1), _mm_loadh_pd(_mm_load_sd(a0), a1));
+            const __m128d dy =
+                _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0 + 1), b1 + 1), _mm_loadh_pd(_mm_load_sd(a0 + 1), a1 + 1));
+            const __m128d dz =
+                _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0 + 2), b1 + 2), _mm_loadh_pd(_mm_load_sd(a0 + 2), a1 + 2));
+            const __m128d length2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+            bits |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, limit))) << i;
+        }
+#endif
+        for (; i < n; ++i)
+            bits |=
+                static_cast<std::uint32_t>(squared_length(pool[point[edge[i][0]]], pool[point[edge[i][1]]]) > limit2)
+                << i;
+        return bits;
+    }
+
     /// Decides the edges (pool[point[edge[i][0]]], pool[point[edge[i][1]]]),
     /// i < n; bit i of the result is set iff edge i splits. The rules are
     /// applied to all edges first, without branches (their outcomes are
@@ -305,15 +359,12 @@ struct EdgeDecider {
     /// `level_below` tells that every endpoint is below max_level, so the
     /// level rule need not be checked edge by edge.
     template <class EdgeList>
-    std::uint32_t operator()(const Vertex* pool, const std::uint16_t* point, const EdgeList& edge, int n,
-                             bool level_below) {
+    [[gnu::always_inline]] std::uint32_t operator()(const Vertex* pool, const std::uint16_t* point,
+                                                    const EdgeList& edge, int n, bool level_below) {
         decisions += static_cast<std::uint64_t>(n);
         std::uint32_t open = 0;
         if (level_below)
-            for (int i = 0; i < n; ++i)
-                open |= static_cast<std::uint32_t>(squared_length(pool[point[edge[i][0]]], pool[point[edge[i][1]]]) >
-                                                   min_length2)
-                        << i;
+            open = longer_than(pool, point, edge, n, min_length2);
         else
             for (int i = 0; i < n; ++i) {
                 const Vertex& a = pool[point[edge[i][0]]];
@@ -322,11 +373,19 @@ struct EdgeDecider {
                 open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
             }
         std::uint32_t decided = 0;
+        if (has_max_length) {
+            for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
+                const int i = std::countr_zero(rest);
+                const Vertex& a = pool[point[edge[i][0]]];
+                const Vertex& b = pool[point[edge[i][1]]];
+                if (squared_length(a, b) > max_length2 || ask(a, b)) decided |= 1u << i;
+            }
+            return decided;
+        }
+        // The criterion's answers are coin tosses too: OR them in.
         for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            const Vertex& a = pool[point[edge[i][0]]];
-            const Vertex& b = pool[point[edge[i][1]]];
-            if ((has_max_length && squared_length(a, b) > max_length2) || ask(a, b)) decided |= 1u << i;
+            decided |= static_cast<std::uint32_t>(ask(pool[point[edge[i][0]]], pool[point[edge[i][1]]])) << i;
         }
         return decided;
     }
@@ -481,6 +540,60 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
     stack[0] = root;
     std::uint32_t sp = 1;
 
+    // One split: decide the template's new edges once for all children,
+    // create the midpoints of those that split, and push the children that
+    // split again (the others are leaves). kNewEdges and kChildren are the
+    // template's counts when known at compile time (bisections, two thirds
+    // of all splits), 0 otherwise; the loops then unroll.
+    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, const std::uint16_t* point, int index)
+        __attribute__((always_inline)) {
+        const TetSplitTemplate& t = kTetTemplates[index];
+        const int new_edge_count = kNewEdges ? kNewEdges : t.new_edge_count;
+        const int child_count = kChildren ? kChildren : t.child_count;
+        top = frame.pool_mark;
+        if (top + new_edge_count > pool_capacity_)
+            throw_capacity("vertex pool", pool_capacity_);  // excluded by the bound
+        // The new edges' endpoints are the corners and midpoints one level above.
+        const std::uint32_t corner_level = std::max(std::max(pool[frame.v[0]].level, pool[frame.v[1]].level),
+                                                    std::max(pool[frame.v[2]].level, pool[frame.v[3]].level));
+        const std::uint32_t decided =
+            decide(pool, point, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
+        const auto& mask_bits = detail::kTetChildMaskBits[index];
+        std::array<std::uint16_t, 32> new_mid{};  // indexed like child_edge, kParentEdge (31) included
+        std::uint64_t child_masks = 0;
+        for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
+            const int i = std::countr_zero(rest);
+            detail::emit_midpoint(pool[point[t.new_edges[i][0]]], pool[point[t.new_edges[i][1]]], pool[top], criterion);
+            new_mid[i] = static_cast<std::uint16_t>(top++);
+            child_masks |= mask_bits[i];
+        }
+        midpoints += top - frame.pool_mark;
+
+        if (sp + child_count > stack_capacity_) throw_capacity("stack", stack_capacity_);  // excluded by the bound
+        const std::uint16_t depth = static_cast<std::uint16_t>(frame.depth + 1);
+        for (int c = child_count - 1; c >= 0; --c) {
+            const auto& corner = t.children[c];
+            const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
+            if (mask == 0) {
+                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]], pool[point[corner[3]]]);
+                ++leaves;
+                continue;
+            }
+            const auto& edge = t.child_edge[c];
+            detail::TetFrame& child = stack[sp++];
+            for (int k = 0; k < 4; ++k)
+                child.v[k] = point[corner[k]];
+            for (int k = 0; k < 6; ++k)
+                child.mid[k] = new_mid[edge[k]];
+            child.mask = mask;
+            child.pool_mark = static_cast<std::uint16_t>(top);
+            child.depth = depth;
+        }
+        max_stack = std::max(max_stack, sp + 1);
+        max_pool = std::max(max_pool, top);
+        max_depth = std::max<std::uint32_t>(max_depth, depth);
+    };
+
     while (sp != 0) {
         const detail::TetFrame frame = stack[--sp];
         ++splits;
@@ -488,6 +601,12 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
         std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3]};
         for (int e = 0; e < 6; ++e)
             point[4 + e] = frame.mid[e];
+        if (std::has_single_bit(static_cast<unsigned>(frame.mask))) {
+            // A bisection: no face has two split edges, so no diagonal to choose.
+            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, point.data(),
+                                                                     kTetTemplateIndex[frame.mask][0]);
+            continue;
+        }
         unsigned slot = 0;
         if (frame.mask == 63) {
             if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
@@ -510,52 +629,7 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
         if (index < 0)  // impossible under a strict order; kept as an invariant check
             throw RefineError("no subdivision template for split mask " + std::to_string(frame.mask) + " slot " +
                               std::to_string(slot));
-        const TetSplitTemplate& t = kTetTemplates[index];
-
-        // Decide the new edges once for all children; create the midpoints
-        // of those that split and gather the children's split masks.
-        top = frame.pool_mark;
-        if (top + t.new_edge_count > pool_capacity_)
-            throw_capacity("vertex pool", pool_capacity_);  // excluded by the bound
-        // The new edges' endpoints are the corners and midpoints one level above.
-        const std::uint32_t corner_level = std::max(std::max(pool[frame.v[0]].level, pool[frame.v[1]].level),
-                                                    std::max(pool[frame.v[2]].level, pool[frame.v[3]].level));
-        const std::uint32_t decided =
-            decide(pool, point.data(), t.new_edges, t.new_edge_count, corner_level + 1 < limits_.max_level);
-        const auto& mask_bits = detail::kTetChildMaskBits[index];
-        std::array<std::uint16_t, 32> new_mid{};  // indexed like child_edge, kParentEdge (31) included
-        std::uint64_t child_masks = 0;
-        for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
-            const int i = std::countr_zero(rest);
-            detail::emit_midpoint(pool[point[t.new_edges[i][0]]], pool[point[t.new_edges[i][1]]], pool[top], criterion);
-            new_mid[i] = static_cast<std::uint16_t>(top++);
-            child_masks |= mask_bits[i];
-        }
-        midpoints += top - frame.pool_mark;
-
-        if (sp + t.child_count > stack_capacity_) throw_capacity("stack", stack_capacity_);  // excluded by the bound
-        const std::uint16_t depth = static_cast<std::uint16_t>(frame.depth + 1);
-        for (int c = t.child_count - 1; c >= 0; --c) {
-            const auto& corner = t.children[c];
-            const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
-            if (mask == 0) {
-                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]], pool[point[corner[3]]]);
-                ++leaves;
-                continue;
-            }
-            const auto& edge = t.child_edge[c];
-            detail::TetFrame& child = stack[sp++];
-            for (int k = 0; k < 4; ++k)
-                child.v[k] = point[corner[k]];
-            for (int k = 0; k < 6; ++k)
-                child.mid[k] = new_mid[edge[k]];
-            child.mask = mask;
-            child.pool_mark = static_cast<std::uint16_t>(top);
-            child.depth = depth;
-        }
-        max_stack = std::max(max_stack, sp + 1);
-        max_pool = std::max(max_pool, top);
-        max_depth = std::max<std::uint32_t>(max_depth, depth);
+        apply.template operator()<0, 0>(frame, point.data(), index);
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
                      max_stack, max_pool});

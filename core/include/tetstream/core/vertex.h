@@ -103,15 +103,28 @@ inline Vertex make_input_vertex(const std::array<double, 3>& position, std::uint
     return v;
 }
 
+/// The endpoints of edge (a, b) in canonical key order, (lo, hi), chosen
+/// without a branch: which endpoint comes first is a coin toss to a branch
+/// predictor, and the engine orders every edge it evaluates or splits.
+struct CanonicalEdge {
+    const Vertex* lo;
+    const Vertex* hi;
+};
+inline CanonicalEdge canonical_edge(const Vertex& a, const Vertex& b) {
+    const std::uintptr_t pa = reinterpret_cast<std::uintptr_t>(&a), pb = reinterpret_cast<std::uintptr_t>(&b);
+    const std::uintptr_t swap = (pa ^ pb) & (std::uintptr_t(0) - std::uintptr_t(b.key < a.key));
+    return {reinterpret_cast<const Vertex*>(pa ^ swap), reinterpret_cast<const Vertex*>(pb ^ swap)};
+}
+
 /// The midpoint of edge (a, b), independent of argument order: endpoints are
 /// put in canonical key order first, so every tetrahedron sharing the edge
 /// computes the same bits. Attributes are left zero for the criterion to fill.
 /// Bit-identity across call sites relies on no floating-point contraction:
 /// the core target adds -ffp-contract=off to everything that links it.
 inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
-    const bool a_first = a.key < b.key;
-    const Vertex& lo = a_first ? a : b;
-    const Vertex& hi = a_first ? b : a;
+    const CanonicalEdge edge = canonical_edge(a, b);
+    const Vertex& lo = *edge.lo;
+    const Vertex& hi = *edge.hi;
     // The position is symmetric in (a, b) anyway (IEEE addition commutes);
     // the key is not, hence the canonical order.
     for (int i = 0; i < 3; ++i)

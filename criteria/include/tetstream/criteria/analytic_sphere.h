@@ -31,9 +31,11 @@ public:
     void sample(Vertex& v) const { v.attributes[kPhiAttribute] = phi(v.position); }
 
     bool operator()(const Vertex& a, const Vertex& b) const {
-        if ((a.attributes[kPhiAttribute] < 0.0) != (b.attributes[kPhiAttribute] < 0.0)) return true;
+        // Both tests always, no early return: which one fires is a coin toss
+        // a branch predictor cannot learn, and phi(m) costs less than a miss.
+        const bool crossing = (a.attributes[kPhiAttribute] < 0.0) != (b.attributes[kPhiAttribute] < 0.0);
         const double phi_m = phi(midpoint_position(a, b));
-        return 4.0 * phi_m * phi_m < squared_length(a, b);
+        return crossing | (4.0 * phi_m * phi_m < squared_length(a, b));
     }
 
     const Vec3& center() const { return center_; }

@@ -17,9 +17,10 @@
 //
 // Sampling is trilinear (BoxSampler) in world space at canonically computed
 // points; each vertex keeps its samples in attributes, so a decision reads
-// endpoint values and samples only the midpoint. A midpoint sampled for a
-// decision is remembered, so the vertex the engine then creates there is not
-// sampled again.
+// endpoint values and samples only the midpoint. Samples are kept in a
+// per-thread cache keyed by position, so the vertex the engine creates at a
+// midpoint it just decided is not sampled again, nor is a midpoint that the
+// tetrahedra around an edge each decide or create.
 //
 // Narrow-band level sets know distances only inside their band; outside they
 // return +-background. For `surface`, the refine job widens the band of the
@@ -29,13 +30,15 @@
 // the band still too narrow for the edge splits (the safe answer).
 //
 // Thread safety: one FieldCriterion per thread (it owns OpenVDB accessors,
-// which are not thread-safe, and the midpoint memo); the grids are shared.
+// which are not thread-safe, and the sample cache); the grids are shared.
 #pragma once
 
 #include <openvdb/tools/Interpolation.h>
 
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -83,23 +86,25 @@ public:
     FieldCriterion(const FieldCriterion& other) : FieldCriterion(*other.grids_, *other.plan_) {}
     FieldCriterion& operator=(const FieldCriterion&) = delete;
 
-    /// Samples every planned field at v into its attribute slots.
+    /// Samples every planned field at v into its attribute slots (or copies
+    /// them from the sample cache: a midpoint was sampled when its edge was
+    /// decided, in this tetrahedron or a neighbour).
     void sample(Vertex& v) {
-        const Memo* memo = find_memo(v.position);
+        SampleCache::Entry& cached = cache_.find(v.position);
         for (int f : plan_->sampled) {
             const int slot = plan_->slot[f];
-            if (memo && memo->have[slot]) {
-                for (int c = 0; c < components(f); ++c)
-                    v.attributes[slot + c] = memo->value[slot][c];
-                continue;
-            }
-            sample_field(f, v.position, v.attributes.data() + slot);
+            const double* value = sampled_value(cached, f);
+            for (int c = 0; c < components(f); ++c)
+                v.attributes[slot + c] = value[c];
         }
     }
 
     /// The OR of the rules for edge (a, b), a before b in canonical order.
     bool operator()(const Vertex& a, const Vertex& b) {
-        Memo& m = next_memo(midpoint_position(a, b));
+        // The midpoint's cache entry, looked up only if a rule samples it.
+        const Vec3 midpoint = midpoint_position(a, b);
+        SampleCache::Entry* entry = nullptr;
+        auto m = [&]() -> SampleCache::Entry& { return entry ? *entry : *(entry = &cache_.find(midpoint)); };
         bool split = false;
         for (const FieldPlan::Rule& r : plan_->rules) {
             const int s = plan_->slot[r.field];
@@ -112,7 +117,7 @@ public:
                         split = true;
                         break;
                     }
-                    const double phi = scalar_at(m, r.field) - r.value;
+                    const double phi = scalar_at(m(), r.field) - r.value;
                     const double length2 = squared_length(a, b);
                     const double background = background_[r.field];
                     // At the clamp the true distance is only known to be >= background.
@@ -122,16 +127,16 @@ public:
                 }
                 case SplitTest::error: {
                     const double interpolated = 0.5 * (a.attributes[s] + b.attributes[s]);
-                    split = std::fabs(scalar_at(m, r.field) - interpolated) > r.value;
+                    split = std::fabs(scalar_at(m(), r.field) - interpolated) > r.value;
                     break;
                 }
                 case SplitTest::size: {
-                    const double h = scalar_at(m, r.field);
+                    const double h = scalar_at(m(), r.field);
                     split = h > 0.0 && squared_length(a, b) > h * h;
                     break;
                 }
                 case SplitTest::deform: {
-                    const std::array<double, 3>& d = vector_at(m, r.field);
+                    const double* d = sampled_value(m(), r.field);
                     double e2 = 0.0;
                     for (int c = 0; c < 3; ++c) {
                         const double diff = d[c] - 0.5 * (a.attributes[s + c] + b.attributes[s + c]);
@@ -150,15 +155,13 @@ public:
     std::uint64_t samples() const { return samples_; }
 
 private:
-    static constexpr int kMemo = 32;  ///< more than the new edges of any split (25)
-    static constexpr int kMaxFields = kMaxVertexAttributes;
-
-    /// Trilinear sampling as BoxSampler does it, with a fast path for the
-    /// common case: a uniform scale (+ translation) transform and all eight
-    /// voxels in one leaf node, read straight from its buffer. Both paths
-    /// interpolate the same eight values the same way
-    /// (BoxSampler::trilinearInterpolation), so which one runs never changes
-    /// a result, and the path is itself a function of the point.
+    /// Trilinear sampling as BoxSampler does it, with fast paths for a
+    /// uniform scale (+ translation) transform: eight voxels in one leaf node
+    /// are read straight from its buffer, eight in one tile are its value,
+    /// and a stencil across blocks reads each voxel from its leaf (or tile).
+    /// Every path interpolates the same eight values as BoxSampler's
+    /// getValues, the same way (BoxSampler::trilinearInterpolation), so which
+    /// one runs never changes a result (tested against wsSample).
     struct ScalarSampler {
         using Leaf = openvdb::DoubleTree::LeafNodeType;
         explicit ScalarSampler(const openvdb::DoubleGrid& g)
@@ -177,26 +180,57 @@ private:
             if (!fast) return sampler.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
             const openvdb::Vec3d x((p[0] - translation[0]) * inverse_scale, (p[1] - translation[1]) * inverse_scale,
                                    (p[2] - translation[2]) * inverse_scale);
-            const openvdb::Coord base(static_cast<openvdb::Int32>(std::floor(x[0])),
-                                      static_cast<openvdb::Int32>(std::floor(x[1])),
-                                      static_cast<openvdb::Int32>(std::floor(x[2])));
+            const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
             const openvdb::Vec3d uvw = x - base.asVec3d();
             double data[2][2][2];
-            const Leaf* leaf = accessor.probeConstLeaf(base);
-            if (leaf && (base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
-                const double* v = leaf->buffer().data() + Leaf::coordToOffset(base);
-                data[0][0][0] = v[0];
-                data[0][0][1] = v[1];
-                data[0][1][0] = v[8];
-                data[0][1][1] = v[9];
-                data[1][0][0] = v[64];
-                data[1][0][1] = v[65];
-                data[1][1][0] = v[72];
-                data[1][1][1] = v[73];
+            if ((base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
+                // The stencil lies in one 8^3 block: a leaf, or a tile whose
+                // one value is every voxel's.
+                if (const Leaf* leaf = accessor.probeConstLeaf(base)) {
+                    const double* v = leaf->buffer().data() + Leaf::coordToOffset(base);
+                    data[0][0][0] = v[0];
+                    data[0][0][1] = v[1];
+                    data[0][1][0] = v[8];
+                    data[0][1][1] = v[9];
+                    data[1][0][0] = v[64];
+                    data[1][0][1] = v[65];
+                    data[1][1][0] = v[72];
+                    data[1][1][1] = v[73];
+                } else {
+                    const double tile = accessor.getValue(base);
+                    for (auto& plane : data)
+                        for (auto& row : plane)
+                            row[0] = row[1] = tile;
+                }
             } else {
-                openvdb::tools::BoxSampler::getValues(data, accessor, base);
+                // Across blocks (usually two): find each block's leaf, or
+                // its tile's value, once; then read each voxel from its block.
+                const int sx = (base.x() & 7) == 7, sy = (base.y() & 7) == 7, sz = (base.z() & 7) == 7;
+                const Leaf* block_leaf[2][2][2];
+                double block_tile[2][2][2];
+                for (int i = 0; i <= sx; ++i)
+                    for (int j = 0; j <= sy; ++j)
+                        for (int k = 0; k <= sz; ++k) {
+                            const openvdb::Coord c = base.offsetBy(i, j, k);
+                            block_leaf[i][j][k] = accessor.probeConstLeaf(c);
+                            if (!block_leaf[i][j][k]) block_tile[i][j][k] = accessor.getValue(c);
+                        }
+                for (int i = 0; i < 2; ++i)
+                    for (int j = 0; j < 2; ++j)
+                        for (int k = 0; k < 2; ++k) {
+                            const int bi = i & sx, bj = j & sy, bk = k & sz;
+                            const Leaf* leaf = block_leaf[bi][bj][bk];
+                            data[i][j][k] = leaf ? leaf->getValue(base.offsetBy(i, j, k)) : block_tile[bi][bj][bk];
+                        }
             }
             return openvdb::tools::BoxSampler::trilinearInterpolation(data, uvw);
+        }
+        /// int(std::floor(x)), as BoxSampler computes it, without a libm call
+        /// (baseline x86-64 has no rounding instruction).
+        static openvdb::Int32 floor_index(double x) {
+            if (!(std::fabs(x) < 0x1p30)) return static_cast<openvdb::Int32>(std::floor(x));
+            const int t = static_cast<int>(x);  // toward zero
+            return t - (x < static_cast<double>(t));
         }
         openvdb::DoubleGrid::ConstAccessor accessor;
         openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler;
@@ -214,29 +248,49 @@ private:
         std::unique_ptr<ScalarSampler> scalar;
         std::unique_ptr<VectorSampler> vector;
     };
-    /// Samples taken at one midpoint while deciding its edge, by attribute slot.
-    struct Memo {
-        Vec3 position{};
-        std::array<bool, kMaxFields> have{};
-        std::array<std::array<double, 3>, kMaxFields> value{};
+    /// Direct-mapped cache of samples keyed by position, across tetrahedra:
+    /// a midpoint is created by every tetrahedron around its edge, and the
+    /// grid is read once for all of them while it stays in the cache. Valid
+    /// because a sample is a function of the position alone (the position's
+    /// bits are compared in full, so there are no false hits). An empty entry
+    /// holds no values (have = 0). 64 bytes an entry.
+    class SampleCache {
+    public:
+        struct alignas(64) Entry {
+            Vec3 position;
+            std::uint32_t have;  ///< bit s: value[s..] holds the field of attribute slot s
+            std::array<double, kMaxVertexAttributes> value;
+            bool has(int slot) const { return have >> slot & 1u; }
+        };
+        static constexpr int kBits = 12;  ///< 256 KiB a criterion (a thread)
+
+        SampleCache() : entries_(new Entry[std::size_t(1) << kBits]) {
+            const double nan = std::numeric_limits<double>::quiet_NaN();
+            for (std::size_t i = 0; i < (std::size_t(1) << kBits); ++i)
+                entries_[i] = {{nan, nan, nan}, 0, {}};
+        }
+        /// The entry for p, emptied and given to p unless it already holds p.
+        Entry& find(const Vec3& p) {
+            std::uint64_t bits[3];
+            std::memcpy(bits, p.data(), sizeof bits);
+            const std::uint64_t h = (bits[0] * 0x9e3779b97f4a7c15ULL) ^ (bits[1] * 0xc2b2ae3d27d4eb4fULL) ^
+                                    (bits[2] * 0x165667b19e3779f9ULL);
+            Entry& e = entries_[h >> (64 - kBits)];
+            // Bit for bit: -0.0 and 0.0 are different points to a sampler
+            // (the sign of a zero sample can follow them).
+            if (std::memcmp(e.position.data(), bits, sizeof bits) != 0) {
+                e.position = p;
+                e.have = 0;
+            }
+            return e;
+        }
+
+    private:
+        std::unique_ptr<Entry[]> entries_;
     };
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }
 
-    Memo& next_memo(const Vec3& p) {
-        Memo& m = memo_[memo_next_++ % kMemo];
-        m.position = p;
-        m.have = {};
-        return m;
-    }
-    /// The memo of a midpoint decided recently, newest first; nullptr if none.
-    const Memo* find_memo(const Vec3& p) const {
-        for (int i = 1; i <= kMemo && i <= static_cast<int>(memo_next_); ++i) {
-            const Memo& m = memo_[(memo_next_ - i) % kMemo];
-            if (m.position == p) return &m;
-        }
-        return nullptr;
-    }
     /// Samples field f at p into out[0] (scalar) or out[0..2] (vec3).
     void sample_field(int f, const Vec3& p, double* out) {
         ++samples_;
@@ -248,24 +302,23 @@ private:
         for (int c = 0; c < 3; ++c)
             out[c] = d[c];
     }
-    /// Field f at the memo's midpoint, sampled on first use.
-    const std::array<double, 3>& memo_value(Memo& m, int f) {
+    /// Field f at the entry's point (value[0], or value[0..2] for a vec3),
+    /// sampled on first use.
+    const double* sampled_value(SampleCache::Entry& e, int f) {
         const int s = plan_->slot[f];
-        if (!m.have[s]) {
-            sample_field(f, m.position, m.value[s].data());
-            m.have[s] = true;
+        if (!e.has(s)) {
+            sample_field(f, e.position, e.value.data() + s);
+            e.have |= 1u << s;
         }
-        return m.value[s];
+        return e.value.data() + s;
     }
-    double scalar_at(Memo& m, int f) { return memo_value(m, f)[0]; }
-    const std::array<double, 3>& vector_at(Memo& m, int f) { return memo_value(m, f); }
+    double scalar_at(SampleCache::Entry& e, int f) { return sampled_value(e, f)[0]; }
 
     const GridSet* grids_;
     const FieldPlan* plan_;
     std::vector<Samplers> samplers_;
     std::vector<double> background_;
-    std::array<Memo, kMemo> memo_{};
-    std::uint64_t memo_next_ = 0;
+    SampleCache cache_;
     std::uint64_t samples_ = 0;
 };
 

@@ -38,7 +38,6 @@
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -264,11 +263,7 @@ private:
         };
         static constexpr int kBits = 12;  ///< 256 KiB a criterion (a thread)
 
-        SampleCache() : entries_(new Entry[std::size_t(1) << kBits]) {
-            const double nan = std::numeric_limits<double>::quiet_NaN();
-            for (std::size_t i = 0; i < (std::size_t(1) << kBits); ++i)
-                entries_[i] = {{nan, nan, nan}, 0, {}};
-        }
+        SampleCache() : entries_(new Entry[std::size_t(1) << kBits]()) {}
         /// The entry for p, emptied and given to p unless it already holds p.
         Entry& find(const Vec3& p) {
             std::uint64_t bits[3];

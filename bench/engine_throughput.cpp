@@ -9,7 +9,7 @@
 // process when built with the peer (bench/CMakeLists.txt).
 //
 //   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--edge-cache-bits B]
-//                          [--vtk-max-subdivisions D]
+//                          [--vtk-max-subdivisions D] [--no-peer]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
     double h = 0.005;
     int repeat = 5;
     int vtk_max_subdivisions = 10;
+    bool run_peer = true;
     RefineLimits limits;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -46,12 +47,14 @@ int main(int argc, char** argv) {
             repeat = std::atoi(value());
         else if (a == "--vtk-max-subdivisions")
             vtk_max_subdivisions = std::atoi(value());
+        else if (a == "--no-peer")
+            run_peer = false;
         else if (a == "--edge-cache-bits")
             limits.edge_cache_bits = static_cast<std::uint32_t>(std::atoi(value()));
         else {
             std::fprintf(stderr,
                          "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
-                         "[--edge-cache-bits B] [--vtk-max-subdivisions D]\n");
+                         "[--edge-cache-bits B] [--vtk-max-subdivisions D] [--no-peer]\n");
             return 2;
         }
     }
@@ -82,8 +85,7 @@ int main(int argc, char** argv) {
         CountingTetSink sink;
         const auto start = std::chrono::steady_clock::now();
         for (const auto& t : workload.tets)
-            refiner.refine({vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]]}, criterion, sink,
-                           corners_sampled);
+            refiner.refine(vertices.data(), t, criterion, sink, corners_sampled);
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (s < best) best = s;
         counters = refiner.counters();
@@ -100,13 +102,16 @@ int main(int argc, char** argv) {
                 double(counters.decisions) / double(counters.leaves),
                 double(counters.evaluations) / double(counters.leaves));
 #ifdef TETSTREAM_PEER_VTK
-    const bench::PeerResult vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat);
-    const double theirs = double(vtk.leaves) / vtk.seconds;
-    std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", vtk.name.c_str(),
-                static_cast<unsigned long long>(vtk.leaves), vtk.seconds, theirs * 1e-6,
-                double(vtk.evaluations) / double(vtk.leaves), double(vtk.evaluations) / double(vtk.leaves));
-    std::printf("speed-up (leaves/s): %.2fx\n", ours / theirs);
+    if (run_peer) {
+        const bench::PeerResult vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat);
+        const double theirs = double(vtk.leaves) / vtk.seconds;
+        std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", vtk.name.c_str(),
+                    static_cast<unsigned long long>(vtk.leaves), vtk.seconds, theirs * 1e-6,
+                    double(vtk.evaluations) / double(vtk.leaves), double(vtk.evaluations) / double(vtk.leaves));
+        std::printf("speed-up (leaves/s): %.2fx\n", ours / theirs);
+    }
 #else
+    (void)run_peer;
     (void)vtk_max_subdivisions;
     std::printf("(VTK peer not built: install libvtk9-dev and reconfigure)\n");
 #endif

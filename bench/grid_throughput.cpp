@@ -8,7 +8,7 @@
 // the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
 // with the same grid and sampler in the same run when built with the peer.
 //
-//   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]
+//   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
     double h = 0.005;
     int repeat = 3;
     bool peer = true;
+    std::uint32_t edge_cache_bits = RefineLimits{}.edge_cache_bits;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-peer") {
@@ -49,7 +50,9 @@ int main(int argc, char** argv) {
             continue;
         }
         if (i + 1 >= argc) {
-            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]\n");
+            std::fprintf(
+                stderr,
+                "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n");
             return 2;
         }
         if (a == "--cells")
@@ -58,8 +61,12 @@ int main(int argc, char** argv) {
             h = std::atof(argv[++i]);
         else if (a == "--repeat")
             repeat = std::atoi(argv[++i]);
+        else if (a == "--edge-cache-bits")
+            edge_cache_bits = static_cast<std::uint32_t>(std::atoi(argv[++i]));
         else {
-            std::fprintf(stderr, "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--no-peer]\n");
+            std::fprintf(
+                stderr,
+                "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n");
             return 2;
         }
     }
@@ -87,6 +94,7 @@ int main(int argc, char** argv) {
 
     RefineLimits limits;
     limits.min_length = h;
+    limits.edge_cache_bits = edge_cache_bits;
     auto run = [&](unsigned threads) {
         Run best;
         for (int r = 0; r < repeat; ++r) {
@@ -104,10 +112,8 @@ int main(int argc, char** argv) {
                                   [&](const tbb::blocked_range<std::size_t>& range) {
                                       Worker& w = workers.local();
                                       for (std::size_t t = range.begin(); t != range.end(); ++t) {
-                                          const auto& c = workload.tets[t];
-                                          std::array<Vertex, 4> corners{vertices[c[0]], vertices[c[1]], vertices[c[2]],
-                                                                        vertices[c[3]]};
-                                          w.refiner.refine(corners, w.criterion, w.sink, corners_sampled);
+                                          w.refiner.refine(vertices.data(), workload.tets[t], w.criterion, w.sink,
+                                                           corners_sampled);
                                       }
                                   });
             });

@@ -185,9 +185,21 @@ TEST_CASE("refine: depth, stack and pool stay within the bound on adversarial cr
             REQUIRE(v.level <= 3);
 }
 
+namespace {
+/// The analytic sphere without its kCheaperThanEdgeCache: a criterion whose
+/// answers the engine caches.
+struct CachedSphere {
+    AnalyticSphereCriterion sphere;
+    void sample(Vertex& v) const { sphere.sample(v); }
+    bool operator()(const Vertex& a, const Vertex& b) const { return sphere(a, b); }
+};
+static_assert(!CheaperThanEdgeCache<CachedSphere> && CheaperThanEdgeCache<AnalyticSphereCriterion> &&
+              CheaperThanEdgeCache<const AnalyticSphereCriterion>);
+}  // namespace
+
 TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
     const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
-    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+    CachedSphere sphere{AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3)};
     std::vector<std::array<Vertex, 4>> with, without;
     RefineCounters cached, uncached;
     for (std::uint32_t bits : {0u, 10u}) {
@@ -207,6 +219,31 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
             REQUIRE(with[i][k].key == without[i][k].key);
     CHECK(cached.evaluations + cached.cache_hits == uncached.evaluations);
     CHECK(cached.evaluations < uncached.evaluations);
+}
+
+TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time", "[core][refine]") {
+    const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
+    AnalyticSphereCriterion cheap({0.5, 0.5, 0.5}, 0.3);
+    CachedSphere cached{cheap};
+    RefineLimits limits;
+    limits.edge_cache_bits = 10;
+    limits.min_length = 0.02;
+    TetRefiner cheap_refiner(limits), cached_refiner(limits);
+    CollectingSink cheap_sink, cached_sink;
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+        cheap_refiner.refine(mesh.corners(t), cheap, cheap_sink);
+        cached_refiner.refine(mesh.corners(t), cached, cached_sink);
+    }
+    const RefineCounters& c = cheap_refiner.counters();
+    const RefineCounters& k = cached_refiner.counters();
+    CHECK(c.cache_hits == 0);
+    CHECK(k.cache_hits > 0);
+    CHECK(c.evaluations == k.evaluations + k.cache_hits);
+    CHECK(c.decisions == k.decisions);
+    REQUIRE(cheap_sink.leaves.size() == cached_sink.leaves.size());
+    for (std::size_t i = 0; i < cheap_sink.leaves.size(); ++i)
+        for (int k4 = 0; k4 < 4; ++k4)
+            REQUIRE(cheap_sink.leaves[i][k4].key == cached_sink.leaves[i][k4].key);
 }
 
 TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]") {
@@ -318,6 +355,68 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
         }
     }
     CHECK(checked == 8000);
+}
+
+TEST_CASE("refine: the sphere criterion's answer does not depend on endpoint order", "[core][refine]") {
+    // It declares kSymmetric, so the engine calls it without ordering the
+    // endpoints: swapped arguments must give the same bits. Edges near the
+    // surface and near the midpoint test's threshold, where rounding could
+    // tell the orders apart if anything in the criterion were asymmetric.
+    static_assert(SymmetricCriterion<AnalyticSphereCriterion>);
+    const AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    int splits = 0;
+    for (int i = 0; i < 20000; ++i) {
+        const Vec3 dir = {unit(rng), unit(rng), unit(rng)};
+        const double r = 0.3 + 0.02 * unit(rng);
+        const double n = std::sqrt(dot(dir, dir)) + 1e-300;
+        Vertex a = make_input_vertex({0.5 + r * dir[0] / n, 0.5 + r * dir[1] / n, 0.5 + r * dir[2] / n}, 2 * i);
+        const double l = 0.04 * std::abs(unit(rng));
+        Vertex b = make_input_vertex(
+            {a.position[0] + l * unit(rng), a.position[1] + l * unit(rng), a.position[2] + l * unit(rng)}, 2 * i + 1);
+        sphere.sample(a);
+        sphere.sample(b);
+        const bool ab = sphere(a, b), ba = sphere(b, a);
+        REQUIRE(ab == ba);
+        splits += ab;
+    }
+    // Both answers occur: the sample straddles the threshold.
+    CHECK(splits > 1000);
+    CHECK(splits < 19000);
+}
+
+TEST_CASE("refine: the sphere criterion's radius must be positive", "[core][refine]") {
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, 0.0), std::invalid_argument);
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, -1.0), std::invalid_argument);
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, std::nan("")), std::invalid_argument);
+}
+
+TEST_CASE("refine: an indexed tetrahedron refines as its corner array does", "[core][refine]") {
+    const test::TetMesh mesh = test::kuhn_mesh(3, 0.1, 5);
+    AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+    RefineLimits limits;
+    limits.min_length = 0.03;
+    TetRefiner by_array(limits), by_index(limits);
+    CollectingSink array_sink, index_sink;
+    std::vector<Vertex> vertices;
+    for (std::size_t i = 0; i < mesh.points.size(); ++i) {
+        vertices.push_back(make_input_vertex(mesh.points[i], i));
+        sphere.sample(vertices.back());
+    }
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+        const auto& c = mesh.tets[t];
+        by_array.refine({vertices[c[0]], vertices[c[1]], vertices[c[2]], vertices[c[3]]}, sphere, array_sink,
+                        corners_sampled);
+        by_index.refine(vertices.data(), {c[0], c[1], c[2], c[3]}, sphere, index_sink, corners_sampled);
+    }
+    REQUIRE(array_sink.leaves.size() > 2 * mesh.tets.size());
+    REQUIRE(array_sink.leaves.size() == index_sink.leaves.size());
+    for (std::size_t i = 0; i < array_sink.leaves.size(); ++i)
+        for (int k = 0; k < 4; ++k) {
+            REQUIRE(array_sink.leaves[i][k].key == index_sink.leaves[i][k].key);
+            REQUIRE(array_sink.leaves[i][k].position == index_sink.leaves[i][k].position);
+        }
 }
 
 TEST_CASE("refine: canonical_edge orders endpoints by key without a branch", "[core][refine]") {

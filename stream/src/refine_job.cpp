@@ -143,9 +143,7 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
             const TetRecord& r = w->input.tets[t];
             w->builder.set_origin(static_cast<std::uint32_t>(t));
             try {
-                worker.refiner.refine(
-                    {worker.corners[r.v[0]], worker.corners[r.v[1]], worker.corners[r.v[2]], worker.corners[r.v[3]]},
-                    worker.criterion, sink, corners_sampled);
+                worker.refiner.refine(worker.corners.data(), r.v, worker.criterion, sink, corners_sampled);
             } catch (const RefineError& e) {
                 throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", tetrahedron " +
                                   std::to_string(t) + ": " + e.what());

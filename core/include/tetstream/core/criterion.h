@@ -27,6 +27,29 @@
 //     };
 //     static_assert(tetstream::EdgeCriterion<LongerThan>);
 //
+// A criterion whose call costs less than a lookup in the engine's edge
+// decision cache (RefineLimits::edge_cache_bits) says so:
+//
+//     static constexpr bool kCheaperThanEdgeCache = true;
+//
+// and the engine then calls it on every open edge and never caches its
+// answers. A few arithmetic operations and a square root are cheaper than a
+// probe whose hit or miss no branch predictor can learn (the analytic sphere:
+// 5 % faster without the cache, docs/benchmarks.md); a criterion that samples
+// a grid is not (the same workload from a level set: 15 % slower without).
+//
+// A criterion whose answer is the same, bit for bit, with its two arguments
+// swapped says so:
+//
+//     static constexpr bool kSymmetric = true;
+//
+// and the engine skips putting the endpoints in canonical order before the
+// call. Declare it only for a criterion built from symmetric operations:
+// midpoint_position, squared_length (b - a and a - b differ only in sign, so
+// their squares are equal), and per-endpoint tests combined symmetrically.
+// A wrong declaration breaks conformity; tests/core_refine.cpp checks the
+// built-in sphere's.
+//
 // The level limit is not a criterion's business: the engine applies it as an
 // edge rule (RefineLimits::max_level) before calling the criterion.
 //
@@ -36,6 +59,7 @@
 #pragma once
 
 #include <concepts>
+#include <type_traits>
 
 #include "tetstream/core/edge_order.h"
 #include "tetstream/core/vertex.h"
@@ -45,6 +69,18 @@ namespace tetstream {
 template <class C>
 concept EdgeCriterion = requires(C& c, const Vertex& a, const Vertex& b) {
     { c(a, b) } -> std::convertible_to<bool>;
+};
+
+/// The criterion declares kSymmetric = true (see above).
+template <class C>
+concept SymmetricCriterion = requires {
+    requires std::remove_cvref_t<C>::kSymmetric;
+};
+
+/// The criterion declares kCheaperThanEdgeCache = true (see above).
+template <class C>
+concept CheaperThanEdgeCache = requires {
+    requires std::remove_cvref_t<C>::kCheaperThanEdgeCache;
 };
 
 template <class C>
@@ -74,11 +110,13 @@ inline Vec3 midpoint_position(const Vertex& a, const Vertex& b) {
 
 /// Splits every edge (up to the level limit): uniform refinement.
 struct SplitAll {
+    static constexpr bool kCheaperThanEdgeCache = true;
     bool operator()(const Vertex&, const Vertex&) const { return true; }
 };
 
 /// Splits edges longer than a length.
 struct SplitLongerThan {
+    static constexpr bool kCheaperThanEdgeCache = true;
     double squared_limit;
     explicit SplitLongerThan(double length) : squared_limit(length * length) {}
     bool operator()(const Vertex& a, const Vertex& b) const { return squared_length(a, b) > squared_limit; }

@@ -29,11 +29,12 @@
 // edges are known to be unsplit in the children, and each edge a template
 // creates is decided once for all children that share it. The edge rules of
 // RefineLimits (level, minimum and maximum length) come first; the edge
-// decision cache and the criterion see only the edges they leave open.
+// decision cache and the criterion see only the edges they leave open (a
+// criterion cheaper than the cache is asked directly, criterion.h).
 // Outcomes no branch predictor can learn (the rules, endpoint order, the
 // criterion's answer) are combined with bit operations instead of branches,
-// and bisections (two thirds of all splits on a surface workload) run with
-// their counts fixed at compile time.
+// and bisections (two thirds of all splits on a surface workload) and the
+// five common larger shapes run with their counts fixed at compile time.
 //
 // Thread safety: a refiner owns mutable buffers; use one per thread.
 #pragma once
@@ -222,6 +223,20 @@ constexpr bool bisection_counts_hold() {
 }
 static_assert(bisection_counts_hold());
 
+/// The other shapes the engine compiles with fixed counts: every template
+/// with `new_edges` new edges has `children` children.
+constexpr bool shape_counts_hold(int new_edges, int children) {
+    bool seen = false;
+    for (int t = 0; t < kTetTemplateCount; ++t)
+        if (kTetTemplates[t].new_edge_count == new_edges) {
+            if (kTetTemplates[t].child_count != children) return false;
+            seen = true;
+        }
+    return seen;
+}
+static_assert(shape_counts_hold(8, 3) && shape_counts_hold(12, 4) && shape_counts_hold(17, 6) &&
+              shape_counts_hold(21, 7) && shape_counts_hold(25, 8));
+
 /// Strict "edge (a, b) is shorter than edge (c, d)", computing keys only on a
 /// length tie.
 inline bool edge_shorter(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
@@ -301,13 +316,15 @@ struct EdgeDecider {
 
     bool evaluate(const Vertex& a, const Vertex& b) {
         ++evaluations;
+        if constexpr (SymmetricCriterion<Criterion>) return static_cast<bool>(criterion(a, b));
         const CanonicalEdge edge = canonical_edge(a, b);
         return static_cast<bool>(criterion(*edge.lo, *edge.hi));
     }
 
     /// The criterion's answer for an edge the rules leave open, through the
-    /// cache.
+    /// cache unless the criterion is cheaper than a lookup.
     bool ask(const Vertex& a, const Vertex& b) {
+        if constexpr (CheaperThanEdgeCache<Criterion>) return evaluate(a, b);
         if (!cache) return evaluate(a, b);
         const std::uint64_t t0 = a.key.lo ^ b.key.lo;
         const std::uint64_t t1 = (a.key.hi + b.key.hi) & ~std::uint64_t(1);
@@ -458,17 +475,27 @@ public:
     /// Throws RefineError if the tetrahedron is not positively oriented.
     template <EdgeCriterion Criterion, TetLeafSink Sink>
     void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink) {
-        refine_from<true>(corners, criterion, sink);
+        refine_from<true>({&corners[0], &corners[1], &corners[2], &corners[3]}, criterion, sink);
     }
     /// The same with corners sampled by the caller.
     template <EdgeCriterion Criterion, TetLeafSink Sink>
     void refine(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink, CornersSampled) {
-        refine_from<false>(corners, criterion, sink);
+        refine_from<false>({&corners[0], &corners[1], &corners[2], &corners[3]}, criterion, sink);
+    }
+    /// The tetrahedron (vertices[corner[0]], ..., vertices[corner[3]]) of an
+    /// indexed mesh whose vertices the caller has sampled (a chunk's, each
+    /// sampled once): the corners are copied once, into the engine's pool,
+    /// instead of into an array first.
+    template <EdgeCriterion Criterion, TetLeafSink Sink>
+    void refine(const Vertex* vertices, const std::array<std::uint32_t, 4>& corner, Criterion& criterion, Sink& sink,
+                CornersSampled) {
+        refine_from<false>({&vertices[corner[0]], &vertices[corner[1]], &vertices[corner[2]], &vertices[corner[3]]},
+                           criterion, sink);
     }
 
 private:
     template <bool kSampleCorners, class Criterion, class Sink>
-    void refine_from(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink);
+    void refine_from(const std::array<const Vertex*, 4>& corners, Criterion& criterion, Sink& sink);
 };
 
 /// Refines triangles depth-first by the triangle rule (paper §2); the same
@@ -507,11 +534,11 @@ inline void emit_midpoint(const Vertex& a, const Vertex& b, Vertex& m, Criterion
 }  // namespace detail
 
 template <bool kSampleCorners, class Criterion, class Sink>
-void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& criterion, Sink& sink) {
+void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criterion& criterion, Sink& sink) {
     Vertex* const pool = pool_.get();
     detail::TetFrame* const stack = stack_.get();
     for (int i = 0; i < 4; ++i) {
-        pool[i] = corners[i];
+        pool[i] = *corners[i];
         pool[i].input_faces = 0xFu & ~(1u << i);
         if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
@@ -540,6 +567,12 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
     stack[0] = root;
     std::uint32_t sp = 1;
 
+    // Pool indices of the current split's new midpoints, indexed like
+    // child_edge (kParentEdge, 31, included). Entries of edges that do not
+    // split are stale but never read: a child's mask has no bit for them.
+    // Zeroed once here, not per split.
+    std::array<std::uint16_t, 32> new_mid{};
+
     // One split: decide the template's new edges once for all children,
     // create the midpoints of those that split, and push the children that
     // split again (the others are leaves). kNewEdges and kChildren are the
@@ -559,7 +592,6 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
         const std::uint32_t decided =
             decide(pool, point, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
         const auto& mask_bits = detail::kTetChildMaskBits[index];
-        std::array<std::uint16_t, 32> new_mid{};  // indexed like child_edge, kParentEdge (31) included
         std::uint64_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
@@ -601,7 +633,8 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
         std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3]};
         for (int e = 0; e < 6; ++e)
             point[4 + e] = frame.mid[e];
-        if (std::has_single_bit(static_cast<unsigned>(frame.mask))) {
+        // mask & (mask - 1): std::has_single_bit is a libgcc call on baseline x86-64.
+        if ((frame.mask & (frame.mask - 1)) == 0) {
             // A bisection: no face has two split edges, so no diagonal to choose.
             apply.template operator()<detail::kBisectionNewEdges, 2>(frame, point.data(),
                                                                      kTetTemplateIndex[frame.mask][0]);
@@ -629,7 +662,29 @@ void TetRefiner::refine_from(const std::array<Vertex, 4>& corners, Criterion& cr
         if (index < 0)  // impossible under a strict order; kept as an invariant check
             throw RefineError("no subdivision template for split mask " + std::to_string(frame.mask) + " slot " +
                               std::to_string(slot));
-        apply.template operator()<0, 0>(frame, point.data(), index);
+        // The common shapes with their counts fixed too (checked above by
+        // shape_counts_hold): one multi-way branch instead of loops whose
+        // trip counts vary split to split. 9 and 13 new edges (two opposite
+        // split edges, and four) are rare enough for the generic path.
+        switch (kTetTemplates[index].new_edge_count) {
+            case 8:
+                apply.template operator()<8, 3>(frame, point.data(), index);
+                break;
+            case 12:
+                apply.template operator()<12, 4>(frame, point.data(), index);
+                break;
+            case 17:
+                apply.template operator()<17, 6>(frame, point.data(), index);
+                break;
+            case 21:
+                apply.template operator()<21, 7>(frame, point.data(), index);
+                break;
+            case 25:
+                apply.template operator()<25, 8>(frame, point.data(), index);
+                break;
+            default:
+                apply.template operator()<0, 0>(frame, point.data(), index);
+        }
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
                      max_stack, max_pool});
@@ -677,7 +732,7 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         std::array<std::uint16_t, 6> point{frame.v[0],   frame.v[1],   frame.v[2],
                                            frame.mid[0], frame.mid[1], frame.mid[2]};
         int longer = 0;
-        if (std::popcount(static_cast<unsigned>(frame.mask)) == 2) {
+        if ((0x68u >> frame.mask) & 1u) {  // two edges split: masks 3, 5, 6
             const int first = std::countr_zero(static_cast<unsigned>(frame.mask));
             const int second = 31 - std::countl_zero(static_cast<unsigned>(frame.mask));
             const bool second_longer = detail::edge_shorter(

@@ -30,9 +30,11 @@ struct VertexKey {
 
     friend constexpr bool operator==(const VertexKey&, const VertexKey&) = default;
     friend constexpr bool operator<(const VertexKey& a, const VertexKey& b) {
-        // Branch-free: the engine orders every edge it decides, and the
-        // outcome is a coin toss the branch predictor cannot learn.
-        return (a.hi < b.hi) | ((a.hi == b.hi) & (a.lo < b.lo));
+        // One 128-bit comparison (compare, subtract with borrow): branch-free,
+        // as the engine orders every edge it decides and the outcome is a
+        // coin toss the branch predictor cannot learn.
+        using Wide = unsigned __int128;
+        return (Wide(a.hi) << 64 | a.lo) < (Wide(b.hi) << 64 | b.lo);
     }
 };
 

@@ -10,11 +10,20 @@
 // refines without end (up to the level limit), as any surface criterion does.
 //
 // phi is sampled once per vertex (attribute 0) and the decision reads it
-// from there; only phi(m) is computed per edge. Comparisons are made on
-// squares, so the only square roots are the distances themselves.
+// from there. The midpoint test needs no square root: with d = |m - center|,
+// r > 0 and L = |b - a|,
+//     |d - r| < L/2  <=>  4 d^2 + 4 r^2 - L^2 < 8 r d
+//                    <=>  u < 0  or  u^2 < 64 r^2 d^2,   u = 4 d^2 + 4 r^2 - L^2,
+// (for u >= 0 both sides of the first form are non-negative). Its rounding
+// error in 4 (d - r)^2 - L^2 is a few units in the last place of 8 r d, as
+// with a square root; the two forms can differ only on edges within rounding
+// of the threshold, and like any function of the edge alone this one keeps
+// the mesh conforming. The root's latency was on the engine's critical path
+// once per criterion call (3.6 % of the benchmark's time).
 #pragma once
 
 #include <cmath>
+#include <stdexcept>
 
 #include "tetstream/core/criterion.h"
 
@@ -23,8 +32,16 @@ namespace tetstream {
 class AnalyticSphereCriterion {
 public:
     static constexpr int kPhiAttribute = 0;
+    /// A dozen multiplications a call, no root: cheaper than the engine's
+    /// edge cache.
+    static constexpr bool kCheaperThanEdgeCache = true;
+    static constexpr bool kSymmetric = true;
 
-    AnalyticSphereCriterion(const Vec3& center, double radius) : center_(center), radius_(radius) {}
+    /// Throws std::invalid_argument unless radius > 0 (and finite).
+    AnalyticSphereCriterion(const Vec3& center, double radius) : center_(center), radius_(radius) {
+        if (!(radius > 0.0) || std::isinf(radius))
+            throw std::invalid_argument("sphere radius must be positive and finite");
+    }
 
     double phi(const Vec3& x) const { return std::sqrt(squared_distance(center_, x)) - radius_; }
 
@@ -34,8 +51,10 @@ public:
         // Both tests always, no early return: which one fires is a coin toss
         // a branch predictor cannot learn, and phi(m) costs less than a miss.
         const bool crossing = (a.attributes[kPhiAttribute] < 0.0) != (b.attributes[kPhiAttribute] < 0.0);
-        const double phi_m = phi(midpoint_position(a, b));
-        return crossing | (4.0 * phi_m * phi_m < squared_length(a, b));
+        const double d2 = squared_distance(center_, midpoint_position(a, b));
+        const double r2 = radius_ * radius_;
+        const double u = 4.0 * d2 + 4.0 * r2 - squared_length(a, b);
+        return crossing | (u < 0.0) | (u * u < 64.0 * r2 * d2);
     }
 
     const Vec3& center() const { return center_; }

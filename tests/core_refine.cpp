@@ -332,9 +332,9 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
     std::array<Vertex, 12> pool;
     for (std::size_t i = 0; i < pool.size(); ++i)
         pool[i] = make_input_vertex({u(rng), u(rng), u(rng)}, i);
-    std::array<std::uint16_t, 12> point;
-    for (std::uint16_t i = 0; i < 12; ++i)
-        point[i] = i;
+    std::array<const Vertex*, 12> at;
+    for (std::size_t i = 0; i < 12; ++i)
+        at[i] = &pool[i];
     int checked = 0;
     for (int round = 0; round < 2000; ++round) {
         std::array<std::array<std::uint8_t, 2>, kMaxNewEdges> edge{};
@@ -350,7 +350,7 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
             std::uint32_t scalar = 0;
             for (int i = 0; i < n; ++i)
                 scalar |= static_cast<std::uint32_t>(squared_length(pool[edge[i][0]], pool[edge[i][1]]) > limit) << i;
-            REQUIRE(detail::EdgeDecider<SplitAll>::longer_than(pool.data(), point.data(), edge, n, limit) == scalar);
+            REQUIRE(detail::EdgeDecider<SplitAll>::longer_than(at.data(), edge, n, limit) == scalar);
             ++checked;
         }
     }

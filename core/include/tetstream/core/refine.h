@@ -342,17 +342,17 @@ struct EdgeDecider {
     /// in the two lanes of an SSE2 register: each lane does squared_length's
     /// operations in its order, so the bits are the scalar ones.
     template <class EdgeList>
-    [[gnu::always_inline]] static std::uint32_t longer_than(const Vertex* pool, const std::uint16_t* point,
-                                                            const EdgeList& edge, int n, double limit2) {
+    [[gnu::always_inline]] static std::uint32_t longer_than(const Vertex* const* at, const EdgeList& edge, int n,
+                                                            double limit2) {
         std::uint32_t bits = 0;
         int i = 0;
 #if defined(__SSE2__)
         const __m128d limit = _mm_set1_pd(limit2);
         for (; i + 1 < n; i += 2) {
-            const double* a0 = pool[point[edge[i][0]]].position.data();
-            const double* b0 = pool[point[edge[i][1]]].position.data();
-            const double* a1 = pool[point[edge[i + 1][0]]].position.data();
-            const double* b1 = pool[point[edge[i + 1][1]]].position.data();
+            const double* a0 = at[edge[i][0]]->position.data();
+            const double* b0 = at[edge[i][1]]->position.data();
+            const double* a1 = at[edge[i + 1][0]]->position.data();
+            const double* b1 = at[edge[i + 1][1]]->position.data();
             const __m128d dx = _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0), b1), _mm_loadh_pd(_mm_load_sd(a0), a1));
             const __m128d dy =
                 _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0 + 1), b1 + 1), _mm_loadh_pd(_mm_load_sd(a0 + 1), a1 + 1));
@@ -363,29 +363,27 @@ struct EdgeDecider {
         }
 #endif
         for (; i < n; ++i)
-            bits |=
-                static_cast<std::uint32_t>(squared_length(pool[point[edge[i][0]]], pool[point[edge[i][1]]]) > limit2)
-                << i;
+            bits |= static_cast<std::uint32_t>(squared_length(*at[edge[i][0]], *at[edge[i][1]]) > limit2) << i;
         return bits;
     }
 
-    /// Decides the edges (pool[point[edge[i][0]]], pool[point[edge[i][1]]]),
+    /// Decides the edges (*at[edge[i][0]], *at[edge[i][1]]),
     /// i < n; bit i of the result is set iff edge i splits. The rules are
     /// applied to all edges first, without branches (their outcomes are
     /// coin tosses to a branch predictor); only the open ones go on.
     /// `level_below` tells that every endpoint is below max_level, so the
     /// level rule need not be checked edge by edge.
     template <class EdgeList>
-    [[gnu::always_inline]] std::uint32_t operator()(const Vertex* pool, const std::uint16_t* point,
-                                                    const EdgeList& edge, int n, bool level_below) {
+    [[gnu::always_inline]] std::uint32_t operator()(const Vertex* const* at, const EdgeList& edge, int n,
+                                                    bool level_below) {
         decisions += static_cast<std::uint64_t>(n);
         std::uint32_t open = 0;
         if (level_below)
-            open = longer_than(pool, point, edge, n, min_length2);
+            open = longer_than(at, edge, n, min_length2);
         else
             for (int i = 0; i < n; ++i) {
-                const Vertex& a = pool[point[edge[i][0]]];
-                const Vertex& b = pool[point[edge[i][1]]];
+                const Vertex& a = *at[edge[i][0]];
+                const Vertex& b = *at[edge[i][1]];
                 const bool below = (a.level > b.level ? a.level : b.level) < max_level;
                 open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
             }
@@ -393,8 +391,8 @@ struct EdgeDecider {
         if (has_max_length) {
             for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
                 const int i = std::countr_zero(rest);
-                const Vertex& a = pool[point[edge[i][0]]];
-                const Vertex& b = pool[point[edge[i][1]]];
+                const Vertex& a = *at[edge[i][0]];
+                const Vertex& b = *at[edge[i][1]];
                 if (squared_length(a, b) > max_length2 || ask(a, b)) decided |= 1u << i;
             }
             return decided;
@@ -402,7 +400,7 @@ struct EdgeDecider {
         // The criterion's answers are coin tosses too: OR them in.
         for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            decided |= static_cast<std::uint32_t>(ask(pool[point[edge[i][0]]], pool[point[edge[i][1]]])) << i;
+            decided |= static_cast<std::uint32_t>(ask(*at[edge[i][0]], *at[edge[i][1]])) << i;
         }
         return decided;
     }
@@ -545,12 +543,12 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
         throw RefineError("tetrahedron is inverted or degenerate (orientation <= 0)");
     detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
+    const Vertex* const corner_at[4] = {pool, pool + 1, pool + 2, pool + 3};
 
     detail::TetFrame root{{0, 1, 2, 3}, {}, 4, 0, 0};
     std::uint32_t top = 4;
     const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level, pool[3].level});
-    root.mask =
-        static_cast<std::uint8_t>(decide(pool, root.v.data(), kTetEdgeCorners, 6, root_level < limits_.max_level));
+    root.mask = static_cast<std::uint8_t>(decide(corner_at, kTetEdgeCorners, 6, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
         detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion);
@@ -578,8 +576,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     // split again (the others are leaves). kNewEdges and kChildren are the
     // template's counts when known at compile time (bisections, two thirds
     // of all splits), 0 otherwise; the loops then unroll.
-    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, const std::uint16_t* point, int index)
-        __attribute__((always_inline)) {
+    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, const std::uint16_t* point,
+                                                   const Vertex* const* at, int index) __attribute__((always_inline)) {
         const TetSplitTemplate& t = kTetTemplates[index];
         const int new_edge_count = kNewEdges ? kNewEdges : t.new_edge_count;
         const int child_count = kChildren ? kChildren : t.child_count;
@@ -589,13 +587,12 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         // The new edges' endpoints are the corners and midpoints one level above.
         const std::uint32_t corner_level = std::max(std::max(pool[frame.v[0]].level, pool[frame.v[1]].level),
                                                     std::max(pool[frame.v[2]].level, pool[frame.v[3]].level));
-        const std::uint32_t decided =
-            decide(pool, point, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
+        const std::uint32_t decided = decide(at, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
         const auto& mask_bits = detail::kTetChildMaskBits[index];
         std::uint64_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            detail::emit_midpoint(pool[point[t.new_edges[i][0]]], pool[point[t.new_edges[i][1]]], pool[top], criterion);
+            detail::emit_midpoint(*at[t.new_edges[i][0]], *at[t.new_edges[i][1]], pool[top], criterion);
             new_mid[i] = static_cast<std::uint16_t>(top++);
             child_masks |= mask_bits[i];
         }
@@ -607,7 +604,7 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
             const auto& corner = t.children[c];
             const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
             if (mask == 0) {
-                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]], pool[point[corner[3]]]);
+                sink(*at[corner[0]], *at[corner[1]], *at[corner[2]], *at[corner[3]]);
                 ++leaves;
                 continue;
             }
@@ -633,10 +630,16 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3]};
         for (int e = 0; e < 6; ++e)
             point[4 + e] = frame.mid[e];
+        // And their addresses: every access below is then one load, not an
+        // index scaled by the vertex size. (A stale mid of an unsplit edge is
+        // still an index into the pool.)
+        std::array<const Vertex*, 10> at;
+        for (int k = 0; k < 10; ++k)
+            at[k] = pool + point[k];
         // mask & (mask - 1): std::has_single_bit is a libgcc call on baseline x86-64.
         if ((frame.mask & (frame.mask - 1)) == 0) {
             // A bisection: no face has two split edges, so no diagonal to choose.
-            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, point.data(),
+            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, point.data(), at.data(),
                                                                      kTetTemplateIndex[frame.mask][0]);
             continue;
         }
@@ -644,17 +647,15 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         if (frame.mask == 63) {
             if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
                 for (unsigned d = 1; d < 3; ++d)
-                    if (detail::edge_shorter(pool[point[4 + d]], pool[point[9 - d]], pool[point[4 + slot]],
-                                             pool[point[9 - slot]]))
-                        slot = d;
+                    if (detail::edge_shorter(*at[4 + d], *at[9 - d], *at[4 + slot], *at[9 - slot])) slot = d;
         } else {
             const detail::MaskFaces& faces = detail::kMaskFaces[frame.mask];
             for (int i = 0; i < faces.count; ++i) {
                 const auto& fs = faces.face_first_second[i];
                 const int e1 = fs[1], e2 = fs[2];
                 // Bit set when the second edge is the longer one.
-                if (detail::edge_shorter(pool[frame.v[kTetEdgeCorners[e1][0]]], pool[frame.v[kTetEdgeCorners[e1][1]]],
-                                         pool[frame.v[kTetEdgeCorners[e2][0]]], pool[frame.v[kTetEdgeCorners[e2][1]]]))
+                if (detail::edge_shorter(*at[kTetEdgeCorners[e1][0]], *at[kTetEdgeCorners[e1][1]],
+                                         *at[kTetEdgeCorners[e2][0]], *at[kTetEdgeCorners[e2][1]]))
                     slot |= 1u << fs[0];
             }
         }
@@ -668,22 +669,22 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         // split edges, and four) are rare enough for the generic path.
         switch (kTetTemplates[index].new_edge_count) {
             case 8:
-                apply.template operator()<8, 3>(frame, point.data(), index);
+                apply.template operator()<8, 3>(frame, point.data(), at.data(), index);
                 break;
             case 12:
-                apply.template operator()<12, 4>(frame, point.data(), index);
+                apply.template operator()<12, 4>(frame, point.data(), at.data(), index);
                 break;
             case 17:
-                apply.template operator()<17, 6>(frame, point.data(), index);
+                apply.template operator()<17, 6>(frame, point.data(), at.data(), index);
                 break;
             case 21:
-                apply.template operator()<21, 7>(frame, point.data(), index);
+                apply.template operator()<21, 7>(frame, point.data(), at.data(), index);
                 break;
             case 25:
-                apply.template operator()<25, 8>(frame, point.data(), index);
+                apply.template operator()<25, 8>(frame, point.data(), at.data(), index);
                 break;
             default:
-                apply.template operator()<0, 0>(frame, point.data(), index);
+                apply.template operator()<0, 0>(frame, point.data(), at.data(), index);
         }
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
@@ -704,12 +705,12 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
     if (!(triangle_area(pool[0].position, pool[1].position, pool[2].position) > 0.0))
         throw RefineError("triangle is degenerate (zero area)");
     detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
+    const Vertex* const corner_at[3] = {pool, pool + 1, pool + 2};
 
     detail::TriFrame root{{0, 1, 2}, {}, 3, 0, 0};
     std::uint32_t top = 3;
     const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level});
-    root.mask =
-        static_cast<std::uint8_t>(decide(pool, root.v.data(), kTriEdgeCorners, 3, root_level < limits_.max_level));
+    root.mask = static_cast<std::uint8_t>(decide(corner_at, kTriEdgeCorners, 3, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
         detail::emit_midpoint(pool[kTriEdgeCorners[e][0]], pool[kTriEdgeCorners[e][1]], pool[top], criterion);
@@ -731,6 +732,9 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         ++splits;
         std::array<std::uint16_t, 6> point{frame.v[0],   frame.v[1],   frame.v[2],
                                            frame.mid[0], frame.mid[1], frame.mid[2]};
+        std::array<const Vertex*, 6> at;
+        for (int k = 0; k < 6; ++k)
+            at[k] = pool + point[k];
         int longer = 0;
         if ((0x68u >> frame.mask) & 1u) {  // two edges split: masks 3, 5, 6
             const int first = std::countr_zero(static_cast<unsigned>(frame.mask));
@@ -747,14 +751,13 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         const std::uint32_t corner_level =
             std::max({pool[frame.v[0]].level, pool[frame.v[1]].level, pool[frame.v[2]].level});
         const std::uint32_t decided =
-            decide(pool, point.data(), plan.new_edges, plan.new_edge_count, corner_level + 1 < limits_.max_level);
+            decide(at.data(), plan.new_edges, plan.new_edge_count, corner_level + 1 < limits_.max_level);
         const auto& mask_bits = detail::kTriChildMaskBits[frame.mask][longer];
         std::array<std::uint16_t, 32> new_mid{};
         std::uint32_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            detail::emit_midpoint(pool[point[plan.new_edges[i][0]]], pool[point[plan.new_edges[i][1]]], pool[top],
-                                  criterion);
+            detail::emit_midpoint(*at[plan.new_edges[i][0]], *at[plan.new_edges[i][1]], pool[top], criterion);
             new_mid[i] = static_cast<std::uint16_t>(top++);
             child_masks |= mask_bits[i];
         }
@@ -766,7 +769,7 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
             const auto& corner = plan.split.children[c];
             const std::uint8_t mask = static_cast<std::uint8_t>(child_masks >> (8 * c));
             if (mask == 0) {
-                sink(pool[point[corner[0]]], pool[point[corner[1]]], pool[point[corner[2]]]);
+                sink(*at[corner[0]], *at[corner[1]], *at[corner[2]]);
                 ++leaves;
                 continue;
             }

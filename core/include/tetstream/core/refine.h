@@ -69,7 +69,7 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-/// Largest accepted maximum level: keeps pool indices in 16 bits
+/// Largest accepted maximum level: keeps pool heights (frame pool marks) in 16 bits
 /// (tet_pool_capacity(512) = 51185). Far beyond any useful refinement: each
 /// level at least halves some edge, and a double runs out of bits to halve
 /// after about a thousand.
@@ -245,12 +245,13 @@ inline bool edge_shorter(const Vertex& a, const Vertex& b, const Vertex& c, cons
     return shorter(edge_rank(a, b), edge_rank(c, d));
 }
 
-/// A tetrahedron waiting to be split: its corners, the midpoints of its split
-/// edges (valid where mask has the edge's bit), all as pool indices.
-/// 32 bytes, aligned, so that pushing and popping are whole vector moves.
-struct alignas(32) TetFrame {
-    std::array<std::uint16_t, 4> v;
-    std::array<std::uint16_t, 6> mid;
+/// A tetrahedron waiting to be split: the addresses in the pool of its local
+/// points, corners 0-3 then the midpoints of its edges 4 + e (valid where
+/// mask has edge e's bit). Addresses rather than pool indices: every vertex
+/// access of a split is then one load, with no index scaled by the vertex
+/// size, and a pop needs no conversion.
+struct alignas(16) TetFrame {
+    std::array<const Vertex*, 10> at;
     std::uint16_t pool_mark;  ///< pool height this frame's vertices need
     std::uint16_t depth;      ///< splits above it
     std::uint8_t mask;        ///< decided split pattern, never 0
@@ -545,14 +546,14 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
     const Vertex* const corner_at[4] = {pool, pool + 1, pool + 2, pool + 3};
 
-    detail::TetFrame root{{0, 1, 2, 3}, {}, 4, 0, 0};
+    detail::TetFrame root{{pool, pool + 1, pool + 2, pool + 3}, 4, 0, 0};
     std::uint32_t top = 4;
     const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level, pool[3].level});
     root.mask = static_cast<std::uint8_t>(decide(corner_at, kTetEdgeCorners, 6, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
         detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion);
-        root.mid[e] = static_cast<std::uint16_t>(top++);
+        root.at[4 + e] = &pool[top++];
     }
     if (root.mask == 0) {
         sink(pool[0], pool[1], pool[2], pool[3]);
@@ -565,19 +566,20 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     stack[0] = root;
     std::uint32_t sp = 1;
 
-    // Pool indices of the current split's new midpoints, indexed like
-    // child_edge (kParentEdge, 31, included). Entries of edges that do not
-    // split are stale but never read: a child's mask has no bit for them.
-    // Zeroed once here, not per split.
-    std::array<std::uint16_t, 32> new_mid{};
+    // The current split's new midpoints, indexed like child_edge
+    // (kParentEdge, 31, included). Entries of edges that do not split are
+    // stale or null but never read: a child's mask has no bit for them.
+    // Cleared once here, not per split.
+    std::array<const Vertex*, 32> new_mid{};
 
     // One split: decide the template's new edges once for all children,
     // create the midpoints of those that split, and push the children that
     // split again (the others are leaves). kNewEdges and kChildren are the
     // template's counts when known at compile time (bisections, two thirds
     // of all splits), 0 otherwise; the loops then unroll.
-    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, const std::uint16_t* point,
-                                                   const Vertex* const* at, int index) __attribute__((always_inline)) {
+    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, int index)
+        __attribute__((always_inline)) {
+        const Vertex* const* at = frame.at.data();
         const TetSplitTemplate& t = kTetTemplates[index];
         const int new_edge_count = kNewEdges ? kNewEdges : t.new_edge_count;
         const int child_count = kChildren ? kChildren : t.child_count;
@@ -585,15 +587,15 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         if (top + new_edge_count > pool_capacity_)
             throw_capacity("vertex pool", pool_capacity_);  // excluded by the bound
         // The new edges' endpoints are the corners and midpoints one level above.
-        const std::uint32_t corner_level = std::max(std::max(pool[frame.v[0]].level, pool[frame.v[1]].level),
-                                                    std::max(pool[frame.v[2]].level, pool[frame.v[3]].level));
+        const std::uint32_t corner_level =
+            std::max(std::max(at[0]->level, at[1]->level), std::max(at[2]->level, at[3]->level));
         const std::uint32_t decided = decide(at, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
         const auto& mask_bits = detail::kTetChildMaskBits[index];
         std::uint64_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
             detail::emit_midpoint(*at[t.new_edges[i][0]], *at[t.new_edges[i][1]], pool[top], criterion);
-            new_mid[i] = static_cast<std::uint16_t>(top++);
+            new_mid[i] = &pool[top++];
             child_masks |= mask_bits[i];
         }
         midpoints += top - frame.pool_mark;
@@ -611,9 +613,9 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
             const auto& edge = t.child_edge[c];
             detail::TetFrame& child = stack[sp++];
             for (int k = 0; k < 4; ++k)
-                child.v[k] = point[corner[k]];
+                child.at[k] = at[corner[k]];
             for (int k = 0; k < 6; ++k)
-                child.mid[k] = new_mid[edge[k]];
+                child.at[4 + k] = new_mid[edge[k]];
             child.mask = mask;
             child.pool_mark = static_cast<std::uint16_t>(top);
             child.depth = depth;
@@ -624,23 +626,14 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     };
 
     while (sp != 0) {
+        // A copy: the children are pushed over the popped slot.
         const detail::TetFrame frame = stack[--sp];
+        const Vertex* const* at = frame.at.data();
         ++splits;
-        // Local points: corners, then the midpoints of split edges.
-        std::array<std::uint16_t, 10> point{frame.v[0], frame.v[1], frame.v[2], frame.v[3]};
-        for (int e = 0; e < 6; ++e)
-            point[4 + e] = frame.mid[e];
-        // And their addresses: every access below is then one load, not an
-        // index scaled by the vertex size. (A stale mid of an unsplit edge is
-        // still an index into the pool.)
-        std::array<const Vertex*, 10> at;
-        for (int k = 0; k < 10; ++k)
-            at[k] = pool + point[k];
         // mask & (mask - 1): std::has_single_bit is a libgcc call on baseline x86-64.
         if ((frame.mask & (frame.mask - 1)) == 0) {
             // A bisection: no face has two split edges, so no diagonal to choose.
-            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, point.data(), at.data(),
-                                                                     kTetTemplateIndex[frame.mask][0]);
+            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, kTetTemplateIndex[frame.mask][0]);
             continue;
         }
         unsigned slot = 0;
@@ -669,22 +662,22 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         // split edges, and four) are rare enough for the generic path.
         switch (kTetTemplates[index].new_edge_count) {
             case 8:
-                apply.template operator()<8, 3>(frame, point.data(), at.data(), index);
+                apply.template operator()<8, 3>(frame, index);
                 break;
             case 12:
-                apply.template operator()<12, 4>(frame, point.data(), at.data(), index);
+                apply.template operator()<12, 4>(frame, index);
                 break;
             case 17:
-                apply.template operator()<17, 6>(frame, point.data(), at.data(), index);
+                apply.template operator()<17, 6>(frame, index);
                 break;
             case 21:
-                apply.template operator()<21, 7>(frame, point.data(), at.data(), index);
+                apply.template operator()<21, 7>(frame, index);
                 break;
             case 25:
-                apply.template operator()<25, 8>(frame, point.data(), at.data(), index);
+                apply.template operator()<25, 8>(frame, index);
                 break;
             default:
-                apply.template operator()<0, 0>(frame, point.data(), at.data(), index);
+                apply.template operator()<0, 0>(frame, index);
         }
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,

@@ -9,7 +9,10 @@
 // process when built with the peer (bench/CMakeLists.txt).
 //
 //   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--edge-cache-bits B]
-//                          [--vtk-max-subdivisions D] [--no-peer]
+//                          [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer]
+// --subset times only the input tetrahedra that stay whole (whole) or only
+// those that split (split), chosen by an untimed pass, for profiling where the
+// time goes; VTK, if run, gets the same subset.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -29,6 +32,7 @@ int main(int argc, char** argv) {
     int repeat = 5;
     int vtk_max_subdivisions = 10;
     bool run_peer = true;
+    std::string subset = "all";
     RefineLimits limits;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -49,14 +53,20 @@ int main(int argc, char** argv) {
             vtk_max_subdivisions = std::atoi(value());
         else if (a == "--no-peer")
             run_peer = false;
+        else if (a == "--subset")
+            subset = value();
         else if (a == "--edge-cache-bits")
             limits.edge_cache_bits = static_cast<std::uint32_t>(std::atoi(value()));
         else {
             std::fprintf(stderr,
                          "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
-                         "[--edge-cache-bits B] [--vtk-max-subdivisions D] [--no-peer]\n");
+                         "[--edge-cache-bits B] [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer]\n");
             return 2;
         }
+    }
+    if (subset != "all" && subset != "whole" && subset != "split") {
+        std::fprintf(stderr, "tetstream-bench-engine: --subset must be all, whole or split\n");
+        return 2;
     }
     if (cells == 0 || !(h > 0.0) || repeat < 1) {
         std::fprintf(stderr, "tetstream-bench-engine: --cells, --h and --repeat must be positive\n");
@@ -72,10 +82,21 @@ int main(int argc, char** argv) {
     limits.min_length = h;
     for (Vertex& v : vertices)
         criterion.sample(v);
+    if (subset != "all") {
+        TetRefiner classifier(limits);
+        std::vector<std::array<std::uint32_t, 4>> kept;
+        for (const auto& t : workload.tets) {
+            CountingTetSink one;
+            classifier.refine(vertices.data(), t, criterion, one, corners_sampled);
+            if ((one.leaves == 1) == (subset == "whole")) kept.push_back(t);
+        }
+        workload.tets = std::move(kept);
+    }
     std::printf(
-        "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere r=0.3, h=%g, 1 thread, best of %d, "
-        "edge cache bits %u (0: off)\n",
-        cells, static_cast<unsigned long long>(workload.tets.size()), h, repeat, limits.edge_cache_bits);
+        "workload: Kuhn box %u^3 x 6 = %llu tetrahedra (timed: %s, %llu), jitter 0.1, sphere r=0.3, h=%g, 1 thread, "
+        "best of %d, edge cache bits %u (0: off)\n",
+        cells, 6ull * cells * cells * cells, subset.c_str(), static_cast<unsigned long long>(workload.tets.size()), h,
+        repeat, limits.edge_cache_bits);
 
     TetRefiner refiner(limits);
     double best = 1e300;

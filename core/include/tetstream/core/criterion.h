@@ -33,10 +33,11 @@
 //     static constexpr bool kCheaperThanEdgeCache = true;
 //
 // and the engine then calls it on every open edge and never caches its
-// answers. A few arithmetic operations and a square root are cheaper than a
-// probe whose hit or miss no branch predictor can learn (the analytic sphere:
-// 5 % faster without the cache, docs/benchmarks.md); a criterion that samples
-// a grid is not (the same workload from a level set: 15 % slower without).
+// answers. A few arithmetic operations, even with a square root, cost less
+// than a probe whose hit or miss no branch predictor can learn (the analytic
+// sphere: 5-7 % faster without the cache, docs/benchmarks.md); a criterion
+// that samples a grid does not (the same workload from a level set: 12-28 %
+// slower without).
 //
 // A criterion whose answer is the same, bit for bit, with its two arguments
 // swapped says so:

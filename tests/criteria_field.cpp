@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <random>
 
 #include "stream_check.h"
 #include "tetstream/core/kuhn_box.h"
@@ -230,6 +231,45 @@ TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
     // deform: D = (0, 0, 0.2 x^2), midpoint deviation 0.2 (b - a)^2 / 4 along x.
     CHECK(decide("deform:0.004@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));  // 0.008
     CHECK_FALSE(decide("deform:0.012@D", vtx(0.1, 0.5, 0.5, 1), vtx(0.5, 0.5, 0.5, 2)));
+}
+
+TEST_CASE("criteria: a grid criterion's answer does not depend on endpoint order", "[criteria][field]") {
+    // FieldCriterion declares kSymmetric, so the engine calls it without
+    // ordering the endpoints: every rule must give the same bits either way,
+    // on edges that straddle its threshold.
+    static_assert(SymmetricCriterion<FieldCriterion> && !CheaperThanEdgeCache<FieldCriterion>);
+    const double v = 1.0 / 32;
+    GridSet grids;
+    grids.add(dense_scalar("quadratic", v, [](double x, double y, double) { return x * x + 0.5 * y * y; }));
+    grids.add(dense_scalar(
+        "sphere", v,
+        [](double x, double y, double z) {
+            return std::sqrt((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5) + (z - 0.5) * (z - 0.5)) - 0.3;
+        },
+        true));
+    grids.add(dense_scalar("h", v, [](double x, double, double) { return 0.05 + 0.1 * x; }));
+    grids.add(dense_vector("D", v));
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.15, 0.85), step(-0.12, 0.12);
+    for (const std::string rule :
+         {"crossing@sphere", "surface@sphere", "error:0.004@quadratic", "size@h", "deform:0.0003@D"}) {
+        INFO(rule);
+        const FieldPlan plan = plan_fields({parse_split_rule(rule)}, grids);
+        FieldCriterion forward(grids, plan), backward(grids, plan);
+        int splits = 0;
+        for (int i = 0; i < 3000; ++i) {
+            Vertex a = make_input_vertex({u(rng), u(rng), u(rng)}, 2 * i);
+            Vertex b = make_input_vertex(
+                {a.position[0] + step(rng), a.position[1] + step(rng), a.position[2] + step(rng)}, 2 * i + 1);
+            forward.sample(a);
+            forward.sample(b);
+            const bool ab = forward(a, b), ba = backward(b, a);
+            REQUIRE(ab == ba);
+            splits += ab;
+        }
+        CHECK(splits > 30);
+        CHECK(splits < 2970);
+    }
 }
 
 TEST_CASE("criteria: the fast trilinear paths give BoxSampler's bits, cached or not", "[criteria][field]") {

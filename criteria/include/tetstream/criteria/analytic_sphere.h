@@ -32,8 +32,8 @@ namespace tetstream {
 class AnalyticSphereCriterion {
 public:
     static constexpr int kPhiAttribute = 0;
-    /// A dozen multiplications a call, no root: cheaper than the engine's
-    /// edge cache.
+    /// About fifteen multiplications a call, no root: cheaper than the
+    /// engine's edge cache.
     static constexpr bool kCheaperThanEdgeCache = true;
     static constexpr bool kSymmetric = true;
 
@@ -49,7 +49,8 @@ public:
 
     bool operator()(const Vertex& a, const Vertex& b) const {
         // Both tests always, no early return: which one fires is a coin toss
-        // a branch predictor cannot learn, and phi(m) costs less than a miss.
+        // a branch predictor cannot learn, and the midpoint test costs less
+        // than a miss.
         const bool crossing = (a.attributes[kPhiAttribute] < 0.0) != (b.attributes[kPhiAttribute] < 0.0);
         const double d2 = squared_distance(center_, midpoint_position(a, b));
         const double r2 = radius_ * radius_;

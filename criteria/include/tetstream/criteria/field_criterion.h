@@ -81,6 +81,13 @@ FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids)
 
 class FieldCriterion {
 public:
+    /// Every test reads the edge through symmetric operations only (the
+    /// midpoint, the squared length, endpoint values compared or summed), so
+    /// swapped endpoints give the same bits and the engine need not order
+    /// them (criterion.h; tested). Not cheaper than the edge cache: a miss
+    /// samples a grid.
+    static constexpr bool kSymmetric = true;
+
     FieldCriterion(const GridSet& grids, const FieldPlan& plan);
     FieldCriterion(const FieldCriterion& other) : FieldCriterion(*other.grids_, *other.plan_) {}
     FieldCriterion& operator=(const FieldCriterion&) = delete;

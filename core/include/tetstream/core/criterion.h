@@ -5,7 +5,8 @@
 // std::function.
 //
 // An EdgeCriterion decides whether an edge is split. It is called with the
-// edge's two endpoints, in canonical order (a.key < b.key), and nothing else;
+// edge's two endpoints, in canonical order (a.key < b.key) unless it declares
+// kSymmetric (below), and nothing else;
 // its answer must be a pure function of those two vertices (positions, keys,
 // levels, attributes), computed the same way every time, because the same
 // edge is decided again in every tetrahedron that contains it and all of them

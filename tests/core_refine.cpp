@@ -357,7 +357,7 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
     CHECK(checked == 8000);
 }
 
-TEST_CASE("refine: the sphere criterion's answer does not depend on endpoint order", "[core][refine]") {
+TEST_CASE("refine: the sphere criterion is its documented test, in either endpoint order", "[core][refine]") {
     // It declares kSymmetric, so the engine calls it without ordering the
     // endpoints: swapped arguments must give the same bits. Edges near the
     // surface and near the midpoint test's threshold, where rounding could
@@ -379,6 +379,16 @@ TEST_CASE("refine: the sphere criterion's answer does not depend on endpoint ord
         sphere.sample(b);
         const bool ab = sphere(a, b), ba = sphere(b, a);
         REQUIRE(ab == ba);
+        // The documented test, written out: the criterion's scaled form must
+        // give its bits.
+        const double d2 = squared_distance({0.5, 0.5, 0.5}, midpoint_position(a, b));
+        const double r2 = 0.3 * 0.3;
+        const double u = 4.0 * d2 + 4.0 * r2 - squared_length(a, b);
+        const bool crossing = (a.attributes[0] < 0.0) != (b.attributes[0] < 0.0);
+        REQUIRE(ab == (crossing || u < 0.0 || u * u < 64.0 * r2 * d2));
+        // And away from the threshold, the definition with a square root.
+        const double phi_m = sphere.phi(midpoint_position(a, b)), half = 0.5 * std::sqrt(squared_length(a, b));
+        if (std::abs(std::abs(phi_m) - half) > 1e-12) REQUIRE(ab == (crossing || std::abs(phi_m) < half));
         splits += ab;
     }
     // Both answers occur: the sample straddles the threshold.

@@ -32,13 +32,18 @@ namespace tetstream {
 class AnalyticSphereCriterion {
 public:
     static constexpr int kPhiAttribute = 0;
-    /// About fifteen multiplications a call, no root: cheaper than the
+    /// About ten multiplications a call, no root: cheaper than the
     /// engine's edge cache.
     static constexpr bool kCheaperThanEdgeCache = true;
     static constexpr bool kSymmetric = true;
 
     /// Throws std::invalid_argument unless radius > 0 (and finite).
-    AnalyticSphereCriterion(const Vec3& center, double radius) : center_(center), radius_(radius) {
+    AnalyticSphereCriterion(const Vec3& center, double radius)
+        : center_(center),
+          radius_(radius),
+          two_center_{2.0 * center[0], 2.0 * center[1], 2.0 * center[2]},
+          four_r2_(4.0 * (radius * radius)),
+          sixteen_r2_(16.0 * (radius * radius)) {
         if (!(radius > 0.0) || std::isinf(radius))
             throw std::invalid_argument("sphere radius must be positive and finite");
     }
@@ -52,10 +57,15 @@ public:
         // a branch predictor cannot learn, and the midpoint test costs less
         // than a miss.
         const bool crossing = (a.attributes[kPhiAttribute] < 0.0) != (b.attributes[kPhiAttribute] < 0.0);
-        const double d2 = squared_distance(center_, midpoint_position(a, b));
-        const double r2 = radius_ * radius_;
-        const double u = 4.0 * d2 + 4.0 * r2 - squared_length(a, b);
-        return crossing | (u < 0.0) | (u * u < 64.0 * r2 * d2);
+        // w = (a + b) - 2 center = 2 (m - center), and |w|^2 = 4 d^2, to the
+        // bit: scaling by two is exact, so these are the bits of
+        //     u = 4 d^2 + 4 r^2 - L^2,  u^2 < 64 r^2 d^2
+        // with four multiplications fewer.
+        const Vec3 w = {a.position[0] + b.position[0] - two_center_[0], a.position[1] + b.position[1] - two_center_[1],
+                        a.position[2] + b.position[2] - two_center_[2]};
+        const double w2 = dot(w, w);
+        const double u = w2 + four_r2_ - squared_length(a, b);
+        return crossing | (u < 0.0) | (u * u < sixteen_r2_ * w2);
     }
 
     const Vec3& center() const { return center_; }
@@ -64,6 +74,8 @@ public:
 private:
     Vec3 center_;
     double radius_;
+    Vec3 two_center_;
+    double four_r2_, sixteen_r2_;
 };
 
 static_assert(SamplingCriterion<AnalyticSphereCriterion>);

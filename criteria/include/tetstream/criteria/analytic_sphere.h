@@ -32,7 +32,7 @@ namespace tetstream {
 class AnalyticSphereCriterion {
 public:
     static constexpr int kPhiAttribute = 0;
-    /// About ten multiplications a call, no root: cheaper than the
+    /// Eight multiplications a call, no root: cheaper than the
     /// engine's edge cache.
     static constexpr bool kCheaperThanEdgeCache = true;
     static constexpr bool kSymmetric = true;

@@ -191,7 +191,10 @@ TEST_CASE("criteria: grids that do not fit are errors before any work", "[criter
     CHECK_FALSE(fs::exists(dir / "x.tets"));
 }
 
-TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
+namespace {
+/// Dense grids of known fields, voxel 1/32: a plane, x^2, a sphere's signed
+/// distance, a size field 0.05 + 0.1 x, and the vector field D.
+GridSet analytic_grids() {
     const double v = 1.0 / 32;
     GridSet grids;
     grids.add(dense_scalar("plane", v, [](double x, double y, double) { return x + 0.5 * y - 0.61; }));
@@ -204,6 +207,12 @@ TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
         true));
     grids.add(dense_scalar("h", v, [](double x, double, double) { return 0.05 + 0.1 * x; }));
     grids.add(dense_vector("D", v));
+    return grids;
+}
+}  // namespace
+
+TEST_CASE("criteria: decisions against analytic fields", "[criteria][field]") {
+    const GridSet grids = analytic_grids();
     auto decide = [&](const std::string& rule, Vertex a, Vertex b) {
         const FieldPlan plan = plan_fields({parse_split_rule(rule)}, grids);
         FieldCriterion c(grids, plan);
@@ -238,21 +247,11 @@ TEST_CASE("criteria: a grid criterion's answer does not depend on endpoint order
     // ordering the endpoints: every rule must give the same bits either way,
     // on edges that straddle its threshold.
     static_assert(SymmetricCriterion<FieldCriterion> && !CheaperThanEdgeCache<FieldCriterion>);
-    const double v = 1.0 / 32;
-    GridSet grids;
-    grids.add(dense_scalar("quadratic", v, [](double x, double y, double) { return x * x + 0.5 * y * y; }));
-    grids.add(dense_scalar(
-        "sphere", v,
-        [](double x, double y, double z) {
-            return std::sqrt((x - 0.5) * (x - 0.5) + (y - 0.5) * (y - 0.5) + (z - 0.5) * (z - 0.5)) - 0.3;
-        },
-        true));
-    grids.add(dense_scalar("h", v, [](double x, double, double) { return 0.05 + 0.1 * x; }));
-    grids.add(dense_vector("D", v));
+    const GridSet grids = analytic_grids();
     std::mt19937_64 rng(5);
     std::uniform_real_distribution<double> u(0.15, 0.85), step(-0.12, 0.12);
     for (const std::string rule :
-         {"crossing@sphere", "surface@sphere", "error:0.004@quadratic", "size@h", "deform:0.0003@D"}) {
+         {"crossing@sphere", "surface@sphere", "error:0.001@quadratic", "size@h", "deform:0.0003@D"}) {
         INFO(rule);
         const FieldPlan plan = plan_fields({parse_split_rule(rule)}, grids);
         FieldCriterion forward(grids, plan), backward(grids, plan);

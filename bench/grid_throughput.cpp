@@ -35,6 +35,9 @@ struct Run {
     double seconds = 1e300;
 };
 
+constexpr const char* kUsage =
+    "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n";
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -50,9 +53,7 @@ int main(int argc, char** argv) {
             continue;
         }
         if (i + 1 >= argc) {
-            std::fprintf(
-                stderr,
-                "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n");
+            std::fputs(kUsage, stderr);
             return 2;
         }
         if (a == "--cells")
@@ -64,9 +65,7 @@ int main(int argc, char** argv) {
         else if (a == "--edge-cache-bits")
             edge_cache_bits = static_cast<std::uint32_t>(std::atoi(argv[++i]));
         else {
-            std::fprintf(
-                stderr,
-                "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n");
+            std::fputs(kUsage, stderr);
             return 2;
         }
     }

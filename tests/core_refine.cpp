@@ -40,6 +40,16 @@ struct CollectingSink {
     }
 };
 
+/// The same leaves in the same order: corner keys and positions, bit for bit.
+void require_same_leaves(const std::vector<std::array<Vertex, 4>>& x, const std::vector<std::array<Vertex, 4>>& y) {
+    REQUIRE(x.size() == y.size());
+    for (std::size_t i = 0; i < x.size(); ++i)
+        for (int k = 0; k < 4; ++k) {
+            REQUIRE(x[i][k].key == y[i][k].key);
+            REQUIRE(x[i][k].position == y[i][k].position);
+        }
+}
+
 struct OrderCheckingCriterion {
     bool canonical = true;
     bool operator()(const Vertex& a, const Vertex& b) {
@@ -213,10 +223,7 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
         (bits ? with : without) = sink.leaves;
         (bits ? cached : uncached) = refiner.counters();
     }
-    REQUIRE(with.size() == without.size());
-    for (std::size_t i = 0; i < with.size(); ++i)
-        for (int k = 0; k < 4; ++k)
-            REQUIRE(with[i][k].key == without[i][k].key);
+    require_same_leaves(with, without);
     CHECK(cached.evaluations + cached.cache_hits == uncached.evaluations);
     CHECK(cached.evaluations < uncached.evaluations);
 }
@@ -240,10 +247,7 @@ TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time",
     CHECK(k.cache_hits > 0);
     CHECK(c.evaluations == k.evaluations + k.cache_hits);
     CHECK(c.decisions == k.decisions);
-    REQUIRE(cheap_sink.leaves.size() == cached_sink.leaves.size());
-    for (std::size_t i = 0; i < cheap_sink.leaves.size(); ++i)
-        for (int k4 = 0; k4 < 4; ++k4)
-            REQUIRE(cheap_sink.leaves[i][k4].key == cached_sink.leaves[i][k4].key);
+    require_same_leaves(cheap_sink.leaves, cached_sink.leaves);
 }
 
 TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]") {
@@ -421,12 +425,7 @@ TEST_CASE("refine: an indexed tetrahedron refines as its corner array does", "[c
         by_index.refine(vertices.data(), {c[0], c[1], c[2], c[3]}, sphere, index_sink, corners_sampled);
     }
     REQUIRE(array_sink.leaves.size() > 2 * mesh.tets.size());
-    REQUIRE(array_sink.leaves.size() == index_sink.leaves.size());
-    for (std::size_t i = 0; i < array_sink.leaves.size(); ++i)
-        for (int k = 0; k < 4; ++k) {
-            REQUIRE(array_sink.leaves[i][k].key == index_sink.leaves[i][k].key);
-            REQUIRE(array_sink.leaves[i][k].position == index_sink.leaves[i][k].position);
-        }
+    require_same_leaves(array_sink.leaves, index_sink.leaves);
 }
 
 TEST_CASE("refine: canonical_edge orders endpoints by key without a branch", "[core][refine]") {

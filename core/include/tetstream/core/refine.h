@@ -544,12 +544,11 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
         throw RefineError("tetrahedron is inverted or degenerate (orientation <= 0)");
     detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
-    const Vertex* const corner_at[4] = {pool, pool + 1, pool + 2, pool + 3};
 
     detail::TetFrame root{{pool, pool + 1, pool + 2, pool + 3}, 4, 0, 0};
     std::uint32_t top = 4;
     const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level, pool[3].level});
-    root.mask = static_cast<std::uint8_t>(decide(corner_at, kTetEdgeCorners, 6, root_level < limits_.max_level));
+    root.mask = static_cast<std::uint8_t>(decide(root.at.data(), kTetEdgeCorners, 6, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
         detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion);
@@ -659,7 +658,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         // The common shapes with their counts fixed too (checked above by
         // shape_counts_hold): one multi-way branch instead of loops whose
         // trip counts vary split to split. 9 and 13 new edges (two opposite
-        // split edges, and four) are rare enough for the generic path.
+        // split edges; three not around one face) are rare enough for the
+        // generic path.
         switch (kTetTemplates[index].new_edge_count) {
             case 8:
                 apply.template operator()<8, 3>(frame, index);

@@ -105,7 +105,7 @@ public:
         }
     }
 
-    /// The OR of the rules for edge (a, b), a before b in canonical order.
+    /// The OR of the rules for edge (a, b), in either endpoint order (kSymmetric).
     bool operator()(const Vertex& a, const Vertex& b) {
         // The midpoint's cache entry, looked up only if a rule samples it.
         const Vec3 midpoint = midpoint_position(a, b);

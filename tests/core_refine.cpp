@@ -1,6 +1,8 @@
 // Tests of core/refine.h: the depth-first engine.
 #include <algorithm>
+#include <bit>
 #include <catch2/catch.hpp>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -205,6 +207,18 @@ struct CachedSphere {
 };
 static_assert(!CheaperThanEdgeCache<CachedSphere> && CheaperThanEdgeCache<AnalyticSphereCriterion> &&
               CheaperThanEdgeCache<const AnalyticSphereCriterion>);
+
+/// The analytic sphere without its decide_pair: cheaper than the cache and
+/// symmetric, asked one open edge at a time.
+struct SingleSphere {
+    static constexpr bool kCheaperThanEdgeCache = true;
+    static constexpr bool kSymmetric = true;
+    AnalyticSphereCriterion sphere;
+    void sample(Vertex& v) const { sphere.sample(v); }
+    bool operator()(const Vertex& a, const Vertex& b) const { return sphere(a, b); }
+};
+static_assert(PairDecidingCriterion<AnalyticSphereCriterion> && !PairDecidingCriterion<SingleSphere> &&
+              !PairDecidingCriterion<CachedSphere>);
 }  // namespace
 
 TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
@@ -230,8 +244,8 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
 
 TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time", "[core][refine]") {
     const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
-    AnalyticSphereCriterion cheap({0.5, 0.5, 0.5}, 0.3);
-    CachedSphere cached{cheap};
+    SingleSphere cheap{AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3)};
+    CachedSphere cached{cheap.sphere};
     RefineLimits limits;
     limits.edge_cache_bits = 10;
     limits.min_length = 0.02;
@@ -248,6 +262,74 @@ TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time",
     CHECK(c.evaluations == k.evaluations + k.cache_hits);
     CHECK(c.decisions == k.decisions);
     require_same_leaves(cheap_sink.leaves, cached_sink.leaves);
+}
+
+TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and gives the same leaves",
+          "[core][refine]") {
+    // Every path of the pair pass: edges below the level limit (the length
+    // rule in the same pass), at it (the level rule per edge), with and
+    // without a maximum length, on a jittered box that reaches every
+    // template shape, with odd and even counts of new edges.
+    const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
+    const AnalyticSphereCriterion paired({0.5, 0.5, 0.5}, 0.3);
+    const SingleSphere single{paired};
+    struct Case {
+        std::uint32_t max_level;
+        double max_length;
+    };
+    for (const Case& c : {Case{30, std::numeric_limits<double>::infinity()}, Case{3, 0.2}, Case{2, 0.1}}) {
+        RefineLimits limits;
+        limits.min_length = 0.02;
+        limits.max_level = c.max_level;
+        limits.max_length = c.max_length;
+        TetRefiner paired_refiner(limits), single_refiner(limits);
+        CollectingSink paired_sink, single_sink;
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+            paired_refiner.refine(mesh.corners(t), paired, paired_sink);
+            single_refiner.refine(mesh.corners(t), single, single_sink);
+        }
+        const RefineCounters& p = paired_refiner.counters();
+        const RefineCounters& q = single_refiner.counters();
+        CHECK(p.evaluations == p.decisions);
+        CHECK(q.evaluations < q.decisions);
+        CHECK(p.decisions == q.decisions);
+        CHECK(p.splits == q.splits);
+        REQUIRE(paired_sink.leaves.size() > 2 * mesh.tets.size());
+        require_same_leaves(paired_sink.leaves, single_sink.leaves);
+    }
+}
+
+TEST_CASE("refine: the sphere's pair decision is its single decisions, bit for bit", "[core][refine]") {
+    // Edges near the surface and near the midpoint test's threshold, as in
+    // the symmetry test below, paired at random and in both endpoint orders.
+    const AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
+    std::mt19937_64 rng(23);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    auto edge = [&](std::uint64_t id) {
+        const Vec3 dir = {unit(rng), unit(rng), unit(rng)};
+        const double r = 0.3 + 0.02 * unit(rng);
+        const double n = std::sqrt(dot(dir, dir)) + 1e-300;
+        std::array<Vertex, 2> e{
+            make_input_vertex({0.5 + r * dir[0] / n, 0.5 + r * dir[1] / n, 0.5 + r * dir[2] / n}, 2 * id)};
+        const double l = 0.04 * std::abs(unit(rng));
+        e[1] = make_input_vertex(
+            {e[0].position[0] + l * unit(rng), e[0].position[1] + l * unit(rng), e[0].position[2] + l * unit(rng)},
+            2 * id + 1);
+        sphere.sample(e[0]);
+        sphere.sample(e[1]);
+        return e;
+    };
+    int splits = 0;
+    for (std::uint64_t i = 0; i < 20000; ++i) {
+        const auto x = edge(2 * i), y = edge(2 * i + 1);
+        const unsigned single = unsigned(sphere(x[0], x[1])) | unsigned(sphere(y[0], y[1])) << 1;
+        REQUIRE(sphere.decide_pair(x[0], x[1], y[0], y[1]) == single);
+        REQUIRE(sphere.decide_pair(x[1], x[0], y[1], y[0]) == single);
+        REQUIRE(sphere.decide_pair(y[0], y[1], x[0], x[1]) == ((single >> 1) | (single & 1u) << 1));
+        splits += std::popcount(single);
+    }
+    CHECK(splits > 2000);
+    CHECK(splits < 38000);
 }
 
 TEST_CASE("refine: a sampling criterion samples every vertex", "[core][refine]") {

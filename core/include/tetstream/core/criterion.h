@@ -52,6 +52,20 @@
 // A wrong declaration breaks conformity; tests/core_refine.cpp checks the
 // built-in sphere's.
 //
+// A criterion that is symmetric, cheaper than the cache and can decide two
+// edges at once (in the two lanes of an SSE2 register, say) provides
+//
+//     unsigned decide_pair(const Vertex& a0, const Vertex& b0,
+//                          const Vertex& a1, const Vertex& b1) const;
+//
+// whose bit 0 must be (*this)(a0, b0) and bit 1 (*this)(a1, b1), bit for
+// bit, whatever the edges. The engine then decides every new edge with it,
+// two at a time and without a branch, and applies its edge rules to the
+// answers afterwards with bit operations: for a criterion this cheap, asking
+// about edges the rules close anyway costs less than the branches that would
+// skip them (the analytic sphere: docs/benchmarks.md). tests/core_refine.cpp
+// checks the built-in sphere's pairs against its single calls.
+//
 // The level limit is not a criterion's business: the engine applies it as an
 // edge rule (RefineLimits::max_level) before calling the criterion.
 //
@@ -83,6 +97,14 @@ concept SymmetricCriterion = requires {
 template <class C>
 concept CheaperThanEdgeCache = requires {
     requires std::remove_cvref_t<C>::kCheaperThanEdgeCache;
+};
+
+/// The criterion decides two edges at once (decide_pair, see above); only
+/// for a symmetric criterion cheaper than the edge cache.
+template <class C>
+concept PairDecidingCriterion = SymmetricCriterion<C> && CheaperThanEdgeCache<C> &&
+    requires(const C& c, const Vertex& v) {
+    { c.decide_pair(v, v, v, v) } -> std::convertible_to<unsigned>;
 };
 
 template <class C>

@@ -32,9 +32,12 @@
 // decision cache and the criterion see only the edges they leave open (a
 // criterion cheaper than the cache is asked directly, criterion.h).
 // Outcomes no branch predictor can learn (the rules, endpoint order, the
-// criterion's answer) are combined with bit operations instead of branches,
-// and bisections (two thirds of all splits on a surface workload) and the
-// five common larger shapes run with their counts fixed at compile time.
+// criterion's answer, the face diagonals) are combined with bit operations
+// instead of branches; a criterion that can decide two edges at once
+// (criterion.h) is asked about every new edge, two at a time, with no branch
+// at all. One multi-way branch on the split pattern's shape reaches code with
+// the template's counts fixed at compile time for bisections (two thirds of
+// all splits on a surface workload) and the five common larger shapes.
 //
 // Thread safety: a refiner owns mutable buffers; use one per thread.
 #pragma once
@@ -110,7 +113,7 @@ struct RefineCounters {
     std::uint64_t leaves = 0;       ///< elements sent to the sink
     std::uint64_t splits = 0;       ///< interior nodes of the refinement trees
     std::uint64_t decisions = 0;    ///< edge decisions (every rule included)
-    std::uint64_t evaluations = 0;  ///< criterion calls
+    std::uint64_t evaluations = 0;  ///< criterion answers computed (a pair decision counts two)
     std::uint64_t cache_hits = 0;   ///< criterion answers found in the edge cache
     std::uint64_t midpoints = 0;    ///< vertices created
     std::uint32_t max_depth = 0;    ///< longest chain of splits below an input
@@ -237,12 +240,94 @@ constexpr bool shape_counts_hold(int new_edges, int children) {
 static_assert(shape_counts_hold(8, 3) && shape_counts_hold(12, 4) && shape_counts_hold(17, 6) &&
               shape_counts_hold(21, 7) && shape_counts_hold(25, 8));
 
+/// What the engine's dispatch needs to know of a split mask before the
+/// diagonals are chosen: its shape when every template of the mask has the
+/// same counts and the same number of faces with two split edges.
+enum class MaskShape : std::uint8_t {
+    other,          ///< counts vary with the mask or the diagonals: generic path
+    bisection,      ///< one split edge: 4 new edges, 2 children, no face to decide
+    adjacent_pair,  ///< two split edges sharing a corner: 8 new edges, 3 children, 1 face
+    five,           ///< five split edges (configuration 5): 21 new edges, 7 children, 2 faces
+    octahedron,     ///< all six (configuration 6): 25 new edges, 8 children, the diagonal
+};
+
+/// True iff every template of `mask` has `new_edges` new edges.
+constexpr bool mask_has_counts(unsigned mask, int new_edges) {
+    bool seen = false;
+    for (int slot = 0; slot < 16; ++slot) {
+        const std::int16_t index = kTetTemplateIndex[mask][slot];
+        if (index < 0) continue;
+        if (kTetTemplates[index].new_edge_count != new_edges) return false;
+        seen = true;
+    }
+    return seen;
+}
+
+constexpr std::array<MaskShape, 64> make_mask_shapes() {
+    std::array<MaskShape, 64> table{};
+    for (unsigned mask = 1; mask < 64; ++mask) {
+        const int faces = kMaskFaces[mask].count;
+        if (std::popcount(mask) == 1 && mask_has_counts(mask, kBisectionNewEdges) && faces == 0)
+            table[mask] = MaskShape::bisection;
+        else if (mask_has_counts(mask, 8) && faces == 1)
+            table[mask] = MaskShape::adjacent_pair;
+        else if (mask_has_counts(mask, 21) && faces == 2)
+            table[mask] = MaskShape::five;
+        else if (mask == 63 && mask_has_counts(mask, 25))
+            table[mask] = MaskShape::octahedron;
+    }
+    return table;
+}
+inline constexpr auto kMaskShape = make_mask_shapes();
+
+/// Every mask of those shapes is covered: six bisections, twelve adjacent
+/// pairs (two edges of one face), six fives, one octahedron.
+constexpr bool mask_shapes_cover() {
+    int n[5] = {};
+    for (unsigned mask = 1; mask < 64; ++mask)
+        ++n[static_cast<int>(kMaskShape[mask])];
+    return n[1] == 6 && n[2] == 12 && n[3] == 6 && n[4] == 1;
+}
+static_assert(mask_shapes_cover());
+
 /// Strict "edge (a, b) is shorter than edge (c, d)", computing keys only on a
 /// length tie.
 inline bool edge_shorter(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
     const double ab2 = squared_length(a, b), cd2 = squared_length(c, d);
-    if (ab2 != cd2) return ab2 < cd2;
-    return shorter(edge_rank(a, b), edge_rank(c, d));
+    // Ties are rare (equal lengths); the comparison itself is a coin toss,
+    // so it is returned as a value, not branched on.
+    if (ab2 == cd2) [[unlikely]]
+        return shorter(edge_rank(a, b), edge_rank(c, d));
+    return ab2 < cd2;
+}
+
+/// The slot (face-diagonal bits) of split mask `mask` for the points at[]
+/// of a frame: bit f set when the second split edge of face f (kMaskFaces)
+/// is the longer one. kFaces is the mask's number of faces with two split
+/// edges when the caller knows it at compile time, -1 otherwise.
+template <int kFaces>
+[[gnu::always_inline]] inline unsigned face_slot(const Vertex* const* at, unsigned mask) {
+    const MaskFaces& faces = kMaskFaces[mask];
+    const int count = kFaces >= 0 ? kFaces : faces.count;
+    unsigned slot = 0;
+    for (int i = 0; i < count; ++i) {
+        const auto& fs = faces.face_first_second[i];
+        const auto& e1 = kTetEdgeCorners[fs[1]];
+        const auto& e2 = kTetEdgeCorners[fs[2]];
+        // A coin toss to a branch predictor: ORed in.
+        slot |= static_cast<unsigned>(edge_shorter(*at[e1[0]], *at[e1[1]], *at[e2[0]], *at[e2[1]])) << fs[0];
+    }
+    return slot;
+}
+
+/// The template for a split mask and slot; every pair a strict order can
+/// produce has one, so the throw is an invariant check.
+[[gnu::always_inline]] inline std::int16_t template_index(unsigned mask, unsigned slot) {
+    const std::int16_t index = kTetTemplateIndex[mask][slot];
+    if (index < 0)
+        throw RefineError("no subdivision template for split mask " + std::to_string(mask) + " slot " +
+                          std::to_string(slot));
+    return index;
 }
 
 /// A tetrahedron waiting to be split: the addresses in the pool of its local
@@ -256,6 +341,28 @@ struct alignas(16) TetFrame {
     std::uint16_t depth;      ///< splits above it
     std::uint8_t mask;        ///< decided split pattern, never 0
 };
+
+/// A copy of a frame on the stack (the children are pushed over the popped
+/// slot), read field by field with loads of the widths its stores had. The
+/// frame was usually written by the split just before, with 8-byte stores;
+/// the 16-byte loads a plain struct copy compiles to would each span two of
+/// them, and a store buffer forwards a load from one store only: every pop
+/// would wait for its frame to reach the cache. The empty asm keeps the compiler from merging the
+/// loads again.
+inline TetFrame pop_frame(const TetFrame& slot) {
+    TetFrame frame;
+    for (int k = 0; k < 10; ++k) {
+        const Vertex* p = slot.at[k];
+#if defined(__GNUC__)
+        asm("" : "+r"(p));
+#endif
+        frame.at[k] = p;
+    }
+    frame.pool_mark = slot.pool_mark;
+    frame.depth = slot.depth;
+    frame.mask = slot.mask;
+    return frame;
+}
 
 struct alignas(16) TriFrame {
     std::array<std::uint16_t, 3> v;
@@ -339,32 +446,37 @@ struct EdgeDecider {
         return split;
     }
 
-    /// Bit i set iff edge i is longer than sqrt(limit2). Two edges at a time
-    /// in the two lanes of an SSE2 register: each lane does squared_length's
-    /// operations in its order, so the bits are the scalar ones.
+    /// Bits 0 and 1 set iff edge (a0, b0), respectively (a1, b1), is longer
+    /// than sqrt(limit2). The two edges in the two lanes of an SSE2 register:
+    /// each lane does squared_length's operations in its order, so the bits
+    /// are the scalar ones.
+    [[gnu::always_inline]] static std::uint32_t pair_longer_than(const Vertex& a0, const Vertex& b0, const Vertex& a1,
+                                                                 const Vertex& b1, double limit2) {
+#if defined(__SSE2__)
+        const auto lanes = [](const Vertex& v0, const Vertex& v1, int k) {
+            return _mm_loadh_pd(_mm_load_sd(&v0.position[k]), &v1.position[k]);
+        };
+        const __m128d dx = _mm_sub_pd(lanes(b0, b1, 0), lanes(a0, a1, 0));
+        const __m128d dy = _mm_sub_pd(lanes(b0, b1, 1), lanes(a0, a1, 1));
+        const __m128d dz = _mm_sub_pd(lanes(b0, b1, 2), lanes(a0, a1, 2));
+        const __m128d length2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+        return static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, _mm_set1_pd(limit2))));
+#else
+        return static_cast<std::uint32_t>(squared_length(a0, b0) > limit2) |
+               static_cast<std::uint32_t>(squared_length(a1, b1) > limit2) << 1;
+#endif
+    }
+
+    /// Bit i set iff edge i is longer than sqrt(limit2), two edges at a time.
     template <class EdgeList>
     [[gnu::always_inline]] static std::uint32_t longer_than(const Vertex* const* at, const EdgeList& edge, int n,
                                                             double limit2) {
         std::uint32_t bits = 0;
         int i = 0;
-#if defined(__SSE2__)
-        const __m128d limit = _mm_set1_pd(limit2);
-        for (; i + 1 < n; i += 2) {
-            const double* a0 = at[edge[i][0]]->position.data();
-            const double* b0 = at[edge[i][1]]->position.data();
-            const double* a1 = at[edge[i + 1][0]]->position.data();
-            const double* b1 = at[edge[i + 1][1]]->position.data();
-            const __m128d dx = _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0), b1), _mm_loadh_pd(_mm_load_sd(a0), a1));
-            const __m128d dy =
-                _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0 + 1), b1 + 1), _mm_loadh_pd(_mm_load_sd(a0 + 1), a1 + 1));
-            const __m128d dz =
-                _mm_sub_pd(_mm_loadh_pd(_mm_load_sd(b0 + 2), b1 + 2), _mm_loadh_pd(_mm_load_sd(a0 + 2), a1 + 2));
-            const __m128d length2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
-            bits |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, limit))) << i;
-        }
-#endif
-        for (; i < n; ++i)
-            bits |= static_cast<std::uint32_t>(squared_length(*at[edge[i][0]], *at[edge[i][1]]) > limit2) << i;
+        for (; i + 1 < n; i += 2)
+            bits |= pair_longer_than(*at[edge[i][0]], *at[edge[i][1]], *at[edge[i + 1][0]], *at[edge[i + 1][1]], limit2)
+                    << i;
+        if (i < n) bits |= static_cast<std::uint32_t>(squared_length(*at[edge[i][0]], *at[edge[i][1]]) > limit2) << i;
         return bits;
     }
 
@@ -378,16 +490,8 @@ struct EdgeDecider {
     [[gnu::always_inline]] std::uint32_t operator()(const Vertex* const* at, const EdgeList& edge, int n,
                                                     bool level_below) {
         decisions += static_cast<std::uint64_t>(n);
-        std::uint32_t open = 0;
-        if (level_below)
-            open = longer_than(at, edge, n, min_length2);
-        else
-            for (int i = 0; i < n; ++i) {
-                const Vertex& a = *at[edge[i][0]];
-                const Vertex& b = *at[edge[i][1]];
-                const bool below = (a.level > b.level ? a.level : b.level) < max_level;
-                open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
-            }
+        if constexpr (PairDecidingCriterion<Criterion>) return decide_all_in_pairs(at, edge, n, level_below);
+        const std::uint32_t open = open_edges(at, edge, n, level_below);
         std::uint32_t decided = 0;
         if (has_max_length) {
             for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
@@ -404,6 +508,51 @@ struct EdgeDecider {
             decided |= static_cast<std::uint32_t>(ask(*at[edge[i][0]], *at[edge[i][1]])) << i;
         }
         return decided;
+    }
+
+    /// The edge rules' verdicts without branches: bit i set iff edge i is
+    /// below the level limit and longer than the minimum length.
+    template <class EdgeList>
+    [[gnu::always_inline]] std::uint32_t open_edges(const Vertex* const* at, const EdgeList& edge, int n,
+                                                    bool level_below) const {
+        if (level_below) return longer_than(at, edge, n, min_length2);
+        std::uint32_t open = 0;
+        for (int i = 0; i < n; ++i) {
+            const Vertex& a = *at[edge[i][0]];
+            const Vertex& b = *at[edge[i][1]];
+            const bool below = (a.level > b.level ? a.level : b.level) < max_level;
+            open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
+        }
+        return open;
+    }
+
+    /// For a PairDecidingCriterion: the criterion on every edge, two at a
+    /// time, and the rules ANDed in, with no branch on any answer. Below the
+    /// level limit the length rule runs in the same pass, so the compiler
+    /// loads each pair's endpoints once for both.
+    template <class EdgeList>
+    [[gnu::always_inline]] std::uint32_t decide_all_in_pairs(const Vertex* const* at, const EdgeList& edge, int n,
+                                                             bool level_below) {
+        evaluations += static_cast<std::uint64_t>(n);
+        std::uint32_t said = 0, open = 0;
+        int i = 0;
+        for (; i + 1 < n; i += 2) {
+            const Vertex& a0 = *at[edge[i][0]];
+            const Vertex& b0 = *at[edge[i][1]];
+            const Vertex& a1 = *at[edge[i + 1][0]];
+            const Vertex& b1 = *at[edge[i + 1][1]];
+            said |= static_cast<std::uint32_t>(criterion.decide_pair(a0, b0, a1, b1)) << i;
+            open |= pair_longer_than(a0, b0, a1, b1, min_length2) << i;
+        }
+        if (i < n) {
+            const Vertex& a = *at[edge[i][0]];
+            const Vertex& b = *at[edge[i][1]];
+            said |= static_cast<std::uint32_t>(static_cast<bool>(criterion(a, b))) << i;
+            open |= static_cast<std::uint32_t>(squared_length(a, b) > min_length2) << i;
+        }
+        if (!level_below) open &= open_edges(at, edge, n, false);
+        if (has_max_length) said |= longer_than(at, edge, n, max_length2);
+        return open & said;
     }
 };
 
@@ -625,59 +774,50 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     };
 
     while (sp != 0) {
-        // A copy: the children are pushed over the popped slot.
-        const detail::TetFrame frame = stack[--sp];
+        const detail::TetFrame frame = detail::pop_frame(stack[--sp]);
         const Vertex* const* at = frame.at.data();
         ++splits;
-        // mask & (mask - 1): std::has_single_bit is a libgcc call on baseline x86-64.
-        if ((frame.mask & (frame.mask - 1)) == 0) {
-            // A bisection: no face has two split edges, so no diagonal to choose.
-            apply.template operator()<detail::kBisectionNewEdges, 2>(frame, kTetTemplateIndex[frame.mask][0]);
-            continue;
-        }
-        unsigned slot = 0;
-        if (frame.mask == 63) {
-            if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
-                for (unsigned d = 1; d < 3; ++d)
-                    if (detail::edge_shorter(*at[4 + d], *at[9 - d], *at[4 + slot], *at[9 - slot])) slot = d;
-        } else {
-            const detail::MaskFaces& faces = detail::kMaskFaces[frame.mask];
-            for (int i = 0; i < faces.count; ++i) {
-                const auto& fs = faces.face_first_second[i];
-                const int e1 = fs[1], e2 = fs[2];
-                // Bit set when the second edge is the longer one.
-                if (detail::edge_shorter(*at[kTetEdgeCorners[e1][0]], *at[kTetEdgeCorners[e1][1]],
-                                         *at[kTetEdgeCorners[e2][0]], *at[kTetEdgeCorners[e2][1]]))
-                    slot |= 1u << fs[0];
+        // One multi-way branch on the split pattern's shape (detail::kMaskShape)
+        // reaches code with the template's counts, and the number of faces
+        // whose diagonal the order decides, fixed at compile time: no loop
+        // whose trip count varies split to split.
+        switch (detail::kMaskShape[frame.mask]) {
+            case detail::MaskShape::bisection:
+                // No face has two split edges, so no diagonal to choose.
+                apply.template operator()<detail::kBisectionNewEdges, 2>(frame, kTetTemplateIndex[frame.mask][0]);
+                break;
+            case detail::MaskShape::adjacent_pair:
+                apply.template operator()<8, 3>(
+                    frame, detail::template_index(frame.mask, detail::face_slot<1>(at, frame.mask)));
+                break;
+            case detail::MaskShape::five:
+                apply.template operator()<21, 7>(
+                    frame, detail::template_index(frame.mask, detail::face_slot<2>(at, frame.mask)));
+                break;
+            case detail::MaskShape::octahedron: {
+                unsigned slot = 0;
+                if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
+                    for (unsigned d = 1; d < 3; ++d)
+                        slot = detail::edge_shorter(*at[4 + d], *at[9 - d], *at[4 + slot], *at[9 - slot]) ? d : slot;
+                apply.template operator()<25, 8>(frame, detail::template_index(frame.mask, slot));
+                break;
             }
-        }
-        const std::int16_t index = kTetTemplateIndex[frame.mask][slot];
-        if (index < 0)  // impossible under a strict order; kept as an invariant check
-            throw RefineError("no subdivision template for split mask " + std::to_string(frame.mask) + " slot " +
-                              std::to_string(slot));
-        // The common shapes with their counts fixed too (checked above by
-        // shape_counts_hold): one multi-way branch instead of loops whose
-        // trip counts vary split to split. 9 and 13 new edges (two opposite
-        // split edges; three not around one face) are rare enough for the
-        // generic path.
-        switch (kTetTemplates[index].new_edge_count) {
-            case 8:
-                apply.template operator()<8, 3>(frame, index);
-                break;
-            case 12:
-                apply.template operator()<12, 4>(frame, index);
-                break;
-            case 17:
-                apply.template operator()<17, 6>(frame, index);
-                break;
-            case 21:
-                apply.template operator()<21, 7>(frame, index);
-                break;
-            case 25:
-                apply.template operator()<25, 8>(frame, index);
-                break;
-            default:
-                apply.template operator()<0, 0>(frame, index);
+            default: {
+                // The other shapes, whose counts vary with the mask or the
+                // slot: 12, 13 and 17 new edges (three or four split edges)
+                // and 9 (two opposite ones).
+                const std::int16_t index = detail::template_index(frame.mask, detail::face_slot<-1>(at, frame.mask));
+                switch (kTetTemplates[index].new_edge_count) {
+                    case 12:
+                        apply.template operator()<12, 4>(frame, index);
+                        break;
+                    case 17:
+                        apply.template operator()<17, 6>(frame, index);
+                        break;
+                    default:
+                        apply.template operator()<0, 0>(frame, index);
+                }
+            }
         }
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,

@@ -20,10 +20,17 @@
 // of the threshold, and like any function of the edge alone this one keeps
 // the mesh conforming. The root's latency was on the engine's critical path
 // once per criterion call (3.6 % of the benchmark's time).
+//
+// decide_pair makes the same decision for two edges at once in SSE2 lanes,
+// so the engine asks about every new edge without a branch (criterion.h).
 #pragma once
 
 #include <cmath>
 #include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "tetstream/core/criterion.h"
 
@@ -70,6 +77,36 @@ public:
 
     const Vec3& center() const { return center_; }
     double radius() const { return radius_; }
+
+    /// Edges (a0, b0) and (a1, b1) at once, bit i for edge i: the operations
+    /// of operator(), in its order, in the two lanes of SSE2 registers, so
+    /// the bits are its bits (tests/core_refine.cpp).
+    unsigned decide_pair(const Vertex& a0, const Vertex& b0, const Vertex& a1, const Vertex& b1) const {
+#if defined(__SSE2__)
+        const auto lanes = [](const Vertex& v0, const Vertex& v1, int k) {
+            return _mm_loadh_pd(_mm_load_sd(&v0.position[k]), &v1.position[k]);
+        };
+        __m128d w2 = _mm_setzero_pd(), length2 = _mm_setzero_pd();
+        for (int k = 0; k < 3; ++k) {
+            const __m128d a = lanes(a0, a1, k), b = lanes(b0, b1, k);
+            const __m128d w = _mm_sub_pd(_mm_add_pd(a, b), _mm_set1_pd(two_center_[k]));
+            const __m128d d = _mm_sub_pd(b, a);
+            // The sums in dot's and squared_length's order: (x^2 + y^2) + z^2.
+            w2 = k == 0 ? _mm_mul_pd(w, w) : _mm_add_pd(w2, _mm_mul_pd(w, w));
+            length2 = k == 0 ? _mm_mul_pd(d, d) : _mm_add_pd(length2, _mm_mul_pd(d, d));
+        }
+        const __m128d u = _mm_sub_pd(_mm_add_pd(w2, _mm_set1_pd(four_r2_)), length2);
+        const __m128d near = _mm_or_pd(_mm_cmplt_pd(u, _mm_setzero_pd()),
+                                       _mm_cmplt_pd(_mm_mul_pd(u, u), _mm_mul_pd(_mm_set1_pd(sixteen_r2_), w2)));
+        const __m128d phi_a = _mm_loadh_pd(_mm_load_sd(&a0.attributes[kPhiAttribute]), &a1.attributes[kPhiAttribute]);
+        const __m128d phi_b = _mm_loadh_pd(_mm_load_sd(&b0.attributes[kPhiAttribute]), &b1.attributes[kPhiAttribute]);
+        const __m128d crossing =
+            _mm_xor_pd(_mm_cmplt_pd(phi_a, _mm_setzero_pd()), _mm_cmplt_pd(phi_b, _mm_setzero_pd()));
+        return static_cast<unsigned>(_mm_movemask_pd(_mm_or_pd(near, crossing)));
+#else
+        return unsigned((*this)(a0, b0)) | unsigned((*this)(a1, b1)) << 1;
+#endif
+    }
 
 private:
     Vec3 center_;

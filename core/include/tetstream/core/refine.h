@@ -226,6 +226,27 @@ constexpr bool bisection_counts_hold() {
 }
 static_assert(bisection_counts_hold());
 
+/// The new edges of the bisection of edge e, as an edge list: edge k joins
+/// corner k to the midpoint (local point 4 + e). Its endpoints are then
+/// known without reading the template, which takes two dependent loads off
+/// the path from a popped frame to its first decision.
+struct BisectionEdges {
+    std::uint8_t midpoint;
+    constexpr std::array<std::uint8_t, 2> operator[](int k) const { return {static_cast<std::uint8_t>(k), midpoint}; }
+};
+
+/// The bisection templates list their new edges in that order.
+constexpr bool bisection_edges_hold() {
+    for (int e = 0; e < 6; ++e) {
+        const TetSplitTemplate& t = kTetTemplates[kTetTemplateIndex[1u << e][0]];
+        const BisectionEdges edges{static_cast<std::uint8_t>(4 + e)};
+        for (int k = 0; k < kBisectionNewEdges; ++k)
+            if (t.new_edges[k] != edges[k]) return false;
+    }
+    return true;
+}
+static_assert(bisection_edges_hold());
+
 /// The other shapes the engine compiles with fixed counts: every template
 /// with `new_edges` new edges has `children` children.
 constexpr bool shape_counts_hold(int new_edges, int children) {
@@ -725,8 +746,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     // split again (the others are leaves). kNewEdges and kChildren are the
     // template's counts when known at compile time (bisections, two thirds
     // of all splits), 0 otherwise; the loops then unroll.
-    auto apply = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, int index)
-        __attribute__((always_inline)) {
+    auto apply = [&]<int kNewEdges, int kChildren, class EdgeList>(
+        const detail::TetFrame& frame, int index, const EdgeList& new_edges) __attribute__((always_inline)) {
         const Vertex* const* at = frame.at.data();
         const TetSplitTemplate& t = kTetTemplates[index];
         const int new_edge_count = kNewEdges ? kNewEdges : t.new_edge_count;
@@ -737,12 +758,12 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         // The new edges' endpoints are the corners and midpoints one level above.
         const std::uint32_t corner_level =
             std::max(std::max(at[0]->level, at[1]->level), std::max(at[2]->level, at[3]->level));
-        const std::uint32_t decided = decide(at, t.new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
+        const std::uint32_t decided = decide(at, new_edges, new_edge_count, corner_level + 1 < limits_.max_level);
         const auto& mask_bits = detail::kTetChildMaskBits[index];
         std::uint64_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            detail::emit_midpoint(*at[t.new_edges[i][0]], *at[t.new_edges[i][1]], pool[top], criterion);
+            detail::emit_midpoint(*at[new_edges[i][0]], *at[new_edges[i][1]], pool[top], criterion);
             new_mid[i] = &pool[top++];
             child_masks |= mask_bits[i];
         }
@@ -773,6 +794,12 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         max_depth = std::max<std::uint32_t>(max_depth, depth);
     };
 
+    // A split whose new edges are read from its template.
+    auto apply_template = [&]<int kNewEdges, int kChildren>(const detail::TetFrame& frame, int index)
+        __attribute__((always_inline)) {
+        apply.template operator()<kNewEdges, kChildren>(frame, index, kTetTemplates[index].new_edges);
+    };
+
     while (sp != 0) {
         const detail::TetFrame frame = detail::pop_frame(stack[--sp]);
         const Vertex* const* at = frame.at.data();
@@ -784,14 +811,16 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         switch (detail::kMaskShape[frame.mask]) {
             case detail::MaskShape::bisection:
                 // No face has two split edges, so no diagonal to choose.
-                apply.template operator()<detail::kBisectionNewEdges, 2>(frame, kTetTemplateIndex[frame.mask][0]);
+                apply.template operator()<detail::kBisectionNewEdges, 2>(
+                    frame, kTetTemplateIndex[frame.mask][0],
+                    detail::BisectionEdges{static_cast<std::uint8_t>(4 + std::countr_zero(frame.mask))});
                 break;
             case detail::MaskShape::adjacent_pair:
-                apply.template operator()<8, 3>(
+                apply_template.template operator()<8, 3>(
                     frame, detail::template_index(frame.mask, detail::face_slot<1>(at, frame.mask)));
                 break;
             case detail::MaskShape::five:
-                apply.template operator()<21, 7>(
+                apply_template.template operator()<21, 7>(
                     frame, detail::template_index(frame.mask, detail::face_slot<2>(at, frame.mask)));
                 break;
             case detail::MaskShape::octahedron: {
@@ -799,7 +828,7 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
                 if (limits_.octahedron_diagonal == OctahedronDiagonal::shortest)
                     for (unsigned d = 1; d < 3; ++d)
                         slot = detail::edge_shorter(*at[4 + d], *at[9 - d], *at[4 + slot], *at[9 - slot]) ? d : slot;
-                apply.template operator()<25, 8>(frame, detail::template_index(frame.mask, slot));
+                apply_template.template operator()<25, 8>(frame, detail::template_index(frame.mask, slot));
                 break;
             }
             default: {
@@ -809,13 +838,13 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
                 const std::int16_t index = detail::template_index(frame.mask, detail::face_slot<-1>(at, frame.mask));
                 switch (kTetTemplates[index].new_edge_count) {
                     case 12:
-                        apply.template operator()<12, 4>(frame, index);
+                        apply_template.template operator()<12, 4>(frame, index);
                         break;
                     case 17:
-                        apply.template operator()<17, 6>(frame, index);
+                        apply_template.template operator()<17, 6>(frame, index);
                         break;
                     default:
-                        apply.template operator()<0, 0>(frame, index);
+                        apply_template.template operator()<0, 0>(frame, index);
                 }
             }
         }

@@ -268,8 +268,9 @@ TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and 
           "[core][refine]") {
     // Every path of the pair pass: edges below the level limit (the length
     // rule in the same pass), at it (the level rule per edge), with and
-    // without a maximum length, on a jittered box that reaches every
-    // template shape, with odd and even counts of new edges.
+    // without a maximum length, on a jittered box around a sphere, where
+    // splits larger than bisections occur (checked: a bisection decides 4
+    // new edges, an input 6).
     const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
     const AnalyticSphereCriterion paired({0.5, 0.5, 0.5}, 0.3);
     const SingleSphere single{paired};
@@ -294,6 +295,7 @@ TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and 
         CHECK(q.evaluations < q.decisions);
         CHECK(p.decisions == q.decisions);
         CHECK(p.splits == q.splits);
+        CHECK(p.decisions > 6 * p.inputs + 4 * p.splits);
         REQUIRE(paired_sink.leaves.size() > 2 * mesh.tets.size());
         require_same_leaves(paired_sink.leaves, single_sink.leaves);
     }

@@ -219,6 +219,24 @@ struct SingleSphere {
 };
 static_assert(PairDecidingCriterion<AnalyticSphereCriterion> && !PairDecidingCriterion<SingleSphere> &&
               !PairDecidingCriterion<CachedSphere>);
+
+struct Refined {
+    std::vector<std::array<Vertex, 4>> leaves;
+    RefineCounters counters;
+};
+
+/// Every tetrahedron of `mesh` refined under `limits` with criterion x and,
+/// by a second refiner, with criterion y.
+template <class X, class Y>
+std::pair<Refined, Refined> refine_with_both(const test::TetMesh& mesh, const RefineLimits& limits, X& x, Y& y) {
+    TetRefiner x_refiner(limits), y_refiner(limits);
+    CollectingSink x_sink, y_sink;
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+        x_refiner.refine(mesh.corners(t), x, x_sink);
+        y_refiner.refine(mesh.corners(t), y, y_sink);
+    }
+    return {{x_sink.leaves, x_refiner.counters()}, {y_sink.leaves, y_refiner.counters()}};
+}
 }  // namespace
 
 TEST_CASE("refine: the edge cache changes the work, never the result", "[core][refine]") {
@@ -249,19 +267,14 @@ TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time",
     RefineLimits limits;
     limits.edge_cache_bits = 10;
     limits.min_length = 0.02;
-    TetRefiner cheap_refiner(limits), cached_refiner(limits);
-    CollectingSink cheap_sink, cached_sink;
-    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-        cheap_refiner.refine(mesh.corners(t), cheap, cheap_sink);
-        cached_refiner.refine(mesh.corners(t), cached, cached_sink);
-    }
-    const RefineCounters& c = cheap_refiner.counters();
-    const RefineCounters& k = cached_refiner.counters();
+    const auto [cheap_run, cached_run] = refine_with_both(mesh, limits, cheap, cached);
+    const RefineCounters& c = cheap_run.counters;
+    const RefineCounters& k = cached_run.counters;
     CHECK(c.cache_hits == 0);
     CHECK(k.cache_hits > 0);
     CHECK(c.evaluations == k.evaluations + k.cache_hits);
     CHECK(c.decisions == k.decisions);
-    require_same_leaves(cheap_sink.leaves, cached_sink.leaves);
+    require_same_leaves(cheap_run.leaves, cached_run.leaves);
 }
 
 TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and gives the same leaves",
@@ -283,21 +296,16 @@ TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and 
         limits.min_length = 0.02;
         limits.max_level = c.max_level;
         limits.max_length = c.max_length;
-        TetRefiner paired_refiner(limits), single_refiner(limits);
-        CollectingSink paired_sink, single_sink;
-        for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-            paired_refiner.refine(mesh.corners(t), paired, paired_sink);
-            single_refiner.refine(mesh.corners(t), single, single_sink);
-        }
-        const RefineCounters& p = paired_refiner.counters();
-        const RefineCounters& q = single_refiner.counters();
+        const auto [paired_run, single_run] = refine_with_both(mesh, limits, paired, single);
+        const RefineCounters& p = paired_run.counters;
+        const RefineCounters& q = single_run.counters;
         CHECK(p.evaluations == p.decisions);
         CHECK(q.evaluations < q.decisions);
         CHECK(p.decisions == q.decisions);
         CHECK(p.splits == q.splits);
         CHECK(p.decisions > 6 * p.inputs + 4 * p.splits);
-        REQUIRE(paired_sink.leaves.size() > 2 * mesh.tets.size());
-        require_same_leaves(paired_sink.leaves, single_sink.leaves);
+        REQUIRE(paired_run.leaves.size() > 2 * mesh.tets.size());
+        require_same_leaves(paired_run.leaves, single_run.leaves);
     }
 }
 

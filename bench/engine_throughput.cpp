@@ -6,7 +6,8 @@
 //   N = 40, h = 0.005, one thread.
 // Reports leaves per second, edge decisions and criterion calls per leaf, best of
 // --repeat runs, and the same for VTK's vtkStreamingTessellator in the same
-// process when built with the peer (bench/CMakeLists.txt).
+// process when built with the peer (bench/CMakeLists.txt), its runs
+// alternating with ours.
 //
 //   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--edge-cache-bits B]
 //                          [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer]
@@ -101,7 +102,8 @@ int main(int argc, char** argv) {
     TetRefiner refiner(limits);
     double best = 1e300;
     RefineCounters counters;
-    for (int r = 0; r < repeat; ++r) {
+    bool counted = true;
+    auto run_once = [&] {
         refiner.reset_counters();
         CountingTetSink sink;
         const auto start = std::chrono::steady_clock::now();
@@ -110,8 +112,20 @@ int main(int argc, char** argv) {
         const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         if (s < best) best = s;
         counters = refiner.counters();
-        if (sink.leaves != counters.leaves) return 1;
-    }
+        counted = counted && sink.leaves == counters.leaves;
+    };
+#ifdef TETSTREAM_PEER_VTK
+    // With the peer, our runs alternate with its runs (one each, `repeat`
+    // times), so a spell of load on the host slows both sides rather than
+    // one side's block of repetitions.
+    bench::PeerResult vtk;
+    if (run_peer)
+        vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat, nullptr, nullptr, run_once);
+    else
+#endif
+        for (int r = 0; r < repeat; ++r)
+            run_once();
+    if (!counted) return 1;
     // "decisions": every edge decided, by the length and level rules or the
     // criterion; "calls": the criterion itself, after the rules and the edge
     // cache. VTK's criterion applies every rule itself, so both are its calls.
@@ -124,7 +138,6 @@ int main(int argc, char** argv) {
                 double(counters.evaluations) / double(counters.leaves));
 #ifdef TETSTREAM_PEER_VTK
     if (run_peer) {
-        const bench::PeerResult vtk = bench::run_vtk_streaming_tessellator(workload, vtk_max_subdivisions, repeat);
         const double theirs = double(vtk.leaves) / vtk.seconds;
         std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", vtk.name.c_str(),
                     static_cast<unsigned long long>(vtk.leaves), vtk.seconds, theirs * 1e-6,

@@ -6,7 +6,8 @@
 //   widened to half the longest input edge; engine to a counting sink.
 // Reports leaves per second and grid samples per leaf on 1 and 2 threads,
 // the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
-// with the same grid and sampler in the same run when built with the peer.
+// with the same grid and sampler in the same run when built with the peer
+// (its runs alternating with the one-thread runs).
 //
 //   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]
 #include <tbb/enumerable_thread_specific.h>
@@ -94,9 +95,9 @@ int main(int argc, char** argv) {
     RefineLimits limits;
     limits.min_length = h;
     limits.edge_cache_bits = edge_cache_bits;
-    auto run = [&](unsigned threads) {
+    auto run = [&](unsigned threads, int runs) {
         Run best;
-        for (int r = 0; r < repeat; ++r) {
+        for (int r = 0; r < runs; ++r) {
             struct Worker {
                 Worker(const RefineLimits& l, const GridSet& g, const FieldPlan& p) : refiner(l), criterion(g, p) {}
                 TetRefiner refiner;
@@ -128,7 +129,23 @@ int main(int argc, char** argv) {
         }
         return best;
     };
-    const Run one = run(1), two = run(2);
+    // One thread: with the peer, our runs alternate with its runs (one
+    // each, `repeat` times), so a spell of load on the host slows both.
+    Run one;
+    auto run_one_thread = [&] {
+        const Run r = run(1, 1);
+        if (r.seconds < one.seconds) one = r;
+    };
+#ifdef TETSTREAM_PEER_VTK
+    bench::PeerResult vtk;
+    if (peer)
+        vtk =
+            bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat, run_one_thread);
+    else
+#endif
+        for (int r = 0; r < repeat; ++r)
+            run_one_thread();
+    const Run two = run(2, repeat);
     // The analytic sphere on the same workload, for the leaf count.
     std::uint64_t analytic_leaves = 0;
     {
@@ -155,8 +172,6 @@ int main(int argc, char** argv) {
                 100.0 * (double(one.leaves) - double(analytic_leaves)) / double(analytic_leaves));
 #ifdef TETSTREAM_PEER_VTK
     if (!peer) return 0;
-    const bench::PeerResult vtk =
-        bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat);
     Run v;
     v.leaves = vtk.leaves;
     v.seconds = vtk.seconds;

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,8 +32,12 @@ struct PeerResult {
 using PhiSampler = double (*)(const void* field, const double* x);
 
 /// VTK 9's vtkStreamingTessellator on the workload (one thread), best of
-/// `repeat` runs. Defined only when built with the peer.
+/// `repeat` runs. `before_each`, if given, is called before each run,
+/// outside its timing: a benchmark times its own run of the same workload
+/// there, so the two alternate and a spell of load on the host slows both.
+/// Defined only when built with the peer.
 PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat,
-                                         PhiSampler sample = nullptr, const void* field = nullptr);
+                                         PhiSampler sample = nullptr, const void* field = nullptr,
+                                         const std::function<void()>& before_each = {});
 
 }  // namespace tetstream::bench

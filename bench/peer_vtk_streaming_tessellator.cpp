@@ -73,7 +73,7 @@ void count_tetrahedron(const double*, const double*, const double*, const double
 namespace tetstream::bench {
 
 PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdivisions, int repeat, PhiSampler sample,
-                                         const void* field) {
+                                         const void* field, const std::function<void()>& before_each) {
     vtkNew<vtkStreamingTessellator> tessellator;
     vtkNew<SphereEdgeCriterion> criterion;
     criterion->sample = sample;
@@ -104,6 +104,7 @@ PeerResult run_vtk_streaming_tessellator(const SphereWorkload& w, int max_subdiv
                             x[0] * x[0] + x[1] * x[1] + x[2] * x[2]};
     }
     for (int rep = 0; rep < repeat; ++rep) {
+        if (before_each) before_each();
         g_leaves = 0;
         criterion->evaluations = 0;
         criterion->samples = 0;

@@ -368,8 +368,8 @@ struct alignas(16) TetFrame {
 /// frame was usually written by the split just before, with 8-byte stores;
 /// the 16-byte loads a plain struct copy compiles to would each span two of
 /// them, and a store buffer forwards a load from one store only: every pop
-/// would wait for its frame to reach the cache. The empty asm keeps the compiler from merging the
-/// loads again.
+/// would wait for its frame to reach the cache. The empty asm keeps the
+/// compiler from merging the loads again.
 inline TetFrame pop_frame(const TetFrame& slot) {
     TetFrame frame;
     for (int k = 0; k < 10; ++k) {

@@ -127,8 +127,9 @@ int main(int argc, char** argv) {
             run_once();
     if (!counted) return 1;
     // "decisions": every edge decided, by the length and level rules or the
-    // criterion; "calls": the criterion itself, after the rules and the edge
-    // cache. VTK's criterion applies every rule itself, so both are its calls.
+    // criterion; "calls": the criterion's answers, after the rules and the
+    // edge cache (every edge, for a criterion deciding in pairs). VTK's
+    // criterion applies every rule itself, so both are its calls.
     const double ours = double(counters.leaves) / best;
     std::printf("%-30s %12s %10s %11s %15s %11s\n", "implementation", "leaves", "seconds", "Mleaves/s",
                 "decisions/leaf", "calls/leaf");

@@ -59,7 +59,8 @@
 //                          const Vertex& a1, const Vertex& b1) const;
 //
 // whose bit 0 must be (*this)(a0, b0) and bit 1 (*this)(a1, b1), bit for
-// bit, whatever the edges. The engine then decides every new edge with it,
+// bit, whatever the edges (edge_order.h has the canonical computations in
+// lanes: position_lanes, squared_length_lanes). The engine then decides every new edge with it,
 // two at a time and without a branch, and applies its edge rules to the
 // answers afterwards with bit operations: for a criterion this cheap, asking
 // about edges the rules close anyway costs less than the branches that would

@@ -10,6 +10,10 @@
 // has a Steiner-free subdivision (docs/algorithm.md).
 #pragma once
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/vertex.h"
 
@@ -24,6 +28,24 @@ inline double squared_length(const Vertex& a, const Vertex& b) {
     const double dz = b.position[2] - a.position[2];
     return dx * dx + dy * dy + dz * dz;
 }
+
+#if defined(__SSE2__)
+/// Coordinate k of v0 and of v1, in the low and high lanes of an SSE2 register.
+inline __m128d position_lanes(const Vertex& v0, const Vertex& v1, int k) {
+    return _mm_loadh_pd(_mm_load_sd(&v0.position[k]), &v1.position[k]);
+}
+
+/// squared_length(a0, b0) and squared_length(a1, b1) in the low and high
+/// lanes: each lane does its operations in its order, so the bits are its
+/// bits. For the engine's length rule and for criteria that decide two edges
+/// at once (criterion.h).
+inline __m128d squared_length_lanes(const Vertex& a0, const Vertex& b0, const Vertex& a1, const Vertex& b1) {
+    const __m128d dx = _mm_sub_pd(position_lanes(b0, b1, 0), position_lanes(a0, a1, 0));
+    const __m128d dy = _mm_sub_pd(position_lanes(b0, b1, 1), position_lanes(a0, a1, 1));
+    const __m128d dz = _mm_sub_pd(position_lanes(b0, b1, 2), position_lanes(a0, a1, 2));
+    return _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+}
+#endif
 
 /// The order key of an edge: squared length, then its endpoint keys sorted.
 struct EdgeRank {

@@ -468,19 +468,11 @@ struct EdgeDecider {
     }
 
     /// Bits 0 and 1 set iff edge (a0, b0), respectively (a1, b1), is longer
-    /// than sqrt(limit2). The two edges in the two lanes of an SSE2 register:
-    /// each lane does squared_length's operations in its order, so the bits
-    /// are the scalar ones.
+    /// than sqrt(limit2): the scalar bits, from squared_length_lanes.
     [[gnu::always_inline]] static std::uint32_t pair_longer_than(const Vertex& a0, const Vertex& b0, const Vertex& a1,
                                                                  const Vertex& b1, double limit2) {
 #if defined(__SSE2__)
-        const auto lanes = [](const Vertex& v0, const Vertex& v1, int k) {
-            return _mm_loadh_pd(_mm_load_sd(&v0.position[k]), &v1.position[k]);
-        };
-        const __m128d dx = _mm_sub_pd(lanes(b0, b1, 0), lanes(a0, a1, 0));
-        const __m128d dy = _mm_sub_pd(lanes(b0, b1, 1), lanes(a0, a1, 1));
-        const __m128d dz = _mm_sub_pd(lanes(b0, b1, 2), lanes(a0, a1, 2));
-        const __m128d length2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+        const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
         return static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, _mm_set1_pd(limit2))));
 #else
         return static_cast<std::uint32_t>(squared_length(a0, b0) > limit2) |
@@ -504,7 +496,8 @@ struct EdgeDecider {
     /// Decides the edges (*at[edge[i][0]], *at[edge[i][1]]),
     /// i < n; bit i of the result is set iff edge i splits. The rules are
     /// applied to all edges first, without branches (their outcomes are
-    /// coin tosses to a branch predictor); only the open ones go on.
+    /// coin tosses to a branch predictor); only the open ones go on, except
+    /// for a PairDecidingCriterion (decide_all_in_pairs).
     /// `level_below` tells that every endpoint is below max_level, so the
     /// level rule need not be checked edge by edge.
     template <class EdgeList>
@@ -745,7 +738,10 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     // create the midpoints of those that split, and push the children that
     // split again (the others are leaves). kNewEdges and kChildren are the
     // template's counts when known at compile time (bisections, two thirds
-    // of all splits), 0 otherwise; the loops then unroll.
+    // of all splits, and the five common larger shapes), 0 otherwise; the
+    // loops then unroll. new_edges lists the new edges' endpoints as local
+    // points, in the template's order: the template's own list, or
+    // BisectionEdges.
     auto apply = [&]<int kNewEdges, int kChildren, class EdgeList>(
         const detail::TetFrame& frame, int index, const EdgeList& new_edges) __attribute__((always_inline)) {
         const Vertex* const* at = frame.at.data();

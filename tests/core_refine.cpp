@@ -220,6 +220,26 @@ struct SingleSphere {
 static_assert(PairDecidingCriterion<AnalyticSphereCriterion> && !PairDecidingCriterion<SingleSphere> &&
               !PairDecidingCriterion<CachedSphere>);
 
+/// A random edge near the sphere: one endpoint within 0.02 of its surface,
+/// the other up to 0.04 from it on each axis, both sampled, with the input
+/// ids 2 id and 2 id + 1. Such edges straddle both of the sphere's tests.
+std::array<Vertex, 2> edge_near_sphere(std::mt19937_64& rng, const AnalyticSphereCriterion& sphere, std::uint64_t id) {
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    const Vec3& c = sphere.center();
+    const Vec3 dir = {unit(rng), unit(rng), unit(rng)};
+    const double r = sphere.radius() + 0.02 * unit(rng);
+    const double n = std::sqrt(dot(dir, dir)) + 1e-300;
+    std::array<Vertex, 2> e{
+        make_input_vertex({c[0] + r * dir[0] / n, c[1] + r * dir[1] / n, c[2] + r * dir[2] / n}, 2 * id)};
+    const double l = 0.04 * std::abs(unit(rng));
+    e[1] = make_input_vertex(
+        {e[0].position[0] + l * unit(rng), e[0].position[1] + l * unit(rng), e[0].position[2] + l * unit(rng)},
+        2 * id + 1);
+    sphere.sample(e[0]);
+    sphere.sample(e[1]);
+    return e;
+}
+
 struct Refined {
     std::vector<std::array<Vertex, 4>> leaves;
     RefineCounters counters;
@@ -310,28 +330,13 @@ TEST_CASE("refine: a criterion deciding in pairs is asked about every edge, and 
 }
 
 TEST_CASE("refine: the sphere's pair decision is its single decisions, bit for bit", "[core][refine]") {
-    // Edges near the surface and near the midpoint test's threshold, as in
-    // the symmetry test below, paired at random and in both endpoint orders.
+    // Edges near the surface and near the midpoint test's threshold, paired
+    // at random and in both endpoint orders.
     const AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
     std::mt19937_64 rng(23);
-    std::uniform_real_distribution<double> unit(-1.0, 1.0);
-    auto edge = [&](std::uint64_t id) {
-        const Vec3 dir = {unit(rng), unit(rng), unit(rng)};
-        const double r = 0.3 + 0.02 * unit(rng);
-        const double n = std::sqrt(dot(dir, dir)) + 1e-300;
-        std::array<Vertex, 2> e{
-            make_input_vertex({0.5 + r * dir[0] / n, 0.5 + r * dir[1] / n, 0.5 + r * dir[2] / n}, 2 * id)};
-        const double l = 0.04 * std::abs(unit(rng));
-        e[1] = make_input_vertex(
-            {e[0].position[0] + l * unit(rng), e[0].position[1] + l * unit(rng), e[0].position[2] + l * unit(rng)},
-            2 * id + 1);
-        sphere.sample(e[0]);
-        sphere.sample(e[1]);
-        return e;
-    };
     int splits = 0;
     for (std::uint64_t i = 0; i < 20000; ++i) {
-        const auto x = edge(2 * i), y = edge(2 * i + 1);
+        const auto x = edge_near_sphere(rng, sphere, 2 * i), y = edge_near_sphere(rng, sphere, 2 * i + 1);
         const unsigned single = unsigned(sphere(x[0], x[1])) | unsigned(sphere(y[0], y[1])) << 1;
         REQUIRE(sphere.decide_pair(x[0], x[1], y[0], y[1]) == single);
         REQUIRE(sphere.decide_pair(x[1], x[0], y[1], y[0]) == single);
@@ -461,18 +466,9 @@ TEST_CASE("refine: the sphere criterion is its documented test, in either endpoi
     static_assert(SymmetricCriterion<AnalyticSphereCriterion>);
     const AnalyticSphereCriterion sphere({0.5, 0.5, 0.5}, 0.3);
     std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> unit(-1.0, 1.0);
     int splits = 0;
-    for (int i = 0; i < 20000; ++i) {
-        const Vec3 dir = {unit(rng), unit(rng), unit(rng)};
-        const double r = 0.3 + 0.02 * unit(rng);
-        const double n = std::sqrt(dot(dir, dir)) + 1e-300;
-        Vertex a = make_input_vertex({0.5 + r * dir[0] / n, 0.5 + r * dir[1] / n, 0.5 + r * dir[2] / n}, 2 * i);
-        const double l = 0.04 * std::abs(unit(rng));
-        Vertex b = make_input_vertex(
-            {a.position[0] + l * unit(rng), a.position[1] + l * unit(rng), a.position[2] + l * unit(rng)}, 2 * i + 1);
-        sphere.sample(a);
-        sphere.sample(b);
+    for (std::uint64_t i = 0; i < 20000; ++i) {
+        const auto [a, b] = edge_near_sphere(rng, sphere, i);
         const bool ab = sphere(a, b), ba = sphere(b, a);
         REQUIRE(ab == ba);
         // The documented test, written out: the criterion's scaled form must

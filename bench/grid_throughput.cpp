@@ -79,18 +79,24 @@ int main(int argc, char** argv) {
     grids.widen_band(0, 0.5 * longest * (1 + 1e-6));
     const double widen_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - widen_start).count();
     const FieldPlan plan = plan_fields({parse_split_rule("surface@phi")}, grids);
+    // Laid out once (the grid's bricks), copied for each worker, as the
+    // refine job does.
+    const auto layout_start = std::chrono::steady_clock::now();
+    const FieldCriterion prototype(grids, plan);
+    const double layout_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - layout_start).count();
     {
         // Each vertex sampled once before timing, as a chunk's vertices are in
         // the pipeline (refine(..., corners_sampled)); VTK's records likewise.
-        FieldCriterion sampler(grids, plan);
+        FieldCriterion sampler(prototype);
         for (Vertex& v : vertices)
             sampler.sample(v);
     }
     std::printf(
         "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere level set r=0.3 voxel %g (band widened to "
-        "%g in %.2f s), h=%g, best of %d\n",
+        "%g in %.2f s, bricks in %.2f s), h=%g, best of %d\n",
         cells, static_cast<unsigned long long>(workload.tets.size()), h / 2, grids.fields()[0].scalar->background(),
-        widen_seconds, h, repeat);
+        widen_seconds, layout_seconds, h, repeat);
 
     RefineLimits limits;
     limits.min_length = h;
@@ -99,12 +105,12 @@ int main(int argc, char** argv) {
         Run best;
         for (int r = 0; r < runs; ++r) {
             struct Worker {
-                Worker(const RefineLimits& l, const GridSet& g, const FieldPlan& p) : refiner(l), criterion(g, p) {}
+                Worker(const RefineLimits& l, const FieldCriterion& c) : refiner(l), criterion(c) {}
                 TetRefiner refiner;
                 FieldCriterion criterion;
                 CountingTetSink sink;
             };
-            tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, grids, plan); });
+            tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, prototype); });
             tbb::task_arena arena(static_cast<int>(threads));
             const auto start = std::chrono::steady_clock::now();
             arena.execute([&] {

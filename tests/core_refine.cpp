@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <bit>
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <set>
@@ -220,6 +222,30 @@ struct SingleSphere {
 static_assert(PairDecidingCriterion<AnalyticSphereCriterion> && !PairDecidingCriterion<SingleSphere> &&
               !PairDecidingCriterion<CachedSphere>);
 
+/// The cached sphere keeping phi at each decided edge's midpoint (an
+/// EdgeValueCriterion), NaN for every third edge; sample_midpoint counts
+/// the values it is handed that are not the midpoint's own phi.
+struct KeepingSphere {
+    AnalyticSphereCriterion sphere;
+    std::uint64_t decided = 0, kept_used = 0, sampled = 0, wrong = 0;
+    void sample(Vertex& v) const { sphere.sample(v); }
+    bool operator()(const Vertex& a, const Vertex& b) const { return sphere(a, b); }
+    bool decide(const Vertex& a, const Vertex& b, double& kept) {
+        kept = ++decided % 3 == 0 ? std::numeric_limits<double>::quiet_NaN() : sphere.phi(midpoint_position(a, b));
+        return sphere(a, b);
+    }
+    void sample_midpoint(Vertex& m, double kept) {
+        sphere.sample(m);
+        if (std::isnan(kept)) {
+            ++sampled;
+            return;
+        }
+        ++kept_used;
+        if (std::memcmp(&kept, &m.attributes[0], sizeof kept) != 0) ++wrong;
+    }
+};
+static_assert(EdgeValueCriterion<KeepingSphere> && !EdgeValueCriterion<CachedSphere>);
+
 /// A random edge near the sphere: one endpoint within 0.02 of its surface,
 /// the other up to 0.04 from it on each axis, both sampled, with the input
 /// ids 2 id and 2 id + 1. Such edges straddle both of the sphere's tests.
@@ -278,6 +304,32 @@ TEST_CASE("refine: the edge cache changes the work, never the result", "[core][r
     require_same_leaves(with, without);
     CHECK(cached.evaluations + cached.cache_hits == uncached.evaluations);
     CHECK(cached.evaluations < uncached.evaluations);
+}
+
+TEST_CASE("refine: a criterion's kept value reaches the midpoint of its edge, cached or not", "[core][refine]") {
+    // Values kept in this tetrahedron, found in the cache from an earlier
+    // one, none (NaN), and none because the maximum length split the edge
+    // unasked: each midpoint gets its own edge's value, and the leaves are
+    // those of the same criterion keeping nothing.
+    const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
+    for (double max_length : {std::numeric_limits<double>::infinity(), 0.15})
+        for (std::uint32_t bits : {0u, 10u}) {
+            KeepingSphere keeping{AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3)};
+            CachedSphere plain{keeping.sphere};
+            RefineLimits limits;
+            limits.min_length = 0.02;
+            limits.max_length = max_length;
+            limits.edge_cache_bits = bits;
+            const auto [kept_run, plain_run] = refine_with_both(mesh, limits, keeping, plain);
+            INFO("max_length " << max_length << ", cache bits " << bits);
+            CHECK(keeping.wrong == 0);
+            CHECK(keeping.kept_used > 1000);
+            CHECK(keeping.sampled > 300);
+            CHECK(keeping.kept_used + keeping.sampled == kept_run.counters.midpoints);
+            CHECK(kept_run.counters.evaluations == plain_run.counters.evaluations);
+            CHECK(kept_run.counters.splits == plain_run.counters.splits);
+            require_same_leaves(kept_run.leaves, plain_run.leaves);
+        }
 }
 
 TEST_CASE("refine: a criterion cheaper than the edge cache is asked every time", "[core][refine]") {

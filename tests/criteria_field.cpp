@@ -418,3 +418,132 @@ TEST_CASE("criteria: a narrow-band level set refines like the analytic sphere", 
         CHECK(a.leaves > 10 * box.tet_count() / 6);
     }
 }
+
+TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and stop where the grid has no leaves",
+          "[criteria][field]") {
+    // A narrow-band sphere (float values: float bricks; leaves, inside and
+    // outside tiles, plain background), the same widened (still floats),
+    // and a dense double field (double bricks). Points are random over a box
+    // larger than every grid's leaves, a third snapped to the last voxel of
+    // a block, where a stencil leaves its block.
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "wide"));
+    REQUIRE(grids.widen_band(1, 0.08));
+    grids.add(dense_scalar("double", 1.0 / 32, [](double x, double y, double z) { return x + 0.3 * y * z - 0.61; }));
+    struct Expect {
+        const char* name;
+        bool single;
+        bool reaches_everywhere;  ///< leaves near every point tried
+    };
+    for (const Expect& e : {Expect{"phi", true, false}, Expect{"wide", true, false}, Expect{"double", false, true}}) {
+        INFO(e.name);
+        const Field& field = grids.fields()[grids.find(e.name, FieldKind::scalar, "test")];
+        const BrickedGrid bricks(*field.scalar);
+        CHECK(bricks.single_precision() == e.single);
+        CHECK(holds_only_floats(*field.scalar) == e.single);
+        CHECK(bricks.brick_count() >= field.scalar->tree().leafCount());
+        auto acc = field.scalar->getConstAccessor();
+        openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> box(
+            acc, field.scalar->transform());
+        std::mt19937_64 rng(7);
+        std::uniform_real_distribution<double> coordinate(-0.6, 1.6);
+        int mismatches = 0, inside = 0, outside = 0, block_ends = 0;
+        for (int n = 0; n < 30000; ++n) {
+            openvdb::Vec3d x = field.scalar->transform().worldToIndex(
+                openvdb::Vec3d(coordinate(rng), coordinate(rng), coordinate(rng)));
+            if (n % 3 == 0) {
+                x.x() = std::floor(x.x() / 8) * 8 + 7.25;
+                ++block_ends;
+            }
+            const openvdb::Coord base(static_cast<int>(std::floor(x.x())), static_cast<int>(std::floor(x.y())),
+                                      static_cast<int>(std::floor(x.z())));
+            double value = 0.0;
+            if (!bricks.sample(base, x - base.asVec3d(), value)) {
+                ++outside;
+                continue;
+            }
+            ++inside;
+            const double expected = box.isSample(x);
+            if (std::memcmp(&value, &expected, sizeof value) != 0) ++mismatches;
+        }
+        CHECK(mismatches == 0);
+        CHECK(inside > 5000);
+        CHECK((outside == 0) == e.reaches_everywhere);
+        CHECK(block_ends > 9000);
+    }
+}
+
+namespace {
+/// FieldCriterion without decide/sample_midpoint: the engine decides through
+/// operator() and samples each midpoint with sample(), from the sample cache.
+struct PlainField {
+    static constexpr bool kSymmetric = true;
+    FieldCriterion field;
+    bool operator()(const Vertex& a, const Vertex& b) { return field(a, b); }
+    void sample(Vertex& v) { field.sample(v); }
+};
+static_assert(!EdgeValueCriterion<PlainField> && EdgeValueCriterion<FieldCriterion>);
+}  // namespace
+
+TEST_CASE("criteria: a grid criterion keeping its midpoint samples gives the leaves and values of one that does not",
+          "[criteria][field]") {
+    // One scalar field (the kept path: the engine hands each midpoint the
+    // value sampled when its edge was decided) and two fields (no value
+    // kept: every midpoint sampled), on a jittered box around a sphere.
+    KuhnBox::Options o;
+    o.cells = {6, 6, 6};
+    o.jitter = 0.1;
+    o.seed = 2;
+    const KuhnBox box(o);
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    REQUIRE(grids.widen_band(0, 0.2));
+    grids.add(dense_scalar("t", 1.0 / 32, [](double x, double y, double) { return x * x + y; }));
+    for (const char* rules : {"surface", "surface+error:0.002@t"}) {
+        INFO(rules);
+        std::vector<SplitRule> parsed{parse_split_rule("surface@phi")};
+        if (std::string(rules).find('+') != std::string::npos) parsed.push_back(parse_split_rule("error:0.002@t"));
+        const FieldPlan plan = plan_fields(parsed, grids);
+        FieldCriterion keeping(grids, plan);
+        PlainField plain{FieldCriterion(keeping)};
+        RefineLimits limits;
+        limits.min_length = 0.01;
+        TetRefiner keeping_refiner(limits), plain_refiner(limits);
+        struct Collect {
+            std::vector<std::array<Vertex, 4>> leaves;
+            void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+                leaves.push_back({a, b, c, d});
+            }
+        } k, p;
+        // Corners sampled by another copy, so that the two count only the
+        // samples their refinements take.
+        FieldCriterion corner_sampler(keeping);
+        for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
+            std::array<Vertex, 4> corners = box.tet_vertices(t);
+            for (Vertex& v : corners)
+                corner_sampler.sample(v);
+            keeping_refiner.refine(corners, keeping, k, corners_sampled);
+            plain_refiner.refine(corners, plain, p, corners_sampled);
+        }
+        REQUIRE(k.leaves.size() == p.leaves.size());
+        REQUIRE(k.leaves.size() > 5 * box.tet_count());
+        int differ = 0;
+        for (std::size_t i = 0; i < k.leaves.size(); ++i)
+            for (int c = 0; c < 4; ++c)
+                if (k.leaves[i][c].key != p.leaves[i][c].key ||
+                    std::memcmp(k.leaves[i][c].attributes.data(), p.leaves[i][c].attributes.data(),
+                                sizeof(double) * plan.attribute_names.size()) != 0)
+                    ++differ;
+        CHECK(differ == 0);
+        CHECK(keeping_refiner.counters().splits == plain_refiner.counters().splits);
+        // One field: a sample per criterion call (the decision's, kept for a
+        // split) and none for a midpoint; otherwise both sample midpoints
+        // through the sample cache, as many times.
+        if (plan.sampled.size() == 1)
+            CHECK(keeping.samples() == keeping_refiner.counters().evaluations);
+        else
+            CHECK(keeping.samples() == plain.field.samples());
+        CHECK(plain.field.samples() < plain_refiner.counters().evaluations + plain_refiner.counters().midpoints);
+    }
+}

@@ -95,16 +95,34 @@ FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids)
 }
 
 FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : grids_(&grids), plan_(&plan) {
-    samplers_.resize(grids.fields().size());
-    background_.assign(grids.fields().size(), 0.0);
-    for (int f : plan.sampled) {
-        const Field& field = grids.fields()[f];
+    bricks_.resize(grids.fields().size());
+    for (int f : plan.sampled)
+        if (grids.fields()[f].kind == FieldKind::scalar)
+            bricks_[f] = std::make_shared<const BrickedGrid>(*grids.fields()[f].scalar);
+    make_samplers();
+}
+
+FieldCriterion::FieldCriterion(const FieldCriterion& other)
+    : grids_(other.grids_), plan_(other.plan_), bricks_(other.bricks_) {
+    make_samplers();
+}
+
+void FieldCriterion::make_samplers() {
+    samplers_.resize(grids_->fields().size());
+    background_.assign(grids_->fields().size(), 0.0);
+    for (int f : plan_->sampled) {
+        const Field& field = grids_->fields()[f];
         if (field.kind == FieldKind::scalar) {
             samplers_[f].scalar = std::make_unique<ScalarSampler>(*field.scalar);
+            if (samplers_[f].scalar->fast) samplers_[f].scalar->bricks = bricks_[f].get();
             background_[f] = std::fabs(field.scalar->background());
         } else {
             samplers_[f].vector = std::make_unique<VectorSampler>(*field.vector);
         }
+    }
+    if (plan_->sampled.size() == 1 && samplers_[plan_->sampled[0]].scalar) {
+        single_field_ = plan_->sampled[0];
+        single_slot_ = plan_->slot[single_field_];
     }
 }
 

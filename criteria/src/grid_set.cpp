@@ -1,6 +1,8 @@
 // tetstream — loading and preparing OpenVDB grids; see grid_set.h.
 #include "tetstream/criteria/grid_set.h"
 
+#include "tetstream/criteria/bricked_grid.h"
+
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/FastSweeping.h>
 #include <openvdb/tools/LevelSetSphere.h>
@@ -25,6 +27,16 @@ openvdb::DoubleGrid::Ptr to_double(const SourceGrid& g) {
     d->setGridClass(g.getGridClass());
     d->setName(g.getName());
     return d;
+}
+
+/// For a grid that holds only floats: exact.
+openvdb::FloatGrid::Ptr to_float(const openvdb::DoubleGrid& g) {
+    auto tree = std::make_shared<openvdb::FloatTree>(g.tree());
+    openvdb::FloatGrid::Ptr f = openvdb::FloatGrid::create(tree);
+    f->setTransform(g.transform().copy());
+    f->setGridClass(g.getGridClass());
+    f->setName(g.getName());
+    return f;
 }
 
 template <class SourceGrid>
@@ -142,7 +154,11 @@ bool GridSet::widen_band(std::size_t index, double distance) {
     // from the band it has, keeping the values inside; it is deterministic,
     // so every run and every shard samples the same grid.
     const int voxels = static_cast<int>(std::ceil((distance - background) / f.voxel)) + 1;
-    openvdb::DoubleGrid::Ptr wide = openvdb::tools::dilateSdf(*f.scalar, voxels);
+    // A float grid (held as double) is widened in float, so that its values
+    // stay floats and its bricks half the size (bricked_grid.h).
+    openvdb::DoubleGrid::Ptr wide = holds_only_floats(*f.scalar)
+                                        ? to_double(*openvdb::tools::dilateSdf(*to_float(*f.scalar), voxels))
+                                        : openvdb::tools::dilateSdf(*f.scalar, voxels);
     wide->setName(f.name);
     wide->setGridClass(openvdb::GRID_LEVEL_SET);
     f.scalar = wide;

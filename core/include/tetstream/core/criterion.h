@@ -67,6 +67,24 @@
 // skip them (the analytic sphere: docs/benchmarks.md). tests/core_refine.cpp
 // checks the built-in sphere's pairs against its single calls.
 //
+// A sampling criterion whose decision samples the midpoint anyway (a grid's
+// value there, say) can hand that value to the engine instead of sampling
+// the midpoint again when it is created:
+//
+//     bool decide(const Vertex& a, const Vertex& b, double& kept);
+//     void sample_midpoint(Vertex& m, double kept);
+//
+// decide() answers as operator() does and sets `kept`, the engine stores it
+// with the decision in its edge cache, and the midpoint of an edge that
+// splits is filled by sample_midpoint(m, kept) with the value kept for that
+// edge, here or in any tetrahedron before whose decision is still cached.
+// A NaN `kept` means "no value": sample_midpoint must then sample as
+// sample() does (the engine passes NaN for an edge split by a length rule
+// without asking the criterion). Only for a criterion that is not cheaper
+// than the cache. A midpoint is then sampled once per cached edge, with one
+// lookup, where a criterion's own cache of samples would cost a second
+// (a grid's surface test: docs/benchmarks.md).
+//
 // The level limit is not a criterion's business: the engine applies it as an
 // edge rule (RefineLimits::max_level) before calling the criterion.
 //
@@ -111,6 +129,15 @@ concept PairDecidingCriterion = SymmetricCriterion<C> && CheaperThanEdgeCache<C>
 template <class C>
 concept SamplingCriterion = EdgeCriterion<C> && requires(C& c, Vertex& v) {
     c.sample(v);
+};
+
+/// The criterion keeps a value per edge for its midpoint (decide and
+/// sample_midpoint, see above); only for one not cheaper than the cache.
+template <class C>
+concept EdgeValueCriterion =
+    SamplingCriterion<C> && !CheaperThanEdgeCache<C> && requires(C & c, const Vertex& a, Vertex& m, double& kept) {
+    { c.decide(a, a, kept) } -> std::convertible_to<bool>;
+    c.sample_midpoint(m, kept);
 };
 
 /// A sink receives each leaf tetrahedron, positively oriented. The vertex

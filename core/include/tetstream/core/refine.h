@@ -103,7 +103,9 @@ struct RefineLimits {
     /// The cache remembers criterion answers for recently seen edges, across
     /// input elements, so an edge shared by neighbouring (sub)tetrahedra is
     /// given to the criterion once instead of once per tetrahedron. Valid
-    /// because a decision is a function of the edge alone; 16 bytes an entry.
+    /// because a decision is a function of the edge alone; 32 bytes an entry.
+    /// A refiner's cache holds one criterion's answers: refine with another
+    /// criterion through another refiner.
     std::uint32_t edge_cache_bits = 12;
 };
 
@@ -402,13 +404,16 @@ struct alignas(16) TriFrame {
 /// sum to all ones (or one less): the same 2^-127.
 class EdgeDecisionCache {
 public:
-    struct Entry {
+    /// 32 bytes: the tag, and the value an EdgeValueCriterion keeps for
+    /// the edge's midpoint (unused otherwise).
+    struct alignas(32) Entry {
         std::uint64_t t0, t1;
+        double kept;
     };
     explicit EdgeDecisionCache(std::uint32_t bits)
         : mask_(bits ? (std::uint64_t(1) << bits) - 1 : 0), entries_(bits ? new Entry[mask_ + 1] : nullptr) {
         for (std::uint64_t i = 0; bits && i <= mask_; ++i)
-            entries_[i] = {0, ~std::uint64_t(0)};
+            entries_[i] = {0, ~std::uint64_t(0), 0.0};
     }
     Entry* entries() const { return entries_.get(); }
     std::uint64_t mask() const { return mask_; }
@@ -423,6 +428,9 @@ private:
 /// in registers across stores into vertices, which are also 64-bit words).
 template <class Criterion>
 struct EdgeDecider {
+    /// The criterion keeps a value per edge: decided edges leave theirs in kept[].
+    static constexpr bool kKeepsValues = EdgeValueCriterion<Criterion>;
+
     Criterion& criterion;
     std::uint32_t max_level;
     double min_length2;
@@ -433,6 +441,9 @@ struct EdgeDecider {
     std::uint64_t decisions = 0;
     std::uint64_t evaluations = 0;
     std::uint64_t cache_hits = 0;
+    /// kKeepsValues: kept[i] is the value kept for edge i of the last call
+    /// that split it (NaN: none, the midpoint samples itself).
+    std::array<double, 32> kept;
 
     EdgeDecider(Criterion& c, const RefineLimits& limits, const EdgeDecisionCache& edge_cache)
         : criterion(c),
@@ -443,27 +454,41 @@ struct EdgeDecider {
           cache(edge_cache.entries()),
           cache_mask(edge_cache.mask()) {}
 
-    bool evaluate(const Vertex& a, const Vertex& b) {
+    /// The criterion's answer for (a, b); `value` receives the value it
+    /// keeps for the edge (kKeepsValues only).
+    bool evaluate(const Vertex& a, const Vertex& b, [[maybe_unused]] double& value) {
         ++evaluations;
-        if constexpr (SymmetricCriterion<Criterion>) return static_cast<bool>(criterion(a, b));
-        const CanonicalEdge edge = canonical_edge(a, b);
-        return static_cast<bool>(criterion(*edge.lo, *edge.hi));
+        const Vertex* lo = &a;
+        const Vertex* hi = &b;
+        if constexpr (!SymmetricCriterion<Criterion>) {
+            const CanonicalEdge edge = canonical_edge(a, b);
+            lo = edge.lo;
+            hi = edge.hi;
+        }
+        if constexpr (kKeepsValues)
+            return static_cast<bool>(criterion.decide(*lo, *hi, value));
+        else
+            return static_cast<bool>(criterion(*lo, *hi));
     }
 
     /// The criterion's answer for an edge the rules leave open, through the
-    /// cache unless the criterion is cheaper than a lookup.
-    bool ask(const Vertex& a, const Vertex& b) {
-        if constexpr (CheaperThanEdgeCache<Criterion>) return evaluate(a, b);
-        if (!cache) return evaluate(a, b);
+    /// cache unless the criterion is cheaper than a lookup; `value` as for
+    /// evaluate, from the cache on a hit.
+    bool ask(const Vertex& a, const Vertex& b, double& value) {
+        if constexpr (CheaperThanEdgeCache<Criterion>) return evaluate(a, b, value);
+        if (!cache) return evaluate(a, b, value);
         const std::uint64_t t0 = a.key.lo ^ b.key.lo;
         const std::uint64_t t1 = (a.key.hi + b.key.hi) & ~std::uint64_t(1);
         EdgeDecisionCache::Entry& e = cache[(t0 ^ (t0 >> 29)) & cache_mask];
         if (e.t0 == t0 && (e.t1 & ~std::uint64_t(1)) == t1) {
             ++cache_hits;
+            if constexpr (kKeepsValues) value = e.kept;
             return e.t1 & 1u;
         }
-        const bool split = evaluate(a, b);
-        e = {t0, t1 | std::uint64_t(split)};
+        const bool split = evaluate(a, b, value);
+        e.t0 = t0;
+        e.t1 = t1 | std::uint64_t(split);
+        if constexpr (kKeepsValues) e.kept = value;
         return split;
     }
 
@@ -512,14 +537,19 @@ struct EdgeDecider {
                 const int i = std::countr_zero(rest);
                 const Vertex& a = *at[edge[i][0]];
                 const Vertex& b = *at[edge[i][1]];
-                if (squared_length(a, b) > max_length2 || ask(a, b)) decided |= 1u << i;
+                if (squared_length(a, b) > max_length2) {
+                    decided |= 1u << i;
+                    kept[i] = std::numeric_limits<double>::quiet_NaN();  // not asked: no value
+                } else if (ask(a, b, kept[i])) {
+                    decided |= 1u << i;
+                }
             }
             return decided;
         }
         // The criterion's answers are coin tosses too: OR them in.
         for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            decided |= static_cast<std::uint32_t>(ask(*at[edge[i][0]], *at[edge[i][1]])) << i;
+            decided |= static_cast<std::uint32_t>(ask(*at[edge[i][0]], *at[edge[i][1]], kept[i])) << i;
         }
         return decided;
     }
@@ -686,11 +716,16 @@ private:
 
 namespace detail {
 
-/// Creates the midpoint of (a, b) at pool[top] and samples it.
+/// Creates the midpoint of (a, b) at pool[top] and samples it, from the
+/// value kept for the edge if the criterion keeps one.
 template <class Criterion>
-inline void emit_midpoint(const Vertex& a, const Vertex& b, Vertex& m, Criterion& criterion) {
+inline void emit_midpoint(const Vertex& a, const Vertex& b, Vertex& m, Criterion& criterion,
+                          [[maybe_unused]] const double& kept) {
     make_midpoint(a, b, m);
-    if constexpr (SamplingCriterion<Criterion>) criterion.sample(m);
+    if constexpr (EdgeDecider<Criterion>::kKeepsValues)
+        criterion.sample_midpoint(m, kept);
+    else if constexpr (SamplingCriterion<Criterion>)
+        criterion.sample(m);
 }
 
 }  // namespace detail
@@ -714,7 +749,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     root.mask = static_cast<std::uint8_t>(decide(root.at.data(), kTetEdgeCorners, 6, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
-        detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion);
+        detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion,
+                              decide.kept[e]);
         root.at[4 + e] = &pool[top++];
     }
     if (root.mask == 0) {
@@ -759,7 +795,7 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         std::uint64_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            detail::emit_midpoint(*at[new_edges[i][0]], *at[new_edges[i][1]], pool[top], criterion);
+            detail::emit_midpoint(*at[new_edges[i][0]], *at[new_edges[i][1]], pool[top], criterion, decide.kept[i]);
             new_mid[i] = &pool[top++];
             child_masks |= mask_bits[i];
         }
@@ -871,7 +907,8 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
     root.mask = static_cast<std::uint8_t>(decide(corner_at, kTriEdgeCorners, 3, root_level < limits_.max_level));
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
-        detail::emit_midpoint(pool[kTriEdgeCorners[e][0]], pool[kTriEdgeCorners[e][1]], pool[top], criterion);
+        detail::emit_midpoint(pool[kTriEdgeCorners[e][0]], pool[kTriEdgeCorners[e][1]], pool[top], criterion,
+                              decide.kept[e]);
         root.mid[e] = static_cast<std::uint16_t>(top++);
     }
     if (root.mask == 0) {
@@ -915,7 +952,8 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         std::uint32_t child_masks = 0;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
-            detail::emit_midpoint(*at[plan.new_edges[i][0]], *at[plan.new_edges[i][1]], pool[top], criterion);
+            detail::emit_midpoint(*at[plan.new_edges[i][0]], *at[plan.new_edges[i][1]], pool[top], criterion,
+                                  decide.kept[i]);
             new_mid[i] = static_cast<std::uint16_t>(top++);
             child_masks |= mask_bits[i];
         }

@@ -38,11 +38,13 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "tetstream/core/criterion.h"
+#include "tetstream/criteria/bricked_grid.h"
 #include "tetstream/criteria/grid_set.h"
 
 namespace tetstream {
@@ -88,8 +90,13 @@ public:
     /// samples a grid.
     static constexpr bool kSymmetric = true;
 
+    /// Lays out each scalar grid the plan samples in bricks (BrickedGrid:
+    /// time and memory of the order of the grid's own). Copies share those
+    /// bricks and take accessors and a sample cache of their own, so build
+    /// one criterion and copy it for each thread. The grids must not change
+    /// while a criterion built from them is in use.
     FieldCriterion(const GridSet& grids, const FieldPlan& plan);
-    FieldCriterion(const FieldCriterion& other) : FieldCriterion(*other.grids_, *other.plan_) {}
+    FieldCriterion(const FieldCriterion& other);
     FieldCriterion& operator=(const FieldCriterion&) = delete;
 
     /// Samples every planned field at v into its attribute slots (or copies
@@ -110,51 +117,41 @@ public:
         // The midpoint's cache entry, looked up only if a rule samples it.
         const Vec3 midpoint = midpoint_position(a, b);
         SampleCache::Entry* entry = nullptr;
-        auto m = [&]() -> SampleCache::Entry& { return entry ? *entry : *(entry = &cache_.find(midpoint)); };
-        bool split = false;
-        for (const FieldPlan::Rule& r : plan_->rules) {
-            const int s = plan_->slot[r.field];
-            switch (r.test) {
-                case SplitTest::crossing:
-                    split = (a.attributes[s] < r.value) != (b.attributes[s] < r.value);
-                    break;
-                case SplitTest::surface: {
-                    if ((a.attributes[s] < r.value) != (b.attributes[s] < r.value)) {
-                        split = true;
-                        break;
-                    }
-                    const double phi = scalar_at(m(), r.field) - r.value;
-                    const double length2 = squared_length(a, b);
-                    const double background = background_[r.field];
-                    // At the clamp the true distance is only known to be >= background.
-                    split = 4.0 * phi * phi < length2 || (background > 0.0 && std::fabs(phi + r.value) >= background &&
-                                                          4.0 * background * background < length2);
-                    break;
-                }
-                case SplitTest::error: {
-                    const double interpolated = 0.5 * (a.attributes[s] + b.attributes[s]);
-                    split = std::fabs(scalar_at(m(), r.field) - interpolated) > r.value;
-                    break;
-                }
-                case SplitTest::size: {
-                    const double h = scalar_at(m(), r.field);
-                    split = h > 0.0 && squared_length(a, b) > h * h;
-                    break;
-                }
-                case SplitTest::deform: {
-                    const double* d = sampled_value(m(), r.field);
-                    double e2 = 0.0;
-                    for (int c = 0; c < 3; ++c) {
-                        const double diff = d[c] - 0.5 * (a.attributes[s + c] + b.attributes[s + c]);
-                        e2 += diff * diff;
-                    }
-                    split = e2 > r.value * r.value;
-                    break;
-                }
+        return split_by_rules(a, b, [&](int f) -> const double* {
+            if (!entry) entry = &cache_.find(midpoint);
+            return sampled_value(*entry, f);
+        });
+    }
+
+    /// operator()'s answer, and in `kept` the sampled field's value at the
+    /// midpoint when the plan samples one scalar field and the decision
+    /// sampled it or the edge splits (its midpoint will need it); NaN
+    /// otherwise (criterion.h: EdgeValueCriterion). The engine keeps the
+    /// value with its cached decision, so this path needs no sample cache.
+    bool decide(const Vertex& a, const Vertex& b, double& kept) {
+        kept = std::numeric_limits<double>::quiet_NaN();
+        if (single_field_ < 0) return (*this)(a, b);
+        const Vec3 midpoint = midpoint_position(a, b);
+        bool sampled = false;
+        auto m = [&](int f) -> const double* {
+            if (!sampled) {
+                sample_field(f, midpoint, &kept);
+                sampled = true;
             }
-            if (split) return true;
-        }
-        return false;
+            return &kept;
+        };
+        const bool split = split_by_rules(a, b, m);
+        if (split) m(single_field_);
+        return split;
+    }
+
+    /// Fills midpoint m from the value decide() kept for its edge, or
+    /// samples it (sample()) if there is none.
+    void sample_midpoint(Vertex& m, double kept) {
+        if (single_field_ >= 0 && !std::isnan(kept))
+            m.attributes[single_slot_] = kept;
+        else
+            sample(m);
     }
 
     /// Grid samples taken by this object (for benchmarks).
@@ -162,7 +159,8 @@ public:
 
 private:
     /// Trilinear sampling as BoxSampler does it, with fast paths for a
-    /// uniform scale (+ translation) transform: eight voxels in one leaf node
+    /// uniform scale (+ translation) transform: from the grid's bricks where
+    /// they reach (bricked_grid.h); elsewhere eight voxels in one leaf node
     /// are read straight from its buffer, eight in one tile are its value,
     /// and a stencil across blocks reads each voxel from its leaf (or tile).
     /// Every path interpolates the same eight values as BoxSampler's
@@ -188,6 +186,8 @@ private:
                                    (p[2] - translation[2]) * inverse_scale);
             const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
             const openvdb::Vec3d uvw = x - base.asVec3d();
+            double bricked;
+            if (bricks && bricks->sample(base, uvw, bricked)) return bricked;
             double data[2][2][2];
             if ((base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
                 // The stencil lies in one 8^3 block: a leaf, or a tile whose
@@ -240,6 +240,7 @@ private:
         }
         openvdb::DoubleGrid::ConstAccessor accessor;
         openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler;
+        const BrickedGrid* bricks = nullptr;  ///< with `fast` only: bricks take index coordinates
         bool fast = false;
         double inverse_scale = 1.0;
         openvdb::Vec3d translation{0.0, 0.0, 0.0};
@@ -291,6 +292,56 @@ private:
         std::unique_ptr<Entry[]> entries_;
     };
 
+    /// The rules for edge (a, b); midpoint(f) gives field f's value(s) at
+    /// the midpoint, sampled on first use.
+    template <class Midpoint>
+    bool split_by_rules(const Vertex& a, const Vertex& b, Midpoint&& midpoint) {
+        bool split = false;
+        for (const FieldPlan::Rule& r : plan_->rules) {
+            const int s = plan_->slot[r.field];
+            switch (r.test) {
+                case SplitTest::crossing:
+                    split = (a.attributes[s] < r.value) != (b.attributes[s] < r.value);
+                    break;
+                case SplitTest::surface: {
+                    if ((a.attributes[s] < r.value) != (b.attributes[s] < r.value)) {
+                        split = true;
+                        break;
+                    }
+                    const double phi = midpoint(r.field)[0] - r.value;
+                    const double length2 = squared_length(a, b);
+                    const double background = background_[r.field];
+                    // At the clamp the true distance is only known to be >= background.
+                    split = 4.0 * phi * phi < length2 || (background > 0.0 && std::fabs(phi + r.value) >= background &&
+                                                          4.0 * background * background < length2);
+                    break;
+                }
+                case SplitTest::error: {
+                    const double interpolated = 0.5 * (a.attributes[s] + b.attributes[s]);
+                    split = std::fabs(midpoint(r.field)[0] - interpolated) > r.value;
+                    break;
+                }
+                case SplitTest::size: {
+                    const double h = midpoint(r.field)[0];
+                    split = h > 0.0 && squared_length(a, b) > h * h;
+                    break;
+                }
+                case SplitTest::deform: {
+                    const double* d = midpoint(r.field);
+                    double e2 = 0.0;
+                    for (int c = 0; c < 3; ++c) {
+                        const double diff = d[c] - 0.5 * (a.attributes[s + c] + b.attributes[s + c]);
+                        e2 += diff * diff;
+                    }
+                    split = e2 > r.value * r.value;
+                    break;
+                }
+            }
+            if (split) return true;
+        }
+        return false;
+    }
+
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }
 
     /// Samples field f at p into out[0] (scalar) or out[0..2] (vec3).
@@ -314,16 +365,20 @@ private:
         }
         return e.value.data() + s;
     }
-    double scalar_at(SampleCache::Entry& e, int f) { return sampled_value(e, f)[0]; }
+
+    void make_samplers();
 
     const GridSet* grids_;
     const FieldPlan* plan_;
+    std::vector<std::shared_ptr<const BrickedGrid>> bricks_;  ///< per field; shared by copies
     std::vector<Samplers> samplers_;
     std::vector<double> background_;
+    int single_field_ = -1;  ///< the one field sampled, if the plan samples one scalar; else -1
+    int single_slot_ = 0;    ///< its attribute
     SampleCache cache_;
     std::uint64_t samples_ = 0;
 };
 
-static_assert(SamplingCriterion<FieldCriterion>);
+static_assert(SamplingCriterion<FieldCriterion> && EdgeValueCriterion<FieldCriterion>);
 
 }  // namespace tetstream

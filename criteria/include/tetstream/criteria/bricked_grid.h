@@ -1,0 +1,115 @@
+// tetstream — a scalar OpenVDB grid laid out for trilinear sampling.
+//
+// BoxSampler reads the eight voxels of a stencil through a ValueAccessor:
+// a probe of the accessor's cached nodes (a walk down the tree when the
+// point moved to another block), and, when the stencil crosses from one 8^3
+// block into the next (a third of all stencils), one walk for each block.
+// Refinement samples the grid at scattered midpoints, so those walks, not
+// the arithmetic, are most of a sample's cost. BrickedGrid copies the grid
+// once into bricks: every block whose stencils can see more than one value
+// becomes a 9^3 brick (the block and the first voxels of its +x, +y, +z
+// neighbours), so every stencil based in the block lies in its brick; a
+// block whose stencils see one value (inside a tile) is that value. A sample
+// is then a table lookup and eight loads.
+//
+// The bricks hold the grid's values unchanged, as float when every value is
+// a float (a float grid converted to double, GridSet), else as double; a
+// sample interpolates them exactly as BoxSampler does, so it has BoxSampler's
+// bits (tested). Where the layout does not reach (far from every leaf node,
+// or a grid too sparse for the region table), sample() says so and the
+// caller uses the accessor.
+//
+// Memory: one 9^3 brick per leaf node and per block beside one on its low
+// side, 2.9 KB a brick as float (a float leaf node is 2 KB), plus 16 KB per
+// 128^3 region near a leaf node.
+//
+// Thread safety: built once, then read-only; one BrickedGrid serves all
+// threads.
+#pragma once
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace tetstream {
+
+class BrickedGrid {
+public:
+    /// Lays out `grid` (its values, not its transform: callers pass index
+    /// coordinates). Serial; linear in the number of leaf nodes.
+    explicit BrickedGrid(const openvdb::DoubleGrid& grid);
+
+    /// The trilinear sample of the stencil based at voxel `base`, with
+    /// weights `uvw` (BoxSampler's: the index-space point minus base), into
+    /// `value`. False, and `value` untouched, where the layout does not reach.
+    bool sample(const openvdb::Coord& base, const openvdb::Vec3d& uvw, double& value) const {
+        const std::uint32_t rx = static_cast<std::uint32_t>((base.x() >> kRegionLog2) - region_origin_.x());
+        const std::uint32_t ry = static_cast<std::uint32_t>((base.y() >> kRegionLog2) - region_origin_.y());
+        const std::uint32_t rz = static_cast<std::uint32_t>((base.z() >> kRegionLog2) - region_origin_.z());
+        if (rx >= region_dims_[0] || ry >= region_dims_[1] || rz >= region_dims_[2]) return false;
+        const std::int32_t region = regions_[(std::size_t(rx) * region_dims_[1] + ry) * region_dims_[2] + rz];
+        if (region < 0) return false;
+        constexpr int kMask = kRegionBlocks - 1;
+        const int bx = (base.x() >> 3) & kMask, by = (base.y() >> 3) & kMask, bz = (base.z() >> 3) & kMask;
+        const std::int32_t block = blocks_[std::size_t(region) * kBlocksPerRegion +
+                                           std::size_t((bx * kRegionBlocks + by) * kRegionBlocks + bz)];
+        double data[2][2][2];
+        if (block >= 0) {
+            const std::size_t at = std::size_t(block) * kBrickValues +
+                                   std::size_t((base.x() & 7) * 81 + (base.y() & 7) * 9 + (base.z() & 7));
+            if (single_)
+                gather(floats_.data() + at, data);
+            else
+                gather(doubles_.data() + at, data);
+        } else {
+            // The eight equal values go through the same arithmetic, so that
+            // e.g. a tile of -0.0 gives BoxSampler's +0.0.
+            const double c = constants_[std::size_t(~block)];
+            for (auto& plane : data)
+                for (auto& row : plane)
+                    row[0] = row[1] = c;
+        }
+        value = openvdb::tools::BoxSampler::trilinearInterpolation(data, uvw);
+        return true;
+    }
+
+    std::size_t brick_count() const { return brick_count_; }
+    std::size_t region_count() const { return region_count_; }
+    bool single_precision() const { return single_; }
+    std::size_t memory_bytes() const;
+
+private:
+    static constexpr int kRegionLog2 = 7;  ///< a region: 16^3 blocks, 128^3 voxels
+    static constexpr int kRegionBlocks = 16;
+    static constexpr int kBlocksPerRegion = kRegionBlocks * kRegionBlocks * kRegionBlocks;
+    static constexpr int kBrickValues = 9 * 9 * 9;
+
+    template <class V>
+    static void gather(const V* v, double (&data)[2][2][2]) {
+        data[0][0][0] = v[0];
+        data[0][0][1] = v[1];
+        data[0][1][0] = v[9];
+        data[0][1][1] = v[10];
+        data[1][0][0] = v[81];
+        data[1][0][1] = v[82];
+        data[1][1][0] = v[90];
+        data[1][1][1] = v[91];
+    }
+
+    openvdb::Coord region_origin_{0, 0, 0};
+    std::uint32_t region_dims_[3] = {0, 0, 0};
+    std::vector<std::int32_t> regions_;  ///< dense over the regions' box: region number, or -1
+    std::vector<std::int32_t> blocks_;   ///< per region, per block: brick number, or ~constant
+    std::vector<double> constants_;
+    std::vector<float> floats_;  ///< bricks, single_
+    std::vector<double> doubles_;
+    std::size_t brick_count_ = 0, region_count_ = 0;
+    bool single_ = false;
+};
+
+/// True iff every value of the grid (voxels, tiles, background) is a float.
+bool holds_only_floats(const openvdb::DoubleGrid& grid);
+
+}  // namespace tetstream

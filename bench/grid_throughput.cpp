@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
     const FieldCriterion prototype(grids, plan);
     const double layout_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - layout_start).count();
+    const BrickedGrid& bricks = *prototype.bricks(0);
     {
         // Each vertex sampled once before timing, as a chunk's vertices are in
         // the pipeline (refine(..., corners_sampled)); VTK's records likewise.
@@ -94,9 +95,10 @@ int main(int argc, char** argv) {
     }
     std::printf(
         "workload: Kuhn box %u^3 x 6 = %llu tetrahedra, jitter 0.1, sphere level set r=0.3 voxel %g (band widened to "
-        "%g in %.2f s, bricks in %.2f s), h=%g, best of %d\n",
+        "%g in %.2f s; %zu bricks, %.1f MB, gradient bound %.4f, in %.2f s), h=%g, best of %d\n",
         cells, static_cast<unsigned long long>(workload.tets.size()), h / 2, grids.fields()[0].scalar->background(),
-        widen_seconds, layout_seconds, h, repeat);
+        widen_seconds, bricks.brick_count(), double(bricks.memory_bytes()) * 1e-6, bricks.gradient_bound() / (h / 2),
+        layout_seconds, h, repeat);
 
     RefineLimits limits;
     limits.min_length = h;

@@ -442,7 +442,10 @@ TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and 
         const BrickedGrid bricks(*field.scalar);
         CHECK(bricks.single_precision() == e.single);
         CHECK(holds_only_floats(*field.scalar) == e.single);
-        CHECK(bricks.brick_count() >= field.scalar->tree().leafCount());
+        // A brick per block near a leaf node, less those of one value (the
+        // widened band's saturated leaf nodes).
+        CHECK(bricks.brick_count() > field.scalar->tree().leafCount() / 2);
+        CHECK(bricks.brick_count() < 3 * field.scalar->tree().leafCount());
         auto acc = field.scalar->getConstAccessor();
         openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> box(
             acc, field.scalar->transform());
@@ -537,13 +540,110 @@ TEST_CASE("criteria: a grid criterion keeping its midpoint samples gives the lea
                     ++differ;
         CHECK(differ == 0);
         CHECK(keeping_refiner.counters().splits == plain_refiner.counters().splits);
-        // One field: a sample per criterion call (the decision's, kept for a
-        // split) and none for a midpoint; otherwise both sample midpoints
-        // through the sample cache, as many times.
+        // One field: at most a sample per criterion call (the decision's,
+        // kept for a split; none where the gradient bound settles it) and
+        // none for a midpoint; otherwise both sample midpoints through the
+        // sample cache, as many times.
         if (plan.sampled.size() == 1)
-            CHECK(keeping.samples() == keeping_refiner.counters().evaluations);
+            CHECK(keeping.samples() <= keeping_refiner.counters().evaluations);
         else
             CHECK(keeping.samples() == plain.field.samples());
         CHECK(plain.field.samples() < plain_refiner.counters().evaluations + plain_refiner.counters().midpoints);
     }
+}
+
+TEST_CASE("criteria: a widened band holds true distances out to its width in every direction, then its limit",
+          "[criteria][field]") {
+    // Along the axes and the diagonals (where dilation over faces only
+    // falls short by sqrt(3)), points at 0.9 of the width from the surface
+    // read the distance to within a voxel, and points beyond the band read
+    // the limit: the background, a float, at least the width.
+    const double voxel = 0.01, width = 0.08;
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, voxel, 3.0, "phi"));
+    REQUIRE(grids.widen_band(0, width));
+    const openvdb::DoubleGrid& g = *grids.fields()[0].scalar;
+    const double limit = g.background();
+    CHECK(limit >= width);
+    CHECK(limit < width * (1 + 1e-6));
+    CHECK(holds_only_floats(g));
+    auto acc = g.getConstAccessor();
+    openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> box(acc, g.transform());
+    int directions = 0;
+    for (int x = -1; x <= 1; ++x)
+        for (int y = -1; y <= 1; ++y)
+            for (int z = -1; z <= 1; ++z) {
+                if (x == 0 && y == 0 && z == 0) continue;
+                const openvdb::Vec3d n = openvdb::Vec3d(x, y, z).unit();
+                for (double side : {-1.0, 1.0}) {
+                    const double d = side * 0.9 * width;
+                    const double inside_band = box.wsSample(openvdb::Vec3d(0.5) + n * (0.3 + d));
+                    INFO("direction " << x << " " << y << " " << z << " side " << side);
+                    CHECK(std::fabs(inside_band - d) < voxel);
+                    const double beyond = box.wsSample(openvdb::Vec3d(0.5) + n * (0.3 + side * (width + 3 * voxel)));
+                    CHECK(beyond == side * limit);
+                }
+                ++directions;
+            }
+    CHECK(directions == 26);
+}
+
+TEST_CASE(
+    "criteria: the bricks' gradient bound holds for the grid's interpolant, and the surface test that uses it "
+    "is the test as written",
+    "[criteria][field]") {
+    // The bound: |f(p) - f(q)| <= L |p - q| for random pairs, near and far
+    // apart, over a box larger than the grid's leaves. The test: the
+    // criterion (which skips the midpoint sample when the bound settles the
+    // answer) against the documented surface test computed from BoxSampler,
+    // on random edges of every length up to the band's width.
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    REQUIRE(grids.widen_band(0, 0.06));
+    const openvdb::DoubleGrid& g = *grids.fields()[0].scalar;
+    const BrickedGrid bricks(g);
+    const double bound = bricks.gradient_bound() / 0.01;  // world units
+    CHECK(bound >= 1.0);
+    CHECK(bound < 1.1);
+    auto acc = g.getConstAccessor();
+    openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> box(acc, g.transform());
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> coordinate(-0.2, 1.2), unit(-1.0, 1.0), scale(0.0, 1.0);
+    int violations = 0;
+    for (int n = 0; n < 20000; ++n) {
+        const openvdb::Vec3d p(coordinate(rng), coordinate(rng), coordinate(rng));
+        const double reach = n % 2 ? 0.3 : 0.02;
+        const openvdb::Vec3d q = p + openvdb::Vec3d(unit(rng), unit(rng), unit(rng)) * reach;
+        if (std::fabs(box.wsSample(p) - box.wsSample(q)) > bound * (p - q).length() * (1 + 1e-9)) ++violations;
+    }
+    CHECK(violations == 0);
+
+    const FieldPlan plan = plan_fields({parse_split_rule("surface")}, grids);
+    FieldCriterion criterion(grids, plan);
+    int disagreements = 0, splits = 0, far = 0;
+    for (int n = 0; n < 40000; ++n) {
+        // One end near the surface or anywhere, the other up to 0.12 away.
+        openvdb::Vec3d p(coordinate(rng), coordinate(rng), coordinate(rng));
+        if (n % 2) p = openvdb::Vec3d(0.5) + (p - openvdb::Vec3d(0.5)).unit() * (0.3 + 0.05 * unit(rng));
+        const openvdb::Vec3d q = p + openvdb::Vec3d(unit(rng), unit(rng), unit(rng)) * (0.07 * scale(rng));
+        Vertex a = make_input_vertex({p.x(), p.y(), p.z()}, 2 * std::uint64_t(n));
+        Vertex b = make_input_vertex({q.x(), q.y(), q.z()}, 2 * std::uint64_t(n) + 1);
+        criterion.sample(a);
+        criterion.sample(b);
+        const Vec3 m = midpoint_position(a, b);
+        const double phi_a = a.attributes[0], phi_b = b.attributes[0];
+        const double phi_m = box.wsSample(openvdb::Vec3d(m[0], m[1], m[2]));
+        const double length2 = squared_length(a, b);
+        const double background = g.background();
+        const bool expected = (phi_a < 0.0) != (phi_b < 0.0) || 4.0 * phi_m * phi_m < length2 ||
+                              (std::fabs(phi_m) >= background && 4.0 * background * background < length2);
+        double kept = 0.0;
+        const bool said = criterion.decide(a, b, kept);
+        if (said != expected || said != criterion(b, a)) ++disagreements;
+        splits += said;
+        far += !said && std::isnan(kept);  // decided without a sample
+    }
+    CHECK(disagreements == 0);
+    CHECK(splits > 5000);
+    CHECK(far > 5000);
 }

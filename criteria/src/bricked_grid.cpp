@@ -4,9 +4,15 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <sys/mman.h>
+
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <new>
+#include <type_traits>
 
 namespace tetstream {
 namespace {
@@ -27,6 +33,32 @@ bool is_float(double v) {
 
 }  // namespace
 
+namespace detail {
+
+template <class T>
+HugePageArray<T>::HugePageArray(std::size_t n) : size_(n) {
+    if (n == 0) return;
+    constexpr std::size_t kHuge = std::size_t(2) << 20;
+    const std::size_t bytes = (n * sizeof(T) + kHuge - 1) / kHuge * kHuge;
+    data_ = static_cast<T*>(std::aligned_alloc(kHuge, bytes));
+    if (!data_) throw std::bad_alloc();
+#if defined(__linux__)
+    madvise(data_, bytes, MADV_HUGEPAGE);  // a hint: without it, plain pages
+#endif
+    std::memset(static_cast<void*>(data_), 0, bytes);
+}
+
+template <class T>
+HugePageArray<T>::~HugePageArray() {
+    std::free(data_);
+}
+
+template class HugePageArray<float>;
+template class HugePageArray<double>;
+template class HugePageArray<std::int32_t>;
+
+}  // namespace detail
+
 bool holds_only_floats(const openvdb::DoubleGrid& grid) {
     if (!is_float(grid.background())) return false;
     for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
@@ -34,8 +66,10 @@ bool holds_only_floats(const openvdb::DoubleGrid& grid) {
         for (openvdb::Index i = 0; i < leaf->size(); ++i)
             if (!is_float(v[i])) return false;
     }
-    for (auto it = grid.tree().cbeginValueAll(); it; ++it)
-        if (!it.isVoxelValue() && !is_float(*it)) return false;
+    auto tile = grid.tree().cbeginValueAll();
+    tile.setMaxDepth(openvdb::DoubleTree::ValueAllCIter::LEAF_DEPTH - 1);  // tiles only
+    for (; tile; ++tile)
+        if (!is_float(*tile)) return false;
     return true;
 }
 
@@ -59,7 +93,9 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     }
     lo -= openvdb::Coord(1, 1, 1);
     constexpr int kBlockLog2 = kRegionLog2 - 3;
-    region_origin_ = openvdb::Coord(lo.x() >> kBlockLog2, lo.y() >> kBlockLog2, lo.z() >> kBlockLog2);
+    // One more region on the low side: the regions beside those with leaf
+    // nodes are laid out too (below: the gradient bound covers them).
+    region_origin_ = openvdb::Coord((lo.x() >> kBlockLog2) - 1, (lo.y() >> kBlockLog2) - 1, (lo.z() >> kBlockLog2) - 1);
     std::size_t table = 1;
     for (int a = 0; a < 3; ++a) {
         region_dims_[a] = static_cast<std::uint32_t>((hi[a] >> kBlockLog2) - region_origin_[a] + 1);
@@ -75,10 +111,21 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         const std::size_t z = std::size_t((block.z() >> kBlockLog2) - region_origin_.z());
         return (x * region_dims_[1] + y) * region_dims_[2] + z;
     };
-    regions_.assign(table, -1);
+    // near: regions holding a block that can see a leaf node. Laid out:
+    // those and the regions on their low sides, so that a stencil based
+    // outside the layout reads no block of a near region.
+    std::vector<char> near(table, 0);
     for (const openvdb::Coord& b : leaf_blocks)
         for (int d = 0; d < 8; ++d)
-            regions_[region_slot(b.offsetBy(-(d >> 2 & 1), -(d >> 1 & 1), -(d & 1)))] = 0;
+            near[region_slot(b.offsetBy(-(d >> 2 & 1), -(d >> 1 & 1), -(d & 1)))] = 1;
+    regions_.assign(table, -1);
+    const std::size_t sx = std::size_t(region_dims_[1]) * region_dims_[2], sy = region_dims_[2];
+    for (std::size_t x = 0; x < region_dims_[0]; ++x)
+        for (std::size_t y = 0; y < region_dims_[1]; ++y)
+            for (std::size_t z = 0; z < region_dims_[2]; ++z)
+                if (near[x * sx + y * sy + z])
+                    for (int d = 0; d < 8; ++d)
+                        regions_[(x - (d >> 2 & 1)) * sx + (y - (d >> 1 & 1)) * sy + (z - (d & 1))] = 0;
     std::vector<openvdb::Coord> region_block_origin;  // per region, its first block
     for (std::size_t x = 0; x < region_dims_[0]; ++x)
         for (std::size_t y = 0; y < region_dims_[1]; ++y)
@@ -94,7 +141,7 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
 
     // Each block: a brick (marked 0 for now) if its stencils can see two
     // values, else the one value its eight blocks hold (tiles or background).
-    blocks_.assign(region_count_ * kBlocksPerRegion, 0);
+    blocks_ = detail::HugePageArray<std::int32_t>(region_count_ * kBlocksPerRegion);
     std::vector<double> one_value(region_count_ * kBlocksPerRegion, 0.0);
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, region_count_), [&](const tbb::blocked_range<std::size_t>& rs) {
@@ -147,9 +194,10 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     // (or its tile), the +1 faces through the accessor.
     single_ = holds_only_floats(grid);
     if (single_)
-        floats_.resize(brick_count_ * kBrickValues);
+        floats_ = detail::HugePageArray<float>(brick_count_ * kBrickValues);
     else
-        doubles_.resize(brick_count_ * kBrickValues);
+        doubles_ = detail::HugePageArray<double>(brick_count_ * kBrickValues);
+    std::vector<double> brick_gradient2(brick_count_, 0.0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, brick_count_), [&](const tbb::blocked_range<std::size_t>& bs) {
         auto accessor = grid.getConstAccessor();
         for (std::size_t b = bs.begin(); b != bs.end(); ++b) {
@@ -171,8 +219,104 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
                         else
                             put(i, j, k, accessor.getValue(o.offsetBy(i, j, k)));
                     }
+            brick_gradient2[b] = single_ ? cell_gradient2(floats_.data() + b * kBrickValues)
+                                         : cell_gradient2(doubles_.data() + b * kBrickValues);
         }
     });
+    // A brick of one value (a leaf node saturated at the band's limit, say)
+    // is that value instead: no brick to read, and less memory.
+    {
+        std::vector<std::int32_t> renumbered(brick_count_);
+        std::size_t kept = 0;
+        auto compact = [&](auto& values, auto& packed) {
+            for (std::size_t b = 0; b < brick_count_; ++b) {
+                const auto* v = values.data() + b * kBrickValues;
+                bool uniform = true;
+                for (int i = 1; i < kBrickValues && uniform; ++i)
+                    uniform = std::memcmp(&v[i], &v[0], sizeof v[0]) == 0;
+                if (uniform) {
+                    const double c = v[0];
+                    auto [at, added] =
+                        constant_index.try_emplace(bits_of(c), static_cast<std::int32_t>(constants_.size()));
+                    if (added) constants_.push_back(c);
+                    renumbered[b] = ~at->second;
+                } else {
+                    renumbered[b] = static_cast<std::int32_t>(kept++);
+                }
+            }
+            using Array = std::remove_reference_t<decltype(values)>;
+            packed = Array(kept * kBrickValues);
+            for (std::size_t b = 0; b < brick_count_; ++b)
+                if (renumbered[b] >= 0)
+                    std::memcpy(packed.data() + std::size_t(renumbered[b]) * kBrickValues,
+                                values.data() + b * kBrickValues, sizeof(values[0]) * kBrickValues);
+        };
+        if (single_) {
+            detail::HugePageArray<float> packed;
+            compact(floats_, packed);
+            floats_ = std::move(packed);
+        } else {
+            detail::HugePageArray<double> packed;
+            compact(doubles_, packed);
+            doubles_ = std::move(packed);
+        }
+        for (std::size_t i = 0; i < blocks_.size(); ++i)
+            if (blocks_[i] >= 0) blocks_[i] = renumbered[std::size_t(blocks_[i])];
+        brick_count_ = kept;
+    }
+
+    // The bound holds outside the layout only if everything there is the
+    // background: no tile of another value reaches a region that is not
+    // near a leaf node (tiles only: the iterator stops above the leaves).
+    bool outside_is_background = true;
+    const std::uint64_t background = bits_of(grid.background());
+    auto it = tree.cbeginValueAll();
+    it.setMaxDepth(openvdb::DoubleTree::ValueAllCIter::LEAF_DEPTH - 1);
+    for (; it && outside_is_background; ++it) {
+        if (bits_of(*it) == background) continue;
+        openvdb::CoordBBox tile;
+        it.getBoundingBox(tile);
+        const openvdb::Coord r0(tile.min().x() >> kRegionLog2, tile.min().y() >> kRegionLog2,
+                                tile.min().z() >> kRegionLog2);
+        const openvdb::Coord r1(tile.max().x() >> kRegionLog2, tile.max().y() >> kRegionLog2,
+                                tile.max().z() >> kRegionLog2);
+        for (int x = r0.x(); x <= r1.x() && outside_is_background; ++x)
+            for (int y = r0.y(); y <= r1.y() && outside_is_background; ++y)
+                for (int z = r0.z(); z <= r1.z() && outside_is_background; ++z) {
+                    const openvdb::Coord r = openvdb::Coord(x, y, z) - region_origin_;
+                    const bool in_table =
+                        r.x() >= 0 && r.y() >= 0 && r.z() >= 0 && std::uint32_t(r.x()) < region_dims_[0] &&
+                        std::uint32_t(r.y()) < region_dims_[1] && std::uint32_t(r.z()) < region_dims_[2];
+                    if (!in_table || !near[std::size_t(r.x()) * sx + std::size_t(r.y()) * sy + std::size_t(r.z())])
+                        outside_is_background = false;
+                }
+    }
+    if (outside_is_background) {
+        double g2 = 0.0;
+        for (double v : brick_gradient2)
+            g2 = std::max(g2, v);
+        gradient_bound_ = std::sqrt(g2);
+    }
+}
+
+template <class V>
+double BrickedGrid::cell_gradient2(const V* brick) {
+    // On a cell, each partial derivative of the trilinear interpolant is a
+    // convex combination of the differences along its four edges in that
+    // direction, so |grad|^2 <= dx^2 + dy^2 + dz^2 with d the largest
+    // difference along each axis.
+    double most = 0.0;
+    for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 8; ++j)
+            for (int k = 0; k < 8; ++k) {
+                const V* c = brick + i * 81 + j * 9 + k;
+                auto diff = [&](int from, int to) { return std::fabs(double(c[to]) - double(c[from])); };
+                const double dx = std::max(std::max(diff(0, 81), diff(1, 82)), std::max(diff(9, 90), diff(10, 91)));
+                const double dy = std::max(std::max(diff(0, 9), diff(1, 10)), std::max(diff(81, 90), diff(82, 91)));
+                const double dz = std::max(std::max(diff(0, 1), diff(9, 10)), std::max(diff(81, 82), diff(90, 91)));
+                most = std::max(most, dx * dx + dy * dy + dz * dz);
+            }
+    return most;
 }
 
 std::size_t BrickedGrid::memory_bytes() const {

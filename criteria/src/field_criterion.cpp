@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <limits>
 
 namespace tetstream {
 
@@ -110,11 +111,18 @@ FieldCriterion::FieldCriterion(const FieldCriterion& other)
 void FieldCriterion::make_samplers() {
     samplers_.resize(grids_->fields().size());
     background_.assign(grids_->fields().size(), 0.0);
+    surface_reach_.assign(grids_->fields().size(), std::numeric_limits<double>::infinity());
     for (int f : plan_->sampled) {
         const Field& field = grids_->fields()[f];
         if (field.kind == FieldKind::scalar) {
             samplers_[f].scalar = std::make_unique<ScalarSampler>(*field.scalar);
-            if (samplers_[f].scalar->fast) samplers_[f].scalar->bricks = bricks_[f].get();
+            if (samplers_[f].scalar->fast) {
+                samplers_[f].scalar->bricks = bricks_[f].get();
+                // Index-space bound times voxels per world unit; relative
+                // margins of 1e-6, far above the rounding of any step.
+                const double bound = bricks_[f]->gradient_bound() * samplers_[f].scalar->inverse_scale * (1.0 + 1e-6);
+                if (std::isfinite(bound)) surface_reach_[f] = (1.0 + bound) * (1.0 + bound) * (1.0 + 1e-6);
+            }
             background_[f] = std::fabs(field.scalar->background());
         } else {
             samplers_[f].vector = std::make_unique<VectorSampler>(*field.vector);

@@ -31,9 +31,41 @@
 #include <openvdb/tools/Interpolation.h>
 
 #include <cstdint>
+#include <limits>
+#include <utility>
 #include <vector>
 
 namespace tetstream {
+namespace detail {
+
+/// An array of trivial values, zeroed, in 2 MiB huge pages where the system
+/// grants them (Linux: madvise): samples land anywhere in the bricks, and
+/// with 4 KiB pages most would also miss the TLB.
+template <class T>
+class HugePageArray {
+public:
+    HugePageArray() = default;
+    explicit HugePageArray(std::size_t n);
+    ~HugePageArray();
+    HugePageArray(const HugePageArray&) = delete;
+    HugePageArray& operator=(const HugePageArray&) = delete;
+    HugePageArray& operator=(HugePageArray&& o) noexcept {
+        std::swap(data_, o.data_);
+        std::swap(size_, o.size_);
+        return *this;
+    }
+    T* data() { return data_; }
+    const T* data() const { return data_; }
+    T& operator[](std::size_t i) { return data_[i]; }
+    const T& operator[](std::size_t i) const { return data_[i]; }
+    std::size_t size() const { return size_; }
+
+private:
+    T* data_ = nullptr;
+    std::size_t size_ = 0;
+};
+
+}  // namespace detail
 
 class BrickedGrid {
 public:
@@ -75,6 +107,14 @@ public:
         return true;
     }
 
+    /// L, in value per voxel: |f(p) - f(q)| <= L |p - q| (index space) for
+    /// the trilinear interpolant f of the whole grid, inside the layout and
+    /// out; infinity where that is not known (a tile of another value than
+    /// the background far from every leaf node). From the largest
+    /// differences along each axis of every cell in a brick (cells elsewhere
+    /// see one value).
+    double gradient_bound() const { return gradient_bound_; }
+
     std::size_t brick_count() const { return brick_count_; }
     std::size_t region_count() const { return region_count_; }
     bool single_precision() const { return single_; }
@@ -85,6 +125,10 @@ private:
     static constexpr int kRegionBlocks = 16;
     static constexpr int kBlocksPerRegion = kRegionBlocks * kRegionBlocks * kRegionBlocks;
     static constexpr int kBrickValues = 9 * 9 * 9;
+
+    /// The largest squared gradient bound of the 8^3 cells of a brick.
+    template <class V>
+    static double cell_gradient2(const V* brick);
 
     template <class V>
     static void gather(const V* v, double (&data)[2][2][2]) {
@@ -100,11 +144,12 @@ private:
 
     openvdb::Coord region_origin_{0, 0, 0};
     std::uint32_t region_dims_[3] = {0, 0, 0};
-    std::vector<std::int32_t> regions_;  ///< dense over the regions' box: region number, or -1
-    std::vector<std::int32_t> blocks_;   ///< per region, per block: brick number, or ~constant
+    std::vector<std::int32_t> regions_;           ///< dense over the regions' box: region number, or -1
+    detail::HugePageArray<std::int32_t> blocks_;  ///< per region, per block: brick number, or ~constant
     std::vector<double> constants_;
-    std::vector<float> floats_;  ///< bricks, single_
-    std::vector<double> doubles_;
+    detail::HugePageArray<float> floats_;  ///< bricks, single_
+    detail::HugePageArray<double> doubles_;
+    double gradient_bound_ = std::numeric_limits<double>::infinity();
     std::size_t brick_count_ = 0, region_count_ = 0;
     bool single_ = false;
 };

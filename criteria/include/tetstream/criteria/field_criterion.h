@@ -133,15 +133,17 @@ public:
         if (single_field_ < 0) return (*this)(a, b);
         const Vec3 midpoint = midpoint_position(a, b);
         bool sampled = false;
+        double value[3];  // a scalar's in value[0]; sized for any field, as rules read
         auto m = [&](int f) -> const double* {
             if (!sampled) {
-                sample_field(f, midpoint, &kept);
+                sample_field(f, midpoint, value);
                 sampled = true;
             }
-            return &kept;
+            return value;
         };
         const bool split = split_by_rules(a, b, m);
         if (split) m(single_field_);
+        if (sampled) kept = value[0];
         return split;
     }
 
@@ -156,6 +158,10 @@ public:
 
     /// Grid samples taken by this object (for benchmarks).
     std::uint64_t samples() const { return samples_; }
+
+    /// The bricks of field f (shared by copies), or null for a vec3 field
+    /// or one the plan does not sample.
+    const BrickedGrid* bricks(int f) const { return bricks_[std::size_t(f)].get(); }
 
 private:
     /// Trilinear sampling as BoxSampler does it, with fast paths for a
@@ -308,9 +314,13 @@ private:
                         split = true;
                         break;
                     }
-                    const double phi = midpoint(r.field)[0] - r.value;
+                    if (surface_far(a, b, r.field, s, r.value)) {
+                        split = false;  // no sample needed
+                        break;
+                    }
                     const double length2 = squared_length(a, b);
                     const double background = background_[r.field];
+                    const double phi = midpoint(r.field)[0] - r.value;
                     // At the clamp the true distance is only known to be >= background.
                     split = 4.0 * phi * phi < length2 || (background > 0.0 && std::fabs(phi + r.value) >= background &&
                                                           4.0 * background * background < length2);
@@ -340,6 +350,20 @@ private:
             if (split) return true;
         }
         return false;
+    }
+
+    /// For a surface rule on field f (attribute s, iso value iso), edge
+    /// (a, b) with both ends on one side: true only if the test surely says
+    /// no. With L the grid's gradient bound,
+    ///     |phi(m) - iso| >= max over the ends of |phi - iso| - L |b - a| / 2,
+    /// which is >= |b - a| / 2 when the ends are far enough (the margins in
+    /// surface_reach_ dwarf rounding), unless the clamp clause could fire.
+    bool surface_far(const Vertex& a, const Vertex& b, int f, int s, double iso) const {
+        const double length2 = squared_length(a, b);
+        const double background = background_[f];
+        const double far = std::max(std::fabs(a.attributes[s] - iso), std::fabs(b.attributes[s] - iso));
+        return 4.0 * far * far >= surface_reach_[f] * length2 &&
+               !(background > 0.0 && 4.0 * background * background < length2);
     }
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }
@@ -373,6 +397,9 @@ private:
     std::vector<std::shared_ptr<const BrickedGrid>> bricks_;  ///< per field; shared by copies
     std::vector<Samplers> samplers_;
     std::vector<double> background_;
+    /// Per field: (1 + L)^2 with margins, L the gradient bound in world
+    /// units (BrickedGrid); infinity where none is known.
+    std::vector<double> surface_reach_;
     int single_field_ = -1;  ///< the one field sampled, if the plan samples one scalar; else -1
     int single_slot_ = 0;    ///< its attribute
     SampleCache cache_;

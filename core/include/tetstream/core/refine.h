@@ -474,7 +474,7 @@ struct EdgeDecider {
     /// The criterion's answer for an edge the rules leave open, through the
     /// cache unless the criterion is cheaper than a lookup; `value` as for
     /// evaluate, from the cache on a hit.
-    [[gnu::always_inline]] bool ask(const Vertex& a, const Vertex& b, double& value) {
+    bool ask(const Vertex& a, const Vertex& b, double& value) {
         if constexpr (CheaperThanEdgeCache<Criterion>) return evaluate(a, b, value);
         if (!cache) return evaluate(a, b, value);
         const std::uint64_t t0 = a.key.lo ^ b.key.lo;

@@ -131,6 +131,9 @@ void FieldCriterion::make_samplers() {
     if (plan_->sampled.size() == 1 && samplers_[plan_->sampled[0]].scalar) {
         single_field_ = plan_->sampled[0];
         single_slot_ = plan_->slot[single_field_];
+        single_sampler_ = samplers_[single_field_].scalar.get();
+        single_surface_ = plan_->rules.size() == 1 && plan_->rules[0].test == SplitTest::surface;
+        single_iso_ = plan_->rules[0].value;
     }
 }
 

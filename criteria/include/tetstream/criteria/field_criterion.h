@@ -131,6 +131,7 @@ public:
     bool decide(const Vertex& a, const Vertex& b, double& kept) {
         kept = std::numeric_limits<double>::quiet_NaN();
         if (single_field_ < 0) return (*this)(a, b);
+        if (single_surface_) return decide_surface(a, b, kept);
         const Vec3 midpoint = midpoint_position(a, b);
         bool sampled = false;
         double value[3];  // a scalar's in value[0]; sized for any field, as rules read
@@ -186,14 +187,23 @@ private:
                 translation = mt->getTranslation();
             }
         }
-        double sample(const Vec3& p) {
+        /// The bricks' path inlined into the caller, the rest out of line.
+        [[gnu::always_inline]] double sample(const Vec3& p) {
+            if (bricks) {
+                const openvdb::Vec3d x((p[0] - translation[0]) * inverse_scale, (p[1] - translation[1]) * inverse_scale,
+                                       (p[2] - translation[2]) * inverse_scale);
+                const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
+                double bricked;
+                if (bricks->sample(base, x - base.asVec3d(), bricked)) return bricked;
+            }
+            return sample_through_accessor(p);
+        }
+        [[gnu::noinline]] double sample_through_accessor(const Vec3& p) {
             if (!fast) return sampler.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
             const openvdb::Vec3d x((p[0] - translation[0]) * inverse_scale, (p[1] - translation[1]) * inverse_scale,
                                    (p[2] - translation[2]) * inverse_scale);
             const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
             const openvdb::Vec3d uvw = x - base.asVec3d();
-            double bricked;
-            if (bricks && bricks->sample(base, uvw, bricked)) return bricked;
             double data[2][2][2];
             if ((base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
                 // The stencil lies in one 8^3 block: a leaf, or a tile whose
@@ -352,6 +362,26 @@ private:
         return false;
     }
 
+    /// decide() for a plan of one surface rule: split_by_rules's surface
+    /// case, unrolled, with the sampler and constants at hand.
+    bool decide_surface(const Vertex& a, const Vertex& b, double& kept) {
+        const int s = single_slot_;
+        const double iso = single_iso_;
+        if ((a.attributes[s] < iso) != (b.attributes[s] < iso)) {
+            ++samples_;
+            kept = single_sampler_->sample(midpoint_position(a, b));
+            return true;
+        }
+        if (surface_far(a, b, single_field_, s, iso)) return false;
+        ++samples_;
+        kept = single_sampler_->sample(midpoint_position(a, b));
+        const double phi = kept - iso;
+        const double length2 = squared_length(a, b);
+        const double background = background_[single_field_];
+        return 4.0 * phi * phi < length2 ||
+               (background > 0.0 && std::fabs(phi + iso) >= background && 4.0 * background * background < length2);
+    }
+
     /// For a surface rule on field f (attribute s, iso value iso), edge
     /// (a, b) with both ends on one side: true only if the test surely says
     /// no. With L the grid's gradient bound,
@@ -400,8 +430,11 @@ private:
     /// Per field: (1 + L)^2 with margins, L the gradient bound in world
     /// units (BrickedGrid); infinity where none is known.
     std::vector<double> surface_reach_;
-    int single_field_ = -1;  ///< the one field sampled, if the plan samples one scalar; else -1
-    int single_slot_ = 0;    ///< its attribute
+    int single_field_ = -1;        ///< the one field sampled, if the plan samples one scalar; else -1
+    int single_slot_ = 0;          ///< its attribute
+    bool single_surface_ = false;  ///< the plan is one surface rule on it
+    double single_iso_ = 0.0;      ///< that rule's iso value
+    ScalarSampler* single_sampler_ = nullptr;
     SampleCache cache_;
     std::uint64_t samples_ = 0;
 };

@@ -20,34 +20,22 @@ void initialize_openvdb() {
     std::call_once(once, [] { openvdb::initialize(); });
 }
 
-template <class SourceGrid>
-openvdb::DoubleGrid::Ptr to_double(const SourceGrid& g) {
-    auto tree = std::make_shared<openvdb::DoubleTree>(g.tree());  // converts values, keeps topology
-    openvdb::DoubleGrid::Ptr d = openvdb::DoubleGrid::create(tree);
+/// The grid with its values converted to TargetGrid's (exact from float to
+/// double, and back for a grid that holds only floats), its topology,
+/// transform, class and name kept.
+template <class TargetGrid, class SourceGrid>
+typename TargetGrid::Ptr converted(const SourceGrid& g) {
+    auto tree = std::make_shared<typename TargetGrid::TreeType>(g.tree());
+    typename TargetGrid::Ptr d = TargetGrid::create(tree);
     d->setTransform(g.transform().copy());
     d->setGridClass(g.getGridClass());
     d->setName(g.getName());
     return d;
-}
-
-/// For a grid that holds only floats: exact.
-openvdb::FloatGrid::Ptr to_float(const openvdb::DoubleGrid& g) {
-    auto tree = std::make_shared<openvdb::FloatTree>(g.tree());
-    openvdb::FloatGrid::Ptr f = openvdb::FloatGrid::create(tree);
-    f->setTransform(g.transform().copy());
-    f->setGridClass(g.getGridClass());
-    f->setName(g.getName());
-    return f;
 }
 
 template <class SourceGrid>
-openvdb::Vec3DGrid::Ptr to_vec3d(const SourceGrid& g) {
-    auto tree = std::make_shared<openvdb::Vec3DTree>(g.tree());
-    openvdb::Vec3DGrid::Ptr d = openvdb::Vec3DGrid::create(tree);
-    d->setTransform(g.transform().copy());
-    d->setGridClass(g.getGridClass());
-    d->setName(g.getName());
-    return d;
+openvdb::DoubleGrid::Ptr to_double(const SourceGrid& g) {
+    return converted<openvdb::DoubleGrid>(g);
 }
 
 void finish_scalar(Field& f) {
@@ -103,7 +91,7 @@ void GridSet::load(const std::string& spec) {
             f.scalar = gd;
         } else if (auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) {
             f.kind = FieldKind::vector;
-            f.vector = to_vec3d(*v);
+            f.vector = converted<openvdb::Vec3DGrid>(*v);
         } else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) {
             f.kind = FieldKind::vector;
             f.vector = vd;
@@ -162,8 +150,9 @@ bool GridSet::widen_band(std::size_t index, double distance) {
     // stay floats and its bricks half the size (bricked_grid.h).
     constexpr auto nn = openvdb::tools::NN_FACE_EDGE_VERTEX;
     const bool floats = holds_only_floats(*f.scalar);
-    openvdb::DoubleGrid::Ptr wide = floats ? to_double(*openvdb::tools::dilateSdf(*to_float(*f.scalar), voxels, nn))
-                                           : openvdb::tools::dilateSdf(*f.scalar, voxels, nn);
+    openvdb::DoubleGrid::Ptr wide =
+        floats ? to_double(*openvdb::tools::dilateSdf(*converted<openvdb::FloatGrid>(*f.scalar), voxels, nn))
+               : openvdb::tools::dilateSdf(*f.scalar, voxels, nn);
     // Every value clamped to +-limit, the least (float) value >= distance,
     // which becomes the background. The band holds true distances out to at
     // least `distance`, so only values beyond it change, and no test of an

@@ -65,6 +65,16 @@ private:
     std::size_t size_ = 0;
 };
 
+/// The eight values of a trilinear stencil at v, in BoxSampler's order,
+/// from an array whose y rows are kRow values apart and x planes kPlane.
+template <int kRow, int kPlane, class V>
+inline void gather_stencil(const V* v, double (&data)[2][2][2]) {
+    for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j)
+            for (int k = 0; k < 2; ++k)
+                data[i][j][k] = v[i * kPlane + j * kRow + k];
+}
+
 }  // namespace detail
 
 class BrickedGrid {
@@ -92,9 +102,9 @@ public:
             const std::size_t at = std::size_t(block) * kBrickValues +
                                    std::size_t((base.x() & 7) * 81 + (base.y() & 7) * 9 + (base.z() & 7));
             if (single_)
-                gather(floats_.data() + at, data);
+                detail::gather_stencil<9, 81>(floats_.data() + at, data);
             else
-                gather(doubles_.data() + at, data);
+                detail::gather_stencil<9, 81>(doubles_.data() + at, data);
         } else {
             // The eight equal values go through the same arithmetic, so that
             // e.g. a tile of -0.0 gives BoxSampler's +0.0.
@@ -129,18 +139,6 @@ private:
     /// The largest squared gradient bound of the 8^3 cells of a brick.
     template <class V>
     static double cell_gradient2(const V* brick);
-
-    template <class V>
-    static void gather(const V* v, double (&data)[2][2][2]) {
-        data[0][0][0] = v[0];
-        data[0][0][1] = v[1];
-        data[0][1][0] = v[9];
-        data[0][1][1] = v[10];
-        data[1][0][0] = v[81];
-        data[1][0][1] = v[82];
-        data[1][1][0] = v[90];
-        data[1][1][1] = v[91];
-    }
 
     openvdb::Coord region_origin_{0, 0, 0};
     std::uint32_t region_dims_[3] = {0, 0, 0};

@@ -209,15 +209,7 @@ private:
                 // The stencil lies in one 8^3 block: a leaf, or a tile whose
                 // one value is every voxel's.
                 if (const Leaf* leaf = accessor.probeConstLeaf(base)) {
-                    const double* v = leaf->buffer().data() + Leaf::coordToOffset(base);
-                    data[0][0][0] = v[0];
-                    data[0][0][1] = v[1];
-                    data[0][1][0] = v[8];
-                    data[0][1][1] = v[9];
-                    data[1][0][0] = v[64];
-                    data[1][0][1] = v[65];
-                    data[1][1][0] = v[72];
-                    data[1][1][1] = v[73];
+                    detail::gather_stencil<8, 64>(leaf->buffer().data() + Leaf::coordToOffset(base), data);
                 } else {
                     const double tile = accessor.getValue(base);
                     for (auto& plane : data)

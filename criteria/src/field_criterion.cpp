@@ -97,9 +97,13 @@ FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids)
 
 FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : grids_(&grids), plan_(&plan) {
     bricks_.resize(grids.fields().size());
-    for (int f : plan.sampled)
-        if (grids.fields()[f].kind == FieldKind::scalar)
-            bricks_[f] = std::make_shared<const BrickedGrid>(*grids.fields()[f].scalar);
+    for (int f : plan.sampled) {
+        const Field& field = grids.fields()[f];
+        // Bricks take index coordinates, which the sampler computes itself
+        // only for a uniform scale (and translation).
+        if (field.kind == FieldKind::scalar && ScalarSampler(*field.scalar).fast)
+            bricks_[f] = std::make_shared<const BrickedGrid>(*field.scalar);
+    }
     make_samplers();
 }
 
@@ -116,11 +120,12 @@ void FieldCriterion::make_samplers() {
         const Field& field = grids_->fields()[f];
         if (field.kind == FieldKind::scalar) {
             samplers_[f].scalar = std::make_unique<ScalarSampler>(*field.scalar);
-            if (samplers_[f].scalar->fast) {
+            if (bricks_[f]) {
                 samplers_[f].scalar->bricks = bricks_[f].get();
                 // Index-space bound times voxels per world unit; relative
                 // margins of 1e-6, far above the rounding of any step.
-                const double bound = bricks_[f]->gradient_bound() * samplers_[f].scalar->inverse_scale * (1.0 + 1e-6);
+                const double bound =
+                    bricks_[f]->gradient_bound() * std::fabs(samplers_[f].scalar->inverse_scale) * (1.0 + 1e-6);
                 if (std::isfinite(bound)) surface_reach_[f] = (1.0 + bound) * (1.0 + bound) * (1.0 + 1e-6);
             }
             background_[f] = std::fabs(field.scalar->background());

@@ -9,8 +9,9 @@
 // once into bricks: every block whose stencils can see more than one value
 // becomes a 9^3 brick (the block and the first voxels of its +x, +y, +z
 // neighbours), so every stencil based in the block lies in its brick; a
-// block whose stencils see one value (inside a tile) is that value. A sample
-// is then a table lookup and eight loads.
+// block whose stencils see one value (inside a tile, or a leaf node
+// saturated at a widened band's limit) is that value. A sample is then a
+// table lookup and eight loads.
 //
 // The bricks hold the grid's values unchanged, as float when every value is
 // a float (a float grid converted to double, GridSet), else as double; a
@@ -20,8 +21,9 @@
 // caller uses the accessor.
 //
 // Memory: one 9^3 brick per leaf node and per block beside one on its low
-// side, 2.9 KB a brick as float (a float leaf node is 2 KB), plus 16 KB per
-// 128^3 region near a leaf node.
+// side, less those of one value: 2.9 KB a brick as float (a float leaf node
+// is 2 KB; about as many bricks as leaf nodes for a widened level set), plus
+// 16 KB per 128^3 region near a leaf node or beside one on its low side.
 //
 // Thread safety: built once, then read-only; one BrickedGrid serves all
 // threads.
@@ -80,7 +82,8 @@ inline void gather_stencil(const V* v, double (&data)[2][2][2]) {
 class BrickedGrid {
 public:
     /// Lays out `grid` (its values, not its transform: callers pass index
-    /// coordinates). Serial; linear in the number of leaf nodes.
+    /// coordinates). In parallel (TBB); time linear in the number of leaf
+    /// nodes and of regions laid out.
     explicit BrickedGrid(const openvdb::DoubleGrid& grid);
 
     /// The trilinear sample of the stencil based at voxel `base`, with

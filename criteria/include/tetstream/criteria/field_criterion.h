@@ -17,10 +17,16 @@
 //
 // Sampling is trilinear (BoxSampler) in world space at canonically computed
 // points; each vertex keeps its samples in attributes, so a decision reads
-// endpoint values and samples only the midpoint. Samples are kept in a
-// per-thread cache keyed by position, so the vertex the engine creates at a
-// midpoint it just decided is not sampled again, nor is a midpoint that the
-// tetrahedra around an edge each decide or create.
+// endpoint values and samples only the midpoint. With one scalar grid the
+// criterion hands that sample to the engine with its answer, which keeps it
+// in its edge cache and gives it to the midpoint's vertex if the edge splits
+// (EdgeValueCriterion, criterion.h); with several grids, samples are kept in
+// a per-thread cache keyed by position instead. Either way the vertex the
+// engine creates at a midpoint it just decided is not sampled again, nor is
+// a midpoint that the tetrahedra around an edge each decide or create while
+// it stays cached. Each scalar grid is sampled from its bricks (bricked_grid.h,
+// laid out once, shared by copies), whose gradient bound also lets `surface`
+// answer no without a sample for an edge far from the iso-value.
 //
 // Narrow-band level sets know distances only inside their band; outside they
 // return +-background. For `surface`, the refine job widens the band of the

@@ -105,11 +105,10 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         region_dims_[0] = region_dims_[1] = region_dims_[2] = 0;
         return;
     }
-    auto region_slot = [&](const openvdb::Coord& block) {
-        const std::size_t x = std::size_t((block.x() >> kBlockLog2) - region_origin_.x());
-        const std::size_t y = std::size_t((block.y() >> kBlockLog2) - region_origin_.y());
-        const std::size_t z = std::size_t((block.z() >> kBlockLog2) - region_origin_.z());
-        return (x * region_dims_[1] + y) * region_dims_[2] + z;
+    auto region_slot = [&](const openvdb::Coord& block) {  // a block inside the table's box
+        std::size_t slot = 0;
+        table_slot(openvdb::Coord(block.x() >> kBlockLog2, block.y() >> kBlockLog2, block.z() >> kBlockLog2), slot);
+        return slot;
     };
     // near: regions holding a block that can see a leaf node. Laid out:
     // those and the regions on their low sides, so that a stencil based
@@ -138,6 +137,10 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
                                                  (region_origin_.z() + int(z)) * kRegionBlocks);
             }
     region_count_ = region_block_origin.size();
+    // Block n (of kBlocksPerRegion, x major) of region r.
+    auto block_at = [&](std::size_t r, int n) {
+        return region_block_origin[r].offsetBy(n >> 8, (n >> 4) & (kRegionBlocks - 1), n & (kRegionBlocks - 1));
+    };
 
     // Each block: a brick (marked 0 for now) if its stencils can see two
     // values, else the one value its eight blocks hold (tiles or background).
@@ -148,8 +151,7 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
             auto accessor = grid.getConstAccessor();
             for (std::size_t r = rs.begin(); r != rs.end(); ++r)
                 for (int n = 0; n < kBlocksPerRegion; ++n) {
-                    const openvdb::Coord block = region_block_origin[r].offsetBy(n >> 8, (n >> 4) & (kRegionBlocks - 1),
-                                                                                 n & (kRegionBlocks - 1));
+                    const openvdb::Coord block = block_at(r, n);
                     bool brick = false;
                     double first = 0.0;
                     for (int d = 0; d < 8 && !brick; ++d) {
@@ -172,19 +174,20 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         });
     // Number the bricks and the distinct values, in table order.
     std::map<std::uint64_t, std::int32_t> constant_index;
+    auto constant_entry = [&](double v) {  // the block entry of value v: ~its number
+        auto [it, added] = constant_index.try_emplace(bits_of(v), static_cast<std::int32_t>(constants_.size()));
+        if (added) constants_.push_back(v);
+        return ~it->second;
+    };
     std::vector<openvdb::Coord> brick_block;
     for (std::size_t r = 0; r < region_count_; ++r)
         for (int n = 0; n < kBlocksPerRegion; ++n) {
             std::int32_t& e = blocks_[r * kBlocksPerRegion + std::size_t(n)];
             if (e == 0) {
                 e = static_cast<std::int32_t>(brick_block.size());
-                brick_block.push_back(
-                    region_block_origin[r].offsetBy(n >> 8, (n >> 4) & (kRegionBlocks - 1), n & (kRegionBlocks - 1)));
+                brick_block.push_back(block_at(r, n));
             } else {
-                const double v = one_value[r * kBlocksPerRegion + std::size_t(n)];
-                auto [it, added] = constant_index.try_emplace(bits_of(v), static_cast<std::int32_t>(constants_.size()));
-                if (added) constants_.push_back(v);
-                e = ~it->second;
+                e = constant_entry(one_value[r * kBlocksPerRegion + std::size_t(n)]);
             }
         }
     brick_count_ = brick_block.size();
@@ -234,15 +237,7 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
                 bool uniform = true;
                 for (int i = 1; i < kBrickValues && uniform; ++i)
                     uniform = std::memcmp(&v[i], &v[0], sizeof v[0]) == 0;
-                if (uniform) {
-                    const double c = v[0];
-                    auto [at, added] =
-                        constant_index.try_emplace(bits_of(c), static_cast<std::int32_t>(constants_.size()));
-                    if (added) constants_.push_back(c);
-                    renumbered[b] = ~at->second;
-                } else {
-                    renumbered[b] = static_cast<std::int32_t>(kept++);
-                }
+                renumbered[b] = uniform ? constant_entry(v[0]) : static_cast<std::int32_t>(kept++);
             }
             using Array = std::remove_reference_t<decltype(values)>;
             packed = Array(kept * kBrickValues);
@@ -283,12 +278,8 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         for (int x = r0.x(); x <= r1.x() && outside_is_background; ++x)
             for (int y = r0.y(); y <= r1.y() && outside_is_background; ++y)
                 for (int z = r0.z(); z <= r1.z() && outside_is_background; ++z) {
-                    const openvdb::Coord r = openvdb::Coord(x, y, z) - region_origin_;
-                    const bool in_table =
-                        r.x() >= 0 && r.y() >= 0 && r.z() >= 0 && std::uint32_t(r.x()) < region_dims_[0] &&
-                        std::uint32_t(r.y()) < region_dims_[1] && std::uint32_t(r.z()) < region_dims_[2];
-                    if (!in_table || !near[std::size_t(r.x()) * sx + std::size_t(r.y()) * sy + std::size_t(r.z())])
-                        outside_is_background = false;
+                    std::size_t slot;
+                    if (!table_slot(openvdb::Coord(x, y, z), slot) || !near[slot]) outside_is_background = false;
                 }
     }
     if (outside_is_background) {

@@ -101,7 +101,10 @@ FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : gr
         const Field& field = grids.fields()[f];
         // Bricks take index coordinates, which the sampler computes itself
         // only for a uniform scale (and translation).
-        if (field.kind == FieldKind::scalar && ScalarSampler(*field.scalar).fast)
+        double inverse_scale;
+        openvdb::Vec3d translation;
+        if (field.kind == FieldKind::scalar &&
+            ScalarSampler::uniform_map(field.scalar->transform(), inverse_scale, translation))
             bricks_[f] = std::make_shared<const BrickedGrid>(*field.scalar);
     }
     make_samplers();

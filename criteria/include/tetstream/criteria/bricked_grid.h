@@ -90,11 +90,11 @@ public:
     /// weights `uvw` (BoxSampler's: the index-space point minus base), into
     /// `value`. False, and `value` untouched, where the layout does not reach.
     bool sample(const openvdb::Coord& base, const openvdb::Vec3d& uvw, double& value) const {
-        const std::uint32_t rx = static_cast<std::uint32_t>((base.x() >> kRegionLog2) - region_origin_.x());
-        const std::uint32_t ry = static_cast<std::uint32_t>((base.y() >> kRegionLog2) - region_origin_.y());
-        const std::uint32_t rz = static_cast<std::uint32_t>((base.z() >> kRegionLog2) - region_origin_.z());
-        if (rx >= region_dims_[0] || ry >= region_dims_[1] || rz >= region_dims_[2]) return false;
-        const std::int32_t region = regions_[(std::size_t(rx) * region_dims_[1] + ry) * region_dims_[2] + rz];
+        std::size_t slot;
+        if (!table_slot(openvdb::Coord(base.x() >> kRegionLog2, base.y() >> kRegionLog2, base.z() >> kRegionLog2),
+                        slot))
+            return false;
+        const std::int32_t region = regions_[slot];
         if (region < 0) return false;
         constexpr int kMask = kRegionBlocks - 1;
         const int bx = (base.x() >> 3) & kMask, by = (base.y() >> 3) & kMask, bz = (base.z() >> 3) & kMask;
@@ -138,6 +138,17 @@ private:
     static constexpr int kRegionBlocks = 16;
     static constexpr int kBlocksPerRegion = kRegionBlocks * kRegionBlocks * kRegionBlocks;
     static constexpr int kBrickValues = 9 * 9 * 9;
+
+    /// The slot of region r (in region coordinates: voxel >> kRegionLog2)
+    /// in the region table; false outside the table.
+    bool table_slot(const openvdb::Coord& r, std::size_t& slot) const {
+        const std::uint32_t x = static_cast<std::uint32_t>(r.x() - region_origin_.x());
+        const std::uint32_t y = static_cast<std::uint32_t>(r.y() - region_origin_.y());
+        const std::uint32_t z = static_cast<std::uint32_t>(r.z() - region_origin_.z());
+        if (x >= region_dims_[0] || y >= region_dims_[1] || z >= region_dims_[2]) return false;
+        slot = (std::size_t(x) * region_dims_[1] + y) * region_dims_[2] + z;
+        return true;
+    }
 
     /// The largest squared gradient bound of the 8^3 cells of a brick.
     template <class V>

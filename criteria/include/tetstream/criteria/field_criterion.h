@@ -182,16 +182,23 @@ private:
     struct ScalarSampler {
         using Leaf = openvdb::DoubleTree::LeafNodeType;
         explicit ScalarSampler(const openvdb::DoubleGrid& g)
-            : accessor(g.getConstAccessor()), sampler(accessor, g.transform()) {
-            const openvdb::math::Transform& xf = g.transform();
+            : accessor(g.getConstAccessor()),
+              sampler(accessor, g.transform()),
+              fast(uniform_map(g.transform(), inverse_scale, translation)) {}
+        /// True for a uniform scale (and translation), with its inverse
+        /// scale and translation: the transforms the sampler applies itself.
+        static bool uniform_map(const openvdb::math::Transform& xf, double& inverse_scale,
+                                openvdb::Vec3d& translation) {
             if (auto m = xf.constMap<openvdb::math::UniformScaleMap>()) {
-                fast = true;
                 inverse_scale = m->getInvScale()[0];
-            } else if (auto mt = xf.constMap<openvdb::math::UniformScaleTranslateMap>()) {
-                fast = true;
+                return true;
+            }
+            if (auto mt = xf.constMap<openvdb::math::UniformScaleTranslateMap>()) {
                 inverse_scale = mt->getInvScale()[0];
                 translation = mt->getTranslation();
+                return true;
             }
+            return false;
         }
         /// The bricks' path inlined into the caller, the rest out of line.
         [[gnu::always_inline]] double sample(const Vec3& p) {
@@ -254,10 +261,10 @@ private:
         }
         openvdb::DoubleGrid::ConstAccessor accessor;
         openvdb::tools::GridSampler<openvdb::DoubleGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler;
-        const BrickedGrid* bricks = nullptr;  ///< with `fast` only: bricks take index coordinates
-        bool fast = false;
         double inverse_scale = 1.0;
         openvdb::Vec3d translation{0.0, 0.0, 0.0};
+        bool fast;                            ///< uniform_map: after the two it sets
+        const BrickedGrid* bricks = nullptr;  ///< with `fast` only: bricks take index coordinates
     };
     struct VectorSampler {
         explicit VectorSampler(const openvdb::Vec3DGrid& g)
@@ -317,23 +324,9 @@ private:
                 case SplitTest::crossing:
                     split = (a.attributes[s] < r.value) != (b.attributes[s] < r.value);
                     break;
-                case SplitTest::surface: {
-                    if ((a.attributes[s] < r.value) != (b.attributes[s] < r.value)) {
-                        split = true;
-                        break;
-                    }
-                    if (surface_far(a, b, r.field, s, r.value)) {
-                        split = false;  // no sample needed
-                        break;
-                    }
-                    const double length2 = squared_length(a, b);
-                    const double background = background_[r.field];
-                    const double phi = midpoint(r.field)[0] - r.value;
-                    // At the clamp the true distance is only known to be >= background.
-                    split = 4.0 * phi * phi < length2 || (background > 0.0 && std::fabs(phi + r.value) >= background &&
-                                                          4.0 * background * background < length2);
+                case SplitTest::surface:
+                    split = surface_splits(a, b, r.field, s, r.value, [&] { return midpoint(r.field)[0]; });
                     break;
-                }
                 case SplitTest::error: {
                     const double interpolated = 0.5 * (a.attributes[s] + b.attributes[s]);
                     split = std::fabs(midpoint(r.field)[0] - interpolated) > r.value;
@@ -360,38 +353,39 @@ private:
         return false;
     }
 
-    /// decide() for a plan of one surface rule: split_by_rules's surface
-    /// case, unrolled, with the sampler and constants at hand.
+    /// decide() for a plan of one surface rule: its test without the rule
+    /// loop, with the sampler at hand.
     bool decide_surface(const Vertex& a, const Vertex& b, double& kept) {
-        const int s = single_slot_;
-        const double iso = single_iso_;
-        if ((a.attributes[s] < iso) != (b.attributes[s] < iso)) {
+        bool sampled = false;
+        auto phi_at_midpoint = [&] {
             ++samples_;
-            kept = single_sampler_->sample(midpoint_position(a, b));
-            return true;
-        }
-        if (surface_far(a, b, single_field_, s, iso)) return false;
-        ++samples_;
-        kept = single_sampler_->sample(midpoint_position(a, b));
-        const double phi = kept - iso;
-        const double length2 = squared_length(a, b);
-        const double background = background_[single_field_];
-        return 4.0 * phi * phi < length2 ||
-               (background > 0.0 && std::fabs(phi + iso) >= background && 4.0 * background * background < length2);
+            sampled = true;
+            return kept = single_sampler_->sample(midpoint_position(a, b));
+        };
+        const bool split = surface_splits(a, b, single_field_, single_slot_, single_iso_, phi_at_midpoint);
+        if (split && !sampled) phi_at_midpoint();  // the new vertex needs it
+        return split;
     }
 
-    /// For a surface rule on field f (attribute s, iso value iso), edge
-    /// (a, b) with both ends on one side: true only if the test surely says
-    /// no. With L the grid's gradient bound,
+    /// The surface rule on field f (attribute s, iso value iso) for edge
+    /// (a, b). phi_at_midpoint() gives the field at the midpoint; it is not
+    /// called for a sign change, nor where the ends are far enough from the
+    /// iso-value to settle the test: with L the grid's gradient bound,
     ///     |phi(m) - iso| >= max over the ends of |phi - iso| - L |b - a| / 2,
-    /// which is >= |b - a| / 2 when the ends are far enough (the margins in
-    /// surface_reach_ dwarf rounding), unless the clamp clause could fire.
-    bool surface_far(const Vertex& a, const Vertex& b, int f, int s, double iso) const {
+    /// which is >= |b - a| / 2 there (the margins in surface_reach_ dwarf
+    /// rounding), unless the clamp clause could fire.
+    template <class PhiAtMidpoint>
+    bool surface_splits(const Vertex& a, const Vertex& b, int f, int s, double iso,
+                        PhiAtMidpoint&& phi_at_midpoint) const {
+        if ((a.attributes[s] < iso) != (b.attributes[s] < iso)) return true;
         const double length2 = squared_length(a, b);
         const double background = background_[f];
+        // At the clamp the true distance is only known to be >= background.
+        const bool clamp_can_split = background > 0.0 && 4.0 * background * background < length2;
         const double far = std::max(std::fabs(a.attributes[s] - iso), std::fabs(b.attributes[s] - iso));
-        return 4.0 * far * far >= surface_reach_[f] * length2 &&
-               !(background > 0.0 && 4.0 * background * background < length2);
+        if (4.0 * far * far >= surface_reach_[f] * length2 && !clamp_can_split) return false;
+        const double phi = phi_at_midpoint() - iso;
+        return 4.0 * phi * phi < length2 || (clamp_can_split && std::fabs(phi + iso) >= background);
     }
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }

@@ -419,13 +419,14 @@ TEST_CASE("criteria: a narrow-band level set refines like the analytic sphere", 
     }
 }
 
-TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and stop where the grid has no leaves",
+TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and the background beyond the grid",
           "[criteria][field]") {
     // A narrow-band sphere (float values: float bricks; leaves, inside and
     // outside tiles, plain background), the same widened (still floats),
     // and a dense double field (double bricks). Points are random over a box
-    // larger than every grid's leaves, a third snapped to the last voxel of
-    // a block, where a stencil leaves its block.
+    // larger than every grid's leaves (beyond them, the background is read
+    // without the layout), a third snapped to the last voxel of a block,
+    // where a stencil leaves its block.
     GridSet grids;
     grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
     grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "wide"));
@@ -434,9 +435,8 @@ TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and 
     struct Expect {
         const char* name;
         bool single;
-        bool reaches_everywhere;  ///< leaves near every point tried
     };
-    for (const Expect& e : {Expect{"phi", true, false}, Expect{"wide", true, false}, Expect{"double", false, true}}) {
+    for (const Expect& e : {Expect{"phi", true}, Expect{"wide", true}, Expect{"double", false}}) {
         INFO(e.name);
         const Field& field = grids.fields()[grids.find(e.name, FieldKind::scalar, "test")];
         const BrickedGrid bricks(*field.scalar);
@@ -472,8 +472,55 @@ TEST_CASE("criteria: bricks give BoxSampler's bits, in float and in double, and 
         }
         CHECK(mismatches == 0);
         CHECK(inside > 5000);
-        CHECK((outside == 0) == e.reaches_everywhere);
+        CHECK(outside == 0);  // every point near a leaf node or beyond all of them
         CHECK(block_ends > 9000);
+    }
+}
+
+TEST_CASE("criteria: bricks stop where a tile of another value lies far from the leaves", "[criteria][field]") {
+    // One leaf node at the origin and, far from it, a 128^3 tile of another
+    // value: stencils near the tile are not laid out (sample() says so), those
+    // beyond both read the background, with BoxSampler's bits (a background
+    // of -0.0 interpolates to +0.0, as BoxSampler's arithmetic makes it).
+    for (const double background : {1.5, -0.0}) {
+        INFO("background " << background);
+        openvdb::DoubleGrid grid(background);
+        grid.tree().setValue(openvdb::Coord(3, 4, 5), 2.0);
+        grid.tree().addTile(2, openvdb::Coord(1024, 0, 0), 3.0, true);  // level 2: a 128^3 tile
+        const BrickedGrid bricks(grid);
+        CHECK(bricks.brick_count() > 0);
+        CHECK(std::isinf(bricks.gradient_bound()));  // the tile lies outside the layout
+        auto acc = grid.getConstAccessor();
+        std::mt19937_64 rng(11);
+        std::uniform_real_distribution<double> coordinate(-400.0, 1500.0);
+        int mismatches = 0, laid_out = 0, near_tile = 0, beyond = 0;
+        for (int n = 0; n < 20000; ++n) {
+            const openvdb::Vec3d x(coordinate(rng), coordinate(rng) * 0.2, coordinate(rng) * 0.2);
+            const openvdb::Coord base(static_cast<int>(std::floor(x.x())), static_cast<int>(std::floor(x.y())),
+                                      static_cast<int>(std::floor(x.z())));
+            double value = 0.0;
+            const bool sampled = bricks.sample(base, x - base.asVec3d(), value);
+            const bool in_tile_box = base.x() >= 1023 && base.x() < 1152 && base.y() >= -1 && base.y() < 128 &&
+                                     base.z() >= -1 && base.z() < 128;
+            const bool near_leaf = base.x() < 128 && base.y() < 128 && base.z() < 128;
+            if (!sampled) {
+                // Only stencils that may read the tile: inside the content's
+                // box and away from the leaf's laid-out regions.
+                CHECK((base.x() >= -1 && base.x() < 1152 && base.y() >= -1 && base.y() < 128 && base.z() >= -1 &&
+                       base.z() < 128));
+                CHECK(!near_leaf);
+                near_tile += in_tile_box;
+                continue;
+            }
+            CHECK(!in_tile_box);
+            (near_leaf ? laid_out : beyond) += 1;
+            const double expected = openvdb::tools::BoxSampler::sample(acc, x);
+            if (std::memcmp(&value, &expected, sizeof value) != 0) ++mismatches;
+        }
+        CHECK(mismatches == 0);
+        CHECK(laid_out > 100);
+        CHECK(beyond > 5000);
+        CHECK(near_tile > 10);
     }
 }
 

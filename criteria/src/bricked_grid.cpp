@@ -31,6 +31,21 @@ bool is_float(double v) {
     return bits_of(static_cast<double>(static_cast<float>(v))) == bits_of(v);
 }
 
+/// Calls visit(box) for the box of every tile (not voxel) whose value is not
+/// the background's, until visit returns false.
+template <class Visit>
+void visit_foreground_tiles(const openvdb::DoubleTree& tree, Visit&& visit) {
+    const std::uint64_t background = bits_of(tree.background());
+    auto tile = tree.cbeginValueAll();
+    tile.setMaxDepth(openvdb::DoubleTree::ValueAllCIter::LEAF_DEPTH - 1);  // tiles only
+    for (; tile; ++tile) {
+        if (bits_of(*tile) == background) continue;
+        openvdb::CoordBBox box;
+        tile.getBoundingBox(box);
+        if (!visit(box)) return;
+    }
+}
+
 }  // namespace
 
 namespace detail {
@@ -76,6 +91,22 @@ bool holds_only_floats(const openvdb::DoubleGrid& grid) {
 BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     using Leaf = openvdb::DoubleTree::LeafNodeType;
     const openvdb::DoubleTree& tree = grid.tree();
+    // The content's box: leaf nodes and tiles of another value than the
+    // background.
+    background_ = grid.background();
+    {
+        openvdb::CoordBBox content;
+        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf)
+            content.expand(leaf->getNodeBoundingBox());
+        visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& box) {
+            content.expand(box);
+            return true;
+        });
+        if (!content.empty()) {
+            content_lo_ = content.min() - openvdb::Coord(1, 1, 1);
+            content_hi_ = content.max();
+        }
+    }
     // Blocks (8^3 voxels, a leaf node's) by their coordinates: voxel >> 3.
     std::vector<openvdb::Coord> leaf_blocks;
     leaf_blocks.reserve(tree.leafCount());
@@ -262,15 +293,9 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
 
     // The bound holds outside the layout only if everything there is the
     // background: no tile of another value reaches a region that is not
-    // near a leaf node (tiles only: the iterator stops above the leaves).
+    // near a leaf node.
     bool outside_is_background = true;
-    const std::uint64_t background = bits_of(grid.background());
-    auto it = tree.cbeginValueAll();
-    it.setMaxDepth(openvdb::DoubleTree::ValueAllCIter::LEAF_DEPTH - 1);
-    for (; it && outside_is_background; ++it) {
-        if (bits_of(*it) == background) continue;
-        openvdb::CoordBBox tile;
-        it.getBoundingBox(tile);
+    visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& tile) {
         const openvdb::Coord r0(tile.min().x() >> kRegionLog2, tile.min().y() >> kRegionLog2,
                                 tile.min().z() >> kRegionLog2);
         const openvdb::Coord r1(tile.max().x() >> kRegionLog2, tile.max().y() >> kRegionLog2,
@@ -281,7 +306,8 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
                     std::size_t slot;
                     if (!table_slot(openvdb::Coord(x, y, z), slot) || !near[slot]) outside_is_background = false;
                 }
-    }
+        return outside_is_background;
+    });
     if (outside_is_background) {
         double g2 = 0.0;
         for (double v : brick_gradient2)

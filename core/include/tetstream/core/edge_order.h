@@ -39,7 +39,8 @@ inline __m128d position_lanes(const Vertex& v0, const Vertex& v1, int k) {
 /// lanes: each lane does its operations in its order, so the bits are its
 /// bits. For the engine's length rule and for criteria that decide two edges
 /// at once (criterion.h).
-inline __m128d squared_length_lanes(const Vertex& a0, const Vertex& b0, const Vertex& a1, const Vertex& b1) {
+[[gnu::always_inline]] inline __m128d squared_length_lanes(const Vertex& a0, const Vertex& b0, const Vertex& a1,
+                                                           const Vertex& b1) {
     const __m128d dx = _mm_sub_pd(position_lanes(b0, b1, 0), position_lanes(a0, a1, 0));
     const __m128d dy = _mm_sub_pd(position_lanes(b0, b1, 1), position_lanes(a0, a1, 1));
     const __m128d dz = _mm_sub_pd(position_lanes(b0, b1, 2), position_lanes(a0, a1, 2));

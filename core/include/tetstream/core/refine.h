@@ -471,10 +471,16 @@ struct EdgeDecider {
             return static_cast<bool>(criterion(*lo, *hi));
     }
 
+    /// evaluate() for a cache miss, out of line: the probe, inlined into
+    /// the engine, stays small.
+    [[gnu::noinline]] bool evaluate_missed(const Vertex& a, const Vertex& b, double& value) {
+        return evaluate(a, b, value);
+    }
+
     /// The criterion's answer for an edge the rules leave open, through the
     /// cache unless the criterion is cheaper than a lookup; `value` as for
     /// evaluate, from the cache on a hit.
-    bool ask(const Vertex& a, const Vertex& b, double& value) {
+    [[gnu::always_inline]] bool ask(const Vertex& a, const Vertex& b, double& value) {
         if constexpr (CheaperThanEdgeCache<Criterion>) return evaluate(a, b, value);
         if (!cache) return evaluate(a, b, value);
         const std::uint64_t t0 = a.key.lo ^ b.key.lo;
@@ -485,7 +491,7 @@ struct EdgeDecider {
             if constexpr (kKeepsValues) value = e.kept;
             return e.t1 & 1u;
         }
-        const bool split = evaluate(a, b, value);
+        const bool split = evaluate_missed(a, b, value);
         e.t0 = t0;
         e.t1 = t1 | std::uint64_t(split);
         if constexpr (kKeepsValues) e.kept = value;

@@ -16,9 +16,12 @@
 // The bricks hold the grid's values unchanged, as float when every value is
 // a float (a float grid converted to double, GridSet), else as double; a
 // sample interpolates them exactly as BoxSampler does, so it has BoxSampler's
-// bits (tested). Where the layout does not reach (far from every leaf node,
-// or a grid too sparse for the region table), sample() says so and the
-// caller uses the accessor.
+// bits (tested); two interpolations at a time in SSE2 lanes, each lane with
+// BoxSampler's operations in its order. A stencil beyond the grid's content
+// (every leaf node and every tile of another value) reads the background.
+// Elsewhere where the layout does not reach (far from every leaf node, or a
+// grid too sparse for the region table), sample() says so and the caller
+// uses the accessor.
 //
 // Memory: one 9^3 brick per leaf node and per block beside one on its low
 // side, less those of one value: 2.9 KB a brick as float (a float leaf node
@@ -36,6 +39,10 @@
 #include <limits>
 #include <utility>
 #include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace tetstream {
 namespace detail {
@@ -77,6 +84,63 @@ inline void gather_stencil(const V* v, double (&data)[2][2][2]) {
                 data[i][j][k] = v[i * kPlane + j * kRow + k];
 }
 
+#if defined(__SSE2__)
+/// BoxSampler::trilinearInterpolation of the stencil whose z pairs
+/// (value[i][j][0], value[i][j][1]) are the lanes of row_ij, with weights
+/// (u, v, w): the same seven interpolations a + (b - a) * t in the same
+/// order, two at a time in SSE2 lanes. Each lane does one interpolation's
+/// operations, so the result has BoxSampler's bits (tested).
+[[gnu::always_inline]] inline double trilinear_rows(__m128d row00, __m128d row01, __m128d row10, __m128d row11,
+                                                    double u, double v, double w) {
+    const __m128d tw = _mm_set1_pd(w);
+    const __m128d a0 = _mm_unpacklo_pd(row00, row01), b0 = _mm_unpackhi_pd(row00, row01);
+    const __m128d a1 = _mm_unpacklo_pd(row10, row11), b1 = _mm_unpackhi_pd(row10, row11);
+    const __m128d along_z0 = _mm_add_pd(a0, _mm_mul_pd(_mm_sub_pd(b0, a0), tw));  // x = 0: y = 0, 1
+    const __m128d along_z1 = _mm_add_pd(a1, _mm_mul_pd(_mm_sub_pd(b1, a1), tw));  // x = 1: y = 0, 1
+    const __m128d c = _mm_unpacklo_pd(along_z0, along_z1), d = _mm_unpackhi_pd(along_z0, along_z1);
+    const __m128d along_y = _mm_add_pd(c, _mm_mul_pd(_mm_sub_pd(d, c), _mm_set1_pd(v)));  // x = 0, 1
+    const double x0 = _mm_cvtsd_f64(along_y), x1 = _mm_cvtsd_f64(_mm_unpackhi_pd(along_y, along_y));
+    return x0 + (x1 - x0) * u;
+}
+
+/// Two adjacent values as doubles, in the low and high lanes.
+[[gnu::always_inline]] inline __m128d load_pair(const float* v) {
+    return _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(v))));
+}
+[[gnu::always_inline]] inline __m128d load_pair(const double* v) {
+    return _mm_loadu_pd(v);
+}
+#endif
+
+/// BoxSampler::trilinearInterpolation of the stencil at `values` in an array whose
+/// y rows are kRow values apart and x planes kPlane, with weights (u, v, w).
+template <int kRow, int kPlane, class V>
+[[gnu::always_inline]] inline double trilinear(const V* values, double u, double v, double w) {
+#if defined(__SSE2__)
+    return trilinear_rows(load_pair(values), load_pair(values + kRow), load_pair(values + kPlane),
+                          load_pair(values + kPlane + kRow), u, v, w);
+#else
+    double data[2][2][2];
+    gather_stencil<kRow, kPlane>(values, data);
+    return openvdb::tools::BoxSampler::trilinearInterpolation(data, openvdb::Vec3d(u, v, w));
+#endif
+}
+
+/// The same for eight equal values c (the arithmetic included: a tile of
+/// -0.0 gives BoxSampler's +0.0).
+[[gnu::always_inline]] inline double trilinear_constant(double c, double u, double v, double w) {
+#if defined(__SSE2__)
+    const __m128d row = _mm_set1_pd(c);
+    return trilinear_rows(row, row, row, row, u, v, w);
+#else
+    double data[2][2][2];
+    for (auto& plane : data)
+        for (auto& row : plane)
+            row[0] = row[1] = c;
+    return openvdb::tools::BoxSampler::trilinearInterpolation(data, openvdb::Vec3d(u, v, w));
+#endif
+}
+
 }  // namespace detail
 
 class BrickedGrid {
@@ -88,35 +152,30 @@ public:
 
     /// The trilinear sample of the stencil based at voxel `base`, with
     /// weights `uvw` (BoxSampler's: the index-space point minus base), into
-    /// `value`. False, and `value` untouched, where the layout does not reach.
+    /// `value`. False, and `value` untouched, where the layout does not reach
+    /// (the background beyond the grid's content is read without it).
     bool sample(const openvdb::Coord& base, const openvdb::Vec3d& uvw, double& value) const {
+        return sample(base.x(), base.y(), base.z(), uvw[0], uvw[1], uvw[2], value);
+    }
+    /// The same with the base voxel (x, y, z) and weights (u, v, w) as scalars.
+    bool sample(int x, int y, int z, double u, double v, double w, double& value) const {
         std::size_t slot;
-        if (!table_slot(openvdb::Coord(base.x() >> kRegionLog2, base.y() >> kRegionLog2, base.z() >> kRegionLog2),
-                        slot))
-            return false;
+        if (!table_slot(openvdb::Coord(x >> kRegionLog2, y >> kRegionLog2, z >> kRegionLog2), slot))
+            return sample_beyond(x, y, z, u, v, w, value);
         const std::int32_t region = regions_[slot];
-        if (region < 0) return false;
+        if (region < 0) return sample_beyond(x, y, z, u, v, w, value);
         constexpr int kMask = kRegionBlocks - 1;
-        const int bx = (base.x() >> 3) & kMask, by = (base.y() >> 3) & kMask, bz = (base.z() >> 3) & kMask;
+        const int bx = (x >> 3) & kMask, by = (y >> 3) & kMask, bz = (z >> 3) & kMask;
         const std::int32_t block = blocks_[std::size_t(region) * kBlocksPerRegion +
                                            std::size_t((bx * kRegionBlocks + by) * kRegionBlocks + bz)];
-        double data[2][2][2];
         if (block >= 0) {
-            const std::size_t at = std::size_t(block) * kBrickValues +
-                                   std::size_t((base.x() & 7) * 81 + (base.y() & 7) * 9 + (base.z() & 7));
-            if (single_)
-                detail::gather_stencil<9, 81>(floats_.data() + at, data);
-            else
-                detail::gather_stencil<9, 81>(doubles_.data() + at, data);
+            const std::size_t at =
+                std::size_t(block) * kBrickValues + std::size_t((x & 7) * 81 + (y & 7) * 9 + (z & 7));
+            value = single_ ? detail::trilinear<9, 81>(floats_.data() + at, u, v, w)
+                            : detail::trilinear<9, 81>(doubles_.data() + at, u, v, w);
         } else {
-            // The eight equal values go through the same arithmetic, so that
-            // e.g. a tile of -0.0 gives BoxSampler's +0.0.
-            const double c = constants_[std::size_t(~block)];
-            for (auto& plane : data)
-                for (auto& row : plane)
-                    row[0] = row[1] = c;
+            value = detail::trilinear_constant(constants_[std::size_t(~block)], u, v, w);
         }
-        value = openvdb::tools::BoxSampler::trilinearInterpolation(data, uvw);
         return true;
     }
 
@@ -139,6 +198,17 @@ private:
     static constexpr int kBlocksPerRegion = kRegionBlocks * kRegionBlocks * kRegionBlocks;
     static constexpr int kBrickValues = 9 * 9 * 9;
 
+    /// sample() outside the layout: the background where the stencil reads
+    /// nothing else (beyond every leaf node and every tile of another
+    /// value), else false.
+    bool sample_beyond(int x, int y, int z, double u, double v, double w, double& value) const {
+        if (x >= content_lo_.x() && y >= content_lo_.y() && z >= content_lo_.z() && x <= content_hi_.x() &&
+            y <= content_hi_.y() && z <= content_hi_.z())
+            return false;
+        value = detail::trilinear_constant(background_, u, v, w);
+        return true;
+    }
+
     /// The slot of region r (in region coordinates: voxel >> kRegionLog2)
     /// in the region table; false outside the table.
     bool table_slot(const openvdb::Coord& r, std::size_t& slot) const {
@@ -154,6 +224,12 @@ private:
     template <class V>
     static double cell_gradient2(const V* brick);
 
+    /// The stencil bases that can read a value other than the background:
+    /// one voxel below the box of the leaf nodes and other tiles, to its top
+    /// (empty for a grid of the background alone).
+    openvdb::Coord content_lo_{std::numeric_limits<int>::max()};
+    openvdb::Coord content_hi_{std::numeric_limits<int>::min()};
+    double background_ = 0.0;
     openvdb::Coord region_origin_{0, 0, 0};
     std::uint32_t region_dims_[3] = {0, 0, 0};
     std::vector<std::int32_t> regions_;           ///< dense over the regions' box: region number, or -1

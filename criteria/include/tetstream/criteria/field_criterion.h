@@ -136,22 +136,8 @@ public:
     /// value with its cached decision, so this path needs no sample cache.
     bool decide(const Vertex& a, const Vertex& b, double& kept) {
         kept = std::numeric_limits<double>::quiet_NaN();
-        if (single_field_ < 0) return (*this)(a, b);
         if (single_surface_) return decide_surface(a, b, kept);
-        const Vec3 midpoint = midpoint_position(a, b);
-        bool sampled = false;
-        double value[3];  // a scalar's in value[0]; sized for any field, as rules read
-        auto m = [&](int f) -> const double* {
-            if (!sampled) {
-                sample_field(f, midpoint, value);
-                sampled = true;
-            }
-            return value;
-        };
-        const bool split = split_by_rules(a, b, m);
-        if (split) m(single_field_);
-        if (sampled) kept = value[0];
-        return split;
+        return decide_by_rules(a, b, kept);
     }
 
     /// Fills midpoint m from the value decide() kept for its edge, or
@@ -171,6 +157,26 @@ public:
     const BrickedGrid* bricks(int f) const { return bricks_[std::size_t(f)].get(); }
 
 private:
+    /// decide() for every plan but one surface rule, out of line: the
+    /// one-rule path stays small enough to inline into the engine.
+    [[gnu::noinline]] bool decide_by_rules(const Vertex& a, const Vertex& b, double& kept) {
+        if (single_field_ < 0) return (*this)(a, b);
+        const Vec3 midpoint = midpoint_position(a, b);
+        bool sampled = false;
+        double value[3];  // a scalar's in value[0]; sized for any field, as rules read
+        auto m = [&](int f) -> const double* {
+            if (!sampled) {
+                sample_field(f, midpoint, value);
+                sampled = true;
+            }
+            return value;
+        };
+        const bool split = split_by_rules(a, b, m);
+        if (split) m(single_field_);
+        if (sampled) kept = value[0];
+        return split;
+    }
+
     /// Trilinear sampling as BoxSampler does it, with fast paths for a
     /// uniform scale (+ translation) transform: from the grid's bricks where
     /// they reach (bricked_grid.h); elsewhere eight voxels in one leaf node
@@ -203,11 +209,12 @@ private:
         /// The bricks' path inlined into the caller, the rest out of line.
         [[gnu::always_inline]] double sample(const Vec3& p) {
             if (bricks) {
-                const openvdb::Vec3d x((p[0] - translation[0]) * inverse_scale, (p[1] - translation[1]) * inverse_scale,
-                                       (p[2] - translation[2]) * inverse_scale);
-                const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
+                const double x = (p[0] - translation[0]) * inverse_scale;
+                const double y = (p[1] - translation[1]) * inverse_scale;
+                const double z = (p[2] - translation[2]) * inverse_scale;
+                const int ix = floor_index(x), iy = floor_index(y), iz = floor_index(z);
                 double bricked;
-                if (bricks->sample(base, x - base.asVec3d(), bricked)) return bricked;
+                if (bricks->sample(ix, iy, iz, x - ix, y - iy, z - iz, bricked)) return bricked;
             }
             return sample_through_accessor(p);
         }
@@ -354,38 +361,39 @@ private:
     }
 
     /// decide() for a plan of one surface rule: its test without the rule
-    /// loop, with the sampler at hand.
+    /// loop, with the sampler at hand. Every edge that splits is sampled
+    /// (surface_splits), so its midpoint has its value.
     bool decide_surface(const Vertex& a, const Vertex& b, double& kept) {
-        bool sampled = false;
-        auto phi_at_midpoint = [&] {
+        return surface_splits(a, b, single_field_, single_slot_, single_iso_, [&] {
             ++samples_;
-            sampled = true;
             return kept = single_sampler_->sample(midpoint_position(a, b));
-        };
-        const bool split = surface_splits(a, b, single_field_, single_slot_, single_iso_, phi_at_midpoint);
-        if (split && !sampled) phi_at_midpoint();  // the new vertex needs it
-        return split;
+        });
     }
 
     /// The surface rule on field f (attribute s, iso value iso) for edge
-    /// (a, b). phi_at_midpoint() gives the field at the midpoint; it is not
-    /// called for a sign change, nor where the ends are far enough from the
-    /// iso-value to settle the test: with L the grid's gradient bound,
+    /// (a, b). phi_at_midpoint() gives the field at the midpoint; it is
+    /// called for every edge that splits (a sign change included: its
+    /// midpoint needs the value), and not where the ends are far enough from
+    /// the iso-value to settle the test: with L the grid's gradient bound,
     ///     |phi(m) - iso| >= max over the ends of |phi - iso| - L |b - a| / 2,
     /// which is >= |b - a| / 2 there (the margins in surface_reach_ dwarf
     /// rounding), unless the clamp clause could fire.
     template <class PhiAtMidpoint>
     bool surface_splits(const Vertex& a, const Vertex& b, int f, int s, double iso,
                         PhiAtMidpoint&& phi_at_midpoint) const {
-        if ((a.attributes[s] < iso) != (b.attributes[s] < iso)) return true;
+        const bool crossing = (a.attributes[s] < iso) != (b.attributes[s] < iso);
         const double length2 = squared_length(a, b);
         const double background = background_[f];
         // At the clamp the true distance is only known to be >= background.
         const bool clamp_can_split = background > 0.0 && 4.0 * background * background < length2;
         const double far = std::max(std::fabs(a.attributes[s] - iso), std::fabs(b.attributes[s] - iso));
-        if (4.0 * far * far >= surface_reach_[f] * length2 && !clamp_can_split) return false;
+        const bool settled = 4.0 * far * far >= surface_reach_[f] * length2;
+        // One branch, on whether to sample: a sign change splits, and its
+        // midpoint needs the sample anyway. The rest is combined as values
+        // (each outcome is a coin toss to a branch predictor).
+        if (!crossing & settled & !clamp_can_split) return false;
         const double phi = phi_at_midpoint() - iso;
-        return 4.0 * phi * phi < length2 || (clamp_can_split && std::fabs(phi + iso) >= background);
+        return crossing | (4.0 * phi * phi < length2) | (clamp_can_split & (std::fabs(phi + iso) >= background));
     }
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }

@@ -91,28 +91,25 @@ bool holds_only_floats(const openvdb::DoubleGrid& grid) {
 BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     using Leaf = openvdb::DoubleTree::LeafNodeType;
     const openvdb::DoubleTree& tree = grid.tree();
-    // The content's box: leaf nodes and tiles of another value than the
-    // background.
-    background_ = grid.background();
-    {
-        openvdb::CoordBBox content;
-        for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf)
-            content.expand(leaf->getNodeBoundingBox());
-        visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& box) {
-            content.expand(box);
-            return true;
-        });
-        if (!content.empty()) {
-            content_lo_ = content.min() - openvdb::Coord(1, 1, 1);
-            content_hi_ = content.max();
-        }
-    }
-    // Blocks (8^3 voxels, a leaf node's) by their coordinates: voxel >> 3.
+    // Blocks (8^3 voxels, a leaf node's) by their coordinates: voxel >> 3;
+    // and the content's box: the leaf nodes and the tiles of another value
+    // than the background.
     std::vector<openvdb::Coord> leaf_blocks;
     leaf_blocks.reserve(tree.leafCount());
+    openvdb::CoordBBox content;
     for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) {
         const openvdb::Coord o = leaf->origin();
         leaf_blocks.emplace_back(o.x() >> 3, o.y() >> 3, o.z() >> 3);
+        content.expand(leaf->getNodeBoundingBox());
+    }
+    visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& box) {
+        content.expand(box);
+        return true;
+    });
+    background_ = grid.background();
+    if (!content.empty()) {
+        content_lo_ = content.min() - openvdb::Coord(1, 1, 1);
+        content_hi_ = content.max();
     }
     if (leaf_blocks.empty()) return;  // tiles only: the accessor is as fast
     // A stencil based in block b reads blocks b .. b + 1, so the blocks that

@@ -224,39 +224,34 @@ private:
                                    (p[2] - translation[2]) * inverse_scale);
             const openvdb::Coord base(floor_index(x[0]), floor_index(x[1]), floor_index(x[2]));
             const openvdb::Vec3d uvw = x - base.asVec3d();
-            double data[2][2][2];
             if ((base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7) {
                 // The stencil lies in one 8^3 block: a leaf, or a tile whose
                 // one value is every voxel's.
-                if (const Leaf* leaf = accessor.probeConstLeaf(base)) {
-                    detail::gather_stencil<8, 64>(leaf->buffer().data() + Leaf::coordToOffset(base), data);
-                } else {
-                    const double tile = accessor.getValue(base);
-                    for (auto& plane : data)
-                        for (auto& row : plane)
-                            row[0] = row[1] = tile;
-                }
-            } else {
-                // Across blocks (usually two): find each block's leaf, or
-                // its tile's value, once; then read each voxel from its block.
-                const int sx = (base.x() & 7) == 7, sy = (base.y() & 7) == 7, sz = (base.z() & 7) == 7;
-                const Leaf* block_leaf[2][2][2];
-                double block_tile[2][2][2];
-                for (int i = 0; i <= sx; ++i)
-                    for (int j = 0; j <= sy; ++j)
-                        for (int k = 0; k <= sz; ++k) {
-                            const openvdb::Coord c = base.offsetBy(i, j, k);
-                            block_leaf[i][j][k] = accessor.probeConstLeaf(c);
-                            if (!block_leaf[i][j][k]) block_tile[i][j][k] = accessor.getValue(c);
-                        }
-                for (int i = 0; i < 2; ++i)
-                    for (int j = 0; j < 2; ++j)
-                        for (int k = 0; k < 2; ++k) {
-                            const int bi = i & sx, bj = j & sy, bk = k & sz;
-                            const Leaf* leaf = block_leaf[bi][bj][bk];
-                            data[i][j][k] = leaf ? leaf->getValue(base.offsetBy(i, j, k)) : block_tile[bi][bj][bk];
-                        }
+                if (const Leaf* leaf = accessor.probeConstLeaf(base))
+                    return detail::trilinear<8, 64>(leaf->buffer().data() + Leaf::coordToOffset(base), uvw[0], uvw[1],
+                                                    uvw[2]);
+                return detail::trilinear_constant(accessor.getValue(base), uvw[0], uvw[1], uvw[2]);
             }
+            // Across blocks (usually two): find each block's leaf, or
+            // its tile's value, once; then read each voxel from its block.
+            const int sx = (base.x() & 7) == 7, sy = (base.y() & 7) == 7, sz = (base.z() & 7) == 7;
+            const Leaf* block_leaf[2][2][2];
+            double block_tile[2][2][2];
+            double data[2][2][2];
+            for (int i = 0; i <= sx; ++i)
+                for (int j = 0; j <= sy; ++j)
+                    for (int k = 0; k <= sz; ++k) {
+                        const openvdb::Coord c = base.offsetBy(i, j, k);
+                        block_leaf[i][j][k] = accessor.probeConstLeaf(c);
+                        if (!block_leaf[i][j][k]) block_tile[i][j][k] = accessor.getValue(c);
+                    }
+            for (int i = 0; i < 2; ++i)
+                for (int j = 0; j < 2; ++j)
+                    for (int k = 0; k < 2; ++k) {
+                        const int bi = i & sx, bj = j & sy, bk = k & sz;
+                        const Leaf* leaf = block_leaf[bi][bj][bk];
+                        data[i][j][k] = leaf ? leaf->getValue(base.offsetBy(i, j, k)) : block_tile[bi][bj][bk];
+                    }
             return openvdb::tools::BoxSampler::trilinearInterpolation(data, uvw);
         }
         /// int(std::floor(x)), as BoxSampler computes it, without a libm call

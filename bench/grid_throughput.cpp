@@ -32,7 +32,7 @@ using namespace tetstream;
 namespace {
 
 struct Run {
-    std::uint64_t leaves = 0, samples = 0, calls = 0;
+    std::uint64_t leaves = 0, samples = 0, calls = 0, settled = 0;
     double seconds = 1e300;
 };
 
@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
                 now.leaves += w.sink.leaves;
                 now.samples += w.criterion.samples();
                 now.calls += w.refiner.counters().evaluations;
+                now.settled += w.refiner.counters().settled;
             }
             if (s < best.seconds) best = now;
         }
@@ -178,6 +179,8 @@ int main(int argc, char** argv) {
     std::printf("2 threads / 1 thread: %.2fx; leaves vs the analytic sphere (%llu): %+.3f %%\n",
                 one.seconds / two.seconds, static_cast<unsigned long long>(analytic_leaves),
                 100.0 * (double(one.leaves) - double(analytic_leaves)) / double(analytic_leaves));
+    std::printf("input tetrahedra settled whole (no edge asked): %.1f %%\n",
+                100.0 * double(one.settled) / double(workload.tets.size()));
 #ifdef TETSTREAM_PEER_VTK
     if (!peer) return 0;
     Run v;

@@ -476,6 +476,65 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
     CHECK(by_both.first.size() > reference.first.size() / 2);
 }
 
+TEST_CASE("refine: an input the criterion settles whole gets the edge rules alone, and the same leaves",
+          "[core][refine]") {
+    // The hash criterion, and the same with splits_no_edge answering yes
+    // exactly when the hash splits none of the six edges (what a criterion
+    // may claim). With a maximum length, a settled input still splits its
+    // long edges.
+    struct Settling {
+        test::HashCriterion hash;
+        std::uint64_t asked = 0;
+        bool operator()(const Vertex& a, const Vertex& b) const { return hash(a, b); }
+        bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) {
+            ++asked;
+            const Vertex* c[4] = {&c0, &c1, &c2, &c3};
+            for (const auto& e : kTetEdgeCorners) {
+                const Vertex& a = *c[e[0]];
+                const Vertex& b = *c[e[1]];
+                if (a.key < b.key ? hash(a, b) : hash(b, a)) return false;
+            }
+            return true;
+        }
+    };
+    static_assert(TetrahedronSettlingCriterion<Settling> && !TetrahedronSettlingCriterion<test::HashCriterion>);
+    const test::TetMesh mesh = test::random_delaunay_mesh(80, 6);
+    for (const double max_length : {std::numeric_limits<double>::infinity(), 0.2}) {
+        INFO("max_length " << max_length);
+        RefineLimits limits;
+        limits.max_length = max_length;
+        limits.max_level = 4;
+        TetRefiner plain_refiner(limits), settling_refiner(limits);
+        test::HashCriterion hash{5, 3};
+        Settling settling{hash};
+        CollectingSink plain, settled;
+        const RefineCounters& p = plain_refiner.counters();
+        const RefineCounters& s = settling_refiner.counters();
+        std::uint64_t settled_with_long_edges = 0;
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+            const auto corners = mesh.corners(t);
+            plain_refiner.refine(corners, hash, plain);
+            const std::uint64_t leaves_before = s.leaves, settled_before = s.settled;
+            settling_refiner.refine(corners, settling, settled);
+            if (s.settled == settled_before) continue;
+            // Settled: a leaf, unless an edge is longer than the maximum.
+            bool long_edge = false;
+            for (const auto& e : kTetEdgeCorners)
+                long_edge = long_edge || squared_length(corners[e[0]], corners[e[1]]) > max_length * max_length;
+            settled_with_long_edges += long_edge;
+            REQUIRE((s.leaves - leaves_before == 1) == !long_edge);
+        }
+        require_same_leaves(plain.leaves, settled.leaves);
+        CHECK(settling.asked == mesh.tets.size());
+        CHECK(p.settled == 0);
+        CHECK(s.settled > mesh.tets.size() / 20);
+        CHECK(s.settled < mesh.tets.size());
+        CHECK(s.decisions == p.decisions);  // a settled edge is still decided, by the rules
+        CHECK(s.evaluations + s.cache_hits < p.evaluations + p.cache_hits);
+        CHECK((settled_with_long_edges > 0) == std::isfinite(max_length));
+    }
+}
+
 TEST_CASE("refine: the two-lane length rule answers as squared_length does, to the last bit", "[core][refine]") {
     // Random points, and limits set to the exact squared length of some edge
     // and to its neighbours one ulp away, where any change in the order of

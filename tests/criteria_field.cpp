@@ -524,6 +524,95 @@ TEST_CASE("criteria: bricks stop where a tile of another value lies far from the
     }
 }
 
+TEST_CASE(
+    "criteria: a box the bricks call uniform samples its one value everywhere; a tetrahedron settled whole "
+    "splits no edge",
+    "[criteria][field]") {
+    // A sphere's level set widened to 0.08: leaf nodes saturated at the
+    // band's limit, tiles of that limit inside and outside, the background
+    // beyond. Voxel 0.01, index space about [-60, 160] over the test's box.
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    REQUIRE(grids.widen_band(0, 0.08));
+    const openvdb::DoubleGrid& g = *grids.fields()[0].scalar;
+    const BrickedGrid bricks(g);
+    auto acc = g.getConstAccessor();
+    std::mt19937_64 rng(5);
+    auto uniform_box = [&](const openvdb::Coord& lo, const openvdb::Coord& hi, double& value) {
+        return bricks.uniform_in(lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), value);
+    };
+
+    // Known cases: deep inside the sphere (0.2 from the surface), far beyond
+    // the grid, and across the surface.
+    double value = 0.0;
+    CHECK(uniform_box(openvdb::Coord(40, 40, 40), openvdb::Coord(55, 55, 55), value));
+    CHECK(value == -g.background());
+    CHECK(uniform_box(openvdb::Coord(1000, 0, 0), openvdb::Coord(1010, 5, 5), value));
+    CHECK(value == g.background());
+    CHECK_FALSE(uniform_box(openvdb::Coord(78, 48, 48), openvdb::Coord(82, 52, 52), value));
+
+    // Random boxes, half of them within 20 voxels of the surface: where
+    // uniform, every stencil based in the box samples the value, bit for
+    // bit, as BoxSampler does.
+    std::uniform_int_distribution<int> corner(-80, 180), extent(0, 30);
+    std::uniform_real_distribution<double> unit(0.0, 1.0), normal(-1.0, 1.0), shift(-20.0, 20.0);
+    int uniform = 0, mixed = 0, mismatches = 0;
+    for (int n = 0; n < 4000; ++n) {
+        openvdb::Coord lo(corner(rng), corner(rng), corner(rng));
+        if (n % 2) {
+            const openvdb::Vec3d d = openvdb::Vec3d(normal(rng), normal(rng), normal(rng)).unitSafe();
+            const openvdb::Vec3d at = g.transform().worldToIndex(openvdb::Vec3d(0.5) + d * 0.3);
+            for (int a = 0; a < 3; ++a)
+                lo[a] = static_cast<int>(std::floor(at[a] + shift(rng)));
+        }
+        const openvdb::Coord hi = lo.offsetBy(extent(rng), extent(rng), extent(rng));
+        if (!uniform_box(lo, hi, value)) {
+            ++mixed;
+            continue;
+        }
+        ++uniform;
+        for (int k = 0; k < 40; ++k) {
+            openvdb::Vec3d x;
+            for (int a = 0; a < 3; ++a)
+                x[a] = lo[a] + unit(rng) * (hi[a] - lo[a] + 1);
+            if (k == 0) x = hi.asVec3d() + openvdb::Vec3d(0.999);  // the box's last base
+            const double expected = openvdb::tools::BoxSampler::sample(acc, x);
+            if (std::memcmp(&value, &expected, sizeof value) != 0) ++mismatches;
+        }
+    }
+    CHECK(mismatches == 0);
+    CHECK(uniform > 500);
+    CHECK(mixed > 500);
+
+    // Tetrahedra of random shape and size (edges up to about 0.2, past
+    // twice the band, where the clamp can split) all over the box: one
+    // settled whole splits none of its edges, asked one by one.
+    const FieldPlan plan = plan_fields({parse_split_rule("surface")}, grids);
+    FieldCriterion criterion(grids, plan);
+    std::uniform_real_distribution<double> centre(-0.3, 1.3), offset(-0.06, 0.06);
+    int settled = 0, asked = 0;
+    for (int n = 0; n < 20000; ++n) {
+        const Vec3 c{centre(rng), centre(rng), centre(rng)};
+        std::array<Vertex, 4> t;
+        for (int k = 0; k < 4; ++k) {
+            t[k] = make_input_vertex({c[0] + offset(rng), c[1] + offset(rng), c[2] + offset(rng)}, 4 * n + k);
+            criterion.sample(t[k]);
+        }
+        if (!criterion.splits_no_edge(t[0], t[1], t[2], t[3])) {
+            ++asked;
+            continue;
+        }
+        ++settled;
+        for (const auto& e : kTetEdgeCorners) {
+            double kept;
+            REQUIRE_FALSE(criterion(t[e[0]], t[e[1]]));
+            REQUIRE_FALSE(criterion.decide(t[e[0]], t[e[1]], kept));
+        }
+    }
+    CHECK(settled > 2000);
+    CHECK(asked > 2000);
+}
+
 namespace {
 /// FieldCriterion without decide/sample_midpoint: the engine decides through
 /// operator() and samples each midpoint with sample(), from the sample cache.
@@ -587,6 +676,10 @@ TEST_CASE("criteria: a grid criterion keeping its midpoint samples gives the lea
                     ++differ;
         CHECK(differ == 0);
         CHECK(keeping_refiner.counters().splits == plain_refiner.counters().splits);
+        // One surface rule settles the inputs far from the surface whole
+        // (splits_no_edge), which PlainField does not offer: the same leaves.
+        CHECK((keeping_refiner.counters().settled > 0) == (plan.rules.size() == 1));
+        CHECK(plain_refiner.counters().settled == 0);
         // One field: at most a sample per criterion call (the decision's,
         // kept for a split; none where the gradient bound settles it) and
         // none for a midpoint; otherwise both sample midpoints through the

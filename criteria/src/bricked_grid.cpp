@@ -288,6 +288,8 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         brick_count_ = kept;
     }
 
+    measure_extents();
+
     // The bound holds outside the layout only if everything there is the
     // background: no tile of another value reaches a region that is not
     // near a leaf node.
@@ -313,6 +315,49 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     }
 }
 
+void BrickedGrid::measure_extents() {
+    // The cube of side k at block b holds one value iff b and the cubes of
+    // side k - 1 at its seven neighbours b + (0 or 1, 0 or 1, 0 or 1) do:
+    // extent(b) = 1 + the least extent of those neighbours (0 for one of
+    // another value or outside the layout). Each neighbour is above b in
+    // every coordinate, so in a sweep from the top of the table down, region
+    // by region and block by block, they are all known before b.
+    extents_.assign(blocks_.size(), 0);
+    const std::size_t sx = std::size_t(region_dims_[1]) * region_dims_[2], sy = region_dims_[2];
+    for (std::size_t slot = regions_.size(); slot-- > 0;) {
+        const std::int32_t region = regions_[slot];
+        if (region < 0) continue;
+        const openvdb::Coord first_block((region_origin_.x() + int(slot / sx)) * kRegionBlocks,
+                                         (region_origin_.y() + int(slot / sy % region_dims_[1])) * kRegionBlocks,
+                                         (region_origin_.z() + int(slot % sy)) * kRegionBlocks);
+        for (int n = kBlocksPerRegion; n-- > 0;) {
+            const std::size_t at = std::size_t(region) * kBlocksPerRegion + std::size_t(n);
+            const std::int32_t block = blocks_[at];
+            if (block >= 0) continue;
+            const openvdb::Coord b =
+                first_block.offsetBy(n >> 8, (n >> 4) & (kRegionBlocks - 1), n & (kRegionBlocks - 1));
+            int least = 254;
+            for (int d = 1; d < 8 && least > 0; ++d) {
+                const openvdb::Coord c = b.offsetBy(d >> 2 & 1, d >> 1 & 1, d & 1);
+                std::size_t neighbour_slot;
+                if (!table_slot(openvdb::Coord(c.x() >> (kRegionLog2 - 3), c.y() >> (kRegionLog2 - 3),
+                                               c.z() >> (kRegionLog2 - 3)),
+                                neighbour_slot) ||
+                    regions_[neighbour_slot] < 0) {
+                    least = 0;
+                    break;
+                }
+                constexpr int kMask = kRegionBlocks - 1;
+                const std::size_t neighbour =
+                    std::size_t(regions_[neighbour_slot]) * kBlocksPerRegion +
+                    std::size_t(((c.x() & kMask) * kRegionBlocks + (c.y() & kMask)) * kRegionBlocks + (c.z() & kMask));
+                least = blocks_[neighbour] == block ? std::min<int>(least, extents_[neighbour]) : 0;
+            }
+            extents_[at] = static_cast<std::uint8_t>(1 + least);
+        }
+    }
+}
+
 template <class V>
 double BrickedGrid::cell_gradient2(const V* brick) {
     // On a cell, each partial derivative of the trilinear interpolant is a
@@ -334,7 +379,7 @@ double BrickedGrid::cell_gradient2(const V* brick) {
 }
 
 std::size_t BrickedGrid::memory_bytes() const {
-    return regions_.size() * sizeof(std::int32_t) + blocks_.size() * sizeof(std::int32_t) +
+    return regions_.size() * sizeof(std::int32_t) + blocks_.size() * sizeof(std::int32_t) + extents_.size() +
            constants_.size() * sizeof(double) + floats_.size() * sizeof(float) + doubles_.size() * sizeof(double);
 }
 

@@ -142,6 +142,7 @@ void FieldCriterion::make_samplers() {
         single_sampler_ = samplers_[single_field_].scalar.get();
         single_surface_ = plan_->rules.size() == 1 && plan_->rules[0].test == SplitTest::surface;
         single_iso_ = plan_->rules[0].value;
+        settles_tetrahedra_ = single_surface_ && single_sampler_->bricks != nullptr;
     }
 }
 

@@ -340,6 +340,7 @@ int main(int argc, char** argv) {
                  {"edge_decisions", c.decisions},
                  {"criterion_calls", c.evaluations},
                  {"edge_cache_hits", c.cache_hits},
+                 {"inputs_settled_whole", c.settled},
                  {"midpoints", c.midpoints},
                  {"deepest_chain", c.max_depth},
                  {"max_stack", c.max_stack},

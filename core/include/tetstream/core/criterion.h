@@ -85,6 +85,21 @@
 // lookup, where a criterion's own cache of samples would cost a second
 // (a grid's surface test: docs/benchmarks.md).
 //
+// A criterion that can sometimes tell at once that it splits none of a
+// tetrahedron's six edges (a grid of one value all around it, say) provides
+//
+//     bool splits_no_edge(const Vertex& c0, const Vertex& c1,
+//                         const Vertex& c2, const Vertex& c3);
+//
+// which may answer true only if (*this)(a, b) is false for each of the six
+// edges (a, b) of the tetrahedron (c0, c1, c2, c3), as those calls would
+// answer. The engine asks it once per input tetrahedron, before deciding
+// its edges, and on true applies only its edge rules to them (a maximum
+// length can still split one): most of an input far from a surface then
+// costs neither the six cache probes nor their samples (docs/benchmarks.md).
+// Answering false is always correct; the test should cost a fraction of six
+// probes.
+//
 // The level limit is not a criterion's business: the engine applies it as an
 // edge rule (RefineLimits::max_level) before calling the criterion.
 //
@@ -138,6 +153,12 @@ concept EdgeValueCriterion =
     SamplingCriterion<C> && !CheaperThanEdgeCache<C> && requires(C & c, const Vertex& a, Vertex& m, double& kept) {
     { c.decide(a, a, kept) } -> std::convertible_to<bool>;
     c.sample_midpoint(m, kept);
+};
+
+/// The criterion can settle a whole tetrahedron (splits_no_edge, see above).
+template <class C>
+concept TetrahedronSettlingCriterion = EdgeCriterion<C> && requires(C& c, const Vertex& v) {
+    { c.splits_no_edge(v, v, v, v) } -> std::convertible_to<bool>;
 };
 
 /// A sink receives each leaf tetrahedron, positively oriented. The vertex

@@ -30,8 +30,11 @@
 // creates is decided once for all children that share it. The edge rules of
 // RefineLimits (level, minimum and maximum length) come first; the edge
 // decision cache and the criterion see only the edges they leave open (a
-// criterion cheaper than the cache is asked directly, criterion.h).
-// Outcomes no branch predictor can learn (the rules, endpoint order, the
+// criterion cheaper than the cache is asked directly, criterion.h). A
+// criterion that can settle a whole tetrahedron (splits_no_edge, criterion.h)
+// is asked first about each input, and on yes its six edges get the rules
+// alone: most inputs far from a surface are then leaves at the cost of one
+// test. Outcomes no branch predictor can learn (the rules, endpoint order, the
 // criterion's answer, the face diagonals) are combined with bit operations
 // instead of branches; a criterion that can decide two edges at once
 // (criterion.h) is asked about every new edge, two at a time, with no branch
@@ -117,6 +120,7 @@ struct RefineCounters {
     std::uint64_t decisions = 0;    ///< edge decisions (every rule included)
     std::uint64_t evaluations = 0;  ///< criterion answers computed (a pair decision counts two)
     std::uint64_t cache_hits = 0;   ///< criterion answers found in the edge cache
+    std::uint64_t settled = 0;      ///< inputs whose edges the criterion settled at once (splits_no_edge)
     std::uint64_t midpoints = 0;    ///< vertices created
     std::uint32_t max_depth = 0;    ///< longest chain of splits below an input
     std::uint32_t max_stack = 0;    ///< most frames on the stack at once
@@ -129,6 +133,7 @@ struct RefineCounters {
         decisions += o.decisions;
         evaluations += o.evaluations;
         cache_hits += o.cache_hits;
+        settled += o.settled;
         midpoints += o.midpoints;
         max_depth = std::max(max_depth, o.max_depth);
         max_stack = std::max(max_stack, o.max_stack);
@@ -560,6 +565,18 @@ struct EdgeDecider {
         return decided;
     }
 
+    /// The decisions of operator() for edges the criterion is known not to
+    /// split: only a maximum length splits them, and they keep no value.
+    template <class EdgeList>
+    std::uint32_t by_rules_alone(const Vertex* const* at, const EdgeList& edge, int n, bool level_below) {
+        decisions += static_cast<std::uint64_t>(n);
+        if (!has_max_length) return 0;
+        const std::uint32_t decided = open_edges(at, edge, n, level_below) & longer_than(at, edge, n, max_length2);
+        for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1)
+            kept[std::countr_zero(rest)] = std::numeric_limits<double>::quiet_NaN();  // not asked: no value
+        return decided;
+    }
+
     /// The edge rules' verdicts without branches: bit i set iff edge i is
     /// below the level limit and longer than the minimum length.
     template <class EdgeList>
@@ -752,7 +769,18 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     detail::TetFrame root{{pool, pool + 1, pool + 2, pool + 3}, 4, 0, 0};
     std::uint32_t top = 4;
     const std::uint32_t root_level = std::max({pool[0].level, pool[1].level, pool[2].level, pool[3].level});
-    root.mask = static_cast<std::uint8_t>(decide(root.at.data(), kTetEdgeCorners, 6, root_level < limits_.max_level));
+    const bool root_below = root_level < limits_.max_level;
+    std::uint64_t settled = 0;
+    if constexpr (TetrahedronSettlingCriterion<Criterion>) {
+        // Most inputs far from a surface end here, as leaves: one test
+        // instead of six probes.
+        settled = criterion.splits_no_edge(pool[0], pool[1], pool[2], pool[3]);
+        root.mask =
+            static_cast<std::uint8_t>(settled ? decide.by_rules_alone(root.at.data(), kTetEdgeCorners, 6, root_below)
+                                              : decide(root.at.data(), kTetEdgeCorners, 6, root_below));
+    } else {
+        root.mask = static_cast<std::uint8_t>(decide(root.at.data(), kTetEdgeCorners, 6, root_below));
+    }
     for (unsigned rest = root.mask; rest != 0; rest &= rest - 1) {
         const int e = std::countr_zero(rest);
         detail::emit_midpoint(pool[kTetEdgeCorners[e][0]], pool[kTetEdgeCorners[e][1]], pool[top], criterion,
@@ -761,7 +789,16 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     }
     if (root.mask == 0) {
         sink(pool[0], pool[1], pool[2], pool[3]);
-        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 1, 4});
+        // A root leaf (most inputs far from a surface): only the counters
+        // it moves.
+        ++counters_.inputs;
+        ++counters_.leaves;
+        counters_.decisions += decide.decisions;
+        counters_.evaluations += decide.evaluations;
+        counters_.cache_hits += decide.cache_hits;
+        counters_.settled += settled;
+        counters_.max_stack = std::max<std::uint32_t>(counters_.max_stack, 1);
+        counters_.max_pool = std::max<std::uint32_t>(counters_.max_pool, 4);
         return;
     }
     root.pool_mark = static_cast<std::uint16_t>(top);
@@ -887,8 +924,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
             }
         }
     }
-    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
-                     max_stack, max_pool});
+    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, settled, midpoints,
+                     max_depth, max_stack, max_pool});
 }
 
 template <bool kSampleCorners, class Criterion, class Sink>
@@ -919,7 +956,7 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
     }
     if (root.mask == 0) {
         sink(pool[0], pool[1], pool[2]);
-        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 1, 3});
+        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 0, 1, 3});
         return;
     }
     root.pool_mark = static_cast<std::uint16_t>(top);
@@ -989,8 +1026,8 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         max_pool = std::max(max_pool, top);
         max_depth = std::max<std::uint32_t>(max_depth, depth);
     }
-    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, midpoints, max_depth,
-                     max_stack, max_pool});
+    counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, 0, midpoints,
+                     max_depth, max_stack, max_pool});
 }
 
 }  // namespace tetstream

@@ -26,7 +26,7 @@
 // Memory: one 9^3 brick per leaf node and per block beside one on its low
 // side, less those of one value: 2.9 KB a brick as float (a float leaf node
 // is 2 KB; about as many bricks as leaf nodes for a widened level set), plus
-// 16 KB per 128^3 region near a leaf node or beside one on its low side.
+// 20 KB per 128^3 region near a leaf node or beside one on its low side.
 //
 // Thread safety: built once, then read-only; one BrickedGrid serves all
 // threads.
@@ -35,6 +35,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <utility>
@@ -179,6 +180,34 @@ public:
         return true;
     }
 
+    /// True when sample() returns `value` for every stencil based in the
+    /// index box [x0, x1] x [y0, y1] x [z0, z1] (inclusive), whatever the
+    /// weights: every such stencil reads one finite value c, beyond the
+    /// grid's content or in blocks of that one value, and then
+    /// trilinear_constant(c, u, v, w) is c + 0 whatever (u, v, w) in [0, 1).
+    /// False, and `value` untouched, where that is not known (conservative:
+    /// a box of one value can still be answered false). One table lookup:
+    /// each block of one value records the largest cube of blocks of its
+    /// value that it starts (up to 255 blocks a side).
+    bool uniform_in(int x0, int y0, int z0, int x1, int y1, int z1, double& value) const {
+        if (x1 < content_lo_.x() || y1 < content_lo_.y() || z1 < content_lo_.z() || x0 > content_hi_.x() ||
+            y0 > content_hi_.y() || z0 > content_hi_.z())
+            return constant_sample(background_, value);
+        std::size_t slot;
+        if (!table_slot(openvdb::Coord(x0 >> kRegionLog2, y0 >> kRegionLog2, z0 >> kRegionLog2), slot)) return false;
+        const std::int32_t region = regions_[slot];
+        if (region < 0) return false;
+        constexpr int kMask = kRegionBlocks - 1;
+        const std::size_t at = std::size_t(region) * kBlocksPerRegion +
+                               std::size_t((((x0 >> 3) & kMask) * kRegionBlocks + ((y0 >> 3) & kMask)) * kRegionBlocks +
+                                           ((z0 >> 3) & kMask));
+        const std::int32_t block = blocks_[at];
+        const int reach = extents_[at];  // 0 for a brick
+        if ((x1 >> 3) - (x0 >> 3) >= reach || (y1 >> 3) - (y0 >> 3) >= reach || (z1 >> 3) - (z0 >> 3) >= reach)
+            return false;
+        return constant_sample(constants_[std::size_t(~block)], value);
+    }
+
     /// L, in value per voxel: |f(p) - f(q)| <= L |p - q| (index space) for
     /// the trilinear interpolant f of the whole grid, inside the layout and
     /// out; infinity where that is not known (a tile of another value than
@@ -209,6 +238,16 @@ private:
         return true;
     }
 
+    /// The sample of eight values c, where c is finite.
+    static bool constant_sample(double c, double& value) {
+        if (!std::isfinite(c)) return false;
+        value = detail::trilinear_constant(c, 0.0, 0.0, 0.0);
+        return true;
+    }
+
+    /// Fills extents_ from blocks_ (the constructor's last step).
+    void measure_extents();
+
     /// The slot of region r (in region coordinates: voxel >> kRegionLog2)
     /// in the region table; false outside the table.
     bool table_slot(const openvdb::Coord& r, std::size_t& slot) const {
@@ -235,6 +274,10 @@ private:
     std::vector<std::int32_t> regions_;           ///< dense over the regions' box: region number, or -1
     detail::HugePageArray<std::int32_t> blocks_;  ///< per region, per block: brick number, or ~constant
     std::vector<double> constants_;
+    /// Per block, as blocks_: for a block of one value, the side (in blocks,
+    /// at most 255) of the largest cube of blocks of that value whose lowest
+    /// block it is; 0 for a brick.
+    std::vector<std::uint8_t> extents_;
     detail::HugePageArray<float> floats_;  ///< bricks, single_
     detail::HugePageArray<double> doubles_;
     double gradient_bound_ = std::numeric_limits<double>::infinity();

@@ -41,6 +41,7 @@
 
 #include <openvdb/tools/Interpolation.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -86,6 +87,45 @@ struct FieldPlan {
 /// Checks each rule against the grids (type, class), assigns attribute
 /// slots (a scalar takes one, a vec3 three; at most kMaxVertexAttributes).
 FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids);
+
+namespace detail {
+
+/// The box of four points, without branches (which of them is least on an
+/// axis is a coin toss to a branch predictor).
+inline void corner_box(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3, double (&least)[3],
+                       double (&most)[3]) {
+#if defined(__SSE2__)
+    const __m128d xy0 = _mm_loadu_pd(c0.position.data()), xy1 = _mm_loadu_pd(c1.position.data());
+    const __m128d xy2 = _mm_loadu_pd(c2.position.data()), xy3 = _mm_loadu_pd(c3.position.data());
+    const __m128d z0 = _mm_load_sd(&c0.position[2]), z1 = _mm_load_sd(&c1.position[2]);
+    const __m128d z2 = _mm_load_sd(&c2.position[2]), z3 = _mm_load_sd(&c3.position[2]);
+    _mm_storeu_pd(least, _mm_min_pd(_mm_min_pd(xy0, xy1), _mm_min_pd(xy2, xy3)));
+    _mm_storeu_pd(most, _mm_max_pd(_mm_max_pd(xy0, xy1), _mm_max_pd(xy2, xy3)));
+    _mm_store_sd(&least[2], _mm_min_sd(_mm_min_sd(z0, z1), _mm_min_sd(z2, z3)));
+    _mm_store_sd(&most[2], _mm_max_sd(_mm_max_sd(z0, z1), _mm_max_sd(z2, z3)));
+#else
+    for (int axis = 0; axis < 3; ++axis) {
+        least[axis] = std::min({c0.position[axis], c1.position[axis], c2.position[axis], c3.position[axis]});
+        most[axis] = std::max({c0.position[axis], c1.position[axis], c2.position[axis], c3.position[axis]});
+    }
+#endif
+}
+
+/// The largest squared_length of the six edges of (c0, c1, c2, c3), with
+/// squared_length's bits.
+inline double longest_squared_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) {
+#if defined(__SSE2__)
+    const __m128d most =
+        _mm_max_pd(_mm_max_pd(squared_length_lanes(c0, c1, c0, c2), squared_length_lanes(c0, c3, c1, c2)),
+                   squared_length_lanes(c1, c3, c2, c3));
+    return std::max(_mm_cvtsd_f64(most), _mm_cvtsd_f64(_mm_unpackhi_pd(most, most)));
+#else
+    return std::max({squared_length(c0, c1), squared_length(c0, c2), squared_length(c0, c3), squared_length(c1, c2),
+                     squared_length(c1, c3), squared_length(c2, c3)});
+#endif
+}
+
+}  // namespace detail
 
 class FieldCriterion {
 public:
@@ -138,6 +178,49 @@ public:
         kept = std::numeric_limits<double>::quiet_NaN();
         if (single_surface_) return decide_surface(a, b, kept);
         return decide_by_rules(a, b, kept);
+    }
+
+    /// True only if the criterion splits none of the six edges of
+    /// (c0, c1, c2, c3) (criterion.h): for a plan of one surface rule, when
+    /// the corners lie on one side of the iso-value and every stencil the
+    /// tetrahedron's midpoints can read holds one value (BrickedGrid::
+    /// uniform_in: the box of the corners' stencil bases), so that each
+    /// midpoint samples that value and the test is settled by the longest
+    /// edge. The midpoints' bases lie in that box because the index
+    /// coordinates are computed as sample() computes them and rounding is
+    /// monotone. Far from the surface of a widened level set, where the
+    /// bound of surface_splits cannot settle an edge (the band stops at
+    /// half the longest edge), this settles most input tetrahedra.
+    bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
+        if (!settles_tetrahedra_) return false;
+        const int s = single_slot_;
+        const double iso = single_iso_;
+        const bool below = c0.attributes[s] < iso;
+        if (((c1.attributes[s] < iso) != below) | ((c2.attributes[s] < iso) != below) |
+            ((c3.attributes[s] < iso) != below))
+            return false;
+        // The box of the corners' stencil bases: the corners' box, mapped
+        // as sample() maps a point (monotone in each coordinate).
+        const ScalarSampler& sampler = *single_sampler_;
+        double least[3], most[3];
+        detail::corner_box(c0, c1, c2, c3, least, most);
+        int lo[3], hi[3];
+        for (int axis = 0; axis < 3; ++axis) {
+            const double t = sampler.translation[axis], scale = sampler.inverse_scale;
+            const int from = ScalarSampler::floor_index((least[axis] - t) * scale);
+            const int to = ScalarSampler::floor_index((most[axis] - t) * scale);
+            lo[axis] = std::min(from, to);  // a negative scale reverses them
+            hi[axis] = std::max(from, to);
+        }
+        double value;
+        if (!sampler.bricks->uniform_in(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], value)) return false;
+        const double longest2 = detail::longest_squared_edge(c0, c1, c2, c3);
+        // surface_splits with phi(m) = value; each clause grows with the
+        // edge's length, so the longest edge settles all six.
+        const double phi = value - iso;
+        const double background = background_[single_field_];
+        const bool clamp_can_split = background > 0.0 && 4.0 * background * background < longest2;
+        return !(4.0 * phi * phi < longest2) & !(clamp_can_split & (std::fabs(phi + iso) >= background));
     }
 
     /// Fills midpoint m from the value decide() kept for its edge, or
@@ -425,15 +508,17 @@ private:
     /// Per field: (1 + L)^2 with margins, L the gradient bound in world
     /// units (BrickedGrid); infinity where none is known.
     std::vector<double> surface_reach_;
-    int single_field_ = -1;        ///< the one field sampled, if the plan samples one scalar; else -1
-    int single_slot_ = 0;          ///< its attribute
-    bool single_surface_ = false;  ///< the plan is one surface rule on it
-    double single_iso_ = 0.0;      ///< that rule's iso value
+    int single_field_ = -1;            ///< the one field sampled, if the plan samples one scalar; else -1
+    int single_slot_ = 0;              ///< its attribute
+    bool single_surface_ = false;      ///< the plan is one surface rule on it
+    bool settles_tetrahedra_ = false;  ///< single_surface_, sampled from bricks (splits_no_edge)
+    double single_iso_ = 0.0;          ///< that rule's iso value
     ScalarSampler* single_sampler_ = nullptr;
     SampleCache cache_;
     std::uint64_t samples_ = 0;
 };
 
-static_assert(SamplingCriterion<FieldCriterion> && EdgeValueCriterion<FieldCriterion>);
+static_assert(SamplingCriterion<FieldCriterion> && EdgeValueCriterion<FieldCriterion> &&
+              TetrahedronSettlingCriterion<FieldCriterion>);
 
 }  // namespace tetstream

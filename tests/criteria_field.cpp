@@ -99,6 +99,15 @@ RefineJobResult refine_with(const std::string& box, const std::string& out, std:
     return run_refine_job(o);
 }
 
+/// The sphere's level set of radius 0.3 about the box's centre (voxel 0.01,
+/// three voxels wide) as grid "phi", its band widened to `width`.
+GridSet widened_sphere(double width) {
+    GridSet grids;
+    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    REQUIRE(grids.widen_band(0, width));
+    return grids;
+}
+
 /// Every edge of every leaf, re-evaluated from its true endpoints with a
 /// fresh criterion: an unsplit edge satisfies the criterion, unless a limit
 /// stopped it.
@@ -531,9 +540,7 @@ TEST_CASE(
     // A sphere's level set widened to 0.08: leaf nodes saturated at the
     // band's limit, tiles of that limit inside and outside, the background
     // beyond. Voxel 0.01, index space about [-60, 160] over the test's box.
-    GridSet grids;
-    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
-    REQUIRE(grids.widen_band(0, 0.08));
+    const GridSet grids = widened_sphere(0.08);
     const openvdb::DoubleGrid& g = *grids.fields()[0].scalar;
     const BrickedGrid bricks(g);
     auto acc = g.getConstAccessor();
@@ -635,9 +642,7 @@ TEST_CASE("criteria: a grid criterion keeping its midpoint samples gives the lea
     o.jitter = 0.1;
     o.seed = 2;
     const KuhnBox box(o);
-    GridSet grids;
-    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
-    REQUIRE(grids.widen_band(0, 0.2));
+    GridSet grids = widened_sphere(0.2);
     grids.add(dense_scalar("t", 1.0 / 32, [](double x, double y, double) { return x * x + y; }));
     for (const char* rules : {"surface", "surface+error:0.002@t"}) {
         INFO(rules);
@@ -737,9 +742,7 @@ TEST_CASE(
     // criterion (which skips the midpoint sample when the bound settles the
     // answer) against the documented surface test computed from BoxSampler,
     // on random edges of every length up to the band's width.
-    GridSet grids;
-    grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
-    REQUIRE(grids.widen_band(0, 0.06));
+    const GridSet grids = widened_sphere(0.06);
     const openvdb::DoubleGrid& g = *grids.fields()[0].scalar;
     const BrickedGrid bricks(g);
     const double bound = bricks.gradient_bound() / 0.01;  // world units

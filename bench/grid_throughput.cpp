@@ -6,8 +6,8 @@
 //   widened to half the longest input edge; engine to a counting sink.
 // Reports leaves per second and grid samples per leaf on 1 and 2 threads,
 // the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
-// with the same grid and sampler in the same run when built with the peer
-// (its runs alternating with the one-thread runs).
+// with the same grid and sampler in the same run when built with the peer;
+// one-thread, two-thread and peer runs alternate, one each per round.
 //
 //   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]
 #include <tbb/enumerable_thread_specific.h>
@@ -138,23 +138,24 @@ int main(int argc, char** argv) {
         }
         return best;
     };
-    // One thread: with the peer, our runs alternate with its runs (one
-    // each, `repeat` times), so a spell of load on the host slows both.
-    Run one;
-    auto run_one_thread = [&] {
-        const Run r = run(1, 1);
-        if (r.seconds < one.seconds) one = r;
+    // Rounds of one run on one thread and one on two (and, with the peer,
+    // one of the peer's), `repeat` times, best of the rounds for each: a
+    // spell of load on the host slows all of them, not the ratios.
+    Run one, two;
+    auto run_round = [&] {
+        const Run r1 = run(1, 1);
+        if (r1.seconds < one.seconds) one = r1;
+        const Run r2 = run(2, 1);
+        if (r2.seconds < two.seconds) two = r2;
     };
 #ifdef TETSTREAM_PEER_VTK
     bench::PeerResult vtk;
     if (peer)
-        vtk =
-            bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat, run_one_thread);
+        vtk = bench::run_vtk_streaming_tessellator_grid(workload, *grids.fields()[0].scalar, 10, repeat, run_round);
     else
 #endif
         for (int r = 0; r < repeat; ++r)
-            run_one_thread();
-    const Run two = run(2, repeat);
+            run_round();
     // The analytic sphere on the same workload, for the leaf count.
     std::uint64_t analytic_leaves = 0;
     {

@@ -37,6 +37,15 @@ add_test(NAME cli.bad_option COMMAND tetstream demo --jitter 0.5)
 set_tests_properties(cli.bad_option PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.refine_help COMMAND tetstream refine --help)
 set_tests_properties(cli.refine_help PROPERTIES PASS_REGULAR_EXPRESSION "--min-length")
+# The report of a grid refinement names its rules and grids, not the built-in sphere.
+set(cli_report_dir ${CMAKE_CURRENT_BINARY_DIR}/work/cli_report)
+add_test(NAME cli.refine_grid_report
+         COMMAND sh -c "mkdir -p '${cli_report_dir}' && cd '${cli_report_dir}' && \
+'$<TARGET_FILE:tetstream>' gen box --cells 4 -o box.tets && \
+'$<TARGET_FILE:tetstream>' grid sphere --voxel 0.02 -o sphere.vdb && \
+'$<TARGET_FILE:tetstream>' refine box.tets -o leaves.tets --grid sphere.vdb --split surface --min-length 0.05 \
+  --report report.json && cat report.json")
+set_tests_properties(cli.refine_grid_report PROPERTIES PASS_REGULAR_EXPRESSION "\"name\": \"grid\"")
 add_test(NAME cli.refine_missing_input COMMAND tetstream refine no-such-file.tets -o x.tets)
 set_tests_properties(cli.refine_missing_input PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.info_not_tets COMMAND tetstream info ${PROJECT_SOURCE_DIR}/README.md)

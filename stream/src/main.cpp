@@ -326,6 +326,16 @@ int main(int argc, char** argv) {
                         static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
                         double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)),
                         hex(r.output.digest).c_str());
+            // The criterion as given: the grid rules, or the built-in sphere.
+            const json criterion =
+                ref.split_rules.empty()
+                    ? json{{"name", "analytic sphere"}, {"center", ref.sphere.center}, {"radius", ref.sphere.radius}}
+                    : json{{"name", "grid"},
+                           {"split", ref.split_rules},
+                           {"grids", ref.grid_files},
+                           {"widened", r.widened},
+                           {"grid_samples", r.grid_samples},
+                           {"prepare_seconds", r.prepare_seconds}};
             write_report(
                 report_path,
                 {{"input", ref.input},
@@ -351,8 +361,7 @@ int main(int argc, char** argv) {
                   {{"min_length", ref.limits.min_length},
                    {"max_level", ref.limits.max_level},
                    {"max_length", std::isinf(ref.limits.max_length) ? json(nullptr) : json(ref.limits.max_length)}}},
-                 {"criterion",
-                  {{"name", "analytic sphere"}, {"center", ref.sphere.center}, {"radius", ref.sphere.radius}}},
+                 {"criterion", criterion},
                  {"file", summary_json(r.output)}},
                 "refine");
             return 0;

@@ -103,49 +103,45 @@ int main(int argc, char** argv) {
     RefineLimits limits;
     limits.min_length = h;
     limits.edge_cache_bits = edge_cache_bits;
-    auto run = [&](unsigned threads, int runs) {
-        Run best;
-        for (int r = 0; r < runs; ++r) {
-            struct Worker {
-                Worker(const RefineLimits& l, const FieldCriterion& c) : refiner(l), criterion(c) {}
-                TetRefiner refiner;
-                FieldCriterion criterion;
-                CountingTetSink sink;
-            };
-            tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, prototype); });
-            tbb::task_arena arena(static_cast<int>(threads));
-            const auto start = std::chrono::steady_clock::now();
-            arena.execute([&] {
-                tbb::parallel_for(tbb::blocked_range<std::size_t>(0, workload.tets.size(), 2048),
-                                  [&](const tbb::blocked_range<std::size_t>& range) {
-                                      Worker& w = workers.local();
-                                      for (std::size_t t = range.begin(); t != range.end(); ++t) {
-                                          w.refiner.refine(vertices.data(), workload.tets[t], w.criterion, w.sink,
-                                                           corners_sampled);
-                                      }
-                                  });
-            });
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-            Run now;
-            now.seconds = s;
-            for (const Worker& w : workers) {
-                now.leaves += w.sink.leaves;
-                now.samples += w.criterion.samples();
-                now.calls += w.refiner.counters().evaluations;
-                now.settled += w.refiner.counters().settled;
-            }
-            if (s < best.seconds) best = now;
+    // One timed run on `threads` threads, its workers made afresh.
+    auto run = [&](unsigned threads) {
+        struct Worker {
+            Worker(const RefineLimits& l, const FieldCriterion& c) : refiner(l), criterion(c) {}
+            TetRefiner refiner;
+            FieldCriterion criterion;
+            CountingTetSink sink;
+        };
+        tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, prototype); });
+        tbb::task_arena arena(static_cast<int>(threads));
+        const auto start = std::chrono::steady_clock::now();
+        arena.execute([&] {
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, workload.tets.size(), 2048),
+                              [&](const tbb::blocked_range<std::size_t>& range) {
+                                  Worker& w = workers.local();
+                                  for (std::size_t t = range.begin(); t != range.end(); ++t) {
+                                      w.refiner.refine(vertices.data(), workload.tets[t], w.criterion, w.sink,
+                                                       corners_sampled);
+                                  }
+                              });
+        });
+        Run now;
+        now.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        for (const Worker& w : workers) {
+            now.leaves += w.sink.leaves;
+            now.samples += w.criterion.samples();
+            now.calls += w.refiner.counters().evaluations;
+            now.settled += w.refiner.counters().settled;
         }
-        return best;
+        return now;
     };
     // Rounds of one run on one thread and one on two (and, with the peer,
     // one of the peer's), `repeat` times, best of the rounds for each: a
     // spell of load on the host slows all of them, not the ratios.
     Run one, two;
     auto run_round = [&] {
-        const Run r1 = run(1, 1);
+        const Run r1 = run(1);
         if (r1.seconds < one.seconds) one = r1;
-        const Run r2 = run(2, 1);
+        const Run r2 = run(2);
         if (r2.seconds < two.seconds) two = r2;
     };
 #ifdef TETSTREAM_PEER_VTK

@@ -339,18 +339,11 @@ void BrickedGrid::measure_extents() {
             int least = 254;
             for (int d = 1; d < 8 && least > 0; ++d) {
                 const openvdb::Coord c = b.offsetBy(d >> 2 & 1, d >> 1 & 1, d & 1);
-                std::size_t neighbour_slot;
-                if (!table_slot(openvdb::Coord(c.x() >> (kRegionLog2 - 3), c.y() >> (kRegionLog2 - 3),
-                                               c.z() >> (kRegionLog2 - 3)),
-                                neighbour_slot) ||
-                    regions_[neighbour_slot] < 0) {
+                std::size_t neighbour;
+                if (!block_entry(c.x() * 8, c.y() * 8, c.z() * 8, neighbour)) {
                     least = 0;
                     break;
                 }
-                constexpr int kMask = kRegionBlocks - 1;
-                const std::size_t neighbour =
-                    std::size_t(regions_[neighbour_slot]) * kBlocksPerRegion +
-                    std::size_t(((c.x() & kMask) * kRegionBlocks + (c.y() & kMask)) * kRegionBlocks + (c.z() & kMask));
                 least = blocks_[neighbour] == block ? std::min<int>(least, extents_[neighbour]) : 0;
             }
             extents_[at] = static_cast<std::uint8_t>(1 + least);

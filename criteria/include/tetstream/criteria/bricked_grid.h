@@ -160,15 +160,9 @@ public:
     }
     /// The same with the base voxel (x, y, z) and weights (u, v, w) as scalars.
     bool sample(int x, int y, int z, double u, double v, double w, double& value) const {
-        std::size_t slot;
-        if (!table_slot(openvdb::Coord(x >> kRegionLog2, y >> kRegionLog2, z >> kRegionLog2), slot))
-            return sample_beyond(x, y, z, u, v, w, value);
-        const std::int32_t region = regions_[slot];
-        if (region < 0) return sample_beyond(x, y, z, u, v, w, value);
-        constexpr int kMask = kRegionBlocks - 1;
-        const int bx = (x >> 3) & kMask, by = (y >> 3) & kMask, bz = (z >> 3) & kMask;
-        const std::int32_t block = blocks_[std::size_t(region) * kBlocksPerRegion +
-                                           std::size_t((bx * kRegionBlocks + by) * kRegionBlocks + bz)];
+        std::size_t entry;
+        if (!block_entry(x, y, z, entry)) return sample_beyond(x, y, z, u, v, w, value);
+        const std::int32_t block = blocks_[entry];
         if (block >= 0) {
             const std::size_t at =
                 std::size_t(block) * kBrickValues + std::size_t((x & 7) * 81 + (y & 7) * 9 + (z & 7));
@@ -193,14 +187,8 @@ public:
         if (x1 < content_lo_.x() || y1 < content_lo_.y() || z1 < content_lo_.z() || x0 > content_hi_.x() ||
             y0 > content_hi_.y() || z0 > content_hi_.z())
             return constant_sample(background_, value);
-        std::size_t slot;
-        if (!table_slot(openvdb::Coord(x0 >> kRegionLog2, y0 >> kRegionLog2, z0 >> kRegionLog2), slot)) return false;
-        const std::int32_t region = regions_[slot];
-        if (region < 0) return false;
-        constexpr int kMask = kRegionBlocks - 1;
-        const std::size_t at = std::size_t(region) * kBlocksPerRegion +
-                               std::size_t((((x0 >> 3) & kMask) * kRegionBlocks + ((y0 >> 3) & kMask)) * kRegionBlocks +
-                                           ((z0 >> 3) & kMask));
+        std::size_t at;
+        if (!block_entry(x0, y0, z0, at)) return false;
         const std::int32_t block = blocks_[at];
         const int reach = extents_[at];  // 0 for a brick
         if ((x1 >> 3) - (x0 >> 3) >= reach || (y1 >> 3) - (y0 >> 3) >= reach || (z1 >> 3) - (z0 >> 3) >= reach)
@@ -247,6 +235,19 @@ private:
 
     /// Fills extents_ from blocks_ (the constructor's last step).
     void measure_extents();
+
+    /// The index in blocks_ (and extents_) of the block holding voxel
+    /// (x, y, z); false outside the layout.
+    bool block_entry(int x, int y, int z, std::size_t& entry) const {
+        std::size_t slot;
+        if (!table_slot(openvdb::Coord(x >> kRegionLog2, y >> kRegionLog2, z >> kRegionLog2), slot)) return false;
+        const std::int32_t region = regions_[slot];
+        if (region < 0) return false;
+        constexpr int kMask = kRegionBlocks - 1;
+        const int bx = (x >> 3) & kMask, by = (y >> 3) & kMask, bz = (z >> 3) & kMask;
+        entry = std::size_t(region) * kBlocksPerRegion + std::size_t((bx * kRegionBlocks + by) * kRegionBlocks + bz);
+        return true;
+    }
 
     /// The slot of region r (in region coordinates: voxel >> kRegionLog2)
     /// in the region table; false outside the table.

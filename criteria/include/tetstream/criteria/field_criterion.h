@@ -217,10 +217,7 @@ public:
         const double longest2 = detail::longest_squared_edge(c0, c1, c2, c3);
         // surface_splits with phi(m) = value; each clause grows with the
         // edge's length, so the longest edge settles all six.
-        const double phi = value - iso;
-        const double background = background_[single_field_];
-        const bool clamp_can_split = background > 0.0 && 4.0 * background * background < longest2;
-        return !(4.0 * phi * phi < longest2) & !(clamp_can_split & (std::fabs(phi + iso) >= background));
+        return !surface_midpoint_splits(value - iso, iso, longest2, background_[single_field_]);
     }
 
     /// Fills midpoint m from the value decide() kept for its edge, or
@@ -462,16 +459,28 @@ private:
         const bool crossing = (a.attributes[s] < iso) != (b.attributes[s] < iso);
         const double length2 = squared_length(a, b);
         const double background = background_[f];
-        // At the clamp the true distance is only known to be >= background.
-        const bool clamp_can_split = background > 0.0 && 4.0 * background * background < length2;
+        const bool clamp_can_split = surface_clamp_can_split(background, length2);
         const double far = std::max(std::fabs(a.attributes[s] - iso), std::fabs(b.attributes[s] - iso));
         const bool settled = 4.0 * far * far >= surface_reach_[f] * length2;
         // One branch, on whether to sample: a sign change splits, and its
         // midpoint needs the sample anyway. The rest is combined as values
         // (each outcome is a coin toss to a branch predictor).
         if (!crossing & settled & !clamp_can_split) return false;
-        const double phi = phi_at_midpoint() - iso;
-        return crossing | (4.0 * phi * phi < length2) | (clamp_can_split & (std::fabs(phi + iso) >= background));
+        return crossing | surface_midpoint_splits(phi_at_midpoint() - iso, iso, length2, background);
+    }
+
+    /// At the clamp (|value| = background) the true distance is only known
+    /// to be >= background, which may be within half an edge.
+    static bool surface_clamp_can_split(double background, double length2) {
+        return background > 0.0 && 4.0 * background * background < length2;
+    }
+
+    /// The surface rule's clauses on the midpoint, phi = phi(m) - iso: the
+    /// surface within half an edge of it, or a clamped value that may hide
+    /// it. surface_splits and splits_no_edge decide by this one test.
+    static bool surface_midpoint_splits(double phi, double iso, double length2, double background) {
+        return (4.0 * phi * phi < length2) |
+               (surface_clamp_can_split(background, length2) & (std::fabs(phi + iso) >= background));
     }
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }

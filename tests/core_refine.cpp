@@ -471,7 +471,9 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
             const Vertex& b = l[kTetEdgeCorners[e][1]];
             const double d2 = squared_length(a, b);
             REQUIRE(d2 <= h * h);  // nothing longer than max_length survives
-            if (d2 > h * h / 4) REQUIRE_FALSE(hash(a.key < b.key ? a : b, a.key < b.key ? b : a));
+            // The criterion's unless the shape rule refused it.
+            if (d2 > h * h / 4 && shape_rule_allows(a, b, d2, twice_shape_slack(both.shape_slack)))
+                REQUIRE_FALSE(hash(a.key < b.key ? a : b, a.key < b.key ? b : a));
         }
     CHECK(by_both.first.size() > reference.first.size() / 2);
 }
@@ -535,10 +537,12 @@ TEST_CASE("refine: an input the criterion settles whole gets the edge rules alon
     }
 }
 
-TEST_CASE("refine: the two-lane length rule answers as squared_length does, to the last bit", "[core][refine]") {
+TEST_CASE("refine: the two-lane rules answer as the scalar rules do, to the last bit", "[core][refine]") {
     // Random points, and limits set to the exact squared length of some edge
     // and to its neighbours one ulp away, where any change in the order of
-    // operations would show.
+    // operations would show. The shape rule is checked against its
+    // definition (log2 of lengths), with depths and roots around each
+    // edge's own length.
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> u(-3.0, 3.0);
     std::array<Vertex, 12> pool;
@@ -547,7 +551,10 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
     std::array<const Vertex*, 12> at;
     for (std::size_t i = 0; i < 12; ++i)
         at[i] = &pool[i];
-    int checked = 0;
+    SplitAll all;
+    RefineLimits limits;
+    detail::EdgeDecisionCache cache(0);
+    int checked = 0, refused = 0, forced_seen = 0;
     for (int round = 0; round < 2000; ++round) {
         std::array<std::array<std::uint8_t, 2>, kMaxNewEdges> edge{};
         const int n = 1 + static_cast<int>(rng() % kMaxNewEdges);
@@ -558,15 +565,42 @@ TEST_CASE("refine: the two-lane length rule answers as squared_length does, to t
             while (edge[i][1] == edge[i][0]);
         }
         const double exact = squared_length(pool[edge[0][0]], pool[edge[0][1]]);
+        for (Vertex& v : pool) {
+            v.depth = static_cast<std::uint16_t>(rng() % 6);
+            v.root_exponent = static_cast<std::int16_t>(biased_exponent(exact) + rng() % 12);
+        }
+        limits.shape_slack = static_cast<std::uint32_t>(rng() % 4);
+        detail::EdgeDecider<SplitAll> decide(all, limits, cache);
         for (const double limit : {exact, std::nextafter(exact, 0.0), std::nextafter(exact, 1e300), 9.0}) {
-            std::uint32_t scalar = 0;
-            for (int i = 0; i < n; ++i)
-                scalar |= static_cast<std::uint32_t>(squared_length(pool[edge[i][0]], pool[edge[i][1]]) > limit) << i;
-            REQUIRE(detail::EdgeDecider<SplitAll>::longer_than(at.data(), edge, n, limit) == scalar);
+            decide.min_length2 = limit;
+            decide.max_length2 = rng() % 2 ? std::numeric_limits<double>::infinity() : 2.0 * limit;
+            std::uint32_t open = 0, forced = 0, askable = 0;
+            for (int i = 0; i < n; ++i) {
+                const Vertex& a = pool[edge[i][0]];
+                const Vertex& b = pool[edge[i][1]];
+                const double l2 = squared_length(a, b);
+                // floor(log2) of squared lengths, as std::ilogb gives them.
+                const int root = std::max({int(a.root_exponent), int(b.root_exponent), std::ilogb(l2) + 1023});
+                const int half = std::ilogb(0.25 * l2) + 1023;
+                const int depth = std::max(a.depth, b.depth) + 1;
+                const bool shaped = 2 * depth <= root - half + 2 * int(limits.shape_slack);
+                const bool is_open = l2 > limit, is_forced = is_open && l2 > decide.max_length2;
+                open |= static_cast<std::uint32_t>(is_open) << i;
+                forced |= static_cast<std::uint32_t>(is_forced) << i;
+                askable |= static_cast<std::uint32_t>(is_open && !is_forced && shaped) << i;
+                refused += is_open && !shaped;
+            }
+            const auto rules = decide.rule_masks(at.data(), edge, n, true);
+            REQUIRE(rules.open == open);
+            REQUIRE(rules.forced == forced);
+            REQUIRE(rules.askable == askable);
+            forced_seen += forced != 0;
             ++checked;
         }
     }
     CHECK(checked == 8000);
+    CHECK(forced_seen > 1000);
+    CHECK(refused > 1000);
 }
 
 TEST_CASE("refine: the sphere criterion is its documented test, in either endpoint order", "[core][refine]") {

@@ -86,7 +86,7 @@ std::string make_box(const fs::path& dir, std::uint32_t n) {
 
 RefineJobResult refine_with(const std::string& box, const std::string& out, std::shared_ptr<GridSet> grids,
                             std::vector<std::string> rules, unsigned threads = 2, double min_length = 0.0,
-                            std::uint32_t max_level = 4) {
+                            std::uint32_t max_level = 4, std::uint32_t shape_slack = RefineLimits{}.shape_slack) {
     RefineJobOptions o;
     o.input = box;
     o.output = out;
@@ -95,6 +95,7 @@ RefineJobResult refine_with(const std::string& box, const std::string& out, std:
     o.split_rules = std::move(rules);
     o.limits.min_length = min_length;
     o.limits.max_level = max_level;
+    o.limits.shape_slack = shape_slack;
     o.progress = false;
     return run_refine_job(o);
 }
@@ -352,7 +353,9 @@ TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge th
     for (const Case& c : cases) {
         INFO(c.rules[0] << (c.rules.size() > 1 ? " + " + c.rules[1] : ""));
         const std::string out = (dir / "leaves.tets").string();
-        const RefineJobResult r = refine_with(box, out, grids, c.rules, 2, c.min_length, c.max_level);
+        // The criterion alone, without the shape rule (whose refusals the
+        // re-evaluation below could not tell from the criterion's).
+        const RefineJobResult r = refine_with(box, out, grids, c.rules, 2, c.min_length, c.max_level, kNoShapeRule);
         CHECK(r.counters.leaves > 2 * r.input_tets);
         CHECK(r.grid_samples > 0);
         test::require_verified(out, box);
@@ -360,6 +363,43 @@ TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge th
         // Sampled values travel with the leaves and are the grid's values at the vertices.
         TetsReader reader(out);
         CHECK(reader.header().attribute_count >= 1);
+    }
+}
+
+TEST_CASE("criteria: no criterion at its default limits makes a degenerate leaf; without the shape rule refine "
+          "refuses to write one",
+          "[criteria][field][reliability]") {
+    // The crossing and error criteria split the edges that cross a thin
+    // feature whatever their length, cutting tetrahedra across it again and
+    // again: without the shape rule they flatten them until the corners are
+    // coplanar (radius ratios of 1e-21 at the default level limit). The job
+    // must then fail and leave no output; with the rule, every criterion at
+    // the command's defaults (--min-length 0.005... here 0.01, level 30)
+    // gives leaves that verify, none worse than 1e-4.
+    const auto dir = test::work_dir("criteria_shape");
+    const std::string box = make_box(dir, 6);
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.005, 3.0, "sphere"));
+    const std::string out = (dir / "leaves.tets").string();
+    for (const std::string rule : {"crossing", "error:0.001"}) {
+        INFO(rule);
+        std::filesystem::remove(out);
+        try {
+            refine_with(box, out, grids, {rule}, 2, 0.01, 30, kNoShapeRule);
+            FAIL("a degenerate leaf was written");
+        } catch (const RefineError& e) {
+            CHECK_THAT(e.what(), Catch::Contains("degenerate") || Catch::Contains("inverted"));
+            CHECK_THAT(e.what(), Catch::Contains("box.tets: chunk"));
+        }
+        CHECK_FALSE(std::filesystem::exists(out));
+    }
+    for (const std::string rule : {"crossing", "error:0.001", "surface"}) {
+        INFO(rule);
+        const RefineJobResult r = refine_with(box, out, grids, {rule}, 2, 0.01, 30);
+        CHECK(r.counters.leaves > 4 * r.input_tets);
+        const VerifyReport v = test::require_verified(out, box);
+        CHECK(v.worst_radius_ratio > 1e-4);
+        CHECK(v.inverted == 0);
     }
 }
 

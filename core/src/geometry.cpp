@@ -1,6 +1,8 @@
 // tetstream — tetrahedron shape measures.
 #include "tetstream/core/geometry.h"
 
+#include <limits>
+
 namespace tetstream {
 
 double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
@@ -18,6 +20,22 @@ double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) 
     if (prod < 0.0) prod = 0.0;
     const double r_circ = std::sqrt(prod) / (4.0 * six_volume);
     return 3.0 * r_in / r_circ;
+}
+
+double relative_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    // Scaled by the largest coordinate difference, so neither the
+    // determinant nor the lengths overflow or underflow whatever the mesh's
+    // units; the ratio does not depend on the scale.
+    Vec3 u = sub(b, a), v = sub(c, a), w = sub(d, a);
+    double largest = 0.0;
+    for (const Vec3* x : {&u, &v, &w})
+        for (double e : *x)
+            largest = std::fmax(largest, std::fabs(e));
+    if (!(largest > 0.0) || !std::isfinite(largest)) return std::numeric_limits<double>::quiet_NaN();
+    u = scale(u, 1.0 / largest);
+    v = scale(v, 1.0 / largest);
+    w = scale(w, 1.0 / largest);
+    return dot(w, cross(u, v)) / (norm(u) * norm(v) * norm(w));
 }
 
 }  // namespace tetstream

@@ -134,6 +134,12 @@ int main(int argc, char** argv) {
     refine_cmd->add_option("--max-level", ref.limits.max_level, "Create no vertex beyond this level")
         ->capture_default_str()
         ->check(CLI::Range(0u, kLevelCeiling));
+    refine_cmd
+        ->add_option("--shape-slack", ref.limits.shape_slack,
+                     "Shape rule: the criterion may not split an edge whose midpoint would lie deeper than "
+                     "log2(root edge / half edge) + S midpoints below the input (docs/algorithm.md)")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, kMaxShapeSlack));
     refine_cmd->add_option("--sphere-center", ref.sphere.center, "Built-in criterion: sphere centre x y z")
         ->expected(3)
         ->capture_default_str();
@@ -374,6 +380,7 @@ int main(int argc, char** argv) {
                 ver.input.c_str(), static_cast<unsigned long long>(r.leaves),
                 static_cast<unsigned long long>(r.interior_faces), static_cast<unsigned long long>(r.boundary_faces),
                 r.volume, r.boundary_area);
+            std::printf("  radius ratio: worst %.3g, 1st percentile %.3g\n", r.worst_radius_ratio, r.radius_ratio_p1);
             if (r.checked_against_reference)
                 std::printf("  input %s: volume %.15g (relative difference %.2e), boundary area %.15g\n",
                             ver.reference.c_str(), r.reference_volume,
@@ -395,6 +402,8 @@ int main(int argc, char** argv) {
                           {"interior_faces", r.interior_faces},
                           {"boundary_faces", r.boundary_faces},
                           {"inverted", r.inverted},
+                          {"worst_radius_ratio", r.worst_radius_ratio},
+                          {"radius_ratio_p1", r.radius_ratio_p1},
                           {"volume", r.volume},
                           {"boundary_area", r.boundary_area},
                           {"input_volume", r.reference_volume},

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -43,11 +44,27 @@ struct Worker {
     std::vector<Vertex> corners;
 };
 
+[[noreturn, gnu::noinline]] void reject_leaf(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+    char text[256];
+    std::snprintf(text, sizeof text,
+                  "a leaf is %s (relative volume %.3g, the floor is %.0e; its corners have levels %u %u %u %u): "
+                  "the output is not written",
+                  relative_volume(a.position, b.position, c.position, d.position) < 0.0 ? "inverted" : "degenerate",
+                  relative_volume(a.position, b.position, c.position, d.position), kDegenerateRelativeVolume,
+                  unsigned(a.level), unsigned(b.level), unsigned(c.level), unsigned(d.level));
+    throw RefineError(text);
+}
+
 /// The leaf sink: into the piece, flushing it to the writer when full.
+/// Every leaf is checked before it is written: an inverted or degenerate
+/// leaf stops the job (the shape rule, docs/algorithm.md, is there so that
+/// none is ever made; this is the guarantee that none passes unseen).
 struct FlushingSink {
     Work& work;
     TetsWriter& writer;
     void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        if (!is_sound_tetrahedron(a.position, b.position, c.position, d.position)) [[unlikely]]
+            reject_leaf(a, b, c, d);
         work.builder(a, b, c, d);
         if (work.builder.full()) {
             writer.append_chunk(work.builder.piece());

@@ -13,6 +13,7 @@
 
 #include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
+#include "tetstream/core/refine.h"
 
 static_assert(std::endian::native == std::endian::little, "the .tets codec assumes a little-endian host");
 
@@ -409,8 +410,16 @@ void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
         }
         v.key.hi = get<std::uint64_t>(p + 24);
         v.key.lo = get<std::uint64_t>(p + 32);
-        v.level = get<std::uint32_t>(p + 40);
+        const auto level = get<std::uint32_t>(p + 40);
+        if (level > kLevelCeiling)
+            fail(where, e.offset + (p - h),
+                 "vertex " + std::to_string(i) + " has level " + std::to_string(level) + " (at most " +
+                     std::to_string(kLevelCeiling) + ")");
+        v.level = static_cast<std::uint16_t>(level);
         v.input_faces = 0;
+        // The shape rule starts afresh in each refinement.
+        v.depth = 0;
+        v.root_exponent = 0;
         v.attributes = {};
         for (std::uint32_t a = 0; a < attributes; ++a)
             v.attributes[a] = get<double>(p + 48 + 8 * a);

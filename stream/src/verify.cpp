@@ -27,6 +27,36 @@ namespace {
 using detail::match_chunk_faces;
 using detail::sort3;
 
+/// Radius ratios in bins of equal width in log scale (1 % apart, down to
+/// 1e-20): the worst exactly, percentiles to within a bin.
+class RadiusRatioHistogram {
+public:
+    void add(double q) {
+        worst_ = std::min(worst_, q);
+        ++count_;
+        const double x = q > 1e-20 ? std::log(q) / kLogStep : -kBins;
+        ++bins_[static_cast<std::size_t>(std::clamp<double>(-x, 0.0, kBins - 1))];
+    }
+    double worst() const { return count_ ? worst_ : 0.0; }
+    /// The ratio below which a fraction p of the leaves lie (upper edge of its bin).
+    double percentile(double p) const {
+        const auto want = static_cast<std::uint64_t>(std::ceil(p * double(count_)));
+        std::uint64_t seen = 0;
+        for (std::size_t b = kBins; b-- > 0;) {
+            seen += bins_[b];
+            if (seen >= std::max<std::uint64_t>(want, 1)) return std::exp(-double(b) * kLogStep);
+        }
+        return 1.0;
+    }
+
+private:
+    static constexpr double kLogStep = 0.01;
+    static constexpr std::size_t kBins = 4606;  // ln(1e-20) / -0.01
+    std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(kBins, 0);
+    double worst_ = 1.0;
+    std::uint64_t count_ = 0;
+};
+
 struct FaceKey {
     std::array<VertexKey, 3> k;
     friend bool operator==(const FaceKey&, const FaceKey&) = default;
@@ -88,6 +118,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     std::set<std::uint64_t> referenced;  // source chunks the leaves name (not trusted to be small)
     ChunkData c;
     CompensatedSum volume;
+    RadiusRatioHistogram quality;
     ProgressReporter progress(o.progress, "verify", leaves.chunk_count());
     for (std::uint64_t k = 0; k < leaves.chunk_count(); ++k) {
         leaves.read_chunk(k, c);
@@ -104,13 +135,20 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
         }
         for (std::uint32_t t = 0; t < c.tets.size(); ++t) {
             const TetRecord& tet = c.tets[t];
-            const double v = signed_volume(c.vertices[tet.v[0]].position, c.vertices[tet.v[1]].position,
-                                           c.vertices[tet.v[2]].position, c.vertices[tet.v[3]].position);
-            if (!(v > 0.0)) {
+            const Vec3& p0 = c.vertices[tet.v[0]].position;
+            const Vec3& p1 = c.vertices[tet.v[1]].position;
+            const Vec3& p2 = c.vertices[tet.v[2]].position;
+            const Vec3& p3 = c.vertices[tet.v[3]].position;
+            const double v = signed_volume(p0, p1, p2, p3);
+            if (!is_sound_tetrahedron(p0, p1, p2, p3)) {
                 ++r.inverted;
-                report(o.input + ": chunk " + std::to_string(k) + ", leaf " + std::to_string(t) +
-                       (v < 0.0 ? " is inverted" : " is degenerate") + " (volume " + std::to_string(v) + ")");
+                const double rel = relative_volume(p0, p1, p2, p3);
+                char text[160];
+                std::snprintf(text, sizeof text, " is %s (volume %.6g, relative volume %.3g, the floor is %.0e)",
+                              rel < 0.0 ? "inverted" : "degenerate", v, rel, kDegenerateRelativeVolume);
+                report(o.input + ": chunk " + std::to_string(k) + ", leaf " + std::to_string(t) + text);
             }
+            quality.add(radius_ratio(p0, p1, p2, p3));
             volume.add(v);
         }
         r.leaves += c.tets.size();
@@ -147,6 +185,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     }
     progress.finish(0);
     r.volume = volume.value();
+    r.worst_radius_ratio = quality.worst();
+    r.radius_ratio_p1 = quality.percentile(0.01);
     r.boundary_faces = open.size();
     CompensatedSum area;
     for (const auto& [key, face] : open) {

@@ -23,10 +23,7 @@ namespace tetstream {
 /// b - a is the exact negation of a - b, squares of negated values are equal,
 /// and the sum is taken in fixed axis order (no contraction: -ffp-contract=off).
 inline double squared_length(const Vertex& a, const Vertex& b) {
-    const double dx = b.position[0] - a.position[0];
-    const double dy = b.position[1] - a.position[1];
-    const double dz = b.position[2] - a.position[2];
-    return dx * dx + dy * dy + dz * dz;
+    return squared_length_of(a.position, b.position);
 }
 
 #if defined(__SSE2__)

@@ -54,4 +54,31 @@ inline double triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) {
 /// Radius ratio 3 r_in / r_circ: 1 for the regular tetrahedron, 0 when flat.
 double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
+/// The smallest relative volume (see relative_volume) of a sound
+/// tetrahedron. Rounding moves orient3d by a few units of 1e-16 times the
+/// product of the edge lengths from a, so above this floor its sign is the
+/// sign of the exact determinant with a margin of ten thousand roundings;
+/// below it a tetrahedron is degenerate for any practical purpose (its
+/// corners all but coplanar, the solvers that read it divide by its volume).
+inline constexpr double kDegenerateRelativeVolume = 1e-12;
+
+/// orient3d(a, b, c, d) / (|b - a| |c - a| |d - a|): 1/sqrt(2) for the
+/// regular tetrahedron, 1 for a cube corner, 0 when flat, negative when
+/// inverted; independent of scale. NaN for coincident corners.
+double relative_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+/// True iff (a, b, c, d) is positively oriented with relative volume above
+/// kDegenerateRelativeVolume. Square-root-free on the common path (squared
+/// lengths within about 1e+-50 of 1); exact in sign otherwise through
+/// relative_volume.
+inline bool is_sound_tetrahedron(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    const Vec3 u = sub(b, a), v = sub(c, a), w = sub(d, a);
+    const double det = dot(w, cross(u, v));
+    const double lengths = dot(u, u) * dot(v, v) * dot(w, w);
+    const double det2 = det * det;
+    if (lengths > 1e-300 && lengths < 1e300 && det2 > 1e-300) [[likely]]
+        return det > 0.0 && det2 > kDegenerateRelativeVolume * kDegenerateRelativeVolume * lengths;
+    return relative_volume(a, b, c, d) > kDegenerateRelativeVolume;
+}
+
 }  // namespace tetstream

@@ -81,6 +81,34 @@ public:
 /// after about a thousand.
 inline constexpr std::uint32_t kLevelCeiling = 512;
 
+/// Largest accepted RefineLimits::shape_slack, but for kNoShapeRule.
+inline constexpr std::uint32_t kMaxShapeSlack = 16;
+/// RefineLimits::shape_slack that turns the shape rule off: for tests and
+/// studies of the criteria alone (the command line never sets it). Without
+/// the rule, criteria such as `crossing` flatten tetrahedra until they are
+/// degenerate.
+inline constexpr std::uint32_t kNoShapeRule = 0xFFFFFFFFu;
+
+/// The shape rule (RefineLimits::shape_slack, docs/algorithm.md) for the
+/// edge (a, b) of squared length `length2`: true iff its midpoint may be
+/// made, 2 depth <= (root - half) + 2 slack with root and half the biased
+/// exponents of squared lengths (two per halving of a length). Integer
+/// bits only, so it is the same in every tetrahedron that holds the edge.
+[[gnu::always_inline]] inline bool shape_rule_allows(const Vertex& a, const Vertex& b, double length2,
+                                                     std::int32_t twice_slack) {
+    const std::int32_t depth = (a.depth > b.depth ? a.depth : b.depth) + 1;
+    const std::int32_t own = biased_exponent(length2);
+    std::int32_t root = a.root_exponent > b.root_exponent ? a.root_exponent : b.root_exponent;
+    root = root > own ? root : own;
+    return 2 * depth <= root - biased_exponent(0.25 * length2) + twice_slack;
+}
+
+/// 2 shape_slack for shape_rule_allows; kNoShapeRule gives a bound no
+/// depth reaches.
+constexpr std::int32_t twice_shape_slack(std::uint32_t shape_slack) {
+    return shape_slack == kNoShapeRule ? std::int32_t(1) << 24 : 2 * static_cast<std::int32_t>(shape_slack);
+}
+
 /// How configuration 6 cuts its inner octahedron.
 enum class OctahedronDiagonal : std::uint8_t {
     shortest,  ///< the shortest of the three diagonals (strict edge order): bounded quality
@@ -90,7 +118,8 @@ enum class OctahedronDiagonal : std::uint8_t {
 /// Edge rules the engine applies around every criterion, and engine settings.
 /// An edge (a, b) splits iff
 ///     max(level a, level b) < max_level  and  |b - a| > min_length  and
-///     (|b - a| > max_length  or  criterion(a, b)).
+///     (|b - a| > max_length  or  (shaped(a, b)  and  criterion(a, b))),
+/// where shaped(a, b) is the shape rule (see `shape_slack`).
 /// Each rule is a function of the edge alone (squared lengths from
 /// squared_length), so they keep conformity.
 struct RefineLimits {
@@ -102,6 +131,17 @@ struct RefineLimits {
     /// no limit). Still subject to max_level.
     double max_length = std::numeric_limits<double>::infinity();
     OctahedronDiagonal octahedron_diagonal = OctahedronDiagonal::shortest;
+    /// The shape rule (docs/algorithm.md): the criterion may not split an
+    /// edge whose midpoint would lie deeper than log2(root / half) +
+    /// shape_slack midpoints below the input, where `root` is the longest
+    /// edge the midpoint descends through and `half` is half the edge.
+    /// Refinement that halves its edges as it goes deeper is never refused;
+    /// a criterion that cuts tetrahedra again and again without shrinking
+    /// their edges, which flattens them, is stopped after about shape_slack
+    /// such levels. The rules that force a split (maximum length) are not
+    /// refused. A function of the edge alone, so it keeps conformity. At
+    /// most kMaxShapeSlack.
+    std::uint32_t shape_slack = 2;
     /// log2 of the number of entries of the edge decision cache (0: none).
     /// The cache remembers criterion answers for recently seen edges, across
     /// input elements, so an edge shared by neighbouring (sub)tetrahedra is
@@ -441,6 +481,7 @@ struct EdgeDecider {
     double min_length2;
     double max_length2;
     bool has_max_length;
+    std::int32_t shape_slack2;  ///< twice_shape_slack
     EdgeDecisionCache::Entry* cache;
     std::uint64_t cache_mask;
     std::uint64_t decisions = 0;
@@ -456,6 +497,7 @@ struct EdgeDecider {
           min_length2(limits.min_length * limits.min_length),
           max_length2(limits.max_length * limits.max_length),
           has_max_length(!std::isinf(limits.max_length)),
+          shape_slack2(twice_shape_slack(limits.shape_slack)),
           cache(edge_cache.entries()),
           cache_mask(edge_cache.mask()) {}
 
@@ -503,62 +545,87 @@ struct EdgeDecider {
         return split;
     }
 
-    /// Bits 0 and 1 set iff edge (a0, b0), respectively (a1, b1), is longer
-    /// than sqrt(limit2): the scalar bits, from squared_length_lanes.
-    [[gnu::always_inline]] static std::uint32_t pair_longer_than(const Vertex& a0, const Vertex& b0, const Vertex& a1,
-                                                                 const Vertex& b1, double limit2) {
-#if defined(__SSE2__)
-        const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
-        return static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, _mm_set1_pd(limit2))));
-#else
-        return static_cast<std::uint32_t>(squared_length(a0, b0) > limit2) |
-               static_cast<std::uint32_t>(squared_length(a1, b1) > limit2) << 1;
-#endif
+    [[gnu::always_inline]] bool shape_allows(const Vertex& a, const Vertex& b, double length2) const {
+        return shape_rule_allows(a, b, length2, shape_slack2);
     }
 
-    /// Bit i set iff edge i is longer than sqrt(limit2), two edges at a time.
+    /// What the rules say of edges (*at[edge[i][0]], *at[edge[i][1]]), i < n:
+    /// bit i of `open` set iff edge i is below the level limit and longer
+    /// than the minimum length, of `forced` iff it is open and longer than
+    /// the maximum length (it splits, the criterion unasked); the criterion
+    /// may split the open edges the shape rule allows (`askable`).
+    /// Without branches, two edges at a time: the outcomes are coin tosses
+    /// to a branch predictor. `level_below` tells that every endpoint is
+    /// below max_level, so the level rule need not be checked edge by edge.
+    struct RuleMasks {
+        std::uint32_t open;
+        std::uint32_t forced;
+        std::uint32_t askable;
+    };
     template <class EdgeList>
-    [[gnu::always_inline]] static std::uint32_t longer_than(const Vertex* const* at, const EdgeList& edge, int n,
-                                                            double limit2) {
-        std::uint32_t bits = 0;
+    [[gnu::always_inline]] RuleMasks rule_masks(const Vertex* const* at, const EdgeList& edge, int n,
+                                                bool level_below) const {
+        std::uint32_t open = 0, forced = 0, shaped = 0;
         int i = 0;
-        for (; i + 1 < n; i += 2)
-            bits |= pair_longer_than(*at[edge[i][0]], *at[edge[i][1]], *at[edge[i + 1][0]], *at[edge[i + 1][1]], limit2)
-                    << i;
-        if (i < n) bits |= static_cast<std::uint32_t>(squared_length(*at[edge[i][0]], *at[edge[i][1]]) > limit2) << i;
-        return bits;
+#if defined(__SSE2__)
+        const __m128d min2 = _mm_set1_pd(min_length2);
+        const __m128d max2 = _mm_set1_pd(max_length2);
+        for (; i + 1 < n; i += 2) {
+            const Vertex& a0 = *at[edge[i][0]];
+            const Vertex& b0 = *at[edge[i][1]];
+            const Vertex& a1 = *at[edge[i + 1][0]];
+            const Vertex& b1 = *at[edge[i + 1][1]];
+            const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
+            open |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, min2))) << i;
+            forced |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, max2))) << i;
+            alignas(16) double l2[2];
+            _mm_store_pd(l2, length2);
+            shaped |= static_cast<std::uint32_t>(shape_allows(a0, b0, l2[0])) << i;
+            shaped |= static_cast<std::uint32_t>(shape_allows(a1, b1, l2[1])) << (i + 1);
+        }
+#endif
+        for (; i < n; ++i) {
+            const Vertex& a = *at[edge[i][0]];
+            const Vertex& b = *at[edge[i][1]];
+            const double length2 = squared_length(a, b);
+            open |= static_cast<std::uint32_t>(length2 > min_length2) << i;
+            forced |= static_cast<std::uint32_t>(length2 > max_length2) << i;
+            shaped |= static_cast<std::uint32_t>(shape_allows(a, b, length2)) << i;
+        }
+        if (!level_below) open &= level_open(at, edge, n);
+        forced &= open;
+        return {open, forced, open & shaped & ~forced};
+    }
+
+    /// Bit i set iff edge i is below the level limit.
+    template <class EdgeList>
+    [[gnu::always_inline]] std::uint32_t level_open(const Vertex* const* at, const EdgeList& edge, int n) const {
+        std::uint32_t open = 0;
+        for (int i = 0; i < n; ++i) {
+            const Vertex& a = *at[edge[i][0]];
+            const Vertex& b = *at[edge[i][1]];
+            open |= static_cast<std::uint32_t>((a.level > b.level ? a.level : b.level) < max_level) << i;
+        }
+        return open;
     }
 
     /// Decides the edges (*at[edge[i][0]], *at[edge[i][1]]),
     /// i < n; bit i of the result is set iff edge i splits. The rules are
-    /// applied to all edges first, without branches (their outcomes are
-    /// coin tosses to a branch predictor); only the open ones go on, except
-    /// for a PairDecidingCriterion (decide_all_in_pairs).
-    /// `level_below` tells that every endpoint is below max_level, so the
-    /// level rule need not be checked edge by edge.
+    /// applied to all edges first (rule_masks); only the open ones that no
+    /// rule forces go on to the criterion, except for a
+    /// PairDecidingCriterion (decide_all_in_pairs).
     template <class EdgeList>
     [[gnu::always_inline]] std::uint32_t operator()(const Vertex* const* at, const EdgeList& edge, int n,
                                                     bool level_below) {
         decisions += static_cast<std::uint64_t>(n);
         if constexpr (PairDecidingCriterion<Criterion>) return decide_all_in_pairs(at, edge, n, level_below);
-        const std::uint32_t open = open_edges(at, edge, n, level_below);
-        std::uint32_t decided = 0;
-        if (has_max_length) {
-            for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
-                const int i = std::countr_zero(rest);
-                const Vertex& a = *at[edge[i][0]];
-                const Vertex& b = *at[edge[i][1]];
-                if (squared_length(a, b) > max_length2) {
-                    decided |= 1u << i;
-                    kept[i] = std::numeric_limits<double>::quiet_NaN();  // not asked: no value
-                } else if (ask(a, b, kept[i])) {
-                    decided |= 1u << i;
-                }
-            }
-            return decided;
-        }
+        const RuleMasks rules = rule_masks(at, edge, n, level_below);
+        // Forced splits are rare (a maximum length): a branch that predicts well.
+        for (std::uint32_t rest = rules.forced; rest != 0; rest &= rest - 1) [[unlikely]]
+            kept[std::countr_zero(rest)] = std::numeric_limits<double>::quiet_NaN();  // not asked: no value
+        std::uint32_t decided = rules.forced;
         // The criterion's answers are coin tosses too: OR them in.
-        for (std::uint32_t rest = open; rest != 0; rest &= rest - 1) {
+        for (std::uint32_t rest = rules.askable; rest != 0; rest &= rest - 1) {
             const int i = std::countr_zero(rest);
             decided |= static_cast<std::uint32_t>(ask(*at[edge[i][0]], *at[edge[i][1]], kept[i])) << i;
         }
@@ -566,60 +633,34 @@ struct EdgeDecider {
     }
 
     /// The decisions of operator() for edges the criterion is known not to
-    /// split: only a maximum length splits them, and they keep no value.
+    /// split: only the forcing rules split them, and they keep no value.
     template <class EdgeList>
     std::uint32_t by_rules_alone(const Vertex* const* at, const EdgeList& edge, int n, bool level_below) {
         decisions += static_cast<std::uint64_t>(n);
         if (!has_max_length) return 0;
-        const std::uint32_t decided = open_edges(at, edge, n, level_below) & longer_than(at, edge, n, max_length2);
+        const std::uint32_t decided = rule_masks(at, edge, n, level_below).forced;
         for (std::uint32_t rest = decided; rest != 0; rest &= rest - 1)
             kept[std::countr_zero(rest)] = std::numeric_limits<double>::quiet_NaN();  // not asked: no value
         return decided;
     }
 
-    /// The edge rules' verdicts without branches: bit i set iff edge i is
-    /// below the level limit and longer than the minimum length.
-    template <class EdgeList>
-    [[gnu::always_inline]] std::uint32_t open_edges(const Vertex* const* at, const EdgeList& edge, int n,
-                                                    bool level_below) const {
-        if (level_below) return longer_than(at, edge, n, min_length2);
-        std::uint32_t open = 0;
-        for (int i = 0; i < n; ++i) {
-            const Vertex& a = *at[edge[i][0]];
-            const Vertex& b = *at[edge[i][1]];
-            const bool below = (a.level > b.level ? a.level : b.level) < max_level;
-            open |= static_cast<std::uint32_t>(below & (squared_length(a, b) > min_length2)) << i;
-        }
-        return open;
-    }
-
     /// For a PairDecidingCriterion: the criterion on every edge, two at a
-    /// time, and the rules ANDed in, with no branch on any answer. Below the
-    /// level limit the length rule runs in the same pass, so the compiler
-    /// loads each pair's endpoints once for both.
+    /// time, and the rules ORed and ANDed in, with no branch on any answer.
+    /// The rules run in the same pass (rule_masks), so the compiler loads
+    /// each pair's endpoints once for both.
     template <class EdgeList>
     [[gnu::always_inline]] std::uint32_t decide_all_in_pairs(const Vertex* const* at, const EdgeList& edge, int n,
                                                              bool level_below) {
         evaluations += static_cast<std::uint64_t>(n);
-        std::uint32_t said = 0, open = 0;
+        std::uint32_t said = 0;
         int i = 0;
-        for (; i + 1 < n; i += 2) {
-            const Vertex& a0 = *at[edge[i][0]];
-            const Vertex& b0 = *at[edge[i][1]];
-            const Vertex& a1 = *at[edge[i + 1][0]];
-            const Vertex& b1 = *at[edge[i + 1][1]];
-            said |= static_cast<std::uint32_t>(criterion.decide_pair(a0, b0, a1, b1)) << i;
-            open |= pair_longer_than(a0, b0, a1, b1, min_length2) << i;
-        }
-        if (i < n) {
-            const Vertex& a = *at[edge[i][0]];
-            const Vertex& b = *at[edge[i][1]];
-            said |= static_cast<std::uint32_t>(static_cast<bool>(criterion(a, b))) << i;
-            open |= static_cast<std::uint32_t>(squared_length(a, b) > min_length2) << i;
-        }
-        if (!level_below) open &= open_edges(at, edge, n, false);
-        if (has_max_length) said |= longer_than(at, edge, n, max_length2);
-        return open & said;
+        for (; i + 1 < n; i += 2)
+            said |= static_cast<std::uint32_t>(criterion.decide_pair(*at[edge[i][0]], *at[edge[i][1]],
+                                                                     *at[edge[i + 1][0]], *at[edge[i + 1][1]]))
+                    << i;
+        if (i < n) said |= static_cast<std::uint32_t>(static_cast<bool>(criterion(*at[edge[i][0]], *at[edge[i][1]]))) << i;
+        const RuleMasks rules = rule_masks(at, edge, n, level_below);
+        return rules.forced | (rules.askable & said);
     }
 };
 
@@ -632,6 +673,9 @@ inline void check_limits(const RefineLimits& limits) {
     if (!(limits.min_length >= 0.0) || std::isinf(limits.min_length))
         throw RefineError("min_length must be finite and non-negative");
     if (!(limits.max_length > 0.0)) throw RefineError("max_length must be positive (infinity: no limit)");
+    if (limits.shape_slack > kMaxShapeSlack && limits.shape_slack != kNoShapeRule)
+        throw RefineError("shape_slack " + std::to_string(limits.shape_slack) + " exceeds " +
+                          std::to_string(kMaxShapeSlack));
 }
 
 /// What both refiners own: limits, the fixed-capacity stack and vertex pool,

@@ -17,7 +17,9 @@
 // - Positions are midpoint = 0.5 * (lo + hi), computed by make_midpoint only.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 
@@ -41,6 +43,12 @@ struct VertexKey {
 /// Number of scalar attributes a vertex can carry (sampled field values).
 inline constexpr int kMaxVertexAttributes = 4;
 
+/// The biased binary exponent of a non-negative double (0 for zero and
+/// subnormals, 2047 for infinity): exact integer bits, no rounding.
+inline std::int16_t biased_exponent(double x) {
+    return static_cast<std::int16_t>(std::bit_cast<std::uint64_t>(x) >> 52 & 0x7FFu);
+}
+
 /// A vertex of an input or refined mesh. Plain data, 80 bytes.
 struct Vertex {
     std::array<double, 3> position{};
@@ -48,11 +56,21 @@ struct Vertex {
     /// 0 for input vertices of a first refinement; a midpoint has
     /// max(level a, level b) + 1. Levels survive a round trip through a file,
     /// so a refined mesh can be refined again under the same level limit.
-    std::uint32_t level = 0;
+    std::uint16_t level = 0;  ///< at most kLevelCeiling (refine.h)
     /// Bit f set: the vertex lies on face f (the face opposite corner f) of
     /// the input tetrahedron being refined. A corner i lies on every face but
     /// face i; a midpoint on the faces both endpoints lie on.
-    std::uint32_t input_faces = 0;
+    std::uint16_t input_faces = 0;
+    /// For the shape rule (docs/algorithm.md): midpoints between this vertex
+    /// and an input vertex of the current refinement, 0 for an input vertex,
+    /// max(depth a, depth b) + 1 for a midpoint. Unlike the level, which a
+    /// file keeps, it starts at 0 in every refinement.
+    std::uint16_t depth = 0;
+    /// For the shape rule (docs/algorithm.md): the biased binary exponent of
+    /// the squared length of the longest edge this vertex was derived
+    /// through, max(root a, root b, exponent of |b - a|^2) for a midpoint,
+    /// 0 for an input vertex. A function of the vertex's edge alone.
+    std::int16_t root_exponent = 0;
     /// Sampled values, filled by a sampling criterion (see criterion.h).
     std::array<double, kMaxVertexAttributes> attributes{};
 };
@@ -101,8 +119,18 @@ inline Vertex make_input_vertex(const std::array<double, 3>& position, std::uint
     Vertex v;
     v.position = position;
     v.key = input_vertex_key(global_index);
-    v.level = level;
+    v.level = static_cast<std::uint16_t>(level);
     return v;
+}
+
+/// dx*dx + dy*dy + dz*dz of b - a, in fixed axis order: the same bits for
+/// (b, a) (b - a is the exact negation of a - b). squared_length (edge_order.h)
+/// is this on vertices.
+inline double squared_length_of(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    const double dx = b[0] - a[0];
+    const double dy = b[1] - a[1];
+    const double dz = b[2] - a[2];
+    return dx * dx + dy * dy + dz * dz;
 }
 
 /// The endpoints of edge (a, b) in canonical key order, (lo, hi), chosen
@@ -132,9 +160,16 @@ inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
     for (int i = 0; i < 3; ++i)
         out.position[i] = 0.5 * (lo.position[i] + hi.position[i]);
     out.key = midpoint_key(lo.key, hi.key);
-    out.level = (lo.level > hi.level ? lo.level : hi.level) + 1;
+    out.level = static_cast<std::uint16_t>((lo.level > hi.level ? lo.level : hi.level) + 1);
     out.input_faces = lo.input_faces & hi.input_faces;
+    const double length2 = squared_length_of(lo.position, hi.position);
+    out.depth = static_cast<std::uint16_t>((lo.depth > hi.depth ? lo.depth : hi.depth) + 1);
+    out.root_exponent = std::max({lo.root_exponent, hi.root_exponent, biased_exponent(length2)});
     out.attributes = {};
 }
 
+}  // namespace tetstream
+
+namespace tetstream {
+static_assert(sizeof(Vertex) == 80, "a vertex is 80 bytes: the pool, the pieces and the cache lines assume it");
 }  // namespace tetstream

@@ -98,7 +98,9 @@ struct VerifyReport {
     std::uint64_t leaves = 0;
     std::uint64_t interior_faces = 0;
     std::uint64_t boundary_faces = 0;
-    std::uint64_t inverted = 0;
+    std::uint64_t inverted = 0;  ///< inverted or degenerate leaves (is_sound_tetrahedron)
+    double worst_radius_ratio = 0.0;
+    double radius_ratio_p1 = 0.0;  ///< 1 % of the leaves are below this (within 1 %)
     double volume = 0.0;
     double boundary_area = 0.0;
     double reference_volume = 0.0;  ///< over the referenced input chunks, with --input

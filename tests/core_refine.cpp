@@ -434,12 +434,15 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
         return true;
     };
     const double h = 0.12;
+    // The length rules against a length criterion, which the shape rule
+    // would restrain and the rules are not: without it.
     RefineLimits plain;
+    plain.shape_slack = kNoShapeRule;
     const auto reference = leaves_of(plain, SplitLongerThan(h));
     REQUIRE(reference.first.size() > 4 * mesh.tets.size());
 
     // min_length with "split everything" is the length criterion.
-    RefineLimits with_min;
+    RefineLimits with_min = plain;
     with_min.min_length = h;
     const auto by_min = leaves_of(with_min, SplitAll{});
     CHECK(same(by_min.first, reference.first));
@@ -451,7 +454,7 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
 
     // max_length with "never split" is the length criterion too, and the
     // criterion is never asked about an edge the rule forces.
-    RefineLimits with_max;
+    RefineLimits with_max = plain;
     with_max.max_length = h;
     const auto by_max = leaves_of(with_max, Never{});
     CHECK(same(by_max.first, reference.first));
@@ -472,7 +475,7 @@ TEST_CASE("refine: length limits are edge rules around the criterion", "[core][r
             const double d2 = squared_length(a, b);
             REQUIRE(d2 <= h * h);  // nothing longer than max_length survives
             // The criterion's unless the shape rule refused it.
-            if (d2 > h * h / 4 && shape_rule_allows(a, b, d2, twice_shape_slack(both.shape_slack)))
+            if (d2 > h * h / 4 && !shape_rule_refuses(a, b, d2, twice_shape_slack(both.shape_slack)))
                 REQUIRE_FALSE(hash(a.key < b.key ? a : b, a.key < b.key ? b : a));
         }
     CHECK(by_both.first.size() > reference.first.size() / 2);
@@ -541,8 +544,8 @@ TEST_CASE("refine: the two-lane rules answer as the scalar rules do, to the last
     // Random points, and limits set to the exact squared length of some edge
     // and to its neighbours one ulp away, where any change in the order of
     // operations would show. The shape rule is checked against its
-    // definition (log2 of lengths), with depths and roots around each
-    // edge's own length.
+    // definition (log2 of lengths), with endpoint sizes around each edge's
+    // own length.
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> u(-3.0, 3.0);
     std::array<Vertex, 12> pool;
@@ -565,10 +568,9 @@ TEST_CASE("refine: the two-lane rules answer as the scalar rules do, to the last
             while (edge[i][1] == edge[i][0]);
         }
         const double exact = squared_length(pool[edge[0][0]], pool[edge[0][1]]);
-        for (Vertex& v : pool) {
-            v.depth = static_cast<std::uint16_t>(rng() % 6);
-            v.root_exponent = static_cast<std::int16_t>(biased_exponent(exact) + rng() % 12);
-        }
+        for (Vertex& v : pool)
+            v.size_exponent = rng() % 3 == 0 ? kInputSizeExponent
+                                             : static_cast<std::int16_t>(std::ilogb(exact) + 1023 - 9 + rng() % 10);
         limits.shape_slack = static_cast<std::uint32_t>(rng() % 4);
         detail::EdgeDecider<SplitAll> decide(all, limits, cache);
         for (const double limit : {exact, std::nextafter(exact, 0.0), std::nextafter(exact, 1e300), 9.0}) {
@@ -580,10 +582,9 @@ TEST_CASE("refine: the two-lane rules answer as the scalar rules do, to the last
                 const Vertex& b = pool[edge[i][1]];
                 const double l2 = squared_length(a, b);
                 // floor(log2) of squared lengths, as std::ilogb gives them.
-                const int root = std::max({int(a.root_exponent), int(b.root_exponent), std::ilogb(l2) + 1023});
-                const int half = std::ilogb(0.25 * l2) + 1023;
-                const int depth = std::max(a.depth, b.depth) + 1;
-                const bool shaped = 2 * depth <= root - half + 2 * int(limits.shape_slack);
+                const int size = std::min<int>(a.size_exponent, b.size_exponent);
+                const bool shaped = size == kInputSizeExponent ||
+                                    std::ilogb(l2) + 1023 <= size + 2 * int(limits.shape_slack);
                 const bool is_open = l2 > limit, is_forced = is_open && l2 > decide.max_length2;
                 open |= static_cast<std::uint32_t>(is_open) << i;
                 forced |= static_cast<std::uint32_t>(is_forced) << i;

@@ -415,11 +415,9 @@ void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
             fail(where, e.offset + (p - h),
                  "vertex " + std::to_string(i) + " has level " + std::to_string(level) + " (at most " +
                      std::to_string(kLevelCeiling) + ")");
-        v.level = static_cast<std::uint16_t>(level);
+        v.level = level;
         v.input_faces = 0;
-        // The shape rule starts afresh in each refinement.
-        v.depth = 0;
-        v.root_exponent = 0;
+        v.size_exponent = kInputSizeExponent;  // the shape rule starts afresh in each refinement
         v.attributes = {};
         for (std::uint32_t a = 0; a < attributes; ++a)
             v.attributes[a] = get<double>(p + 48 + 8 * a);

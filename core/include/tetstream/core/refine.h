@@ -89,24 +89,21 @@ inline constexpr std::uint32_t kMaxShapeSlack = 16;
 /// degenerate.
 inline constexpr std::uint32_t kNoShapeRule = 0xFFFFFFFFu;
 
-/// The shape rule (RefineLimits::shape_slack, docs/algorithm.md) for the
-/// edge (a, b) of squared length `length2`: true iff its midpoint may be
-/// made, 2 depth <= (root - half) + 2 slack with root and half the biased
-/// exponents of squared lengths (two per halving of a length). Integer
-/// bits only, so it is the same in every tetrahedron that holds the edge.
-[[gnu::always_inline]] inline bool shape_rule_allows(const Vertex& a, const Vertex& b, double length2,
-                                                     std::int32_t twice_slack) {
-    const std::int32_t depth = (a.depth > b.depth ? a.depth : b.depth) + 1;
-    const std::int32_t own = biased_exponent(length2);
-    std::int32_t root = a.root_exponent > b.root_exponent ? a.root_exponent : b.root_exponent;
-    root = root > own ? root : own;
-    return 2 * depth <= root - biased_exponent(0.25 * length2) + twice_slack;
+/// The shape rule (RefineLimits::shape_slack, docs/algorithm.md): true iff
+/// the criterion may not split the edge (a, b) of squared length
+/// `length2`, whose biased exponent exceeds min(size a, size b) + 2 slack
+/// (never when both ends are input vertices). Integer bits only, so it is
+/// the same in every tetrahedron that holds the edge.
+[[gnu::always_inline]] inline bool shape_rule_refuses(const Vertex& a, const Vertex& b, double length2,
+                                                      std::int32_t twice_slack) {
+    const std::int32_t size = a.size_exponent < b.size_exponent ? a.size_exponent : b.size_exponent;
+    return biased_exponent(length2) > size + twice_slack;
 }
 
-/// 2 shape_slack for shape_rule_allows; kNoShapeRule gives a bound no
-/// depth reaches.
+/// 2 shape_slack for shape_rule_refuses; kNoShapeRule gives a bound no
+/// exponent reaches.
 constexpr std::int32_t twice_shape_slack(std::uint32_t shape_slack) {
-    return shape_slack == kNoShapeRule ? std::int32_t(1) << 24 : 2 * static_cast<std::int32_t>(shape_slack);
+    return shape_slack == kNoShapeRule ? std::int32_t(1) << 20 : 2 * static_cast<std::int32_t>(shape_slack);
 }
 
 /// How configuration 6 cuts its inner octahedron.
@@ -132,15 +129,14 @@ struct RefineLimits {
     double max_length = std::numeric_limits<double>::infinity();
     OctahedronDiagonal octahedron_diagonal = OctahedronDiagonal::shortest;
     /// The shape rule (docs/algorithm.md): the criterion may not split an
-    /// edge whose midpoint would lie deeper than log2(root / half) +
-    /// shape_slack midpoints below the input, where `root` is the longest
-    /// edge the midpoint descends through and `half` is half the edge.
-    /// Refinement that halves its edges as it goes deeper is never refused;
-    /// a criterion that cuts tetrahedra again and again without shrinking
-    /// their edges, which flattens them, is stopped after about shape_slack
-    /// such levels. The rules that force a split (maximum length) are not
-    /// refused. A function of the edge alone, so it keeps conformity. At
-    /// most kMaxShapeSlack.
+    /// edge longer than about 2^shape_slack times the size an endpoint has
+    /// earned (Vertex::size_exponent: half the shortest edge it descends
+    /// through, halved again for every midpoint between). Refinement that
+    /// halves its edges as it goes deeper is never refused; a criterion that
+    /// cuts tetrahedra again and again without shrinking their edges, which
+    /// flattens them, is stopped after about shape_slack such cuts. The
+    /// rules that force a split (maximum length) are not refused. A function
+    /// of the edge alone, so it keeps conformity. At most kMaxShapeSlack.
     std::uint32_t shape_slack = 2;
     /// log2 of the number of entries of the edge decision cache (0: none).
     /// The cache remembers criterion answers for recently seen edges, across
@@ -545,10 +541,6 @@ struct EdgeDecider {
         return split;
     }
 
-    [[gnu::always_inline]] bool shape_allows(const Vertex& a, const Vertex& b, double length2) const {
-        return shape_rule_allows(a, b, length2, shape_slack2);
-    }
-
     /// What the rules say of edges (*at[edge[i][0]], *at[edge[i][1]]), i < n:
     /// bit i of `open` set iff edge i is below the level limit and longer
     /// than the minimum length, of `forced` iff it is open and longer than
@@ -562,39 +554,67 @@ struct EdgeDecider {
         std::uint32_t forced;
         std::uint32_t askable;
     };
+
+    /// The rules for one pair of edges: bits 0 and 1 of open (longer than
+    /// the minimum), forced (longer than the maximum) and refused (by the
+    /// shape rule), level rule aside.
+    struct PairRules {
+        std::uint32_t open, forced, refused;
+    };
+    [[gnu::always_inline]] PairRules pair_rules(const Vertex& a0, const Vertex& b0, const Vertex& a1,
+                                                const Vertex& b1) const {
+#if defined(__SSE2__)
+        const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
+        // The exponents, 0..2047, in the low 32 bits of each 64-bit lane,
+        // against min(size a, size b) + 2 slack: signed 32-bit compares,
+        // their results copied to the lanes' sign bits for movemask.
+        const __m128i exponent = _mm_srli_epi64(_mm_castpd_si128(length2), 52);
+        const __m128i limit = _mm_set_epi64x(size_limit(a1, b1), size_limit(a0, b0));
+        const __m128i above = _mm_shuffle_epi32(_mm_cmpgt_epi32(exponent, limit), _MM_SHUFFLE(2, 2, 0, 0));
+        return {static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, _mm_set1_pd(min_length2)))),
+                static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, _mm_set1_pd(max_length2)))),
+                static_cast<std::uint32_t>(_mm_movemask_pd(_mm_castsi128_pd(above)))};
+#else
+        const PairRules r0 = single_rules(a0, b0), r1 = single_rules(a1, b1);
+        return {r0.open | r1.open << 1, r0.forced | r1.forced << 1, r0.refused | r1.refused << 1};
+#endif
+    }
+    [[gnu::always_inline]] PairRules single_rules(const Vertex& a, const Vertex& b) const {
+        const double length2 = squared_length(a, b);
+        return {static_cast<std::uint32_t>(length2 > min_length2), static_cast<std::uint32_t>(length2 > max_length2),
+                static_cast<std::uint32_t>(shape_rule_refuses(a, b, length2, shape_slack2))};
+    }
+    [[gnu::always_inline]] std::int64_t size_limit(const Vertex& a, const Vertex& b) const {
+        return (a.size_exponent < b.size_exponent ? a.size_exponent : b.size_exponent) + shape_slack2;
+    }
+
     template <class EdgeList>
     [[gnu::always_inline]] RuleMasks rule_masks(const Vertex* const* at, const EdgeList& edge, int n,
                                                 bool level_below) const {
-        std::uint32_t open = 0, forced = 0, shaped = 0;
+        std::uint32_t open = 0, forced = 0, refused = 0;
         int i = 0;
-#if defined(__SSE2__)
-        const __m128d min2 = _mm_set1_pd(min_length2);
-        const __m128d max2 = _mm_set1_pd(max_length2);
         for (; i + 1 < n; i += 2) {
-            const Vertex& a0 = *at[edge[i][0]];
-            const Vertex& b0 = *at[edge[i][1]];
-            const Vertex& a1 = *at[edge[i + 1][0]];
-            const Vertex& b1 = *at[edge[i + 1][1]];
-            const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
-            open |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, min2))) << i;
-            forced |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, max2))) << i;
-            alignas(16) double l2[2];
-            _mm_store_pd(l2, length2);
-            shaped |= static_cast<std::uint32_t>(shape_allows(a0, b0, l2[0])) << i;
-            shaped |= static_cast<std::uint32_t>(shape_allows(a1, b1, l2[1])) << (i + 1);
+            const PairRules r = pair_rules(*at[edge[i][0]], *at[edge[i][1]], *at[edge[i + 1][0]], *at[edge[i + 1][1]]);
+            open |= r.open << i;
+            forced |= r.forced << i;
+            refused |= r.refused << i;
         }
-#endif
-        for (; i < n; ++i) {
-            const Vertex& a = *at[edge[i][0]];
-            const Vertex& b = *at[edge[i][1]];
-            const double length2 = squared_length(a, b);
-            open |= static_cast<std::uint32_t>(length2 > min_length2) << i;
-            forced |= static_cast<std::uint32_t>(length2 > max_length2) << i;
-            shaped |= static_cast<std::uint32_t>(shape_allows(a, b, length2)) << i;
+        if (i < n) {
+            const PairRules r = single_rules(*at[edge[i][0]], *at[edge[i][1]]);
+            open |= r.open << i;
+            forced |= r.forced << i;
+            refused |= r.refused << i;
         }
+        return finish_masks(at, edge, n, level_below, open, forced, refused);
+    }
+
+    template <class EdgeList>
+    [[gnu::always_inline]] RuleMasks finish_masks(const Vertex* const* at, const EdgeList& edge, int n,
+                                                  bool level_below, std::uint32_t open, std::uint32_t forced,
+                                                  std::uint32_t refused) const {
         if (!level_below) open &= level_open(at, edge, n);
-        forced &= open;
-        return {open, forced, open & shaped & ~forced};
+        forced &= open & (std::uint32_t(0) - static_cast<std::uint32_t>(has_max_length));
+        return {open, forced, open & ~refused & ~forced};
     }
 
     /// Bit i set iff edge i is below the level limit.
@@ -652,14 +672,29 @@ struct EdgeDecider {
     [[gnu::always_inline]] std::uint32_t decide_all_in_pairs(const Vertex* const* at, const EdgeList& edge, int n,
                                                              bool level_below) {
         evaluations += static_cast<std::uint64_t>(n);
-        std::uint32_t said = 0;
+        std::uint32_t said = 0, open = 0, forced = 0, refused = 0;
         int i = 0;
-        for (; i + 1 < n; i += 2)
-            said |= static_cast<std::uint32_t>(criterion.decide_pair(*at[edge[i][0]], *at[edge[i][1]],
-                                                                     *at[edge[i + 1][0]], *at[edge[i + 1][1]]))
-                    << i;
-        if (i < n) said |= static_cast<std::uint32_t>(static_cast<bool>(criterion(*at[edge[i][0]], *at[edge[i][1]]))) << i;
-        const RuleMasks rules = rule_masks(at, edge, n, level_below);
+        for (; i + 1 < n; i += 2) {
+            const Vertex& a0 = *at[edge[i][0]];
+            const Vertex& b0 = *at[edge[i][1]];
+            const Vertex& a1 = *at[edge[i + 1][0]];
+            const Vertex& b1 = *at[edge[i + 1][1]];
+            said |= static_cast<std::uint32_t>(criterion.decide_pair(a0, b0, a1, b1)) << i;
+            const PairRules r = pair_rules(a0, b0, a1, b1);
+            open |= r.open << i;
+            forced |= r.forced << i;
+            refused |= r.refused << i;
+        }
+        if (i < n) {
+            const Vertex& a = *at[edge[i][0]];
+            const Vertex& b = *at[edge[i][1]];
+            said |= static_cast<std::uint32_t>(static_cast<bool>(criterion(a, b))) << i;
+            const PairRules r = single_rules(a, b);
+            open |= r.open << i;
+            forced |= r.forced << i;
+            refused |= r.refused << i;
+        }
+        const RuleMasks rules = finish_masks(at, edge, n, level_below, open, forced, refused);
         return rules.forced | (rules.askable & said);
     }
 };

@@ -17,7 +17,6 @@
 // - Positions are midpoint = 0.5 * (lo + hi), computed by make_midpoint only.
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstdint>
@@ -43,6 +42,9 @@ struct VertexKey {
 /// Number of scalar attributes a vertex can carry (sampled field values).
 inline constexpr int kMaxVertexAttributes = 4;
 
+/// size_exponent of an input vertex: above every exponent a double has.
+inline constexpr std::int16_t kInputSizeExponent = 0x7FFF;
+
 /// The biased binary exponent of a non-negative double (0 for zero and
 /// subnormals, 2047 for infinity): exact integer bits, no rounding.
 inline std::int16_t biased_exponent(double x) {
@@ -56,21 +58,18 @@ struct Vertex {
     /// 0 for input vertices of a first refinement; a midpoint has
     /// max(level a, level b) + 1. Levels survive a round trip through a file,
     /// so a refined mesh can be refined again under the same level limit.
-    std::uint16_t level = 0;  ///< at most kLevelCeiling (refine.h)
+    std::uint32_t level = 0;
     /// Bit f set: the vertex lies on face f (the face opposite corner f) of
     /// the input tetrahedron being refined. A corner i lies on every face but
     /// face i; a midpoint on the faces both endpoints lie on.
     std::uint16_t input_faces = 0;
-    /// For the shape rule (docs/algorithm.md): midpoints between this vertex
-    /// and an input vertex of the current refinement, 0 for an input vertex,
-    /// max(depth a, depth b) + 1 for a midpoint. Unlike the level, which a
-    /// file keeps, it starts at 0 in every refinement.
-    std::uint16_t depth = 0;
-    /// For the shape rule (docs/algorithm.md): the biased binary exponent of
-    /// the squared length of the longest edge this vertex was derived
-    /// through, max(root a, root b, exponent of |b - a|^2) for a midpoint,
-    /// 0 for an input vertex. A function of the vertex's edge alone.
-    std::int16_t root_exponent = 0;
+    /// The size the refinement has earned at this vertex, for the shape
+    /// rule (docs/algorithm.md), as a biased binary exponent of a squared
+    /// length: kInputSizeExponent (no bound) for an input vertex; for a
+    /// midpoint of (a, b), min(size a, size b, exponent of |b - a|^2) - 2,
+    /// i.e. half the shortest edge it descends through, halved again for
+    /// every midpoint between. A function of the vertex's edge alone.
+    std::int16_t size_exponent = kInputSizeExponent;
     /// Sampled values, filled by a sampling criterion (see criterion.h).
     std::array<double, kMaxVertexAttributes> attributes{};
 };
@@ -119,7 +118,7 @@ inline Vertex make_input_vertex(const std::array<double, 3>& position, std::uint
     Vertex v;
     v.position = position;
     v.key = input_vertex_key(global_index);
-    v.level = static_cast<std::uint16_t>(level);
+    v.level = level;
     return v;
 }
 
@@ -160,11 +159,11 @@ inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
     for (int i = 0; i < 3; ++i)
         out.position[i] = 0.5 * (lo.position[i] + hi.position[i]);
     out.key = midpoint_key(lo.key, hi.key);
-    out.level = static_cast<std::uint16_t>((lo.level > hi.level ? lo.level : hi.level) + 1);
+    out.level = (lo.level > hi.level ? lo.level : hi.level) + 1;
     out.input_faces = lo.input_faces & hi.input_faces;
-    const double length2 = squared_length_of(lo.position, hi.position);
-    out.depth = static_cast<std::uint16_t>((lo.depth > hi.depth ? lo.depth : hi.depth) + 1);
-    out.root_exponent = std::max({lo.root_exponent, hi.root_exponent, biased_exponent(length2)});
+    const std::int16_t own = biased_exponent(squared_length_of(lo.position, hi.position));
+    const std::int16_t ends = lo.size_exponent < hi.size_exponent ? lo.size_exponent : hi.size_exponent;
+    out.size_exponent = static_cast<std::int16_t>((own < ends ? own : ends) - 2);
     out.attributes = {};
 }
 

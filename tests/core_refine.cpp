@@ -576,6 +576,7 @@ TEST_CASE("refine: the two-lane rules answer as the scalar rules do, to the last
         for (const double limit : {exact, std::nextafter(exact, 0.0), std::nextafter(exact, 1e300), 9.0}) {
             decide.min_length2 = limit;
             decide.max_length2 = rng() % 2 ? std::numeric_limits<double>::infinity() : 2.0 * limit;
+            decide.has_max_length = !std::isinf(decide.max_length2);
             std::uint32_t open = 0, forced = 0, askable = 0;
             for (int i = 0; i < n; ++i) {
                 const Vertex& a = pool[edge[i][0]];

@@ -162,10 +162,10 @@ TEST_CASE("tets_file: an unfinished writer leaves nothing under the final name",
     {
         TetsWriter w(path, TetsHeader{});
         w.append_chunk(small_chunk(0, 0, 0));
-        CHECK(fs::exists(path + ".partial"));
+        CHECK(std::distance(fs::directory_iterator(dir), fs::directory_iterator()) == 1);  // its temporary
+        CHECK_FALSE(fs::exists(path));
     }
-    CHECK_FALSE(fs::exists(path));
-    CHECK_FALSE(fs::exists(path + ".partial"));
+    CHECK(fs::is_empty(dir));
 }
 
 TEST_CASE("tets_file: the writer refuses bad chunks", "[stream][tets_file]") {

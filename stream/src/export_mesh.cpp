@@ -6,8 +6,8 @@
 // up by key in the cross-chunk map; every other vertex is new. Points,
 // their data and the connectivity are spooled to temporary files next to the
 // output, because each format wants each array (or section) contiguous and
-// prefixed by its size; the output is then assembled from the spools under
-// "<output>.partial" and renamed when complete.
+// prefixed by its size; the output is then assembled from the spools into an
+// AtomicOutputFile (atomic_file.h), under its name only when complete.
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -17,6 +17,7 @@
 
 #include "face_matching.h"
 #include "progress.h"
+#include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/mesh_jobs.h"
 
 namespace tetstream {
@@ -28,22 +29,14 @@ struct KeyHash {
     std::size_t operator()(const VertexKey& k) const { return static_cast<std::size_t>(k.lo ^ (k.hi >> 3)); }
 };
 
-/// A binary temporary file, removed on destruction.
+/// A binary scratch file beside the output (ScratchFile: unlinked at once,
+/// so nothing is left behind however the process ends).
 class Spool {
 public:
-    explicit Spool(std::string path) : path_(std::move(path)) {
-        file_ = std::fopen(path_.c_str(), "w+b");
-        if (!file_) throw IoError(path_ + ": cannot create temporary file: " + std::strerror(errno));
-    }
-    ~Spool() {
-        if (file_) std::fclose(file_);
-        std::remove(path_.c_str());
-    }
-    Spool(const Spool&) = delete;
-    Spool& operator=(const Spool&) = delete;
+    Spool(const std::string& directory, std::string label) : scratch_(directory, std::move(label)) {}
     void write(const void* data, std::size_t n) {
-        if (n && std::fwrite(data, 1, n, file_) != n)
-            throw IoError(path_ + ": write failed (disk full?): " + std::strerror(errno));
+        if (n && std::fwrite(data, 1, n, scratch_.stream()) != n)
+            throw IoError(scratch_.label() + ": write failed (disk full?): " + std::strerror(errno));
         bytes_ += n;
     }
     template <class T>
@@ -52,11 +45,11 @@ public:
     }
     std::uint64_t bytes() const { return bytes_; }
     void rewind() {
-        if (std::fflush(file_) != 0 || std::fseek(file_, 0, SEEK_SET) != 0)
-            throw IoError(path_ + ": cannot rewind: " + std::strerror(errno));
+        if (std::fflush(scratch_.stream()) != 0 || std::fseek(scratch_.stream(), 0, SEEK_SET) != 0)
+            throw IoError(scratch_.label() + ": cannot rewind: " + std::strerror(errno));
     }
     void read(void* data, std::size_t n) {
-        if (n && std::fread(data, 1, n, file_) != n) throw IoError(path_ + ": read failed");
+        if (n && std::fread(data, 1, n, scratch_.stream()) != n) throw IoError(scratch_.label() + ": read failed");
     }
     /// Copies the whole spool to `out`, through `transform(buffer, n)` if given.
     template <class Out>
@@ -66,60 +59,43 @@ public:
         std::uint64_t left = bytes_;
         while (left) {
             const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, buf.size()));
-            if (std::fread(buf.data(), 1, n, file_) != n) throw IoError(path_ + ": read failed");
+            read(buf.data(), n);
             out(buf.data(), n);
             left -= n;
         }
     }
 
 private:
-    std::string path_;
-    std::FILE* file_ = nullptr;
+    ScratchFile scratch_;
     std::uint64_t bytes_ = 0;
 };
 
-/// The output file, written under "<path>.partial" and renamed by commit().
+/// The output file (AtomicOutputFile: under its name only when committed).
 class Output {
 public:
-    explicit Output(std::string path) : path_(std::move(path)), partial_(path_ + ".partial") {
-        file_ = std::fopen(partial_.c_str(), "wb");
-        if (!file_) throw IoError(partial_ + ": cannot create: " + std::strerror(errno));
-    }
-    ~Output() {
-        if (file_) std::fclose(file_);
-        if (!committed_) std::remove(partial_.c_str());
-    }
-    void operator()(const void* data, std::size_t n) {
-        if (n && std::fwrite(data, 1, n, file_) != n)
-            throw IoError(partial_ + ": write failed (disk full?): " + std::strerror(errno));
-    }
+    explicit Output(std::string path) : file_(std::move(path)) {}
+    void operator()(const void* data, std::size_t n) { file_.write(data, n); }
     void text(const std::string& s) { (*this)(s.data(), s.size()); }
     template <class T>
     void put(const T& v) {
         (*this)(&v, sizeof v);
     }
-    void commit() {
-        const int rc = std::fclose(file_);
-        file_ = nullptr;
-        if (rc != 0) throw IoError(partial_ + ": close failed: " + std::strerror(errno));
-        std::error_code ec;
-        fs::rename(partial_, path_, ec);
-        if (ec) throw IoError(partial_ + ": cannot rename to " + path_ + ": " + ec.message());
-        committed_ = true;
-    }
+    void commit() { file_.commit(); }
 
 private:
-    std::string path_, partial_;
-    std::FILE* file_ = nullptr;
-    bool committed_ = false;
+    AtomicOutputFile file_;
 };
 
 /// Points, point data and connectivity of a chunk range, numbered.
 struct Spools {
-    explicit Spools(const std::string& stem, std::uint32_t attributes)
-        : points(stem + ".points.tmp"), levels(stem + ".levels.tmp"), connectivity(stem + ".cells.tmp") {
+    /// Scratch files in `directory`, named after `output` in messages.
+    Spools(const std::string& directory, const std::string& output, std::uint32_t attributes)
+        : points(directory, output + " (points spool)"),
+          levels(directory, output + " (levels spool)"),
+          connectivity(directory, output + " (cells spool)") {
         for (std::uint32_t a = 0; a < attributes; ++a)
-            attribute.push_back(std::make_unique<Spool>(stem + ".attr" + std::to_string(a) + ".tmp"));
+            attribute.push_back(
+                std::make_unique<Spool>(directory, output + " (attribute " + std::to_string(a) + " spool)"));
     }
     Spool points, levels, connectivity;
     std::vector<std::unique_ptr<Spool>> attribute;
@@ -351,7 +327,7 @@ ExportReport export_mesh(const ExportOptions& o) {
     ExportReport report;
     ProgressReporter progress(o.progress, "export", in.chunk_count());
     if (ext != ".pvtu") {
-        Spools s(o.output + ".partial", in.header().attribute_count);
+        Spools s(directory_of(o.output), o.output, in.header().attribute_count);
         spool_chunks(in, 0, in.chunk_count(), s, report, progress);
         report.points = s.point_count;
         report.tetrahedra = s.tet_count;
@@ -373,7 +349,7 @@ ExportReport export_mesh(const ExportOptions& o) {
         std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
         const std::string name = stem + suffix;
         const fs::path piece_path = index_path.parent_path() / name;
-        Spools s(piece_path.string() + ".partial", in.header().attribute_count);
+        Spools s(directory_of(o.output), piece_path.string(), in.header().attribute_count);
         const std::uint64_t first = p * o.chunks_per_piece;
         spool_chunks(in, first, std::min(in.chunk_count(), first + o.chunks_per_piece), s, report, progress);
         report.points += s.point_count;

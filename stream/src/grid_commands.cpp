@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "tetstream/criteria/grid_set.h"
+#include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream::cli {
@@ -27,16 +28,26 @@ namespace fs = std::filesystem;
 void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
     grid->setName(o.name);
     grid->setGridClass(openvdb::GRID_LEVEL_SET);
-    const std::string partial = o.output + ".partial";
-    {
-        openvdb::io::File file(partial);
+    // OpenVDB writes by path and does not report a short write (a full
+    // disk leaves a truncated file it calls written): write the temporary,
+    // read every grid back in full, and only then give it its name.
+    AtomicOutputFile out(o.output);
+    out.close_for_path_writer();
+    try {
+        openvdb::io::File file(out.temporary());
         openvdb::GridPtrVec grids{grid};
         file.write(grids);
         file.close();
+        openvdb::io::File check(out.temporary());
+        check.open(false);
+        const openvdb::GridBase::Ptr back = check.readGrid(o.name);
+        if (!back || back->activeVoxelCount() != grid->activeVoxelCount())
+            throw IoError(o.output + ": the written grid does not read back whole (disk full?)");
+        check.close();
+    } catch (const openvdb::Exception& e) {
+        throw IoError(o.output + ": writing the grid failed (disk full?): " + e.what());
     }
-    std::error_code ec;
-    fs::rename(partial, o.output, ec);
-    if (ec) throw IoError(partial + ": cannot rename to " + o.output + ": " + ec.message());
+    out.commit();
     std::printf("%s: level set '%s', voxel %g, half-width %g voxels, %llu active voxels\n", o.output.c_str(),
                 o.name.c_str(), o.voxel, o.half_width, static_cast<unsigned long long>(grid->activeVoxelCount()));
 }

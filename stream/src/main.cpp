@@ -11,6 +11,7 @@
 #include "demo.h"
 #include "grid_commands.h"
 #include "selftest.h"
+#include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
 
@@ -35,13 +36,10 @@ void write_report(const std::string& path, json report, const std::string& comma
     if (path.empty()) return;
     report["command"] = command;
     report["version"] = TETSTREAM_VERSION;
-    const std::string partial = path + ".partial";
-    {
-        std::ofstream out(partial);
-        out << report.dump(2) << "\n";
-        if (!out) throw tetstream::IoError(partial + ": cannot write the report");
-    }
-    std::filesystem::rename(partial, path);
+    tetstream::AtomicOutputFile out(path);
+    out.write(report.dump(2).c_str(), report.dump(2).size());
+    out.write("\n", 1);
+    out.commit();
 }
 
 /// "40" or "40x20x10".
@@ -62,6 +60,35 @@ std::array<std::uint32_t, 3> parse_cells(const std::string& s) {
     for (auto v : c)
         if (v == 0 || v > 1000000) throw CLI::ValidationError("--cells", "cells must be in 1..1000000");
     return c;
+}
+
+/// "A:B" (half-open chunk range), each a decimal number: nothing else.
+std::pair<std::uint64_t, std::uint64_t> parse_chunk_range(const std::string& text) {
+    const auto colon = text.find(':');
+    auto number = [&](const std::string& part) {
+        if (part.empty() || part.size() > 19 || part.find_first_not_of("0123456789") != std::string::npos)
+            throw CLI::ValidationError("--chunks", "expected A:B with A and B chunk numbers (decimal, B > A), got '" +
+                                                       text + "'");
+        return std::stoull(part);
+    };
+    if (colon == std::string::npos)
+        throw CLI::ValidationError("--chunks", "expected A:B (a half-open range of chunks), got '" + text + "'");
+    const std::uint64_t first = number(text.substr(0, colon)), end = number(text.substr(colon + 1));
+    if (end <= first) throw CLI::ValidationError("--chunks", "B must be above A in '" + text + "'");
+    return {first, end};
+}
+
+/// Outputs named for another format are refused rather than written in the wrong one.
+void require_extension(const std::string& path, const std::string& ext, const std::string& why) {
+    if (path.empty()) throw tetstream::IoError("the output file name is empty");
+    if (path.size() < ext.size() || path.compare(path.size() - ext.size(), ext.size(), ext) != 0)
+        throw tetstream::IoError(path + ": expected a name ending in " + ext + ": " + why);
+}
+
+/// The job's files and the report: distinct, of the right kinds, writable.
+void check_files(tetstream::JobFiles files, const std::string& report) {
+    if (!report.empty()) files.outputs.push_back(report);
+    tetstream::check_job_files(files);
 }
 
 std::string command_line(int argc, char** argv) {
@@ -141,7 +168,6 @@ int main(int argc, char** argv) {
         ->capture_default_str()
         ->check(CLI::Range(0u, kMaxShapeSlack));
     refine_cmd->add_option("--sphere-center", ref.sphere.center, "Built-in criterion: sphere centre x y z")
-        ->expected(3)
         ->capture_default_str();
     refine_cmd->add_option("--sphere-radius", ref.sphere.radius, "Built-in criterion: sphere radius")
         ->capture_default_str()
@@ -211,19 +237,19 @@ int main(int argc, char** argv) {
         c->add_option("-o,--output", grid_make.output, "Output .vdb file")->required();
     };
     CLI::App* grid_sphere_cmd = grid_cmd->add_subcommand("sphere", "A sphere level set (tools::createLevelSetSphere)");
-    grid_sphere_cmd->add_option("--center", grid_center, "Centre x y z")->expected(3)->capture_default_str();
+    grid_sphere_cmd->add_option("--center", grid_center, "Centre x y z")->capture_default_str();
     grid_sphere_cmd->add_option("--radius", grid_radius, "Radius")->capture_default_str()->check(CLI::PositiveNumber);
     grid_common(grid_sphere_cmd);
     CLI::App* grid_box_cmd =
         grid_cmd->add_subcommand("box", "An axis-aligned box level set (tools::createLevelSetBox)");
-    grid_box_cmd->add_option("--min", grid_min, "Lower corner x y z")->expected(3)->capture_default_str();
-    grid_box_cmd->add_option("--max", grid_max, "Upper corner x y z")->expected(3)->capture_default_str();
+    grid_box_cmd->add_option("--min", grid_min, "Lower corner x y z")->capture_default_str();
+    grid_box_cmd->add_option("--max", grid_max, "Upper corner x y z")->capture_default_str();
     grid_common(grid_box_cmd);
     CLI::App* grid_platonic_cmd =
         grid_cmd->add_subcommand("platonic", "A platonic solid level set (tools::createLevelSetPlatonic)");
     grid_platonic_cmd->add_option("--faces", grid_faces, "4, 6, 8, 12 or 20")->capture_default_str();
     grid_platonic_cmd->add_option("--scale", grid_scale, "Size")->capture_default_str()->check(CLI::PositiveNumber);
-    grid_platonic_cmd->add_option("--center", grid_center, "Centre x y z")->expected(3)->capture_default_str();
+    grid_platonic_cmd->add_option("--center", grid_center, "Centre x y z")->capture_default_str();
     grid_common(grid_platonic_cmd);
     CLI::App* grid_mesh_cmd =
         grid_cmd->add_subcommand("from-mesh", "A level set of a closed surface (tools::meshToLevelSet)");
@@ -262,9 +288,12 @@ int main(int argc, char** argv) {
     CLI::App* selftest_cmd = app.add_subcommand("selftest", "Check the compiled subdivision templates");
 
     CLI11_PARSE(app, argc, argv);
+    remove_temporaries_on_signals();
     try {
         if (*gen_box_cmd) {
             box.cells = parse_cells(cells_text);
+            require_extension(box.output, ".tets", "gen writes .tets files");
+            check_files({{}, {box.output}}, report_path);
             box.generator = generator;
             box.progress = !quiet;
             const TetsSummary s = gen_box(box);
@@ -275,6 +304,8 @@ int main(int argc, char** argv) {
             return 0;
         }
         if (*import_cmd) {
+            require_extension(imp.output, ".tets", "import writes .tets files");
+            check_files({{imp.input}, {imp.output}}, report_path);
             imp.generator = generator;
             imp.progress = !quiet;
             const ImportReport r = import_mesh(imp);
@@ -304,12 +335,15 @@ int main(int argc, char** argv) {
         }
         if (*refine_cmd) {
             if (!chunk_range.empty()) {
-                const auto colon = chunk_range.find(':');
-                if (colon == std::string::npos) throw CLI::ValidationError("--chunks", "expected A:B");
-                ref.first_chunk = std::stoull(chunk_range.substr(0, colon));
-                ref.end_chunk = std::stoull(chunk_range.substr(colon + 1));
-                if (ref.end_chunk < ref.first_chunk) throw CLI::ValidationError("--chunks", "B must not be below A");
+                const auto [first, end] = parse_chunk_range(chunk_range);
+                ref.first_chunk = first;
+                ref.end_chunk = end;
             }
+            require_extension(ref.output, ".tets", "refine writes .tets files (tetstream export converts them)");
+            JobFiles files{{ref.input}, {ref.output}};
+            for (const std::string& g : ref.grid_files)
+                files.inputs.push_back(g.substr(0, g.find(".vdb:") == std::string::npos ? g.size() : g.find(".vdb:") + 4));
+            check_files(files, report_path);
             ref.piece_bytes = piece_mib << 20;
             ref.progress = !quiet;
             ref.generator = generator;
@@ -373,6 +407,10 @@ int main(int argc, char** argv) {
             return 0;
         }
         if (*verify_cmd) {
+            check_files({ver.reference.empty() ? std::vector<std::string>{ver.input}
+                                                : std::vector<std::string>{ver.input, ver.reference},
+                         {}},
+                        report_path);
             ver.progress = !quiet;
             const VerifyReport r = verify_mesh(ver);
             std::printf(
@@ -413,6 +451,7 @@ int main(int argc, char** argv) {
             return r.ok ? 0 : 1;
         }
         if (*export_cmd) {
+            check_files({{exp.input}, {exp.output}}, report_path);
             exp.progress = !quiet;
             const ExportReport r = export_mesh(exp);
             std::printf("%s: %llu points, %llu tetrahedra, %llu pieces (%llu points shared between chunks)\n",
@@ -430,6 +469,14 @@ int main(int argc, char** argv) {
                          "export");
             return 0;
         }
+        if (*grid_sphere_cmd || *grid_box_cmd || *grid_platonic_cmd || *grid_mesh_cmd) {
+            require_extension(grid_make.output, ".vdb", "grid writes .vdb files");
+            check_files({*grid_mesh_cmd ? std::vector<std::string>{grid_surface} : std::vector<std::string>{},
+                         {grid_make.output}},
+                        report_path);
+        }
+        if (*grid_info_cmd) check_files({{grid_info_path}, {}}, report_path);
+        if (*info_cmd) check_files({{info_path}, {}}, report_path);
         if (*grid_sphere_cmd) return cli::run_grid_sphere(grid_make, grid_center, grid_radius);
         if (*grid_box_cmd) return cli::run_grid_box(grid_make, grid_min, grid_max);
         if (*grid_platonic_cmd) return cli::run_grid_platonic(grid_make, grid_faces, grid_scale, grid_center);

@@ -14,6 +14,7 @@
 #include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/refine.h"
+#include "tetstream/stream/atomic_file.h"
 
 static_assert(std::endian::native == std::endian::little, "the .tets codec assumes a little-endian host");
 
@@ -118,12 +119,10 @@ std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, s
 
 // ---------------------------------------------------------------------------
 
-TetsWriter::TetsWriter(std::string path, const TetsHeader& header)
-    : path_(std::move(path)), partial_(path_ + ".partial"), header_(header) {
+TetsWriter::TetsWriter(std::string path, const TetsHeader& header) : path_(std::move(path)), header_(header) {
     if (header_.attribute_count > kMaxVertexAttributes)
         throw std::invalid_argument("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
-    file_ = std::fopen(partial_.c_str(), "wb");
-    if (!file_) throw IoError(partial_ + ": cannot create: " + errno_text());
+    file_ = std::make_unique<AtomicOutputFile>(path_);
     unsigned char h[kFileHeaderBytes];
     encode_header(header_, h);
     write_bytes(h, sizeof h);
@@ -131,14 +130,10 @@ TetsWriter::TetsWriter(std::string path, const TetsHeader& header)
     summary_.bbox_max = {-INFINITY, -INFINITY, -INFINITY};
 }
 
-TetsWriter::~TetsWriter() {
-    if (file_) std::fclose(file_);
-    if (!finished_) std::remove(partial_.c_str());
-}
+TetsWriter::~TetsWriter() = default;  // an unfinished file_ removes its temporary
 
 void TetsWriter::write_bytes(const void* data, std::size_t n) {
-    if (n && std::fwrite(data, 1, n, file_) != n)
-        throw IoError(partial_ + ": write failed at byte " + std::to_string(offset_) + ": " + errno_text());
+    file_->write(data, n);
     offset_ += n;
 }
 
@@ -244,15 +239,7 @@ TetsSummary TetsWriter::finish(std::uint64_t source_chunk_count) {
     unsigned char t[kTrailerBytes];
     encode_trailer(summary_, index_offset, XXH3_64bits(index.data(), index.size()), offset_ + kTrailerBytes, t);
     write_bytes(t, sizeof t);
-    if (std::fflush(file_) != 0) throw IoError(partial_ + ": flush failed: " + errno_text());
-    if (std::fclose(file_) != 0) {
-        file_ = nullptr;
-        throw IoError(partial_ + ": close failed: " + errno_text());
-    }
-    file_ = nullptr;
-    std::error_code ec;
-    std::filesystem::rename(partial_, path_, ec);
-    if (ec) throw IoError(partial_ + ": cannot rename to " + path_ + ": " + ec.message());
+    file_->commit();
     finished_ = true;
     return summary_;
 }
@@ -260,6 +247,15 @@ TetsSummary TetsWriter::finish(std::uint64_t source_chunk_count) {
 // ---------------------------------------------------------------------------
 
 TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
+    // A FIFO would block the open and a device has no size: only regular files.
+    std::error_code kind_error;
+    const auto type = std::filesystem::status(path_, kind_error).type();
+    if (!kind_error && type != std::filesystem::file_type::regular)
+        throw IoError(path_ + ": not a regular file (a " +
+                      (type == std::filesystem::file_type::directory ? std::string("directory")
+                       : type == std::filesystem::file_type::fifo    ? std::string("FIFO")
+                                                                     : std::string("device or socket")) +
+                      ")");
     file_ = std::fopen(path_.c_str(), "rb");
     if (!file_) throw IoError(path_ + ": cannot open: " + errno_text());
     std::error_code ec;

@@ -7,9 +7,10 @@
 // trailer at the end. A file without a valid trailer is incomplete.
 //
 // Contract:
-// - TetsWriter writes to "<path>.partial" and renames it to <path> only in
-//   finish(): an output appears under its final name only when complete. A
-//   writer destroyed without finish() removes its partial file.
+// - TetsWriter writes through an AtomicOutputFile (atomic_file.h): a unique
+//   temporary beside <path>, renamed to <path> only in finish(), so an
+//   output appears under its final name only when complete. A writer
+//   destroyed without finish() removes its temporary.
 // - TetsReader validates the header, trailer and index when opened and each
 //   chunk when read: sizes against the file length and sane limits before
 //   any allocation, checksums, vertex indices in range, finite coordinates.
@@ -25,6 +26,7 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -34,6 +36,8 @@
 #include "tetstream/core/vertex.h"
 
 namespace tetstream {
+
+class AtomicOutputFile;
 
 /// Malformed, truncated or incomplete file; the message names the file, the
 /// chunk and the byte offset where known.
@@ -134,7 +138,7 @@ std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, s
 
 class TetsWriter {
 public:
-    /// Creates "<path>.partial" and writes the header. Throws IoError.
+    /// Creates the temporary beside `path` and writes the header. Throws IoError.
     TetsWriter(std::string path, const TetsHeader& header);
     ~TetsWriter();
     TetsWriter(const TetsWriter&) = delete;
@@ -154,9 +158,9 @@ public:
 
 private:
     void write_bytes(const void* data, std::size_t n);
-    std::string path_, partial_;
+    std::string path_;
     TetsHeader header_;
-    std::FILE* file_ = nullptr;
+    std::unique_ptr<AtomicOutputFile> file_;
     mutable std::mutex mutex_;
     std::uint64_t offset_ = 0;
     std::vector<ChunkEntry> index_;

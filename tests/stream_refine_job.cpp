@@ -37,10 +37,13 @@ RefineJobResult refine(const std::string& in, const std::string& out, unsigned t
     return run_refine_job(o);
 }
 
-VerifyReport verify(const std::string& leaves, const std::string& input) {
+VerifyReport verify(const std::string& leaves, const std::string& input, std::uint64_t first = 0,
+                    std::uint64_t end = ~std::uint64_t(0)) {
     VerifyOptions o;
     o.input = leaves;
     o.reference = input;
+    o.first_chunk = first;
+    o.end_chunk = end;
     o.progress = false;
     return verify_mesh(o);
 }
@@ -99,9 +102,76 @@ TEST_CASE("refine_job: the content is the same for any thread count and any chun
     CHECK(low.input_chunks + high.input_chunks == chunks);
     CHECK(low.output.digest + high.output.digest == one.output.digest);
     CHECK(low.counters.leaves + high.counters.leaves == one.counters.leaves);
-    // Each half verifies against the part of the input it covers.
-    require_ok(verify((dir / "low.tets").string(), box));
-    require_ok(verify((dir / "high.tets").string(), box));
+    // Each half verifies against the part of the input it covers, and
+    // fails against the whole: it covers only half of it.
+    require_ok(verify((dir / "low.tets").string(), box, 0, half));
+    require_ok(verify((dir / "high.tets").string(), box, half));
+    const VerifyReport partial = verify((dir / "low.tets").string(), box);
+    CHECK_FALSE(partial.ok);
+    REQUIRE_FALSE(partial.errors.empty());
+    CHECK_THAT(partial.errors[0], Catch::Contains("input chunk " + std::to_string(half) + " has no leaves"));
+    CHECK(partial.covered_tets < TetsReader(box).summary().tet_count);
+}
+
+TEST_CASE("refine_job: verify proves coverage and refuses two points under one key; export refuses them too",
+          "[stream][refine_job][reliability]") {
+    const auto dir = test::work_dir("refine_job_coverage");
+    const std::string box = make_box(dir, 6, 0.12, 200);
+    const std::string leaves = (dir / "leaves.tets").string();
+    refine(box, leaves, 2, 0.05);
+    require_ok(verify(leaves, box));
+    // Copies of the leaves with one change, checksums valid.
+    auto copy = [&](const std::string& name, auto&& change) {
+        TetsReader in(leaves);
+        TetsHeader header = in.header();
+        TetsWriter out((dir / name).string(), header);
+        ChunkData c;
+        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
+            in.read_chunk(k, c);
+            if (change(c)) out.append_chunk(c);
+        }
+        out.finish(in.summary().source_chunk_count);
+        return (dir / name).string();
+    };
+    const std::string without3 = copy("without3.tets", [](ChunkData& c) { return c.source_chunk != 3; });
+    const VerifyReport missing = verify(without3, box);
+    CHECK_FALSE(missing.ok);
+    REQUIRE_FALSE(missing.errors.empty());
+    CHECK_THAT(missing.errors[0], Catch::Contains("input chunk 3 has no leaves"));
+    // One leaf fewer: its input tetrahedron is not covered.
+    bool dropped = false;
+    const std::string fewer = copy("fewer.tets", [&](ChunkData& c) {
+        if (!dropped && c.tets.size() > 1) {
+            c.tets.pop_back();
+            dropped = true;
+        }
+        return true;
+    });
+    const VerifyReport hole = verify(fewer, box);
+    CHECK_FALSE(hole.ok);
+    bool named = false;
+    for (const auto& e : hole.errors)
+        named = named || e.find("its leaves have volume") != std::string::npos;
+    CHECK(named);
+    // Every vertex of source chunk 0 moved by 0.01, keys kept.
+    const std::string moved = copy("moved.tets", [](ChunkData& c) {
+        if (c.source_chunk == 0)
+            for (Vertex& v : c.vertices)
+                v.position[0] += 0.01;
+        return true;
+    });
+    const VerifyReport shifted = verify(moved, box);
+    CHECK_FALSE(shifted.ok);
+    bool keys = false;
+    for (const auto& e : shifted.errors)
+        keys = keys || e.find("two vertices share a key") != std::string::npos;
+    CHECK(keys);
+    ExportOptions e;
+    e.input = moved;
+    e.output = (dir / "moved.vtu").string();
+    e.progress = false;
+    CHECK_THROWS_WITH(export_mesh(e), Catch::Contains("two points share a key"));
+    CHECK_FALSE(std::filesystem::exists(e.output));
 }
 
 TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces", "[stream][refine_job]") {

@@ -16,6 +16,7 @@
 #include <unordered_map>
 
 #include "face_matching.h"
+#include "tetstream/core/geometry.h"
 #include "progress.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -105,7 +106,14 @@ struct Spools {
 /// Numbers and spools chunks [first, end) of the file.
 void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools& s, ExportReport& report,
                   ProgressReporter& progress) {
-    std::unordered_map<VertexKey, std::uint64_t, KeyHash> shared;
+    // A key seen in an earlier chunk must come with the same point: two
+    // points under one key (a collision, or a crafted file) are an error,
+    // never a merge.
+    struct SharedPoint {
+        std::uint64_t index;
+        Vec3 position;
+    };
+    std::unordered_map<VertexKey, SharedPoint, KeyHash> shared;
     ChunkData c;
     std::vector<std::uint64_t> global;
     std::vector<std::uint8_t> on_boundary;
@@ -128,9 +136,19 @@ void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools
         for (std::size_t i = 0; i < c.vertices.size(); ++i) {
             const Vertex& v = c.vertices[i];
             if (on_boundary[i]) {
-                auto [it, inserted] = shared.try_emplace(v.key, s.point_count);
+                auto [it, inserted] = shared.try_emplace(v.key, SharedPoint{s.point_count, v.position});
                 if (!inserted) {
-                    global[i] = it->second;
+                    if (it->second.position != v.position) {
+                        char text[400];
+                        std::snprintf(text, sizeof text,
+                                      ": chunk %llu, vertex %zu is at (%.17g %.17g %.17g), but an earlier chunk has its "
+                                      "key at (%.17g %.17g %.17g)",
+                                      static_cast<unsigned long long>(k), i, v.position[0], v.position[1],
+                                      v.position[2], it->second.position[0], it->second.position[1],
+                                      it->second.position[2]);
+                        throw FormatError(in.path() + text + ": two points share a key (run tetstream verify)");
+                    }
+                    global[i] = it->second.index;
                     ++report.shared_points;
                     continue;
                 }

@@ -206,7 +206,12 @@ int main(int argc, char** argv) {
     verify_cmd
         ->add_option("--input", ver.reference, "The .tets file they were refined from: check its boundary and volume")
         ->check(CLI::ExistingFile);
-    verify_cmd->add_option("--volume-tolerance", ver.volume_tolerance, "Relative")->capture_default_str();
+    verify_cmd->add_option("--volume-tolerance", ver.volume_tolerance, "Relative")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 1.0));
+    std::string verify_chunks;
+    verify_cmd->add_option("--chunks", verify_chunks,
+                           "With --input: the input chunks A:B the leaves must cover (default: all of them)");
     common(verify_cmd);
 
     // export
@@ -411,6 +416,12 @@ int main(int argc, char** argv) {
                                                 : std::vector<std::string>{ver.input, ver.reference},
                          {}},
                         report_path);
+            if (!verify_chunks.empty()) {
+                if (ver.reference.empty()) throw CLI::ValidationError("--chunks", "needs --input");
+                const auto [first, end] = parse_chunk_range(verify_chunks);
+                ver.first_chunk = first;
+                ver.end_chunk = end;
+            }
             ver.progress = !quiet;
             const VerifyReport r = verify_mesh(ver);
             std::printf(
@@ -419,11 +430,16 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(r.interior_faces), static_cast<unsigned long long>(r.boundary_faces),
                 r.volume, r.boundary_area);
             std::printf("  radius ratio: worst %.3g, 1st percentile %.3g\n", r.worst_radius_ratio, r.radius_ratio_p1);
-            if (r.checked_against_reference)
-                std::printf("  input %s: volume %.15g (relative difference %.2e), boundary area %.15g\n",
-                            ver.reference.c_str(), r.reference_volume,
+            if (r.checked_against_reference) {
+                std::printf("  input %s, chunks %llu:%llu: volume %.15g (relative difference %.2e), boundary area "
+                            "%.15g\n",
+                            ver.reference.c_str(), static_cast<unsigned long long>(r.covered_first),
+                            static_cast<unsigned long long>(r.covered_end), r.reference_volume,
                             std::fabs(r.volume - r.reference_volume) / std::fabs(r.reference_volume),
                             r.reference_boundary_area);
+                std::printf("  %llu input tetrahedra covered by leaves of exactly their volume\n",
+                            static_cast<unsigned long long>(r.covered_tets));
+            }
             for (const auto& e : r.errors)
                 std::fprintf(stderr, "tetstream verify: %s\n", e.c_str());
             if (r.errors_total > r.errors.size())
@@ -445,6 +461,8 @@ int main(int argc, char** argv) {
                           {"volume", r.volume},
                           {"boundary_area", r.boundary_area},
                           {"input_volume", r.reference_volume},
+                          {"input_chunks", {r.covered_first, r.covered_end}},
+                          {"input_tetrahedra_covered", r.covered_tets},
                           {"input_boundary_area", r.reference_boundary_area},
                           {"peak_open_faces", r.peak_open_faces}},
                          "verify");

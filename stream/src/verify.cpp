@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -56,6 +57,117 @@ private:
     double worst_ = 1.0;
     std::uint64_t count_ = 0;
 };
+
+/// Coverage of the input by the leaves: the leaves of each input
+/// tetrahedron (their source chunk and origin) must add up to its volume.
+/// Leaves come in canonical order, so their source chunks never decrease:
+/// one input chunk's volumes are held at a time.
+class Coverage {
+public:
+    Coverage(TetsReader& input, std::uint64_t first, std::uint64_t end, double tolerance,
+             const std::function<void(const std::string&)>& report)
+        : input_(input),
+          first_(first),
+          end_(std::min(end, input.chunk_count())),
+          tolerance_(tolerance),
+          report_(report),
+          seen_(input.chunk_count(), false) {}
+
+    /// A leaf of volume v from input chunk `source`, tetrahedron `origin`.
+    void add(std::uint64_t source, std::uint32_t origin, double v, std::uint64_t leaf_chunk) {
+        if (source != current_) start(source, leaf_chunk);
+        if (!valid_) return;
+        if (origin >= want_.size()) {
+            report_(input_.path() + ": leaves of chunk " + std::to_string(leaf_chunk) + " name tetrahedron " +
+                    std::to_string(origin) + " of input chunk " + std::to_string(source) + ", which has " +
+                    std::to_string(want_.size()) + ": not the input they were refined from");
+            valid_ = false;
+            return;
+        }
+        got_[origin].add(v);
+    }
+
+    /// Closes the last chunk and reports the chunks of the range no leaf covers.
+    void finish() {
+        close();
+        for (std::uint64_t k = first_; k < end_; ++k)
+            if (!seen_[k]) {
+                if (++missing_ <= 3)
+                    report_(input_.path() + ": input chunk " + std::to_string(k) +
+                            " has no leaves: the leaves do not cover input chunks " + range() +
+                            " (refined with --chunks? give verify the same --chunks)");
+            }
+        if (missing_ > 3)
+            report_(input_.path() + ": ... " + std::to_string(missing_ - 3) + " more input chunks have no leaves");
+    }
+    std::uint64_t covered() const { return covered_; }
+    std::uint64_t first() const { return first_; }
+    std::uint64_t end() const { return end_; }
+
+private:
+    std::string range() const { return std::to_string(first_) + ":" + std::to_string(end_); }
+    void start(std::uint64_t source, std::uint64_t leaf_chunk) {
+        close();
+        current_ = source;
+        valid_ = false;
+        if (source < first_ || source >= end_) {
+            report_(input_.path() + ": leaf chunk " + std::to_string(leaf_chunk) + " comes from input chunk " +
+                    std::to_string(source) + ", outside the input chunks checked, " + range() +
+                    (source >= input_.chunk_count() ? " (the input has " + std::to_string(input_.chunk_count()) +
+                                                          " chunks: is it the file the leaves were refined from?)"
+                                                    : std::string()));
+            return;
+        }
+        input_.read_chunk(source, chunk_);
+        want_.resize(chunk_.tets.size());
+        for (std::size_t t = 0; t < chunk_.tets.size(); ++t) {
+            const TetRecord& r = chunk_.tets[t];
+            want_[t] = signed_volume(chunk_.vertices[r.v[0]].position, chunk_.vertices[r.v[1]].position,
+                                     chunk_.vertices[r.v[2]].position, chunk_.vertices[r.v[3]].position);
+        }
+        got_.assign(want_.size(), CompensatedSum{});
+        seen_[source] = true;
+        valid_ = true;
+    }
+    void close() {
+        if (!valid_) return;
+        valid_ = false;
+        int bad = 0;
+        for (std::size_t t = 0; t < want_.size(); ++t) {
+            const double got = got_[t].value();
+            if (std::fabs(got - want_[t]) <= tolerance_ * std::fabs(want_[t])) {
+                ++covered_;
+                continue;
+            }
+            if (++bad > 3) continue;
+            char text[200];
+            std::snprintf(text, sizeof text, ": input chunk %llu, tetrahedron %zu: its leaves have volume %.17g, "
+                          "it has %.17g",
+                          static_cast<unsigned long long>(current_), t, got, want_[t]);
+            report_(input_.path() + text);
+        }
+    }
+
+    TetsReader& input_;
+    std::uint64_t first_, end_;
+    double tolerance_;
+    std::function<void(const std::string&)> report_;
+    std::vector<bool> seen_;
+    std::uint64_t current_ = ~std::uint64_t(0);
+    bool valid_ = false;
+    ChunkData chunk_;
+    std::vector<double> want_;
+    std::vector<CompensatedSum> got_;
+    std::uint64_t covered_ = 0, missing_ = 0;
+};
+
+/// Twin faces name the same three keys; their corners must be the same
+/// points too, or two vertices share a key (a collision, or a crafted file).
+bool same_corners(std::array<Vec3, 3> a, std::array<Vec3, 3> b) {
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    return a == b;
+}
 
 struct FaceKey {
     std::array<VertexKey, 3> k;
@@ -114,15 +226,24 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
         if (r.errors.size() < o.max_reported) r.errors.push_back(msg);
     };
     TetsReader leaves(o.input);
+    std::unique_ptr<TetsReader> input;
+    std::unique_ptr<Coverage> coverage;
+    if (!o.reference.empty()) {
+        input = std::make_unique<TetsReader>(o.reference);
+        if (o.first_chunk >= input->chunk_count() || o.end_chunk <= o.first_chunk)
+            throw std::invalid_argument(o.reference + ": chunk range " + std::to_string(o.first_chunk) + ":" +
+                                        std::to_string(std::min(o.end_chunk, input->chunk_count())) +
+                                        " is empty (the input has " + std::to_string(input->chunk_count()) +
+                                        " chunks)");
+        coverage = std::make_unique<Coverage>(*input, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
+    }
     std::unordered_map<FaceKey, OpenFace, FaceKeyHash> open;
-    std::set<std::uint64_t> referenced;  // source chunks the leaves name (not trusted to be small)
     ChunkData c;
     CompensatedSum volume;
     RadiusRatioHistogram quality;
     ProgressReporter progress(o.progress, "verify", leaves.chunk_count());
     for (std::uint64_t k = 0; k < leaves.chunk_count(); ++k) {
         leaves.read_chunk(k, c);
-        referenced.insert(c.source_chunk);
         // Vertices must be unique per chunk for the in-chunk matching.
         {
             std::vector<VertexKey> keys;
@@ -150,6 +271,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
             }
             quality.add(radius_ratio(p0, p1, p2, p3));
             volume.add(v);
+            if (coverage) coverage->add(c.source_chunk, tet.origin, v, k);
         }
         r.leaves += c.tets.size();
         match_chunk_faces(
@@ -171,7 +293,10 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
                                c.vertices[tet.v[kTetFaceCorners[f][2]]].position}};
                 auto [it, inserted] = open.try_emplace(key, face);
                 if (inserted) return;
-                if (it->second.odd == odd)
+                if (!same_corners(face.corner, it->second.corner))
+                    report(describe_face(o.input, face) + " and " + describe_face(o.input, it->second) +
+                           " name the same vertex keys at different points: two vertices share a key");
+                else if (it->second.odd == odd)
                     report(describe_face(o.input, face) + " meets " + describe_face(o.input, it->second) +
                            " on the same side");
                 else
@@ -201,7 +326,11 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     // Against the input: its boundary (over the chunks the leaves came from),
     // each leaf boundary face on an input boundary face, areas and volume.
     r.checked_against_reference = true;
-    TetsReader input(o.reference);
+    coverage->finish();
+    r.covered_first = coverage->first();
+    r.covered_end = coverage->end();
+    r.covered_tets = coverage->covered();
+    TetsReader& in = *input;
     struct InputFace {
         double area;
         CompensatedSum covered;
@@ -209,9 +338,10 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     std::unordered_map<FaceKey, InputFace, FaceKeyHash> input_open;
     CompensatedSum input_volume;
     std::uint64_t input_interior = 0;
-    for (const std::uint64_t k : referenced) {
-        if (k >= input.chunk_count()) break;  // reported below, per face
-        input.read_chunk(k, c);
+    // The input's boundary over the chunks checked: where the leaves' own
+    // boundary must lie.
+    for (std::uint64_t k = r.covered_first; k < r.covered_end; ++k) {
+        in.read_chunk(k, c);
         for (const TetRecord& t : c.tets)
             input_volume.add(signed_volume(c.vertices[t.v[0]].position, c.vertices[t.v[1]].position,
                                            c.vertices[t.v[2]].position, c.vertices[t.v[3]].position));
@@ -239,12 +369,12 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     for (const auto& [key, face] : open)
         if (face.origin_face != kInteriorFace) by_source[face.source_chunk].push_back(&face);
     for (const auto& [source, faces] : by_source) {
-        if (source >= input.chunk_count()) {
+        if (source >= in.chunk_count()) {
             report(o.input + ": leaves name source chunk " + std::to_string(source) + " but " + o.reference + " has " +
-                   std::to_string(input.chunk_count()) + " chunks: not the input they were refined from");
+                   std::to_string(in.chunk_count()) + " chunks: not the input they were refined from");
             continue;
         }
-        input.read_chunk(source, c);
+        in.read_chunk(source, c);
         for (const OpenFace* face : faces) {
             if (face->origin >= c.tets.size()) {
                 report(describe_face(o.input, *face) + " names origin " + std::to_string(face->origin) + " of " +

@@ -86,7 +86,12 @@ ExportReport export_mesh(const ExportOptions& options);
 struct VerifyOptions {
     std::string input;               ///< leaves (.tets)
     std::string reference;           ///< optional: the mesh they were refined from (--input)
-    double volume_tolerance = 1e-9;  ///< relative
+    double volume_tolerance = 1e-9;  ///< relative, for the whole and for each input tetrahedron
+    /// With a reference: the input chunks [first, end) the leaves must cover,
+    /// every tetrahedron of them by leaves of exactly its volume (end is
+    /// clipped to the input's chunk count: the whole file by default).
+    std::uint64_t first_chunk = 0;
+    std::uint64_t end_chunk = ~std::uint64_t(0);
     std::size_t max_reported = 10;
     bool progress = true;
 };
@@ -106,6 +111,8 @@ struct VerifyReport {
     double reference_volume = 0.0;  ///< over the referenced input chunks, with --input
     double reference_boundary_area = 0.0;
     bool checked_against_reference = false;
+    std::uint64_t covered_first = 0, covered_end = 0;  ///< input chunks checked for coverage
+    std::uint64_t covered_tets = 0;                    ///< input tetrahedra found covered
     std::uint64_t peak_open_faces = 0;  ///< most faces waiting for their twin at once
 };
 

@@ -16,6 +16,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_refine_job.cpp
   stream_import_export.cpp
   stream_atomic_file.cpp
+  stream_cli.cpp
   criteria_field.cpp)
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain

@@ -178,3 +178,36 @@ TEST_CASE("tets_file: the writer refuses bad chunks", "[stream][tets_file]") {
     w.append_chunk(small_chunk(0, 0, 0));  // the same (source, sequence) twice
     CHECK_THROWS_AS(w.finish(), std::logic_error);
 }
+
+TEST_CASE("tets_file: info says what it checked, --check reads every chunk, a damaged header is damage",
+          "[stream][tets_file][reliability]") {
+    const auto dir = test::work_dir("tets_file_info");
+    const std::string path = (dir / "two.tets").string();
+    {
+        TetsWriter w(path, TetsHeader{});
+        w.append_chunk(small_chunk(0, 0, 0));
+        w.append_chunk(small_chunk(1, 0, 1));
+        w.finish();
+    }
+    CHECK_THAT(describe(path), Catch::Contains("the chunks were not read"));
+    CHECK_THAT(describe(path, true), Catch::Contains("every chunk read and its checksum valid"));
+    auto damaged = [&](const std::string& name, std::uint64_t at) {
+        std::string bytes;
+        {
+            std::ifstream in(path, std::ios::binary);
+            bytes.assign(std::istreambuf_iterator<char>(in), {});
+        }
+        bytes[at] = static_cast<char>(bytes[at] ^ 0x5A);
+        const std::string out = (dir / name).string();
+        std::ofstream(out, std::ios::binary) << bytes;
+        return out;
+    };
+    // A payload byte of the second chunk: the index is intact.
+    const TetsReader r(path);
+    const std::string chunk = damaged("chunk.tets", r.index()[1].offset + kChunkHeaderBytes + 3);
+    CHECK_THAT(describe(chunk), Catch::Contains("the chunks were not read"));
+    CHECK_THROWS_WITH(describe(chunk, true), Catch::Contains("chunk 1") && Catch::Contains("checksum mismatch"));
+    // The version field: the header checksum speaks first.
+    const std::string header = damaged("header.tets", 9);
+    CHECK_THROWS_WITH(TetsReader(header), Catch::Contains("header checksum mismatch") && !Catch::Contains("version"));
+}

@@ -7,14 +7,21 @@
 
 namespace tetstream {
 
-std::string describe(const std::string& path) {
+std::string describe(const std::string& path, bool check_chunks) {
     TetsReader r(path);  // throws for an incomplete or damaged file
     const TetsHeader& h = r.header();
     const TetsSummary& s = r.summary();
+    if (check_chunks) {
+        ChunkData c;
+        for (std::uint64_t k = 0; k < r.chunk_count(); ++k)
+            r.read_chunk(k, c);  // checksums, indices, coordinates: throws FormatError naming the chunk
+    }
     std::ostringstream out;
     out.precision(10);
-    out << path << ": tetstream chunked tetrahedra, format " << kTetsVersionMajor << "." << kTetsVersionMinor
-        << ", complete\n";
+    out << path << ": tetstream chunked tetrahedra, format " << kTetsVersionMajor << "." << h.version_minor
+        << (check_chunks ? ", complete, every chunk read and its checksum valid\n"
+                         : ", complete (header, index and trailer valid; the chunks were not read: --check reads "
+                           "them and their checksums)\n");
     out << "  kind           " << (h.kind == TetsKind::mesh ? "mesh (input)" : "leaves (refined)") << "\n";
     if (!h.generator.empty()) out << "  generator      " << h.generator << "\n";
     out << "  tetrahedra     " << s.tet_count << "\n";

@@ -9,6 +9,9 @@
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/MeshToVolume.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -26,6 +29,9 @@ namespace {
 namespace fs = std::filesystem;
 
 void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
+    if (grid->activeVoxelCount() == 0)
+        throw std::invalid_argument(o.output + ": the level set has no active voxel (is the shape finite and larger "
+                                               "than a voxel?): not written");
     grid->setName(o.name);
     grid->setGridClass(openvdb::GRID_LEVEL_SET);
     // OpenVDB writes by path and does not report a short write (a full
@@ -50,6 +56,44 @@ void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
     out.commit();
     std::printf("%s: level set '%s', voxel %g, half-width %g voxels, %llu active voxels\n", o.output.c_str(),
                 o.name.c_str(), o.voxel, o.half_width, static_cast<unsigned long long>(grid->activeVoxelCount()));
+}
+
+/// Physical memory, for the guards below.
+double physical_bytes() {
+    return double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+}
+
+/// Refuses a level set whose narrow band would not fit in memory, or that
+/// would hold no surface, before OpenVDB allocates it. The band is the
+/// shape's surface thickened by w = half_width voxels on both sides; its
+/// volume is at most area * 2w + 4 pi size w^2 + 4/3 pi w^3 (Steiner's formula
+/// for a convex shape of diameter `size`; for a sphere it is the exact
+/// shell), about 8 bytes a voxel in a float tree's leaves and masks.
+void check_band(const GridMakeOptions& o, double area, double size, double band_volume, const std::string& what) {
+    char text[400];
+    if (!std::isfinite(area) || !std::isfinite(size) || !(size > 0.0))
+        throw std::invalid_argument(what + ": the shape's size must be a positive finite number");
+    if (!(o.voxel > 0.0) || !std::isfinite(o.voxel)) throw std::invalid_argument(what + ": --voxel must be positive");
+    if (size < 2.0 * o.voxel) {
+        std::snprintf(text, sizeof text,
+                      "%s: the shape (size %g) is smaller than two voxels (--voxel %g): the grid would hold no "
+                      "surface",
+                      what.c_str(), size, o.voxel);
+        throw std::invalid_argument(text);
+    }
+    const double voxels = band_volume / (o.voxel * o.voxel * o.voxel);
+    const double bytes = 8.0 * voxels, limit = 0.5 * physical_bytes();
+    if (!(voxels < 4e9) || bytes > limit) {
+        std::snprintf(text, sizeof text,
+                      "%s: about %.3g voxels (%.3g GB) at --voxel %g and --half-width %g, more than half this "
+                      "machine's %.3g GB of memory: use a larger voxel or a narrower band",
+                      what.c_str(), voxels, bytes * 1e-9, o.voxel, o.half_width, physical_bytes() * 1e-9);
+        throw std::invalid_argument(text);
+    }
+}
+
+double convex_band_volume(double area, double size, double w) {
+    return area * 2.0 * w + 4.0 * M_PI * size * w * w + 4.0 / 3.0 * M_PI * w * w * w;
 }
 
 struct Surface {
@@ -270,6 +314,13 @@ Surface read_ply(const std::string& path) {
 }  // namespace
 
 int run_grid_sphere(const GridMakeOptions& o, const std::array<double, 3>& center, double radius) {
+    for (double c : center)
+        if (!std::isfinite(c)) throw std::invalid_argument("grid sphere: --center must be finite");
+    // The shell between radius - w and radius + w, expanded (no cancellation).
+    const double w = o.half_width * o.voxel;
+    const double shell = radius > w ? 4.0 / 3.0 * M_PI * (6.0 * radius * radius * w + 2.0 * w * w * w)
+                                    : 4.0 / 3.0 * M_PI * std::pow(radius + w, 3);
+    check_band(o, 4.0 * M_PI * radius * radius, 2.0 * radius, shell, "grid sphere");
     openvdb::initialize();
     write_grid(openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(
                    static_cast<float>(radius), openvdb::Vec3f(float(center[0]), float(center[1]), float(center[2])),
@@ -279,9 +330,14 @@ int run_grid_sphere(const GridMakeOptions& o, const std::array<double, 3>& cente
 }
 
 int run_grid_box(const GridMakeOptions& o, const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
-    openvdb::initialize();
     for (int a = 0; a < 3; ++a)
-        if (!(hi[a] > lo[a])) throw std::invalid_argument("grid box: --max must exceed --min on every axis");
+        if (!(hi[a] > lo[a]) || !std::isfinite(lo[a]) || !std::isfinite(hi[a]))
+            throw std::invalid_argument("grid box: --max must exceed --min on every axis, both finite");
+    const double dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+    const double area = 2.0 * (dx * dy + dy * dz + dz * dx), diameter = std::sqrt(dx * dx + dy * dy + dz * dz);
+    check_band(o, area, std::min({dx, dy, dz}), convex_band_volume(area, diameter, o.half_width * o.voxel),
+               "grid box");
+    openvdb::initialize();
     const auto transform = openvdb::math::Transform::createLinearTransform(o.voxel);
     write_grid(openvdb::tools::createLevelSetBox<openvdb::FloatGrid>(
                    openvdb::math::BBox<openvdb::Vec3s>(openvdb::Vec3s(float(lo[0]), float(lo[1]), float(lo[2])),
@@ -292,9 +348,14 @@ int run_grid_box(const GridMakeOptions& o, const std::array<double, 3>& lo, cons
 }
 
 int run_grid_platonic(const GridMakeOptions& o, int faces, double scale, const std::array<double, 3>& center) {
-    openvdb::initialize();
     if (faces != 4 && faces != 6 && faces != 8 && faces != 12 && faces != 20)
         throw std::invalid_argument("grid platonic: --faces must be 4, 6, 8, 12 or 20");
+    for (double c : center)
+        if (!std::isfinite(c)) throw std::invalid_argument("grid platonic: --center must be finite");
+    // Within the sphere of radius `scale` about the centre: its area bounds the solid's.
+    check_band(o, 4.0 * M_PI * scale * scale, scale,
+               convex_band_volume(4.0 * M_PI * scale * scale, 2.0 * scale, o.half_width * o.voxel), "grid platonic");
+    openvdb::initialize();
     write_grid(
         openvdb::tools::createLevelSetPlatonic<openvdb::FloatGrid>(
             faces, static_cast<float>(scale), openvdb::Vec3f(float(center[0]), float(center[1]), float(center[2])),

@@ -183,7 +183,9 @@ int main(int argc, char** argv) {
     refine_cmd->add_option("--split", ref.split_rules,
                            "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
                            "error:TOL or error:P%, size, deform:TOL (docs/criteria.md)");
-    refine_cmd->add_option("--threads", ref.threads, "Worker threads (0: all cores)")->capture_default_str();
+    refine_cmd->add_option("--threads", ref.threads, "Worker threads (0: all cores; at most the cores there are)")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, 65536u));
     refine_cmd->add_option("--chunks", chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
     std::uint64_t piece_mib = 8;
     refine_cmd->add_option("--piece-mib", piece_mib, "Flush an output piece at this size")
@@ -270,6 +272,8 @@ int main(int argc, char** argv) {
         app.add_subcommand("info", "Describe a .tets file: counts, box, chunks, attributes, completeness");
     std::string info_path;
     info_cmd->add_option("file", info_path, "A .tets file")->required()->check(CLI::ExistingFile);
+    bool info_check = false;
+    info_cmd->add_flag("--check", info_check, "Read every chunk and check its checksum (reads the whole file)");
 
     // demo and selftest
     cli::DemoOptions demo;
@@ -359,6 +363,8 @@ int main(int argc, char** argv) {
                 ref.output.c_str(), static_cast<unsigned long long>(c.leaves),
                 static_cast<unsigned long long>(r.input_tets), static_cast<unsigned long long>(r.input_chunks),
                 r.seconds, double(c.leaves) / r.seconds * 1e-6, r.threads);
+            if (r.threads_requested > r.threads)
+                std::printf("  %u threads requested; this machine runs %u\n", r.threads_requested, r.threads);
             for (const auto& w : r.widened)
                 std::printf(
                     "  widened the narrow band of %s to cover half the longest input edge (%.2f s before the "
@@ -501,7 +507,7 @@ int main(int argc, char** argv) {
         if (*grid_mesh_cmd) return cli::run_grid_from_mesh(grid_make, grid_surface);
         if (*grid_info_cmd) return cli::run_grid_info(grid_info_path);
         if (*info_cmd) {
-            std::fputs(describe(info_path).c_str(), stdout);
+            std::fputs(describe(info_path, info_check).c_str(), stdout);
             return 0;
         }
         if (*demo_cmd) return cli::run_demo(demo);

@@ -6,6 +6,7 @@
 #include <tbb/info.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -83,14 +84,30 @@ template <class Criterion>
 RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, const TetsHeader& header,
                              const Criterion& prototype, std::chrono::steady_clock::time_point start) {
     const std::uint64_t end_chunk = std::min(o.end_chunk, reader.chunk_count());
-    const unsigned threads = o.threads ? o.threads : static_cast<unsigned>(tbb::info::default_concurrency());
+    // TBB runs no more workers than the machine has: more would be reported
+    // and sized for (a piece buffer per token) without running.
+    const unsigned available = static_cast<unsigned>(tbb::info::default_concurrency());
+    const unsigned threads = o.threads ? std::min(o.threads, available) : available;
     const unsigned tokens = std::max(1u, threads * std::max(1u, o.tokens_per_thread));
+    // Each chunk in flight holds a piece of up to piece_bytes, its hash
+    // slots, and its encoded copy while it is written: about 2.5 times.
+    const double buffers = 2.5 * double(tokens) * double(o.piece_bytes);
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+    if (buffers > 0.5 * memory) {
+        char text[256];
+        std::snprintf(text, sizeof text,
+                      "%u chunks in flight with pieces of %.0f MiB need about %.1f GB of buffers, more than half this "
+                      "machine's %.1f GB: use smaller pieces or fewer tokens",
+                      tokens, double(o.piece_bytes) / double(1 << 20), buffers * 1e-9, memory * 1e-9);
+        throw std::invalid_argument(text);
+    }
     if (o.piece_bytes < (1u << 16)) throw std::invalid_argument("piece size must be at least 64 KiB");
 
     TetsWriter writer(o.output, header);
 
     RefineJobResult result;
     result.threads = threads;
+    result.threads_requested = o.threads;
     result.tokens = tokens;
     // One Work per token, owned here; the pipeline passes them around by
     // pointer and returns each to the free list in its last stage.

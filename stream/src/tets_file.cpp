@@ -268,12 +268,15 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
     unsigned char h[kFileHeaderBytes];
     read_at(0, h, sizeof h, "header");
     if (std::memcmp(h, kFileMagic, 8) != 0) fail("header", 0, "bad magic: not a .tets file");
+    // The checksum first: a damaged header is damage, not a new version.
+    if (get<std::uint64_t>(h + 504) != XXH3_64bits(h, 504))
+        fail("header", 504, "header checksum mismatch: the header is damaged");
     const auto major = get<std::uint32_t>(h + 8);
     if (major != kTetsVersionMajor)
         fail("header", 8,
              "format version " + std::to_string(major) +
                  " is not supported (this reader: " + std::to_string(kTetsVersionMajor) + ")");
-    if (get<std::uint64_t>(h + 504) != XXH3_64bits(h, 504)) fail("header", 504, "header checksum mismatch");
+    header_.version_minor = get<std::uint32_t>(h + 12);
     if (get<std::uint32_t>(h + 16) != kFileHeaderBytes) fail("header", 16, "unexpected header size");
     const auto kind = get<std::uint32_t>(h + 20);
     if (kind > 1) fail("header", 20, "unknown file kind " + std::to_string(kind));

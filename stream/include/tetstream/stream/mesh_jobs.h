@@ -127,7 +127,10 @@ VerifyReport verify_mesh(const VerifyOptions& options);
 // --- info ------------------------------------------------------------------
 
 /// Human-readable description (counts, box, chunk table summary, attributes,
-/// completeness). Throws FormatError for an incomplete or damaged file.
-std::string describe(const std::string& path);
+/// completeness). Throws FormatError for an incomplete or damaged file. The
+/// header, index and trailer are always checked; the chunks only with
+/// `check_chunks` (every chunk read, checksums compared), and the text says
+/// which was done.
+std::string describe(const std::string& path, bool check_chunks = false);
 
 }  // namespace tetstream

@@ -44,7 +44,7 @@ struct SphereCriterionOptions {
 struct RefineJobOptions {
     std::string input;
     std::string output;
-    unsigned threads = 0;  ///< 0: all hardware threads
+    unsigned threads = 0;  ///< 0: all hardware threads; more than the machine has runs on all of them
     std::uint64_t first_chunk = 0;
     std::uint64_t end_chunk = ~std::uint64_t(0);  ///< clipped to the input's chunk count
     RefineLimits limits;
@@ -67,7 +67,8 @@ struct RefineJobResult {
     std::uint64_t input_tets = 0;
     std::uint64_t output_bytes = 0;
     std::uint64_t flushed_pieces = 0;  ///< pieces written before their chunk finished (explosions)
-    unsigned threads = 0;
+    unsigned threads = 0;            ///< run on: the request, at most the machine's hardware threads
+    unsigned threads_requested = 0;  ///< 0: all
     unsigned tokens = 0;
     double seconds = 0.0;              ///< the pipeline, from the first chunk read to the output complete
     double prepare_seconds = 0.0;      ///< loading grids, widening bands, before the pipeline

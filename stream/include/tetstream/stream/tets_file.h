@@ -71,6 +71,7 @@ struct TetsHeader {
     std::uint32_t attribute_count = 0;  ///< doubles per vertex, <= kMaxVertexAttributes
     std::array<std::string, kMaxVertexAttributes> attribute_names{};
     std::string generator;  ///< free text: program, version, command (<= 191 bytes)
+    std::uint32_t version_minor = kTetsVersionMinor;  ///< as read (writers write kTetsVersionMinor)
 };
 
 /// A tetrahedron record: chunk-local vertex indices (positively oriented),

@@ -1,0 +1,51 @@
+// Tests of the command-line program's guards (stream/src/main.cpp and the
+// jobs it runs): what cannot work is refused before it allocates, with a
+// message that says why, and what is capped says so.
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+#include "stream_check.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+TEST_CASE("cli: grids that cannot fit or hold no surface are refused before OpenVDB allocates them",
+          "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_grid_guards");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const struct {
+        std::string arguments, message;
+    } cases[] = {
+        {"sphere --half-width 1000", "more than half this machine's"},
+        {"sphere --voxel 1e-7", "more than half this machine's"},
+        {"sphere --radius 1e30", "more than half this machine's"},
+        {"sphere --radius nan", "positive finite"},
+        {"sphere --voxel 1e30", "smaller than two voxels"},
+        {"sphere --center 0.5 nan 0.5", "--center must be finite"},
+        {"box --half-width 1000", "more than half this machine's"},
+        {"box --min 0 0 0 --max 1 0 1", "--max must exceed --min"},
+        {"platonic --scale 1e20", "more than half this machine's"},
+    };
+    for (const auto& c : cases) {
+        INFO(c.arguments);
+        const test::Run r = test::run(cli + " grid " + c.arguments + " -o g.vdb");
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains(c.message));
+        CHECK(fs::is_empty(dir));
+    }
+}
+
+TEST_CASE("cli: refine runs on the threads there are and refuses buffers larger than the machine",
+          "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_refine_guards");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 2 -o box.tets").status == 0);
+    const test::Run many = test::run(cli + " refine box.tets -o a.tets --min-length 0.2 --threads 10000 --quiet");
+    CHECK(many.status == 0);
+    CHECK_THAT(many.output, Catch::Contains("10000 threads requested; this machine runs"));
+    const test::Run pieces =
+        test::run(cli + " refine box.tets -o b.tets --piece-mib 4096 --tokens-per-thread 64 --quiet");
+    CHECK(pieces.status != 0);
+    CHECK_THAT(pieces.output, Catch::Contains("of buffers, more than half this machine's"));
+    CHECK_FALSE(fs::exists(dir / "b.tets"));
+}

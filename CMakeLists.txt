@@ -15,6 +15,7 @@ option(TETSTREAM_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 option(TETSTREAM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(TETSTREAM_BUILD_BENCH "Build the benchmarks" ON)
 option(TETSTREAM_PEER_VTK "Build the VTK peer benchmark when VTK is installed" ON)
+option(TETSTREAM_FUZZ "Build the libFuzzer targets (clang; tests/fuzz)" OFF)
 
 # Warnings for the project's own targets (not for third-party headers).
 add_library(tetstream_warnings INTERFACE)
@@ -22,6 +23,10 @@ target_compile_options(tetstream_warnings INTERFACE -Wall -Wextra -Wshadow $<$<B
 
 if(TETSTREAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(TETSTREAM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(TETSTREAM_SANITIZE_THREAD)

@@ -52,3 +52,4 @@ add_test(NAME cli.refine_missing_input COMMAND tetstream refine no-such-file.tet
 set_tests_properties(cli.refine_missing_input PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.info_not_tets COMMAND tetstream info ${PROJECT_SOURCE_DIR}/README.md)
 set_tests_properties(cli.info_not_tets PROPERTIES PASS_REGULAR_EXPRESSION "README.md: header, byte 0: bad magic")
+add_subdirectory(fuzz)

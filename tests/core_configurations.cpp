@@ -40,7 +40,7 @@ TEST_CASE("configurations: 64 patterns form 11 orbits under S4 and 12 under rota
     CHECK(covered == 64);  // orbits partition the patterns
 }
 
-TEST_CASE("configurations: names are the orbits; only 3c is chiral", "[core][configurations]") {
+TEST_CASE("configurations: names are the orbits, and only 3c is chiral", "[core][configurations]") {
     std::set<std::string_view> names;
     for (unsigned m = 0; m < 64; ++m) {
         names.insert(configuration_name(m));

@@ -109,7 +109,7 @@ TEST_CASE("tet_templates: the committed table is the generator's output", "[core
     CHECK(text.str() == format_tet_templates(generate_tet_templates()));
 }
 
-TEST_CASE("tet_templates: 225 cases arise from strict orders, all realisable; 14 twisted prisms never arise",
+TEST_CASE("tet_templates: 225 cases arise from strict orders, all realisable, and 14 twisted prisms never arise",
           "[core][tet_templates]") {
     int assignments = 0, unrealisable = 0;
     for (unsigned mask = 0; mask < 64; ++mask)

@@ -366,7 +366,7 @@ TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge th
     }
 }
 
-TEST_CASE("criteria: no criterion at its default limits makes a degenerate leaf; without the shape rule refine "
+TEST_CASE("criteria: no criterion at its default limits makes a degenerate leaf, and without the shape rule refine "
           "refuses to write one",
           "[criteria][field][reliability]") {
     // The crossing and error criteria split the edges that cross a thin

@@ -276,3 +276,33 @@ TEST_CASE("atomic_file: --chunks is parsed strictly and three-value options take
     CHECK(two.status != 0);
     CHECK_FALSE(fs::exists(f.dir / "t.vdb"));
 }
+
+TEST_CASE("atomic_file: a full disk gives a clear error from every writer and leaves nothing",
+          "[stream][atomic_file][reliability][cli]") {
+    const auto dir = test::work_dir("atomic_full_disk");
+    const fs::path disk = dir / "disk";
+    fs::create_directory(disk);
+    // A 1 MiB file system (mounting one needs root, which CI is).
+    if (test::run("mount -t tmpfs -o size=1m tmpfs " + disk.string()).status != 0) {
+        WARN("cannot mount a tmpfs here: the full-disk cases were skipped");
+        return;
+    }
+    const std::string cli = "cd " + disk.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 3 -o box.tets --quiet").status == 0);
+    const std::set<std::string> before = listing(disk);
+    const struct {
+        std::string command, message;
+    } cases[] = {
+        {" refine box.tets -o leaves.tets --min-length 0.02 --quiet", "leaves.tets: write failed"},
+        {" gen box --cells 40 -o big.tets --quiet", "big.tets: write failed"},
+        {" grid sphere --voxel 0.004 -o g.vdb", "g.vdb: writing the grid failed"},
+    };
+    for (const auto& c : cases) {
+        INFO(c.command);
+        const test::Run r = test::run(cli + c.command);
+        CHECK(r.status == 1);
+        CHECK_THAT(r.output, Catch::Contains(c.message));
+        CHECK(listing(disk) == before);
+    }
+    test::run("umount " + disk.string());
+}

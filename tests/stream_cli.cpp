@@ -19,7 +19,7 @@ TEST_CASE("cli: grids that cannot fit or hold no surface are refused before Open
         {"sphere --half-width 1000", "more than half this machine's"},
         {"sphere --voxel 1e-7", "more than half this machine's"},
         {"sphere --radius 1e30", "more than half this machine's"},
-        {"sphere --radius nan", "positive finite"},
+        {"sphere --radius nan", "is not a finite number"},
         {"sphere --voxel 1e30", "smaller than two voxels"},
         {"sphere --center 0.5 nan 0.5", "--center must be finite"},
         {"box --half-width 1000", "more than half this machine's"},
@@ -48,4 +48,22 @@ TEST_CASE("cli: refine runs on the threads there are and refuses buffers larger 
     CHECK(pieces.status != 0);
     CHECK_THAT(pieces.output, Catch::Contains("of buffers, more than half this machine's"));
     CHECK_FALSE(fs::exists(dir / "b.tets"));
+}
+
+TEST_CASE("cli: a number option refuses what is not a finite number in range, in the user's words",
+          "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_numbers");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 1 -o box.tets").status == 0);
+    for (const std::string value : {"-1", "nan", "inf", "1e400", "0.1x", "''"}) {
+        INFO(value);
+        const test::Run r = test::run(cli + " refine box.tets -o x.tets --min-length " + value);
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains("--min-length"));
+        CHECK(r.output.size() < 400);  // no 309-digit bound
+        CHECK_FALSE(fs::exists(dir / "x.tets"));
+    }
+    const test::Run zero = test::run(cli + " grid sphere --voxel 0 -o g.vdb");
+    CHECK(zero.status != 0);
+    CHECK_THAT(zero.output, Catch::Contains("must be above 0"));
 }

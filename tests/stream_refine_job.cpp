@@ -1,5 +1,6 @@
 // Tests of stream/refine_job.h (the pipeline) and stream/mesh_jobs.h's
 // gen box and verify: conformity, determinism, bounded pieces, errors.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 
@@ -46,6 +47,11 @@ VerifyReport verify(const std::string& leaves, const std::string& input, std::ui
     o.end_chunk = end;
     o.progress = false;
     return verify_mesh(o);
+}
+
+bool any_error_contains(const VerifyReport& r, const std::string& text) {
+    return std::any_of(r.errors.begin(), r.errors.end(),
+                       [&](const std::string& e) { return e.find(text) != std::string::npos; });
 }
 
 void require_ok(const VerifyReport& r) {
@@ -113,7 +119,7 @@ TEST_CASE("refine_job: the content is the same for any thread count and any chun
     CHECK(partial.covered_tets < TetsReader(box).summary().tet_count);
 }
 
-TEST_CASE("refine_job: verify proves coverage and refuses two points under one key; export refuses them too",
+TEST_CASE("refine_job: verify proves coverage and refuses two points under one key, and export refuses them too",
           "[stream][refine_job][reliability]") {
     const auto dir = test::work_dir("refine_job_coverage");
     const std::string box = make_box(dir, 6, 0.12, 200);
@@ -149,10 +155,7 @@ TEST_CASE("refine_job: verify proves coverage and refuses two points under one k
     });
     const VerifyReport hole = verify(fewer, box);
     CHECK_FALSE(hole.ok);
-    bool named = false;
-    for (const auto& e : hole.errors)
-        named = named || e.find("its leaves have volume") != std::string::npos;
-    CHECK(named);
+    CHECK(any_error_contains(hole, "its leaves have volume"));
     // Every vertex of source chunk 0 moved by 0.01, keys kept.
     const std::string moved = copy("moved.tets", [](ChunkData& c) {
         if (c.source_chunk == 0)
@@ -162,10 +165,7 @@ TEST_CASE("refine_job: verify proves coverage and refuses two points under one k
     });
     const VerifyReport shifted = verify(moved, box);
     CHECK_FALSE(shifted.ok);
-    bool keys = false;
-    for (const auto& e : shifted.errors)
-        keys = keys || e.find("two vertices share a key") != std::string::npos;
-    CHECK(keys);
+    CHECK(any_error_contains(shifted, "two vertices share a key"));
     ExportOptions e;
     e.input = moved;
     e.output = (dir / "moved.vtu").string();

@@ -482,7 +482,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
         const std::string type = xml_attribute(d, at, "type");
         const std::string format = xml_attribute(d, at, "format");
         std::vector<double> out;
-        out.reserve(count);
+        out.reserve(std::min<std::uint64_t>(count, d.size()));  // a count the file cannot hold fails below
         if (format == "ascii") {
             src.pos = d.find('>', at) + 1;
             for (std::uint64_t i = 0; i < count; ++i)
@@ -526,8 +526,21 @@ void read_vtu(Source& src, RawMesh& mesh) {
     const auto xyz = read_array(points, "", 3 * np);
     const auto offsets = read_array(cells, "offsets", nc);
     const auto types = read_array(cells, "types", nc);
+    // Integer arrays read as doubles: a fraction, a sign or a value past
+    // 2^53 is an error, never truncated.
+    auto require_counts = [&](const std::vector<double>& values, const char* name, double most) {
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!(values[i] >= 0 && values[i] <= most && values[i] == std::floor(values[i])))
+                src.fail(std::string(name) + " value " + std::to_string(i) + " is not a whole number in 0.." +
+                         std::to_string(static_cast<std::uint64_t>(most)));
+    };
+    require_counts(offsets, "offsets", double(d.size()));
+    require_counts(types, "types", 255);
     const std::uint64_t conn_count = nc ? static_cast<std::uint64_t>(offsets.back()) : 0;
+    if (conn_count > d.size())
+        src.fail("the last offset, " + std::to_string(conn_count) + ", asks for more connectivity than the file holds");
     const auto conn = read_array(cells, "connectivity", conn_count);
+    require_counts(conn, "connectivity", double(np ? np - 1 : 0));
     for (std::uint64_t i = 0; i < np; ++i) {
         const Vec3 x{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
         for (double c : x)

@@ -1,7 +1,9 @@
 // tetstream — command-line program. A thin layer over the library: parse,
 // call the job, print a summary, write the --report JSON.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -62,20 +64,33 @@ std::array<std::uint32_t, 3> parse_cells(const std::string& s) {
     return c;
 }
 
-/// "A:B" (half-open chunk range), each a decimal number: nothing else.
-std::pair<std::uint64_t, std::uint64_t> parse_chunk_range(const std::string& text) {
-    const auto colon = text.find(':');
-    auto number = [&](const std::string& part) {
-        if (part.empty() || part.size() > 19 || part.find_first_not_of("0123456789") != std::string::npos)
-            throw CLI::ValidationError("--chunks", "expected A:B with A and B chunk numbers (decimal, B > A), got '" +
-                                                       text + "'");
-        return std::stoull(part);
-    };
-    if (colon == std::string::npos)
-        throw CLI::ValidationError("--chunks", "expected A:B (a half-open range of chunks), got '" + text + "'");
-    const std::uint64_t first = number(text.substr(0, colon)), end = number(text.substr(colon + 1));
-    if (end <= first) throw CLI::ValidationError("--chunks", "B must be above A in '" + text + "'");
-    return {first, end};
+/// A finite number above `low` (or at least, when `inclusive`), in the
+/// message as the user wrote it: CLI11's own range checks print the largest
+/// double in full and let NaN through to the job.
+CLI::Validator finite_number(double low, bool inclusive) {
+    return CLI::Validator(
+        [=](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (text.empty() || end != text.c_str() + text.size()) return "'" + text + "' is not a number";
+            if (!std::isfinite(v)) return "'" + text + "' is not a finite number";
+            char bound[32];
+            std::snprintf(bound, sizeof bound, "%g", low);
+            if (inclusive ? !(v >= low) : !(v > low))
+                return "'" + text + "' must be " + (inclusive ? "at least " : "above ") + bound;
+            return std::string();
+        },
+        inclusive ? "NUMBER >= 0" : "NUMBER > 0");
+}
+
+/// --chunks A:B through the library's strict parser, as a usage error.
+std::pair<std::uint64_t, std::uint64_t> parse_chunks_option(const std::string& text) {
+    try {
+        const tetstream::ChunkRange r = tetstream::parse_chunk_range(text);
+        return {r.first, r.end};
+    } catch (const std::invalid_argument& e) {
+        throw CLI::ValidationError("--chunks", e.what());
+    }
 }
 
 /// Outputs named for another format are refused rather than written in the wrong one.
@@ -155,9 +170,9 @@ int main(int argc, char** argv) {
     refine_cmd->add_option("-o,--output", ref.output, "Output .tets file (appears when complete)")->required();
     refine_cmd->add_option("--min-length", ref.limits.min_length, "Never split edges no longer than this")
         ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
+        ->check(finite_number(0.0, true));
     refine_cmd->add_option("--max-length", ref.limits.max_length, "Always split edges longer than this")
-        ->check(CLI::PositiveNumber);
+        ->check(finite_number(0.0, false));
     refine_cmd->add_option("--max-level", ref.limits.max_level, "Create no vertex beyond this level")
         ->capture_default_str()
         ->check(CLI::Range(0u, kLevelCeiling));
@@ -171,7 +186,7 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     refine_cmd->add_option("--sphere-radius", ref.sphere.radius, "Built-in criterion: sphere radius")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(finite_number(0.0, false));
     refine_cmd
         ->add_option("--grid", ref.grid_files, "Load grids: FILE.vdb (all its scalar and vec3 grids) or FILE.vdb:NAME")
         ->check(CLI::ExistingFile | CLI::Validator(
@@ -224,7 +239,7 @@ int main(int argc, char** argv) {
     export_cmd->add_option("-o,--output", exp.output, "Output mesh; the extension picks the format")->required();
     export_cmd->add_option("--chunks-per-piece", exp.chunks_per_piece, ".pvtu: chunks per piece")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(finite_number(0.0, false));
     common(export_cmd);
 
     // grid
@@ -236,7 +251,7 @@ int main(int argc, char** argv) {
     int grid_faces = 12;
     std::string grid_surface, grid_info_path;
     auto grid_common = [&](CLI::App* c) {
-        c->add_option("--voxel", grid_make.voxel, "Voxel size")->capture_default_str()->check(CLI::PositiveNumber);
+        c->add_option("--voxel", grid_make.voxel, "Voxel size")->capture_default_str()->check(finite_number(0.0, false));
         c->add_option("--half-width", grid_make.half_width, "Narrow band half-width in voxels")
             ->capture_default_str()
             ->check(CLI::Range(1.0, 1000.0));
@@ -245,7 +260,7 @@ int main(int argc, char** argv) {
     };
     CLI::App* grid_sphere_cmd = grid_cmd->add_subcommand("sphere", "A sphere level set (tools::createLevelSetSphere)");
     grid_sphere_cmd->add_option("--center", grid_center, "Centre x y z")->capture_default_str();
-    grid_sphere_cmd->add_option("--radius", grid_radius, "Radius")->capture_default_str()->check(CLI::PositiveNumber);
+    grid_sphere_cmd->add_option("--radius", grid_radius, "Radius")->capture_default_str()->check(finite_number(0.0, false));
     grid_common(grid_sphere_cmd);
     CLI::App* grid_box_cmd =
         grid_cmd->add_subcommand("box", "An axis-aligned box level set (tools::createLevelSetBox)");
@@ -255,7 +270,7 @@ int main(int argc, char** argv) {
     CLI::App* grid_platonic_cmd =
         grid_cmd->add_subcommand("platonic", "A platonic solid level set (tools::createLevelSetPlatonic)");
     grid_platonic_cmd->add_option("--faces", grid_faces, "4, 6, 8, 12 or 20")->capture_default_str();
-    grid_platonic_cmd->add_option("--scale", grid_scale, "Size")->capture_default_str()->check(CLI::PositiveNumber);
+    grid_platonic_cmd->add_option("--scale", grid_scale, "Size")->capture_default_str()->check(finite_number(0.0, false));
     grid_platonic_cmd->add_option("--center", grid_center, "Centre x y z")->capture_default_str();
     grid_common(grid_platonic_cmd);
     CLI::App* grid_mesh_cmd =
@@ -288,7 +303,7 @@ int main(int argc, char** argv) {
     demo_cmd->add_option("--seed", demo.seed, "Jitter seed")->capture_default_str();
     demo_cmd->add_option("--min-length", demo.min_length, "Split only edges longer than this")
         ->capture_default_str()
-        ->check(CLI::PositiveNumber);
+        ->check(finite_number(0.0, false));
     demo_cmd->add_option("--max-level", demo.max_level, "Create no vertex beyond this level")
         ->capture_default_str()
         ->check(CLI::Range(0u, kLevelCeiling));
@@ -344,7 +359,7 @@ int main(int argc, char** argv) {
         }
         if (*refine_cmd) {
             if (!chunk_range.empty()) {
-                const auto [first, end] = parse_chunk_range(chunk_range);
+                const auto [first, end] = parse_chunks_option(chunk_range);
                 ref.first_chunk = first;
                 ref.end_chunk = end;
             }
@@ -424,7 +439,7 @@ int main(int argc, char** argv) {
                         report_path);
             if (!verify_chunks.empty()) {
                 if (ver.reference.empty()) throw CLI::ValidationError("--chunks", "needs --input");
-                const auto [first, end] = parse_chunk_range(verify_chunks);
+                const auto [first, end] = parse_chunks_option(verify_chunks);
                 ver.first_chunk = first;
                 ver.end_chunk = end;
             }

@@ -257,6 +257,20 @@ double longest_edge(TetsReader& reader, std::uint64_t first, std::uint64_t end) 
 
 }  // namespace
 
+ChunkRange parse_chunk_range(const std::string& text) {
+    const std::string expected = "expected A:B, a half-open range of chunk numbers (decimal, B above A), got '";
+    const auto colon = text.find(':');
+    auto number = [&](const std::string& part) {
+        if (part.empty() || part.size() > 19 || part.find_first_not_of("0123456789") != std::string::npos)
+            throw std::invalid_argument(expected + text + "'");
+        return std::stoull(part);
+    };
+    if (colon == std::string::npos) throw std::invalid_argument(expected + text + "'");
+    const ChunkRange r{number(text.substr(0, colon)), number(text.substr(colon + 1))};
+    if (r.end <= r.first) throw std::invalid_argument(expected + text + "': B must be above A");
+    return r;
+}
+
 RefineJobResult run_refine_job(const RefineJobOptions& o) {
     const auto start = std::chrono::steady_clock::now();
     TetsReader reader(o.input);

@@ -76,6 +76,17 @@ struct RefineJobResult {
     std::vector<std::string> widened;  ///< level sets whose band was widened for `surface`
 };
 
+/// A half-open range of chunks.
+struct ChunkRange {
+    std::uint64_t first = 0;
+    std::uint64_t end = 0;
+};
+
+/// Parses "A:B", A and B decimal chunk numbers with B > A: nothing else (no
+/// sign, no space, no base prefix, no exponent, no third field). Throws
+/// std::invalid_argument saying what is expected.
+ChunkRange parse_chunk_range(const std::string& text);
+
 /// Runs the job. Throws FormatError, IoError, RefineError (with file, chunk
 /// and tetrahedron in the message) or std::invalid_argument.
 RefineJobResult run_refine_job(const RefineJobOptions& options);

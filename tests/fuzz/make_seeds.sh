@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Seed corpora for the fuzz targets, made by the program itself (nothing
+# committed): small .tets files (a mesh, its leaves, a multi-chunk file),
+# the meshes export writes from them, tagged with the importer's format
+# byte, and option texts.
+#   bash tests/fuzz/make_seeds.sh OUTDIR TETSTREAM
+set -euo pipefail
+out=$1
+tetstream=$2
+rm -rf "$out"
+mkdir -p "$out/tets_reader" "$out/import" "$out/options" "$out/work"
+w=$out/work
+"$tetstream" gen box --cells 1 -o "$w/one.tets" --quiet >/dev/null
+"$tetstream" gen box --cells 2 --chunk-tets 12 -o "$w/chunks.tets" --quiet >/dev/null
+"$tetstream" refine "$w/one.tets" -o "$w/leaves.tets" --min-length 0.4 --quiet >/dev/null
+cp "$w/one.tets" "$w/chunks.tets" "$w/leaves.tets" "$out/tets_reader/"
+"$tetstream" export "$w/one.tets" -o "$w/one.msh" --quiet >/dev/null
+"$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
+"$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null
+# The importer's format byte: 0 .msh, 1 .mesh, 2 .vtu (fuzz_import.cpp).
+{ printf '\x00'; cat "$w/one.msh"; } >"$out/import/binary.msh"
+{ printf '\x01'; cat "$w/one.mesh"; } >"$out/import/ascii.mesh"
+{ printf '\x02'; cat "$w/one.vtu"; } >"$out/import/raw.vtu"
+{ printf '\x00'; printf '$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 4 1 4\n3 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n$EndNodes\n$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 4\n$EndElements\n'; } >"$out/import/ascii.msh"
+{ printf '\x00'; printf '$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n1\n1 4 2 0 1 1 2 3 4\n$EndElements\n'; } >"$out/import/v22.msh"
+i=0
+for text in surface crossing:0.5 error:0.01 error:5% size deform:0.1@D surface@phi 'crossing:-1@g' 0:1 3:7 \
+  12345:99999999; do
+  i=$((i + 1))
+  case $text in
+    [0-9]*) { printf '\x01'; printf '%s' "$text"; } >"$out/options/$i" ;;
+    *) { printf '\x00'; printf '%s' "$text"; } >"$out/options/$i" ;;
+  esac
+done
+rm -rf "$w"

@@ -45,29 +45,42 @@ struct Worker {
     std::vector<Vertex> corners;
 };
 
-[[noreturn, gnu::noinline]] void reject_leaf(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
-    char text[256];
+[[noreturn, gnu::noinline]] void reject_leaf(const ChunkData& piece, const TetRecord& t) {
+    const Vec3& a = piece.vertices[t.v[0]].position;
+    const Vec3& b = piece.vertices[t.v[1]].position;
+    const Vec3& c = piece.vertices[t.v[2]].position;
+    const Vec3& d = piece.vertices[t.v[3]].position;
+    const double relative = relative_volume(a, b, c, d);
+    char text[320];
     std::snprintf(text, sizeof text,
-                  "a leaf is %s (relative volume %.3g, the floor is %.0e; its corners have levels %u %u %u %u): "
-                  "the output is not written",
-                  relative_volume(a.position, b.position, c.position, d.position) < 0.0 ? "inverted" : "degenerate",
-                  relative_volume(a.position, b.position, c.position, d.position), kDegenerateRelativeVolume,
-                  unsigned(a.level), unsigned(b.level), unsigned(c.level), unsigned(d.level));
+                  "tetrahedron %u: a leaf is %s (relative volume %.3g, the floor is %.0e; its corners have levels "
+                  "%u %u %u %u): the output is not written",
+                  t.origin, relative < 0.0 ? "inverted" : "degenerate", relative, kDegenerateRelativeVolume,
+                  piece.vertices[t.v[0]].level, piece.vertices[t.v[1]].level, piece.vertices[t.v[2]].level,
+                  piece.vertices[t.v[3]].level);
     throw RefineError(text);
 }
 
-/// The leaf sink: into the piece, flushing it to the writer when full.
-/// Every leaf is checked before it is written: an inverted or degenerate
-/// leaf stops the job (the shape rule, docs/algorithm.md, is there so that
-/// none is ever made; this is the guarantee that none passes unseen).
+/// Every leaf of a piece is checked before the piece is written: an
+/// inverted or degenerate leaf stops the job (the shape rule,
+/// docs/algorithm.md, is there so that none is ever made; this is the
+/// guarantee that none passes unseen). One pass over the piece's records,
+/// off the engine's loop.
+void check_leaves(const ChunkData& piece) {
+    for (const TetRecord& t : piece.tets)
+        if (!is_sound_tetrahedron(piece.vertices[t.v[0]].position, piece.vertices[t.v[1]].position,
+                                  piece.vertices[t.v[2]].position, piece.vertices[t.v[3]].position)) [[unlikely]]
+            reject_leaf(piece, t);
+}
+
+/// The leaf sink: into the piece, flushing it (checked) to the writer when full.
 struct FlushingSink {
     Work& work;
     TetsWriter& writer;
     void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
-        if (!is_sound_tetrahedron(a.position, b.position, c.position, d.position)) [[unlikely]]
-            reject_leaf(a, b, c, d);
         work.builder(a, b, c, d);
         if (work.builder.full()) {
+            check_leaves(work.builder.piece());
             writer.append_chunk(work.builder.piece());
             work.builder.reset(work.chunk, ++work.sequence);
             ++work.flushed;
@@ -182,6 +195,11 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
                 throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", tetrahedron " +
                                   std::to_string(t) + ": " + e.what());
             }
+        }
+        try {
+            check_leaves(w->builder.piece());  // the chunk's last piece, written by the next stage
+        } catch (const RefineError& e) {
+            throw RefineError(o.input + ": chunk " + std::to_string(w->chunk) + ", " + e.what());
         }
         return w;
     };

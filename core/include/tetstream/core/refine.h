@@ -672,18 +672,26 @@ struct EdgeDecider {
     [[gnu::always_inline]] std::uint32_t decide_all_in_pairs(const Vertex* const* at, const EdgeList& edge, int n,
                                                              bool level_below) {
         evaluations += static_cast<std::uint64_t>(n);
-        std::uint32_t said = 0, open = 0, forced = 0, refused = 0;
+        std::uint32_t said = 0, open = 0, forced = 0;
         int i = 0;
+#if defined(__SSE2__)
+        const __m128d min2 = _mm_set1_pd(min_length2), max2 = _mm_set1_pd(max_length2);
+#endif
         for (; i + 1 < n; i += 2) {
             const Vertex& a0 = *at[edge[i][0]];
             const Vertex& b0 = *at[edge[i][1]];
             const Vertex& a1 = *at[edge[i + 1][0]];
             const Vertex& b1 = *at[edge[i + 1][1]];
             said |= static_cast<std::uint32_t>(criterion.decide_pair(a0, b0, a1, b1)) << i;
+#if defined(__SSE2__)
+            const __m128d length2 = squared_length_lanes(a0, b0, a1, b1);
+            open |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, min2))) << i;
+            forced |= static_cast<std::uint32_t>(_mm_movemask_pd(_mm_cmpgt_pd(length2, max2))) << i;
+#else
             const PairRules r = pair_rules(a0, b0, a1, b1);
             open |= r.open << i;
             forced |= r.forced << i;
-            refused |= r.refused << i;
+#endif
         }
         if (i < n) {
             const Vertex& a = *at[edge[i][0]];
@@ -692,10 +700,18 @@ struct EdgeDecider {
             const PairRules r = single_rules(a, b);
             open |= r.open << i;
             forced |= r.forced << i;
-            refused |= r.refused << i;
         }
-        const RuleMasks rules = finish_masks(at, edge, n, level_below, open, forced, refused);
-        return rules.forced | (rules.askable & said);
+        const RuleMasks rules = finish_masks(at, edge, n, level_below, open, forced, 0);
+        // The shape rule only for the edges the criterion would split, a
+        // few in ten: cheaper one by one than for every edge in the lanes.
+        std::uint32_t split = rules.askable & said;
+        for (std::uint32_t rest = split; rest != 0; rest &= rest - 1) {
+            const int k = std::countr_zero(rest);
+            const Vertex& a = *at[edge[k][0]];
+            const Vertex& b = *at[edge[k][1]];
+            if (shape_rule_refuses(a, b, squared_length(a, b), shape_slack2)) split &= ~(1u << k);
+        }
+        return rules.forced | split;
     }
 };
 

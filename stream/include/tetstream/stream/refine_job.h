@@ -18,9 +18,11 @@
 // over pieces (tets_file.h). Refining chunk ranges separately gives files
 // whose digests add up to the digest of the whole run.
 //
-// Errors: an inverted input tetrahedron or a malformed chunk stops the job
-// with an error naming the file, chunk and tetrahedron; the partial output
-// is removed, nothing under the final name is touched.
+// Errors: an inverted input tetrahedron, a malformed chunk, or a leaf that
+// is inverted or degenerate (every piece is checked before it is written,
+// is_sound_tetrahedron) stops the job with an error naming the file, chunk
+// and tetrahedron; the output's temporary is removed (AtomicOutputFile),
+// nothing under the final name is touched.
 #pragma once
 
 #include <cstdint>

@@ -67,3 +67,16 @@ TEST_CASE("cli: a number option refuses what is not a finite number in range, in
     CHECK(zero.status != 0);
     CHECK_THAT(zero.output, Catch::Contains("must be above 0"));
 }
+
+TEST_CASE("cli: a refinement that splits nothing says so", "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_nothing_split");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 2 -o box.tets").status == 0);
+    // A sphere far from the mesh: nothing to refine.
+    const test::Run far = test::run(cli + " refine box.tets -o a.tets --sphere-center 50 50 50 --quiet");
+    CHECK(far.status == 0);
+    CHECK_THAT(far.output, Catch::Contains("warning: no edge was split"));
+    const test::Run near = test::run(cli + " refine box.tets -o b.tets --min-length 0.2 --quiet");
+    CHECK(near.status == 0);
+    CHECK_THAT(near.output, !Catch::Contains("warning"));
+}

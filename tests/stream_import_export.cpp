@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "stream_check.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -275,5 +276,50 @@ TEST_CASE("refine: gmsh's meshes refined with several criteria stay conforming",
             CHECK(r.counters.leaves > s.tet_count);
             CHECK(test::require_verified(o.output, mesh).volume == Approx(s.volume).epsilon(1e-12));
         }
+    }
+}
+
+TEST_CASE("import_export: a damaged file's bytes are quoted escaped, and a .vtu's integer arrays must be whole",
+          "[stream][import][reliability]") {
+    const auto dir = test::work_dir("import_escaped");
+    const auto write = [&](const std::string& name, const std::string& text) {
+        std::ofstream(dir / name, std::ios::binary) << text;
+        return (dir / name).string();
+    };
+    ImportOptions o;
+    o.progress = false;
+    o.output = (dir / "x.tets").string();
+    o.input = write("junk.mesh", std::string("MeshVersionFormatted 2\nDimension 3\nVertices\n\x1b[31m\x07\xff\n"));
+    try {
+        import_mesh(o);
+        FAIL("accepted");
+    } catch (const FormatError& e) {
+        const std::string what = e.what();
+        CHECK(what.find('\x1b') == std::string::npos);
+        CHECK(what.find('\x07') == std::string::npos);
+    }
+    const std::string head =
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
+        "<UnstructuredGrid>\n<Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n<Points>\n"
+        "<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 0 1 0 0 0 1</DataArray>\n"
+        "</Points>\n<Cells>\n";
+    const std::string tail = "</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+    const struct {
+        std::string connectivity, offsets, message;
+    } cases[] = {
+        {"0 1.5 2 3", "4", "connectivity value 1 is not a whole number"},
+        {"0 1 2 3", "4.7", "offsets value 0 is not a whole number"},
+        {"0 1 2 3", "99999999999", "offsets value 0 is not a whole number"},
+        {"0 1 2 7", "4", "connectivity value 3 is not a whole number"},
+    };
+    for (const auto& c : cases) {
+        INFO(c.connectivity << " / " << c.offsets);
+        o.input = write("bad.vtu", head + "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">" +
+                                       c.connectivity + "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" "
+                                       "format=\"ascii\">" + c.offsets +
+                                       "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">10"
+                                       "</DataArray>\n" + tail);
+        CHECK_THROWS_WITH(import_mesh(o), Catch::Contains("bad.vtu") && Catch::Contains(c.message));
+        CHECK_FALSE(fs::exists(o.output));
     }
 }

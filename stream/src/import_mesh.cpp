@@ -26,6 +26,27 @@ namespace fs = std::filesystem;
 
 /// The whole input file, with a cursor and error messages that name the
 /// line (text) or byte (binary) where something is wrong.
+/// Text with control and non-ASCII bytes shown as \xHH, at most 200 bytes
+/// of it: a message may quote a damaged file.
+std::string printable(const std::string& text) {
+    std::string out;
+    for (const char ch : text) {
+        const auto u = static_cast<unsigned char>(ch);
+        if (out.size() > 200) {
+            out += "...";
+            break;
+        }
+        if (u >= 0x20 && u < 0x7F) {
+            out += ch;
+        } else {
+            char hex[8];
+            std::snprintf(hex, sizeof hex, "\\x%02X", u);
+            out += hex;
+        }
+    }
+    return out;
+}
+
 class Source {
 public:
     explicit Source(std::string path) : path_(std::move(path)) {
@@ -42,7 +63,10 @@ public:
         return pos >= data_.size();
     }
 
-    [[noreturn]] void fail(const std::string& what, bool binary = false) const {
+    [[noreturn]] void fail(const std::string& raw_what, bool binary = false) const {
+        // The message may quote the file's bytes: shown escaped, never raw
+        // to a terminal.
+        const std::string what = printable(raw_what);
         if (binary) throw FormatError(path_ + ": byte " + std::to_string(pos) + ": " + what);
         const std::size_t line =
             1 + static_cast<std::size_t>(std::count(

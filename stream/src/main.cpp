@@ -1,6 +1,7 @@
 // tetstream — command-line program. A thin layer over the library: parse,
 // call the job, print a summary, write the --report JSON.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -378,6 +379,22 @@ int main(int argc, char** argv) {
                 ref.output.c_str(), static_cast<unsigned long long>(c.leaves),
                 static_cast<unsigned long long>(r.input_tets), static_cast<unsigned long long>(r.input_chunks),
                 r.seconds, double(c.leaves) / r.seconds * 1e-6, r.threads);
+            if (c.splits == 0 && r.input_tets > 0) {
+                // Nothing split: usually a criterion or a limit meant for a
+                // mesh of another size (the built-in sphere and the default
+                // --min-length assume the unit box).
+                const auto& s = r.output;
+                const double extent =
+                    std::max({s.bbox_max[0] - s.bbox_min[0], s.bbox_max[1] - s.bbox_min[1], s.bbox_max[2] - s.bbox_min[2]});
+                std::fprintf(stderr,
+                             "tetstream refine: warning: no edge was split, the leaves are the input tetrahedra; the "
+                             "mesh spans %.6g, --min-length is %.6g%s: check the criterion and the limits against the "
+                             "mesh\n",
+                             extent, ref.limits.min_length,
+                             ref.split_rules.empty() ? " and the built-in sphere is centred at --sphere-center with "
+                                                       "--sphere-radius"
+                                                     : "");
+            }
             if (r.threads_requested > r.threads)
                 std::printf("  %u threads requested; this machine runs %u\n", r.threads_requested, r.threads);
             for (const auto& w : r.widened)

@@ -294,12 +294,12 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
     header_.generator = fixed_string(h + 168, 192);
 
     if (file_bytes_ < kFileHeaderBytes + kTrailerBytes)
-        fail("trailer", file_bytes_, "incomplete file: no trailer (the writer did not finish)");
+        fail("trailer", file_bytes_, "incomplete file: too short for a trailer (the writer did not finish, or the file was cut short)");
     unsigned char t[kTrailerBytes];
     const std::uint64_t trailer_at = file_bytes_ - kTrailerBytes;
     read_at(trailer_at, t, sizeof t, "trailer");
     if (std::memcmp(t + 144, kTrailerMagic, 8) != 0)
-        fail("trailer", trailer_at, "incomplete file: no valid trailer (the writer did not finish)");
+        fail("trailer", trailer_at, "incomplete file: no valid trailer at its end (the writer did not finish, or the file was cut short)");
     if (get<std::uint64_t>(t + 152) != XXH3_64bits(t, 152)) fail("trailer", trailer_at, "trailer checksum mismatch");
     if (get<std::uint64_t>(t + 112) != file_bytes_)
         fail("trailer", trailer_at,

@@ -306,3 +306,30 @@ TEST_CASE("atomic_file: a full disk gives a clear error from every writer and le
     }
     test::run("umount " + disk.string());
 }
+
+TEST_CASE("atomic_file: a .pvtu's pieces and index appear together or not at all",
+          "[stream][atomic_file][reliability][cli]") {
+    const auto dir = test::work_dir("atomic_pvtu");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 4 --chunk-tets 48 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + " refine box.tets -o leaves.tets --min-length 0.2 --quiet").status == 0);
+    // The last chunk damaged (a payload byte; its checksum no longer holds):
+    // the pieces before it are written first, then the export fails.
+    std::string bytes = contents(dir / "leaves.tets");
+    {
+        const TetsReader r((dir / "leaves.tets").string());
+        REQUIRE(r.chunk_count() > 3);
+        const ChunkEntry& last = r.index().back();
+        bytes[last.offset + kChunkHeaderBytes + 5] = static_cast<char>(bytes[last.offset + kChunkHeaderBytes + 5] ^ 1);
+    }
+    write_text(dir / "damaged.tets", bytes);
+    const std::set<std::string> before = listing(dir);
+    const test::Run bad = test::run(cli + " export damaged.tets -o p.pvtu --chunks-per-piece 1 --quiet");
+    CHECK(bad.status == 1);
+    CHECK_THAT(bad.output, Catch::Contains("checksum mismatch"));
+    CHECK(listing(dir) == before);  // no piece, no index, no temporary
+    const test::Run good = test::run(cli + " export leaves.tets -o p.pvtu --chunks-per-piece 1 --quiet");
+    REQUIRE(good.status == 0);
+    const TetsReader r((dir / "leaves.tets").string());
+    CHECK(listing(dir).size() == before.size() + 1 + r.chunk_count());  // the index and one piece a chunk
+}

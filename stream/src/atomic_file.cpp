@@ -26,8 +26,8 @@ std::string errno_text() {
 // Fixed slots of fixed size, claimed and released with atomics: the handler
 // may run at any moment on any thread, and may call only async-signal-safe
 // functions (unlink, _exit), so it reads plain bytes, never a container.
-constexpr int kSlots = 64;
-constexpr std::size_t kPathBytes = 4096;
+constexpr int kSlots = 1024;  // a .pvtu's pieces wait uncommitted together
+constexpr std::size_t kPathBytes = 1024;
 enum SlotState : int { kFree = 0, kFilling = 1, kArmed = 2 };
 struct Slot {
     std::atomic<int> state{kFree};

@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <unordered_map>
 
 #include "face_matching.h"
@@ -74,17 +75,23 @@ private:
 /// The output file (AtomicOutputFile: under its name only when committed).
 class Output {
 public:
-    explicit Output(std::string path) : file_(std::move(path)) {}
-    void operator()(const void* data, std::size_t n) { file_.write(data, n); }
+    explicit Output(std::string path) : file_(std::make_unique<AtomicOutputFile>(std::move(path))) {}
+    void operator()(const void* data, std::size_t n) { file_->write(data, n); }
     void text(const std::string& s) { (*this)(s.data(), s.size()); }
     template <class T>
     void put(const T& v) {
         (*this)(&v, sizeof v);
     }
-    void commit() { file_.commit(); }
+    void commit() { file_->commit(); }
+    /// Written but not yet under its name: closed (its descriptor freed),
+    /// committed later by the caller with the other files of a set.
+    std::unique_ptr<AtomicOutputFile> release_uncommitted() {
+        file_->close_for_path_writer();
+        return std::move(file_);
+    }
 
 private:
-    AtomicOutputFile file_;
+    std::unique_ptr<AtomicOutputFile> file_;
 };
 
 /// Points, point data and connectivity of a chunk range, numbered.
@@ -170,7 +177,10 @@ void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools
 
 // --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------
 
-void write_vtu(const std::string& path, const TetsHeader& header, Spools& s) {
+/// Writes a .vtu file; commits it unless `uncommitted` is given, which then
+/// receives it written but not yet under its name (a .pvtu's piece).
+void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
+               std::unique_ptr<AtomicOutputFile>* uncommitted = nullptr) {
     struct Array {
         std::string name, type;
         int components;
@@ -234,7 +244,10 @@ void write_vtu(const std::string& path, const TetsHeader& header, Spools& s) {
         if (i >= 5) s.attribute[i - 5]->copy_to(out);
     }
     out.text("\n</AppendedData>\n</VTKFile>\n");
-    out.commit();
+    if (uncommitted)
+        *uncommitted = out.release_uncommitted();
+    else
+        out.commit();
 }
 
 // --- Gmsh MSH 4.1 binary ------------------------------------------------------
@@ -361,7 +374,13 @@ ExportReport export_mesh(const ExportOptions& o) {
     const std::string stem = index_path.stem().string();
     const std::uint64_t pieces =
         std::max<std::uint64_t>(1, (in.chunk_count() + o.chunks_per_piece - 1) / o.chunks_per_piece);
+    // The pieces and the index appear together or not at all: every piece
+    // stays a temporary until all are written, then the pieces get their
+    // names, and the index last, so no reader ever sees an index whose
+    // pieces are missing (a SIGKILL in the few milliseconds of renames can
+    // leave complete pieces without their index, never the reverse).
     std::vector<std::string> names;
+    std::vector<std::unique_ptr<AtomicOutputFile>> written;
     for (std::uint64_t p = 0; p < pieces; ++p) {
         char suffix[32];
         std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
@@ -372,7 +391,8 @@ ExportReport export_mesh(const ExportOptions& o) {
         spool_chunks(in, first, std::min(in.chunk_count(), first + o.chunks_per_piece), s, report, progress);
         report.points += s.point_count;
         report.tetrahedra += s.tet_count;
-        write_vtu(piece_path.string(), in.header(), s);
+        written.emplace_back();
+        write_vtu(piece_path.string(), in.header(), s, &written.back());
         names.push_back(name);
     }
     std::string xml =
@@ -387,7 +407,10 @@ ExportReport export_mesh(const ExportOptions& o) {
     xml += "</PUnstructuredGrid>\n</VTKFile>\n";
     Output out(o.output);
     out.text(xml);
-    out.commit();
+    std::unique_ptr<AtomicOutputFile> index = out.release_uncommitted();
+    for (const auto& piece : written)
+        piece->commit();
+    index->commit();
     report.pieces = pieces;
     progress.finish(0);
     return report;

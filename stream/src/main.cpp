@@ -39,9 +39,9 @@ void write_report(const std::string& path, json report, const std::string& comma
     if (path.empty()) return;
     report["command"] = command;
     report["version"] = TETSTREAM_VERSION;
+    const std::string text = report.dump(2) + "\n";
     tetstream::AtomicOutputFile out(path);
-    out.write(report.dump(2).c_str(), report.dump(2).size());
-    out.write("\n", 1);
+    out.write(text.data(), text.size());
     out.commit();
 }
 
@@ -179,8 +179,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0u, kLevelCeiling));
     refine_cmd
         ->add_option("--shape-slack", ref.limits.shape_slack,
-                     "Shape rule: the criterion may not split an edge whose midpoint would lie deeper than "
-                     "log2(root edge / half edge) + S midpoints below the input (docs/algorithm.md)")
+                     "Shape rule: the criterion may not split an edge longer than about 2^S times the size its "
+                     "endpoints have earned (docs/algorithm.md)")
         ->capture_default_str()
         ->check(CLI::Range(0u, kMaxShapeSlack));
     refine_cmd->add_option("--sphere-center", ref.sphere.center, "Built-in criterion: sphere centre x y z")
@@ -226,7 +226,7 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     verify_cmd->add_option("--volume-tolerance", ver.volume_tolerance, "Relative")
         ->capture_default_str()
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(finite_number(0.0, true));
     std::string verify_chunks;
     verify_cmd->add_option("--chunks", verify_chunks,
                            "With --input: the input chunks A:B the leaves must cover (default: all of them)");

@@ -35,8 +35,10 @@ public:
     void add(double q) {
         worst_ = std::min(worst_, q);
         ++count_;
-        const double x = q > 1e-20 ? std::log(q) / kLogStep : -kBins;
-        ++bins_[static_cast<std::size_t>(std::clamp<double>(-x, 0.0, kBins - 1))];
+        // Bin b holds ratios in (e^-(b+1) step, e^-b step]; 1e-20, 0 and NaN
+        // (a flat leaf) go to the last bin.
+        const double bin = q > 1e-20 ? -std::log(q) / kLogStep : double(kBins - 1);
+        ++bins_[static_cast<std::size_t>(std::clamp(bin, 0.0, double(kBins - 1)))];
     }
     double worst() const { return count_ ? worst_ : 0.0; }
     /// The ratio below which a fraction p of the leaves lie (upper edge of its bin).

@@ -48,15 +48,16 @@ void finish_scalar(Field& f) {
 
 }  // namespace
 
+std::string GridSet::file_of(const std::string& spec) {
+    const auto dot = spec.rfind(".vdb");
+    return dot != std::string::npos && dot + 4 < spec.size() && spec[dot + 4] == ':' ? spec.substr(0, dot + 4) : spec;
+}
+
 void GridSet::load(const std::string& spec) {
     initialize_openvdb();
-    std::string path = spec, name;
     // FILE.vdb:NAME; a colon inside a path before ".vdb" is part of the path.
-    const auto dot = spec.rfind(".vdb");
-    if (dot != std::string::npos && dot + 4 < spec.size() && spec[dot + 4] == ':') {
-        path = spec.substr(0, dot + 4);
-        name = spec.substr(dot + 5);
-    }
+    const std::string path = file_of(spec);
+    const std::string name = path.size() < spec.size() ? spec.substr(path.size() + 1) : std::string();
     if (!std::filesystem::exists(path)) throw GridError(path + ": no such grid file");
     openvdb::io::File file(path);
     try {

@@ -58,15 +58,15 @@ extern "C" void remove_temporaries_and_exit(int signal_number) {
     ::_exit(128 + signal_number);
 }
 
-/// A name no other run picks: the target's, hidden, with 64 random bits.
+/// A name no other run picks: the target's, hidden, with 64 random bits,
+/// in the target's directory.
 std::string temporary_name(const std::string& target) {
     static thread_local std::mt19937_64 rng{std::random_device{}() ^ (std::uint64_t(::getpid()) << 32)};
-    const std::string dir = directory_of(target);
-    const std::string base = target.substr(target.find_last_of('/') + 1);
+    const auto slash = target.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? std::string() : target.substr(0, slash + 1);
     char suffix[24];
     std::snprintf(suffix, sizeof suffix, ".%016llx", static_cast<unsigned long long>(rng()));
-    return (dir == "." && target.find('/') == std::string::npos ? std::string() : dir + "/") + "." + base + suffix +
-           ".tmp";
+    return dir + "." + target.substr(dir.size()) + suffix + ".tmp";
 }
 
 /// Opens a new file exclusively (never through a link, never an existing

@@ -9,8 +9,6 @@
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/MeshToVolume.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -19,6 +17,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "physical_memory.h"
 #include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/tets_file.h"
@@ -58,11 +57,6 @@ void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
                 o.name.c_str(), o.voxel, o.half_width, static_cast<unsigned long long>(grid->activeVoxelCount()));
 }
 
-/// Physical memory, for the guards below.
-double physical_bytes() {
-    return double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
-}
-
 /// Refuses a level set whose narrow band would not fit in memory, or that
 /// would hold no surface, before OpenVDB allocates it. The band is the
 /// shape's surface thickened by w = half_width voxels on both sides; its
@@ -82,12 +76,12 @@ void check_band(const GridMakeOptions& o, double area, double size, double band_
         throw std::invalid_argument(text);
     }
     const double voxels = band_volume / (o.voxel * o.voxel * o.voxel);
-    const double bytes = 8.0 * voxels, limit = 0.5 * physical_bytes();
+    const double bytes = 8.0 * voxels, limit = 0.5 * physical_memory_bytes();
     if (!(voxels < 4e9) || bytes > limit) {
         std::snprintf(text, sizeof text,
                       "%s: about %.3g voxels (%.3g GB) at --voxel %g and --half-width %g, more than half this "
                       "machine's %.3g GB of memory: use a larger voxel or a narrower band",
-                      what.c_str(), voxels, bytes * 1e-9, o.voxel, o.half_width, physical_bytes() * 1e-9);
+                      what.c_str(), voxels, bytes * 1e-9, o.voxel, o.half_width, physical_memory_bytes() * 1e-9);
         throw std::invalid_argument(text);
     }
 }

@@ -14,6 +14,7 @@
 #include "demo.h"
 #include "grid_commands.h"
 #include "selftest.h"
+#include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
@@ -367,7 +368,7 @@ int main(int argc, char** argv) {
             require_extension(ref.output, ".tets", "refine writes .tets files (tetstream export converts them)");
             JobFiles files{{ref.input}, {ref.output}};
             for (const std::string& g : ref.grid_files)
-                files.inputs.push_back(g.substr(0, g.find(".vdb:") == std::string::npos ? g.size() : g.find(".vdb:") + 4));
+                files.inputs.push_back(GridSet::file_of(g));
             check_files(files, report_path);
             ref.piece_bytes = piece_mib << 20;
             ref.progress = !quiet;

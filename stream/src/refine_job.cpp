@@ -6,7 +6,6 @@
 #include <tbb/info.h>
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -16,6 +15,7 @@
 #include <mutex>
 #include <vector>
 
+#include "physical_memory.h"
 #include "progress.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
@@ -105,7 +105,7 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
     // Each chunk in flight holds a piece of up to piece_bytes, its hash
     // slots, and its encoded copy while it is written: about 2.5 times.
     const double buffers = 2.5 * double(tokens) * double(o.piece_bytes);
-    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+    const double memory = physical_memory_bytes();
     if (buffers > 0.5 * memory) {
         char text[256];
         std::snprintf(text, sizeof text,

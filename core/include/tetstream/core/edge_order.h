@@ -23,7 +23,7 @@ namespace tetstream {
 /// b - a is the exact negation of a - b, squares of negated values are equal,
 /// and the sum is taken in fixed axis order (no contraction: -ffp-contract=off).
 inline double squared_length(const Vertex& a, const Vertex& b) {
-    return squared_length_of(a.position, b.position);
+    return squared_distance(a.position, b.position);
 }
 
 #if defined(__SSE2__)

@@ -22,6 +22,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "tetstream/core/geometry.h"
+
 namespace tetstream {
 
 /// 128-bit canonical identity of a vertex.
@@ -122,16 +124,6 @@ inline Vertex make_input_vertex(const std::array<double, 3>& position, std::uint
     return v;
 }
 
-/// dx*dx + dy*dy + dz*dz of b - a, in fixed axis order: the same bits for
-/// (b, a) (b - a is the exact negation of a - b). squared_length (edge_order.h)
-/// is this on vertices.
-inline double squared_length_of(const std::array<double, 3>& a, const std::array<double, 3>& b) {
-    const double dx = b[0] - a[0];
-    const double dy = b[1] - a[1];
-    const double dz = b[2] - a[2];
-    return dx * dx + dy * dy + dz * dz;
-}
-
 /// The endpoints of edge (a, b) in canonical key order, (lo, hi), chosen
 /// without a branch: which endpoint comes first is a coin toss to a branch
 /// predictor, and the engine orders every edge it evaluates or splits.
@@ -161,7 +153,7 @@ inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
     out.key = midpoint_key(lo.key, hi.key);
     out.level = (lo.level > hi.level ? lo.level : hi.level) + 1;
     out.input_faces = lo.input_faces & hi.input_faces;
-    const std::int16_t own = biased_exponent(squared_length_of(lo.position, hi.position));
+    const std::int16_t own = biased_exponent(squared_distance(lo.position, hi.position));
     const std::int16_t ends = lo.size_exponent < hi.size_exponent ? lo.size_exponent : hi.size_exponent;
     out.size_exponent = static_cast<std::int16_t>((own < ends ? own : ends) - 2);
     out.attributes = {};

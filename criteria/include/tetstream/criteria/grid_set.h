@@ -44,6 +44,10 @@ public:
     /// Loads "FILE.vdb" (all its scalar and vector grids) or "FILE.vdb:NAME".
     void load(const std::string& spec);
 
+    /// The file of a "FILE.vdb[:NAME]" spec (a colon before ".vdb" belongs
+    /// to the path), as load() reads it.
+    static std::string file_of(const std::string& spec);
+
     /// Adds a grid made in memory (for the built-in level set and tests).
     void add(Field field);
 

@@ -12,6 +12,7 @@ add_library(tetstream_stream STATIC
   src/refine_job.cpp
   src/gen_box.cpp
   src/import_mesh.cpp
+  src/surface_mesh.cpp
   src/export_mesh.cpp
   src/verify.cpp
   src/describe.cpp)

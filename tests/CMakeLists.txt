@@ -17,7 +17,10 @@ set(TETSTREAM_TEST_SOURCES
   stream_import_export.cpp
   stream_atomic_file.cpp
   stream_cli.cpp
-  criteria_field.cpp)
+  criteria_field.cpp
+  criteria_vdb_file_check.cpp
+  stream_surface_mesh.cpp
+  docs_commands.cpp)
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
                                               tetstream_warnings)

@@ -1,6 +1,8 @@
 // Tests of the command-line program's guards (stream/src/main.cpp and the
 // jobs it runs): what cannot work is refused before it allocates, with a
 // message that says why, and what is capped says so.
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/LevelSetSphere.h>
 #include <catch2/catch.hpp>
 #include <filesystem>
 
@@ -18,13 +20,14 @@ TEST_CASE("cli: grids that cannot fit or hold no surface are refused before Open
     } cases[] = {
         {"sphere --half-width 1000", "more than half this machine's"},
         {"sphere --voxel 1e-7", "more than half this machine's"},
-        {"sphere --radius 1e30", "more than half this machine's"},
+        {"sphere --radius 1e30 --voxel 0.0025", "more than half this machine's"},
         {"sphere --radius nan", "is not a finite number"},
         {"sphere --voxel 1e30", "smaller than two voxels"},
         {"sphere --center 0.5 nan 0.5", "--center must be finite"},
         {"box --half-width 1000", "more than half this machine's"},
         {"box --min 0 0 0 --max 1 0 1", "--max must exceed --min"},
-        {"platonic --scale 1e20", "more than half this machine's"},
+        {"sphere --radius 1e-9 --voxel 0.0025", "smaller than two voxels"},
+        {"platonic --scale 1e20 --voxel 0.005", "more than half this machine's"},
     };
     for (const auto& c : cases) {
         INFO(c.arguments);
@@ -79,4 +82,76 @@ TEST_CASE("cli: a refinement that splits nothing says so", "[stream][cli][reliab
     const test::Run near = test::run(cli + " refine box.tets -o b.tets --min-length 0.2 --quiet");
     CHECK(near.status == 0);
     CHECK_THAT(near.output, !Catch::Contains("warning"));
+}
+
+TEST_CASE("cli: grid names are checked where they are made and escaped or refused where they are read",
+          "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_names");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    for (const char* name : {"'p\"h<&>i'", "level", "a:b", "''", "abcdefghijklmnopqrstuvwxyz01"}) {
+        INFO(name);
+        const test::Run r = test::run(cli + " grid sphere --voxel 0.02 --name " + name + " -o g.vdb");
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains("--name"));
+        CHECK_FALSE(fs::exists(dir / "g.vdb"));
+    }
+    // A user's own .vdb may name its grids anything: the names reach the
+    // leaves' attributes, and an export escapes them for XML.
+    openvdb::initialize();
+    auto write_grid = [&](const std::string& file, const std::string& name) {
+        auto g = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(0.3f, openvdb::Vec3f(0.5f), 0.02f);
+        g->setName(name);
+        openvdb::io::File(dir / file).write({g});
+    };
+    write_grid("odd.vdb", "p\"h<&>i");
+    write_grid("level.vdb", "level");
+    write_grid("long.vdb", "a_grid_name_of_thirty_two_bytes_");
+    REQUIRE(test::run(cli + " gen box --cells 2 -o box.tets").status == 0);
+    test::Run r = test::run(cli + " refine box.tets -o x.tets --grid odd.vdb --split surface --quiet");
+    INFO(r.output);
+    REQUIRE(r.status == 0);
+    REQUIRE(test::run(cli + " export x.tets -o x.vtu --quiet").status == 0);
+    r = test::run("/usr/bin/python3 -c \"import meshio; print(sorted(meshio.read('" + (dir / "x.vtu").string() +
+                  "').point_data))\"");
+    CHECK_THAT(r.output, Catch::Contains("'level', 'p\"h<&>i'"));
+    for (const auto& [file, message] : {std::pair{"level.vdb", "a grid named 'level'"},
+                                        std::pair{"long.vdb", "makes an attribute name of 32 bytes"}}) {
+        r = test::run(cli + " refine box.tets -o y.tets --grid " + file + " --split surface --quiet");
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains(message));
+        CHECK_FALSE(fs::exists(dir / "y.tets"));
+    }
+}
+
+TEST_CASE("cli: refine's and grid's defaults are in proportion to the input, so a mesh in other units refines alike",
+          "[stream][cli][reliability]") {
+    const auto dir = test::work_dir("cli_relative_defaults");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 2 -o unit.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + " export unit.tets -o unit.mesh --quiet").status == 0);
+    // The same mesh in other units: x 1024 + 512 (exact in binary).
+    REQUIRE(test::run("cd " + dir.string() +
+                      " && awk 'v > 0 && NF == 4 { printf \"%.17g %.17g %.17g %s\\n\", $1 * 1024 + 512, "
+                      "$2 * 1024 + 512, $3 * 1024 + 512, $4; v--; next } /^Vertices/ { print; getline; print; "
+                      "v = $1; next } { print }' unit.mesh > big.mesh")
+                .status == 0);
+    REQUIRE(test::run(cli + " import big.mesh -o big.tets --quiet").status == 0);
+    const test::Run unit = test::run(cli + " refine unit.tets -o u.tets --max-level 6 --quiet");
+    const test::Run big = test::run(cli + " refine big.tets -o b.tets --max-level 6 --quiet");
+    INFO(unit.output << big.output);
+    REQUIRE(unit.status == 0);
+    REQUIRE(big.status == 0);
+    CHECK_THAT(big.output, Catch::Contains("defaults for a mesh of size 1024: --min-length 5.12, built-in sphere "
+                                           "centre (1024, 1024, 1024) radius 307.2"));
+    CHECK_THAT(unit.output, !Catch::Contains("defaults for a mesh"));
+    auto leaves = [](const std::string& out) {
+        const auto end = out.find(" leaves from"), start = out.rfind(' ', end - 1) + 1;
+        return out.substr(start, end - start);
+    };
+    CHECK(leaves(big.output) == leaves(unit.output));
+    CHECK_THAT(unit.output, !Catch::Contains(" 48 leaves"));  // it refined
+    // A grid of another size gets the default shape's resolution.
+    const test::Run grid = test::run(cli + " grid sphere --radius 300 -o big.vdb");
+    CHECK(grid.status == 0);
+    CHECK_THAT(grid.output, Catch::Contains("voxel 2.5,"));
 }

@@ -156,6 +156,23 @@ TEST_CASE("tets_file: damage is a clear error naming file, place and problem", "
     }
 }
 
+TEST_CASE("tets_file: a file the reader refuses is closed again, however many are tried", "[stream][tets_file]") {
+    // A library reads many files in one process (a fuzz campaign found the
+    // reader's refusal leaked its descriptor, 1024 refusals ended it).
+    const auto dir = test::work_dir("tets_file_refusals");
+    const std::string good = write_two_chunks(dir), bad = (dir / "bad.tets").string();
+    fs::copy_file(good, bad);
+    flip_byte(bad, fs::file_size(bad) - kTrailerBytes + 20);
+    auto open_descriptors = [] {
+        return std::distance(fs::directory_iterator("/proc/self/fd"), fs::directory_iterator{});
+    };
+    const auto before = open_descriptors();
+    for (int i = 0; i < 3000; ++i)
+        REQUIRE_THROWS_AS(TetsReader(bad), FormatError);
+    CHECK(open_descriptors() == before);
+    CHECK(TetsReader(good).chunk_count() > 0);
+}
+
 TEST_CASE("tets_file: an unfinished writer leaves nothing under the final name", "[stream][tets_file]") {
     const auto dir = test::work_dir("tets_file_unfinished");
     const std::string path = (dir / "never.tets").string();

@@ -23,18 +23,30 @@ double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) 
 }
 
 double relative_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-    // Scaled by the largest coordinate difference, so neither the
-    // determinant nor the lengths overflow or underflow whatever the mesh's
-    // units; the ratio does not depend on the scale.
-    Vec3 u = sub(b, a), v = sub(c, a), w = sub(d, a);
+    // Scaled by powers of two (exact): first the points by their largest
+    // coordinate, so no difference overflows, then the differences by
+    // their largest, so neither the determinant nor the lengths overflow or
+    // underflow whatever the mesh's units; the ratio does not depend on it.
+    double extent = 0.0;
+    for (const Vec3* p : {&a, &b, &c, &d})
+        for (double e : *p)
+            extent = std::fmax(extent, std::fabs(e));
+    if (!std::isfinite(extent)) return std::numeric_limits<double>::quiet_NaN();
+    int exponent = 0;
+    std::frexp(extent, &exponent);
+    auto scaled = [&](const Vec3& p) { return Vec3{std::ldexp(p[0], -exponent), std::ldexp(p[1], -exponent),
+                                                   std::ldexp(p[2], -exponent)}; };
+    const Vec3 a1 = scaled(a);
+    Vec3 u = sub(scaled(b), a1), v = sub(scaled(c), a1), w = sub(scaled(d), a1);
     double largest = 0.0;
     for (const Vec3* x : {&u, &v, &w})
         for (double e : *x)
             largest = std::fmax(largest, std::fabs(e));
-    if (!(largest > 0.0) || !std::isfinite(largest)) return std::numeric_limits<double>::quiet_NaN();
-    u = scale(u, 1.0 / largest);
-    v = scale(v, 1.0 / largest);
-    w = scale(w, 1.0 / largest);
+    if (!(largest > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+    std::frexp(largest, &exponent);
+    for (Vec3* x : {&u, &v, &w})
+        for (double& e : *x)
+            e = std::ldexp(e, -exponent);
     return dot(w, cross(u, v)) / (norm(u) * norm(v) * norm(w));
 }
 

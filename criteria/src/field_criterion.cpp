@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <limits>
 
 namespace tetstream {
@@ -55,6 +56,27 @@ SplitRule parse_split_rule(const std::string& text) {
     return r;
 }
 
+namespace {
+
+/// A rule over a grid with no values, or an iso value the grid never
+/// reaches, tests nothing: the job would run and refine nothing, silently.
+void check_meaningful(const SplitRule& r, const Field& field, const std::string& use) {
+    const bool has_values =
+        field.kind == FieldKind::scalar ? field.scalar->activeVoxelCount() > 0 : field.vector->activeVoxelCount() > 0;
+    if (!has_values) throw GridError(use + ": " + field.label() + " has no active voxel: there is nothing to test");
+    if (r.test != SplitTest::crossing && r.test != SplitTest::surface) return;
+    const double lo = std::min(field.min_value, field.scalar->background() * (field.level_set ? -1.0 : 1.0)),
+                 hi = std::max(field.max_value, field.scalar->background());
+    if (!(r.value >= lo && r.value <= hi)) {
+        char text[200];
+        std::snprintf(text, sizeof text, ": the iso value %g lies outside the values of %s, %g to %g: no edge can "
+                      "cross it", r.value, field.label().c_str(), lo, hi);
+        throw GridError(use + text);
+    }
+}
+
+}  // namespace
+
 FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids) {
     FieldPlan plan;
     plan.slot.assign(grids.fields().size(), -1);
@@ -70,6 +92,7 @@ FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids)
                             " is not a level set grid (class " +
                             openvdb::GridBase::gridClassToString(field.scalar->getGridClass()) +
                             "); use crossing, or error for a general field");
+        check_meaningful(r, field, use);
         if (plan.slot[f] < 0) {
             const int width = vector ? 3 : 1;
             if (next_slot + width > kMaxVertexAttributes)

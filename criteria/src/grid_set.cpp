@@ -2,6 +2,8 @@
 #include "tetstream/criteria/grid_set.h"
 
 #include "tetstream/criteria/bricked_grid.h"
+#include "tetstream/criteria/vdb_file_check.h"
+#include "tetstream/core/printable.h"
 
 #include <openvdb/tools/Count.h>
 #include <openvdb/tools/FastSweeping.h>
@@ -33,6 +35,44 @@ typename TargetGrid::Ptr converted(const SourceGrid& g) {
     return d;
 }
 
+/// The same for vector grids: OpenVDB's converting tree constructor
+/// refuses vector value types, so copy the topology and cast every value
+/// (voxels, tiles and the background).
+template <class TargetGrid, class SourceGrid>
+typename TargetGrid::Ptr converted_values(const SourceGrid& g) {
+    using Value = typename TargetGrid::ValueType;
+    auto tree =
+        std::make_shared<typename TargetGrid::TreeType>(g.tree(), Value(g.background()), openvdb::TopologyCopy());
+    auto source = g.getConstAccessor();
+    for (auto it = tree->beginValueAll(); it; ++it)
+        it.setValue(Value(source.getValue(it.getCoord())));
+    typename TargetGrid::Ptr d = TargetGrid::create(tree);
+    d->setTransform(g.transform().copy());
+    d->setGridClass(g.getGridClass());
+    d->setName(g.getName());
+    return d;
+}
+
+bool finite(double v) {
+    return std::isfinite(v);
+}
+bool finite(const openvdb::Vec3d& v) {
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+/// A NaN or an infinity anywhere in a grid (a voxel, a tile or the
+/// background, active or not: the samplers read them all) is an error.
+template <class GridT>
+void check_finite(const GridT& g, const std::string& label) {
+    if (!finite(g.background())) throw GridError(label + ": the background value is not finite");
+    for (auto it = g.tree().cbeginValueAll(); it; ++it)
+        if (!finite(*it)) {
+            const openvdb::Coord c = it.getCoord();
+            throw GridError(label + ": the value at voxel (" + std::to_string(c.x()) + ", " + std::to_string(c.y()) +
+                            ", " + std::to_string(c.z()) + ") is not finite");
+        }
+}
+
 template <class SourceGrid>
 openvdb::DoubleGrid::Ptr to_double(const SourceGrid& g) {
     return converted<openvdb::DoubleGrid>(g);
@@ -44,6 +84,39 @@ void finish_scalar(Field& f) {
     f.min_value = range.min();
     f.max_value = range.max();
     f.voxel = f.scalar->voxelSize()[0];
+}
+
+/// A field of a grid read from `path`; checks its values and voxels.
+Field field_of(const openvdb::GridBase::Ptr& base, const std::string& path, const std::string& name) {
+    Field f;
+    f.file = path;
+    f.name = name;
+    if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
+        f.scalar = to_double(*g);
+    } else if (auto gd = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
+        f.scalar = gd;
+    } else if (auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) {
+        f.kind = FieldKind::vector;
+        f.vector = converted_values<openvdb::Vec3DGrid>(*v);
+    } else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) {
+        f.kind = FieldKind::vector;
+        f.vector = vd;
+    } else {
+        throw GridError(f.label() + ": value type " + base->valueType() + " is not supported");
+    }
+    if (f.kind == FieldKind::scalar) {
+        check_finite(*f.scalar, f.label());
+        finish_scalar(f);
+    } else {
+        check_finite(*f.vector, f.label());
+        f.voxel = f.vector->voxelSize()[0];
+    }
+    const openvdb::Vec3d vs = f.kind == FieldKind::scalar ? f.scalar->voxelSize() : f.vector->voxelSize();
+    if (!(vs[0] > 0.0) || !std::isfinite(vs[0]))
+        throw GridError(f.label() + ": the voxel size " + std::to_string(vs[0]) + " is not a positive number");
+    if (!(std::fabs(vs[0] - vs[1]) <= 1e-12 * vs[0] && std::fabs(vs[0] - vs[2]) <= 1e-12 * vs[0]))
+        throw GridError(f.label() + ": voxels are not cubes; resample the grid to a uniform scale");
+    return f;
 }
 
 }  // namespace
@@ -59,62 +132,31 @@ void GridSet::load(const std::string& spec) {
     const std::string path = file_of(spec);
     const std::string name = path.size() < spec.size() ? spec.substr(path.size() + 1) : std::string();
     if (!std::filesystem::exists(path)) throw GridError(path + ": no such grid file");
+    // Every length in the file checked before OpenVDB allocates by it.
+    const std::vector<VdbGridEntry> entries = check_vdb_file(path);
+    std::vector<const VdbGridEntry*> wanted;
+    for (const VdbGridEntry& e : entries)
+        if (name.empty() ? e.supported : e.name == name) wanted.push_back(&e);
+    if (!name.empty() && wanted.empty()) {
+        std::string list;
+        for (const VdbGridEntry& e : entries)
+            list += (list.empty() ? "" : ", ") + printable(e.name);
+        throw GridError(path + ": no grid named '" + name + "'; the file has: " + (list.empty() ? "none" : list));
+    }
+    if (!name.empty() && !wanted.front()->supported)
+        throw GridError(path + ":" + name + ": value type " + wanted.front()->value_type +
+                        " is not supported (float, double, vec3s, vec3d)");
+    if (wanted.empty()) throw GridError(path + ": no float, double or vec3 grid in the file");
     openvdb::io::File file(path);
     try {
-        file.open();
-    } catch (const std::exception& e) {
-        throw GridError(path + ": cannot read as an OpenVDB file: " + e.what());
-    }
-    std::vector<std::string> names;
-    for (auto it = file.beginName(); it != file.endName(); ++it)
-        names.push_back(it.gridName());
-    std::vector<std::string> wanted;
-    if (!name.empty()) {
-        if (std::find(names.begin(), names.end(), name) == names.end()) {
-            std::string list;
-            for (const auto& n : names)
-                list += (list.empty() ? "" : ", ") + n;
-            throw GridError(path + ": no grid named '" + name + "'; the file has: " + (list.empty() ? "none" : list));
-        }
-        wanted.push_back(name);
-    } else {
-        wanted = names;
-    }
-    std::size_t loaded = 0;
-    for (const std::string& n : wanted) {
-        openvdb::GridBase::Ptr base = file.readGrid(n);
-        Field f;
-        f.file = path;
-        f.name = n;
-        if (auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(base)) {
-            f.scalar = to_double(*g);
-        } else if (auto gd = openvdb::gridPtrCast<openvdb::DoubleGrid>(base)) {
-            f.scalar = gd;
-        } else if (auto v = openvdb::gridPtrCast<openvdb::Vec3SGrid>(base)) {
-            f.kind = FieldKind::vector;
-            f.vector = converted<openvdb::Vec3DGrid>(*v);
-        } else if (auto vd = openvdb::gridPtrCast<openvdb::Vec3DGrid>(base)) {
-            f.kind = FieldKind::vector;
-            f.vector = vd;
-        } else {
-            if (!name.empty())
-                throw GridError(path + ":" + n + ": value type " + base->valueType() +
-                                " is not supported (float, double, vec3s, vec3d)");
-            continue;  // a whole file may hold other grids; skip them
-        }
-        if (f.kind == FieldKind::scalar) {
-            finish_scalar(f);
-        } else {
-            f.voxel = f.vector->voxelSize()[0];
-        }
-        const openvdb::Vec3d vs = f.kind == FieldKind::scalar ? f.scalar->voxelSize() : f.vector->voxelSize();
-        if (!(std::fabs(vs[0] - vs[1]) <= 1e-12 * vs[0] && std::fabs(vs[0] - vs[2]) <= 1e-12 * vs[0]))
-            throw GridError(f.label() + ": voxels are not cubes; resample the grid to a uniform scale");
-        fields_.push_back(std::move(f));
-        ++loaded;
+        file.open(/*delayLoad=*/false);  // read the voxels now, not later inside a worker thread
+        for (const VdbGridEntry* e : wanted)
+            fields_.push_back(field_of(file.readGrid(e->name), path, e->name));
+    } catch (const openvdb::Exception& e) {
+        throw GridError(path + (wanted.size() == 1 ? ":" + printable(wanted.front()->name) : std::string()) +
+                        ": OpenVDB cannot read it (damaged?): " + e.what());
     }
     file.close();
-    if (loaded == 0) throw GridError(path + ": no float, double or vec3 grid in the file");
 }
 
 void GridSet::add(Field field) {
@@ -133,6 +175,16 @@ std::size_t GridSet::find(const std::string& name, FieldKind kind, const std::st
                         " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
     throw GridError(use + " reads grid '" + name + "', which is not a loaded " + kind_name +
                     " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
+}
+
+double GridSet::widened_voxels(std::size_t index, double distance) const {
+    const Field& f = fields_.at(index);
+    const double width = f.scalar->background();  // the band's half-width, world units
+    if (!(width > 0) || distance <= width) return double(f.scalar->activeVoxelCount());
+    // Active voxels over the band's thickness 2 width is the surface, in
+    // voxels; the wide band is that surface times 2 distance, and twice
+    // that for its rims about a curved surface.
+    return 2.0 * double(f.scalar->activeVoxelCount()) * (distance / width);
 }
 
 bool GridSet::widen_band(std::size_t index, double distance) {

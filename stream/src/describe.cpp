@@ -19,6 +19,10 @@ std::string describe(const std::string& path, bool check_chunks) {
     std::ostringstream out;
     out.precision(10);
     out << path << ": tetstream chunked tetrahedra, format " << kTetsVersionMajor << "." << h.version_minor
+        << (h.version_minor > kTetsVersionMinor
+                ? " (a newer minor version than this reader's " + std::to_string(kTetsVersionMajor) + "." +
+                      std::to_string(kTetsVersionMinor) + ": what it added is not read)"
+                : std::string())
         << (check_chunks ? ", complete, every chunk read and its checksum valid\n"
                          : ", complete (header, index and trailer valid; the chunks were not read: --check reads "
                            "them and their checksums)\n");

@@ -20,6 +20,7 @@
 #include "tetstream/core/geometry.h"
 #include "progress.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
 
 namespace tetstream {
@@ -179,6 +180,37 @@ void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools
 
 /// Writes a .vtu file; commits it unless `uncommitted` is given, which then
 /// receives it written but not yet under its name (a .pvtu's piece).
+/// Text as an XML attribute value: a name from a user's file (a grid's,
+/// an output's) may hold any byte. Markup is escaped; control and
+/// non-ASCII bytes, which XML 1.0 or its UTF-8 may not take, become '_'.
+std::string xml_attribute(const std::string& text) {
+    std::string out;
+    for (const char ch : text) {
+        const auto u = static_cast<unsigned char>(ch);
+        if (ch == '&') out += "&amp;";
+        else if (ch == '<') out += "&lt;";
+        else if (ch == '>') out += "&gt;";
+        else if (ch == '"') out += "&quot;";
+        else if (ch == '\'') out += "&apos;";
+        else out += u >= 0x20 && u < 0x7F ? ch : '_';
+    }
+    return out;
+}
+
+/// The point-data array name of attribute `a`, escaped for XML. "level" is
+/// export's own array; two arrays of one name would hide one of them.
+std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
+    const std::string& name = header.attribute_names[a];
+    if (name == "level")
+        throw FormatError(file + ": attribute " + std::to_string(a) +
+                          " is named 'level', the name of the leaves' level array export writes");
+    for (std::uint32_t b = 0; b < a; ++b)
+        if (!name.empty() && header.attribute_names[b] == name)
+            throw FormatError(file + ": attributes " + std::to_string(b) + " and " + std::to_string(a) +
+                              " are both named '" + printable(name) + "'");
+    return name.empty() ? "attribute" + std::to_string(a) : xml_attribute(name);
+}
+
 void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
                std::unique_ptr<AtomicOutputFile>* uncommitted = nullptr) {
     struct Array {
@@ -194,9 +226,7 @@ void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
     arrays.push_back({"types", "UInt8", 1, s.tet_count, false});
     arrays.push_back({"level", "Int32", 1, s.levels.bytes(), true});
     for (std::uint32_t a = 0; a < header.attribute_count; ++a)
-        arrays.push_back(
-            {header.attribute_names[a].empty() ? "attribute" + std::to_string(a) : header.attribute_names[a], "Float64",
-             1, s.attribute[a]->bytes(), true});
+        arrays.push_back({attribute_array_name(path, header, a), "Float64", 1, s.attribute[a]->bytes(), true});
     std::vector<std::uint64_t> offset(arrays.size());
     std::uint64_t at = 0;
     for (std::size_t i = 0; i < arrays.size(); ++i) {
@@ -400,10 +430,10 @@ ExportReport export_mesh(const ExportOptions& o) {
         "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
         "<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n<PDataArray type=\"Int32\" Name=\"level\"/>\n";
     for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
-        xml += "<PDataArray type=\"Float64\" Name=\"" + in.header().attribute_names[a] + "\"/>\n";
+        xml += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
     xml += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
     for (const std::string& name : names)
-        xml += "<Piece Source=\"" + name + "\"/>\n";
+        xml += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
     xml += "</PUnstructuredGrid>\n</VTKFile>\n";
     Output out(o.output);
     out.text(xml);

@@ -18,8 +18,11 @@
 #include <unordered_map>
 
 #include "physical_memory.h"
+#include "tetstream/core/printable.h"
 #include "tetstream/criteria/grid_set.h"
+#include "tetstream/criteria/vdb_file_check.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/surface_mesh.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream::cli {
@@ -90,219 +93,18 @@ double convex_band_volume(double area, double size, double w) {
     return area * 2.0 * w + 4.0 * M_PI * size * w * w + 4.0 / 3.0 * M_PI * w * w * w;
 }
 
-struct Surface {
-    std::vector<openvdb::Vec3s> points;
-    std::vector<openvdb::Vec3I> triangles;
-};
-
-[[noreturn]] void bad(const std::string& path, const std::string& where, const std::string& what) {
-    throw FormatError(path + ": " + where + ": " + what);
-}
-
-void check_point(const std::string& path, const openvdb::Vec3s& p, std::size_t n) {
-    for (int a = 0; a < 3; ++a)
-        if (!std::isfinite(p[a])) bad(path, "vertex " + std::to_string(n), "non-finite coordinate");
-}
-
-/// STL stores each triangle with its own three corners: weld equal
-/// positions so the surface is one connected, closed mesh.
-Surface weld(Surface soup) {
-    struct Hash {
-        std::size_t operator()(const openvdb::Vec3s& p) const {
-            std::uint32_t b[3];
-            std::memcpy(b, p.asPointer(), 12);
-            return (std::size_t(b[0]) * 0x9e3779b1u) ^ (std::size_t(b[1]) * 0x85ebca6bu) ^ b[2];
-        }
-    };
-    std::unordered_map<openvdb::Vec3s, openvdb::Index32, Hash> index;
-    Surface out;
-    std::vector<openvdb::Index32> remap(soup.points.size());
-    for (std::size_t i = 0; i < soup.points.size(); ++i) {
-        auto [it, fresh] = index.try_emplace(soup.points[i], static_cast<openvdb::Index32>(out.points.size()));
-        if (fresh) out.points.push_back(soup.points[i]);
-        remap[i] = it->second;
+void print_grid(const openvdb::GridBase& g) {
+    const openvdb::CoordBBox box = g.evalActiveVoxelBoundingBox();
+    const openvdb::Vec3d lo = g.indexToWorld(box.min().asVec3d()), hi = g.indexToWorld(box.max().asVec3d());
+    std::printf("  %-16s %-8s %-12s voxel %g, %llu active voxels, active box [%g %g %g] .. [%g %g %g]",
+                printable(g.getName()).c_str(), g.valueType().c_str(),
+                openvdb::GridBase::gridClassToString(g.getGridClass()).c_str(), g.voxelSize()[0],
+                static_cast<unsigned long long>(g.activeVoxelCount()), lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+    if (const auto* f = dynamic_cast<const openvdb::FloatGrid*>(&g)) {
+        const auto range = openvdb::tools::minMax(f->tree());
+        std::printf(", values %g .. %g, background %g", range.min(), range.max(), f->background());
     }
-    for (const auto& t : soup.triangles)
-        out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
-    return out;
-}
-
-Surface read_stl(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open");
-    const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    Surface s;
-    // Binary STL: 80-byte header, u32 count, 50 bytes a triangle. ASCII
-    // files start with "solid" but so do some binary ones: trust the size.
-    if (data.size() >= 84) {
-        std::uint32_t n;
-        std::memcpy(&n, data.data() + 80, 4);
-        if (84 + 50 * std::uint64_t(n) == data.size()) {
-            for (std::uint32_t t = 0; t < n; ++t) {
-                const char* p = data.data() + 84 + 50 * std::size_t(t) + 12;
-                for (int k = 0; k < 3; ++k) {
-                    float xyz[3];
-                    std::memcpy(xyz, p + 12 * k, 12);
-                    s.points.emplace_back(xyz[0], xyz[1], xyz[2]);
-                    check_point(path, s.points.back(), s.points.size());
-                }
-                s.triangles.emplace_back(3 * t, 3 * t + 1, 3 * t + 2);
-            }
-            return weld(std::move(s));
-        }
-    }
-    std::istringstream text(data);
-    std::string word;
-    std::size_t line_vertices = 0;
-    while (text >> word) {
-        if (word == "vertex") {
-            openvdb::Vec3s p;
-            if (!(text >> p[0] >> p[1] >> p[2]))
-                bad(path, "vertex " + std::to_string(s.points.size() + 1), "expected x y z");
-            check_point(path, p, s.points.size() + 1);
-            s.points.push_back(p);
-            if (++line_vertices % 3 == 0) {
-                const auto b = static_cast<openvdb::Index32>(s.points.size() - 3);
-                s.triangles.emplace_back(b, b + 1, b + 2);
-            }
-        }
-    }
-    if (s.triangles.empty()) bad(path, "file", "no triangles (not an STL file?)");
-    return weld(std::move(s));
-}
-
-Surface read_obj(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw IoError(path + ": cannot open");
-    Surface s;
-    std::string line;
-    std::size_t number = 0;
-    while (std::getline(in, line)) {
-        ++number;
-        std::istringstream l(line);
-        std::string tag;
-        l >> tag;
-        if (tag == "v") {
-            openvdb::Vec3s p;
-            if (!(l >> p[0] >> p[1] >> p[2])) bad(path, "line " + std::to_string(number), "expected v x y z");
-            check_point(path, p, s.points.size() + 1);
-            s.points.push_back(p);
-        } else if (tag == "f") {
-            std::vector<long> idx;
-            std::string v;
-            while (l >> v) {
-                const long i = std::stol(v.substr(0, v.find('/')));
-                const long j = i < 0 ? static_cast<long>(s.points.size()) + i : i - 1;
-                if (j < 0 || j >= static_cast<long>(s.points.size()))
-                    bad(path, "line " + std::to_string(number),
-                        "face refers to vertex " + v + " of " + std::to_string(s.points.size()));
-                idx.push_back(j);
-            }
-            if (idx.size() < 3) bad(path, "line " + std::to_string(number), "a face needs three vertices");
-            for (std::size_t k = 1; k + 1 < idx.size(); ++k)  // fan
-                s.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
-        }
-    }
-    if (s.triangles.empty()) bad(path, "file", "no faces");
-    return s;
-}
-
-Surface read_ply(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": cannot open");
-    std::string line, format;
-    std::size_t vertices = 0, faces = 0, line_no = 0;
-    std::vector<std::string> vertex_props;
-    std::string current;
-    std::string face_count_type, face_index_type;
-    while (std::getline(in, line)) {
-        ++line_no;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        std::istringstream l(line);
-        std::string w;
-        l >> w;
-        if (line_no == 1 && w != "ply") bad(path, "line 1", "not a PLY file");
-        if (w == "format") l >> format;
-        if (w == "element") {
-            l >> current;
-            if (current == "vertex") l >> vertices;
-            if (current == "face") l >> faces;
-        }
-        if (w == "property" && current == "vertex") {
-            std::string type, name;
-            l >> type >> name;
-            vertex_props.push_back(type + " " + name);
-        }
-        if (w == "property" && current == "face") {
-            std::string list, name;
-            l >> list >> face_count_type >> face_index_type >> name;
-        }
-        if (w == "end_header") break;
-    }
-    if (format != "ascii" && format != "binary_little_endian")
-        bad(path, "header", "format '" + format + "' is not supported (ascii, binary_little_endian)");
-    auto size_of = [&](const std::string& t) -> int {
-        if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-        if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-        if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-        if (t == "double" || t == "float64") return 8;
-        bad(path, "header", "unknown property type " + t);
-    };
-    auto read_value = [&](const std::string& t) -> double {
-        if (format == "ascii") {
-            double v;
-            if (!(in >> v)) bad(path, "body", "truncated");
-            return v;
-        }
-        unsigned char b[8];
-        const int n = size_of(t);
-        if (!in.read(reinterpret_cast<char*>(b), n)) bad(path, "body", "truncated");
-        if (t == "float" || t == "float32") {
-            float f;
-            std::memcpy(&f, b, 4);
-            return f;
-        }
-        if (t == "double" || t == "float64") {
-            double d;
-            std::memcpy(&d, b, 8);
-            return d;
-        }
-        if (n == 1) return t[0] == 'u' ? double(b[0]) : double(static_cast<signed char>(b[0]));
-        if (n == 2) {
-            std::uint16_t u;
-            std::memcpy(&u, b, 2);
-            return t[0] == 'u' ? double(u) : double(static_cast<std::int16_t>(u));
-        }
-        std::uint32_t u;
-        std::memcpy(&u, b, 4);
-        return t[0] == 'u' ? double(u) : double(static_cast<std::int32_t>(u));
-    };
-    Surface s;
-    for (std::size_t i = 0; i < vertices; ++i) {
-        openvdb::Vec3s p(0.f);
-        for (const std::string& prop : vertex_props) {
-            const std::string type = prop.substr(0, prop.find(' ')), name = prop.substr(prop.find(' ') + 1);
-            const double v = read_value(type);
-            if (name == "x") p[0] = static_cast<float>(v);
-            if (name == "y") p[1] = static_cast<float>(v);
-            if (name == "z") p[2] = static_cast<float>(v);
-        }
-        check_point(path, p, i + 1);
-        s.points.push_back(p);
-    }
-    for (std::size_t f = 0; f < faces; ++f) {
-        const auto n = static_cast<std::size_t>(read_value(face_count_type));
-        std::vector<openvdb::Index32> idx;
-        for (std::size_t k = 0; k < n; ++k) {
-            const double v = read_value(face_index_type);
-            if (!(v >= 0 && v < double(vertices))) bad(path, "face " + std::to_string(f), "vertex index out of range");
-            idx.push_back(static_cast<openvdb::Index32>(v));
-        }
-        for (std::size_t k = 1; k + 1 < idx.size(); ++k)
-            s.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
-    }
-    if (s.triangles.empty()) bad(path, "file", "no faces");
-    return s;
+    std::printf("\n");
 }
 
 }  // namespace
@@ -358,51 +160,69 @@ int run_grid_platonic(const GridMakeOptions& o, int faces, double scale, const s
     return 0;
 }
 
-int run_grid_from_mesh(const GridMakeOptions& o, const std::string& surface) {
+int run_grid_from_mesh(const GridMakeOptions& options, const std::string& surface, bool allow_open) {
+    const SurfaceMesh mesh = read_surface(surface);
+    const SurfaceEdges edges = count_unpaired_edges(mesh);
+    if ((edges.open > 0 || edges.non_manifold > 0) && !allow_open) {
+        char text[300];
+        std::snprintf(text, sizeof text,
+                      "%s: the surface is not closed: %llu edges bound one triangle (the first between points %u and "
+                      "%u), %llu bound three or more; a level set needs an inside (repair the mesh, or pass "
+                      "--allow-open for OpenVDB's best guess)",
+                      surface.c_str(), static_cast<unsigned long long>(edges.open), edges.first_open[0] + 1,
+                      edges.first_open[1] + 1, static_cast<unsigned long long>(edges.non_manifold));
+        throw FormatError(text);
+    }
+    std::vector<openvdb::Vec3s> points(mesh.points.size());
+    std::vector<openvdb::Vec3I> triangles(mesh.triangles.size());
+    openvdb::BBoxd box;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        points[i] = openvdb::Vec3s(mesh.points[i][0], mesh.points[i][1], mesh.points[i][2]);
+        box.expand(openvdb::Vec3d(points[i]));
+    }
+    double area = 0;
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+        const auto& c = mesh.triangles[t];
+        triangles[t] = openvdb::Vec3I(c[0], c[1], c[2]);
+        const openvdb::Vec3d a(points[c[0]]), b(points[c[1]]), d(points[c[2]]);
+        area += 0.5 * (b - a).cross(d - a).length();
+    }
+    const openvdb::Vec3d extent = box.extents();
+    GridMakeOptions o = options;
+    const double largest = std::max({extent[0], extent[1], extent[2]});
+    if (!o.voxel_given && largest > 0 && std::isfinite(largest)) o.voxel = largest / 400;
+    // The band about a surface of that area, with its rims (Steiner's formula over the bounding box's diagonal).
+    check_band(o, area, std::min({extent[0], extent[1], extent[2]}),
+               convex_band_volume(area, extent.length(), o.half_width * o.voxel), "grid from-mesh " + surface);
     openvdb::initialize();
-    std::string ext = fs::path(surface).extension().string();
-    for (char& c : ext)
-        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    Surface s;
-    if (ext == ".stl")
-        s = read_stl(surface);
-    else if (ext == ".obj")
-        s = read_obj(surface);
-    else if (ext == ".ply")
-        s = read_ply(surface);
-    else
-        throw std::invalid_argument(surface + ": unknown surface format '" + ext + "' (.stl, .obj, .ply)");
     const auto transform = openvdb::math::Transform::createLinearTransform(o.voxel);
     std::vector<openvdb::Vec4I> quads;
-    auto grid = openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*transform, s.points, s.triangles, quads,
+    auto grid = openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*transform, points, triangles, quads,
                                                                    static_cast<float>(o.half_width));
-    std::printf("%s: %zu vertices, %zu triangles\n", surface.c_str(), s.points.size(), s.triangles.size());
+    std::printf("%s: %zu vertices, %zu triangles%s\n", surface.c_str(), points.size(), triangles.size(),
+                edges.open + edges.non_manifold > 0 ? " (not closed: --allow-open)" : "");
     write_grid(grid, o);
     return 0;
 }
 
 int run_grid_info(const std::string& path) {
     openvdb::initialize();
+    if (!fs::exists(path)) throw GridError(path + ": no such grid file");
+    const std::vector<VdbGridEntry> entries = check_vdb_file(path);
     openvdb::io::File file(path);
-    try {
-        file.open();
-    } catch (const std::exception& e) {
-        throw GridError(path + ": cannot read as an OpenVDB file: " + e.what());
-    }
     std::printf("%s:\n", path.c_str());
-    for (auto it = file.beginName(); it != file.endName(); ++it) {
-        openvdb::GridBase::Ptr g = file.readGrid(it.gridName());
-        const openvdb::CoordBBox box = g->evalActiveVoxelBoundingBox();
-        const openvdb::Vec3d lo = g->indexToWorld(box.min().asVec3d()), hi = g->indexToWorld(box.max().asVec3d());
-        std::printf("  %-16s %-8s %-12s voxel %g, %llu active voxels, active box [%g %g %g] .. [%g %g %g]",
-                    g->getName().c_str(), g->valueType().c_str(),
-                    openvdb::GridBase::gridClassToString(g->getGridClass()).c_str(), g->voxelSize()[0],
-                    static_cast<unsigned long long>(g->activeVoxelCount()), lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
-        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) {
-            const auto range = openvdb::tools::minMax(f->tree());
-            std::printf(", values %g .. %g, background %g", range.min(), range.max(), f->background());
+    try {
+        file.open(/*delayLoad=*/false);
+        for (const VdbGridEntry& e : entries) {
+            if (!e.supported) {
+                std::printf("  %-16s %-8s (not read: tetstream samples float, double, vec3s and vec3d grids)\n",
+                            e.name.c_str(), e.value_type.c_str());
+                continue;
+            }
+            print_grid(*file.readGrid(e.name));
         }
-        std::printf("\n");
+    } catch (const openvdb::Exception& e) {
+        throw GridError(path + ": OpenVDB cannot read it (damaged?): " + e.what());
     }
     file.close();
     return 0;

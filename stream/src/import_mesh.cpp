@@ -17,6 +17,7 @@
 
 #include "progress.h"
 #include "tetstream/core/geometry.h"
+#include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
 
 namespace tetstream {
@@ -24,29 +25,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// The whole input file, with a cursor and error messages that name the
-/// line (text) or byte (binary) where something is wrong.
-/// Text with control and non-ASCII bytes shown as \xHH, at most 200 bytes
-/// of it: a message may quote a damaged file.
-std::string printable(const std::string& text) {
-    std::string out;
-    for (const char ch : text) {
-        const auto u = static_cast<unsigned char>(ch);
-        if (out.size() > 200) {
-            out += "...";
-            break;
-        }
-        if (u >= 0x20 && u < 0x7F) {
-            out += ch;
-        } else {
-            char hex[8];
-            std::snprintf(hex, sizeof hex, "\\x%02X", u);
-            out += hex;
-        }
-    }
-    return out;
+/// Why coordinate `c` is refused (is_coordinate_in_range).
+std::string out_of_range(double c) {
+    char text[160];
+    if (!std::isfinite(c))
+        std::snprintf(text, sizeof text, " has a non-finite coordinate");
+    else
+        std::snprintf(text, sizeof text, " has coordinate %.6g, beyond tetstream's +-%.0e (rescale the mesh)", c,
+                      kLargestCoordinate);
+    return text;
 }
 
+/// The whole input file, with a cursor and error messages that name the
+/// line (text) or byte (binary) where something is wrong.
 class Source {
 public:
     explicit Source(std::string path) : path_(std::move(path)) {
@@ -176,7 +167,7 @@ class NodeIndex {
 public:
     void add(Source& src, std::uint64_t tag, RawMesh& mesh, const Vec3& x, bool binary) {
         for (double c : x)
-            if (!std::isfinite(c)) src.fail("node " + std::to_string(tag) + " has a non-finite coordinate", binary);
+            if (!is_coordinate_in_range(c)) src.fail("node " + std::to_string(tag) + out_of_range(c), binary);
         if (!index_.try_emplace(tag, mesh.nodes.size()).second)
             src.fail("node tag " + std::to_string(tag) + " appears twice", binary);
         mesh.nodes.push_back(x);
@@ -420,7 +411,7 @@ void read_medit(Source& src, RawMesh& mesh) {
                     c = src.number<double>("coordinate");
                 src.number<long long>("vertex reference");
                 for (double c : x)
-                    if (!std::isfinite(c)) src.fail("vertex " + std::to_string(i + 1) + " has a non-finite coordinate");
+                    if (!is_coordinate_in_range(c)) src.fail("vertex " + std::to_string(i + 1) + out_of_range(c));
                 mesh.nodes.push_back(x);
             }
         } else if (keyword == "Tetrahedra") {
@@ -568,7 +559,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
     for (std::uint64_t i = 0; i < np; ++i) {
         const Vec3 x{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
         for (double c : x)
-            if (!std::isfinite(c)) src.fail("point " + std::to_string(i) + " has a non-finite coordinate");
+            if (!is_coordinate_in_range(c)) src.fail("point " + std::to_string(i) + out_of_range(c));
         mesh.nodes.push_back(x);
     }
     std::uint64_t start = 0;
@@ -661,11 +652,26 @@ ImportReport import_mesh(const ImportOptions& o) {
     // Orientation: flip negative tetrahedra, refuse degenerate ones.
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
         auto& v = mesh.tets[t];
-        const double d = orient3d(mesh.nodes[v[0]], mesh.nodes[v[1]], mesh.nodes[v[2]], mesh.nodes[v[3]]);
-        if (d == 0.0 || !std::isfinite(d))
+        // The sign from the scale-free relative volume: orient3d's own
+        // rounding is relative to the mesh's units.
+        const Vec3 &p0 = mesh.nodes[v[0]], &p1 = mesh.nodes[v[1]], &p2 = mesh.nodes[v[2]], &p3 = mesh.nodes[v[3]];
+        const double relative = relative_volume(p0, p1, p2, p3);
+        char text[200];
+        if (!(std::fabs(relative) > kDegenerateRelativeVolume)) {
+            std::snprintf(text, sizeof text, "relative volume %.3g, the floor is %.0e: its four nodes are all but "
+                          "coplanar", relative, kDegenerateRelativeVolume);
             throw FormatError(o.input + ": tetrahedron (element " + std::to_string(mesh.tet_tags[t]) +
-                              ") is degenerate: its four nodes are coplanar");
-        if (d < 0.0) {
+                              ") is degenerate: " + text);
+        }
+        if (const double six = std::fabs(orient3d(p0, p1, p2, p3)); !(six >= kSmallestInputSixVolume)) {
+            std::snprintf(text, sizeof text, "volume %.3g, below the %.0e whose leaves keep normal doubles "
+                          "(rescale the mesh)", six / 6.0, kSmallestInputSixVolume / 6.0);
+            if (six == 0.0)
+                std::snprintf(text, sizeof text, "a volume too small for a double (below %.0e: rescale the mesh)",
+                              kSmallestInputSixVolume / 6.0);
+            throw FormatError(o.input + ": tetrahedron (element " + std::to_string(mesh.tet_tags[t]) + ") has " + text);
+        }
+        if (relative < 0.0) {
             std::swap(v[2], v[3]);
             ++report.reoriented;
         }

@@ -115,6 +115,50 @@ std::string command_line(int argc, char** argv) {
     return s;
 }
 
+/// The defaults the options do not set, relative to the input's bounding
+/// box: --min-length 0.005 and the built-in sphere (centre 0.5, radius 0.3)
+/// are the unit box's, and a mesh in other units (millimetres, a part of
+/// size 200) gets them in proportion: the same refinement, not none or one
+/// that fills the disk.
+void scale_defaults_to_input(tetstream::RefineJobOptions& ref, bool min_length_given, bool center_given,
+                             bool radius_given) {
+    if (min_length_given && center_given && radius_given) return;
+    const tetstream::TetsSummary h = tetstream::TetsReader(ref.input).summary();
+    const double size = std::max({h.bbox_max[0] - h.bbox_min[0], h.bbox_max[1] - h.bbox_min[1],
+                                  h.bbox_max[2] - h.bbox_min[2]});
+    if (!(size > 0) || !std::isfinite(size)) return;
+    if (!min_length_given) ref.limits.min_length = 0.005 * size;
+    const bool sphere = ref.split_rules.empty();
+    if (sphere && !center_given)
+        for (int a = 0; a < 3; ++a)
+            ref.sphere.center[a] = 0.5 * (h.bbox_min[a] + h.bbox_max[a]);
+    if (sphere && !radius_given) ref.sphere.radius = 0.3 * size;
+    const bool unit_box = size == 1.0 && h.bbox_min == std::array<double, 3>{0, 0, 0};
+    if (unit_box) return;
+    std::printf("  defaults for a mesh of size %g: --min-length %g", size, ref.limits.min_length);
+    if (sphere)
+        std::printf(", built-in sphere centre (%g, %g, %g) radius %g", ref.sphere.center[0], ref.sphere.center[1],
+                    ref.sphere.center[2], ref.sphere.radius);
+    std::printf("\n");
+}
+
+/// A grid name the rest of the tools can carry: in FILE.vdb:NAME and
+/// --split ...@NAME specs (no ':' or '@'), as a .tets attribute name (31
+/// bytes, and ".x" for a vec3's components), and as an XML array name;
+/// "level" is export's own array.
+CLI::Validator grid_name_validator() {
+    return CLI::Validator(
+        [](std::string& name) -> std::string {
+            if (name.empty() || name.size() > 27) return "a grid name has 1 to 27 characters";
+            for (const char c : name)
+                if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-')
+                    return "a grid name has letters, digits, '_' and '-' only";
+            if (name == "level") return "'level' is the name of the leaves' level array: choose another";
+            return {};
+        },
+        "NAME");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -253,11 +297,15 @@ int main(int argc, char** argv) {
     int grid_faces = 12;
     std::string grid_surface, grid_info_path;
     auto grid_common = [&](CLI::App* c) {
-        c->add_option("--voxel", grid_make.voxel, "Voxel size")->capture_default_str()->check(finite_number(0.0, false));
+        c->add_option("--voxel", grid_make.voxel,
+                      "Voxel size (default: 0.0025 for the default shape, in proportion for another size)")
+            ->check(finite_number(0.0, false));
         c->add_option("--half-width", grid_make.half_width, "Narrow band half-width in voxels")
             ->capture_default_str()
             ->check(CLI::Range(1.0, 1000.0));
-        c->add_option("--name", grid_make.name, "Grid name")->capture_default_str();
+        c->add_option("--name", grid_make.name, "Grid name: letters, digits, '_' and '-', at most 27 (not 'level')")
+            ->capture_default_str()
+            ->check(grid_name_validator());
         c->add_option("-o,--output", grid_make.output, "Output .vdb file")->required();
     };
     CLI::App* grid_sphere_cmd = grid_cmd->add_subcommand("sphere", "A sphere level set (tools::createLevelSetSphere)");
@@ -280,6 +328,9 @@ int main(int argc, char** argv) {
     grid_mesh_cmd->add_option("surface", grid_surface, "Surface .stl, .obj or .ply")
         ->required()
         ->check(CLI::ExistingFile);
+    bool grid_allow_open = false;
+    grid_mesh_cmd->add_flag("--allow-open", grid_allow_open,
+                            "Make a level set of a surface that is not closed (its inside is OpenVDB's guess)");
     grid_common(grid_mesh_cmd);
     CLI::App* grid_info_cmd = grid_cmd->add_subcommand("info", "Describe the grids of a .vdb file");
     grid_info_cmd->add_option("file", grid_info_path, "A .vdb file")->required()->check(CLI::ExistingFile);
@@ -370,6 +421,8 @@ int main(int argc, char** argv) {
             for (const std::string& g : ref.grid_files)
                 files.inputs.push_back(GridSet::file_of(g));
             check_files(files, report_path);
+            scale_defaults_to_input(ref, refine_cmd->count("--min-length") > 0,
+                                    refine_cmd->count("--sphere-center") > 0, refine_cmd->count("--sphere-radius") > 0);
             ref.piece_bytes = piece_mib << 20;
             ref.progress = !quiet;
             ref.generator = generator;
@@ -534,10 +587,23 @@ int main(int argc, char** argv) {
         }
         if (*grid_info_cmd) check_files({{grid_info_path}, {}}, report_path);
         if (*info_cmd) check_files({{info_path}, {}}, report_path);
+        // The default voxel is relative to the shape (0.0025 for the default
+        // shapes): a shape of another size gets the same resolution.
+        auto default_voxel = [&](CLI::App* c, double size, double voxels_across) {
+            grid_make.voxel_given = c->count("--voxel") > 0;
+            if (!grid_make.voxel_given && std::isfinite(size) && size > 0) grid_make.voxel = size / voxels_across;
+        };
+        if (*grid_sphere_cmd) default_voxel(grid_sphere_cmd, grid_radius, 120);
+        if (*grid_box_cmd)
+            default_voxel(grid_box_cmd,
+                          std::min({grid_max[0] - grid_min[0], grid_max[1] - grid_min[1], grid_max[2] - grid_min[2]}),
+                          240);
+        if (*grid_platonic_cmd) default_voxel(grid_platonic_cmd, grid_scale, 120);
+        if (*grid_mesh_cmd) grid_make.voxel_given = grid_mesh_cmd->count("--voxel") > 0;
         if (*grid_sphere_cmd) return cli::run_grid_sphere(grid_make, grid_center, grid_radius);
         if (*grid_box_cmd) return cli::run_grid_box(grid_make, grid_min, grid_max);
         if (*grid_platonic_cmd) return cli::run_grid_platonic(grid_make, grid_faces, grid_scale, grid_center);
-        if (*grid_mesh_cmd) return cli::run_grid_from_mesh(grid_make, grid_surface);
+        if (*grid_mesh_cmd) return cli::run_grid_from_mesh(grid_make, grid_surface, grid_allow_open);
         if (*grid_info_cmd) return cli::run_grid_info(grid_info_path);
         if (*info_cmd) {
             std::fputs(describe(info_path, info_check).c_str(), stdout);

@@ -1,6 +1,8 @@
 // tetstream — the out-of-core refinement job; see refine_job.h.
 #include "tetstream/stream/refine_job.h"
 
+#include "tetstream/core/printable.h"
+
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -273,6 +275,42 @@ double longest_edge(TetsReader& reader, std::uint64_t first, std::uint64_t end) 
     return std::sqrt(longest2);
 }
 
+/// The surface test needs true distances out to half the longest input
+/// edge; a coarse mesh over a fine grid asks for a band of billions of
+/// voxels. About 24 bytes a voxel while widening (the float band, the
+/// sweep's work, the double copy): refused past half the machine.
+void check_widening(const GridSet& grids, std::size_t field, double distance) {
+    const double voxels = grids.widened_voxels(field, distance), bytes = 24.0 * voxels;
+    if (bytes <= 0.5 * physical_memory_bytes()) return;
+    const Field& f = grids.fields()[field];
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  ": the surface test needs true distances out to %.4g (half the longest input edge), a band of "
+                  "about %.3g voxels (%.3g GB) at voxel %g, more than half this machine's %.3g GB: refine the input "
+                  "mesh first, or use a coarser grid",
+                  distance, voxels, bytes * 1e-9, f.voxel, physical_memory_bytes() * 1e-9);
+    throw GridError(f.label() + text);
+}
+
+/// The sampled grids' names become the leaves' attribute names, and the
+/// names of export's point-data arrays: each must fit the header, be one
+/// the leaves do not already use, and not be "level" (export's own array).
+void check_attribute_names(const std::vector<std::string>& names) {
+    for (std::size_t a = 0; a < names.size(); ++a) {
+        const std::string& n = names[a];
+        if (n.size() > static_cast<std::size_t>(kMaxAttributeNameBytes))
+            throw GridError("grid name '" + printable(n) + "' makes an attribute name of " + std::to_string(n.size()) +
+                            " bytes; a .tets attribute name holds " + std::to_string(kMaxAttributeNameBytes) +
+                            ": rename the grid");
+        if (n == "level")
+            throw GridError("a grid named 'level' would hide the leaves' level array in an export: rename the grid");
+        for (std::size_t b = 0; b < a; ++b)
+            if (names[b] == n)
+                throw GridError("two sampled grids are named '" + printable(n) +
+                                "': their values would share one name; rename one of them");
+    }
+}
+
 }  // namespace
 
 ChunkRange parse_chunk_range(const std::string& text) {
@@ -320,10 +358,14 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
         surface = surface || r.test == SplitTest::surface;
     if (surface) {
         const double half = 0.5 * longest_edge(reader, o.first_chunk, end_chunk) * (1.0 + 1e-6);
-        for (const FieldPlan::Rule& r : plan.rules)
-            if (r.test == SplitTest::surface && grids.widen_band(static_cast<std::size_t>(r.field), half))
+        for (const FieldPlan::Rule& r : plan.rules) {
+            if (r.test != SplitTest::surface) continue;
+            check_widening(grids, static_cast<std::size_t>(r.field), half);
+            if (grids.widen_band(static_cast<std::size_t>(r.field), half))
                 widened.push_back(grids.fields()[r.field].label());
+        }
     }
+    check_attribute_names(plan.attribute_names);
     header.attribute_count = static_cast<std::uint32_t>(plan.attribute_names.size());
     for (std::size_t a = 0; a < plan.attribute_names.size(); ++a)
         header.attribute_names[a] = plan.attribute_names[a];

@@ -256,7 +256,7 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
                        : type == std::filesystem::file_type::fifo    ? std::string("FIFO")
                                                                      : std::string("device or socket")) +
                       ")");
-    file_ = std::fopen(path_.c_str(), "rb");
+    file_.reset(std::fopen(path_.c_str(), "rb"));
     if (!file_) throw IoError(path_ + ": cannot open: " + errno_text());
     std::error_code ec;
     file_bytes_ = std::filesystem::file_size(path_, ec);
@@ -356,9 +356,7 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
                      std::to_string(by_offset[k].offset) + " overlap");
 }
 
-TetsReader::~TetsReader() {
-    if (file_) std::fclose(file_);
-}
+TetsReader::~TetsReader() = default;
 
 void TetsReader::fail(const std::string& where, std::uint64_t offset, const std::string& what) const {
     throw FormatError(path_ + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
@@ -369,7 +367,7 @@ void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const 
         fail(where, offset,
              "truncated: needs " + std::to_string(n) + " bytes, the file has " +
                  std::to_string(file_bytes_ - std::min(offset, file_bytes_)));
-    if (fseeko(file_, static_cast<off_t>(offset), SEEK_SET) != 0 || std::fread(data, 1, n, file_) != n)
+    if (fseeko(file_.get(), static_cast<off_t>(offset), SEEK_SET) != 0 || std::fread(data, 1, n, file_.get()) != n)
         throw IoError(path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
 }
 
@@ -404,8 +402,11 @@ void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
         Vertex& v = out.vertices[i];
         for (int a = 0; a < 3; ++a) {
             v.position[a] = get<double>(p + 8 * a);
-            if (!std::isfinite(v.position[a]))
-                fail(where, e.offset + (p - h), "vertex " + std::to_string(i) + " has a non-finite coordinate");
+            if (!is_coordinate_in_range(v.position[a]))
+                fail(where, e.offset + (p - h),
+                     "vertex " + std::to_string(i) +
+                         (std::isfinite(v.position[a]) ? " has a coordinate beyond +-1e75, tetstream's range"
+                                                       : " has a non-finite coordinate"));
         }
         v.key.hi = get<std::uint64_t>(p + 24);
         v.key.lo = get<std::uint64_t>(p + 32);

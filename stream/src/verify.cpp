@@ -323,6 +323,10 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
                    " has no twin but lies inside its origin tetrahedron: a crack (non-conforming leaves)");
     }
     r.boundary_area = area.value();
+    // Coordinates in range (the reader's check) keep both finite; a sum
+    // that is not is an error, never a figure printed beside "OK".
+    if (!std::isfinite(r.volume) || !std::isfinite(r.boundary_area))
+        report(o.input + ": the leaves' volume or boundary area is not a finite number");
     if (o.reference.empty()) return r;
 
     // Against the input: its boundary (over the chunks the leaves came from),
@@ -380,7 +384,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
         for (const OpenFace* face : faces) {
             if (face->origin >= c.tets.size()) {
                 report(describe_face(o.input, *face) + " names origin " + std::to_string(face->origin) + " of " +
-                       std::to_string(c.tets.size()) + " in input chunk " + std::to_string(source));
+                       std::to_string(c.tets.size()) + " in input chunk " + std::to_string(source) + " of " +
+                       o.reference + ": --input must be the file these leaves were refined from");
                 continue;
             }
             const FaceKey key = face_key(c, c.tets[face->origin], face->origin_face);

@@ -2,7 +2,7 @@
 # corpora make_seeds.sh generates and the regressions earlier campaigns
 # found, as ctests. With TETSTREAM_FUZZ (clang, bash .ci/quickstart fuzz):
 # the libFuzzer executables.
-set(TETSTREAM_FUZZ_TARGETS tets_reader import options)
+set(TETSTREAM_FUZZ_TARGETS tets_reader import options surface vdb)
 set(fuzz_seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds)
 add_test(NAME fuzz.seeds COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.sh ${fuzz_seeds} $<TARGET_FILE:tetstream>)
 set_tests_properties(fuzz.seeds PROPERTIES FIXTURES_SETUP fuzz_seeds)

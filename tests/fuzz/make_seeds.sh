@@ -2,13 +2,14 @@
 # Seed corpora for the fuzz targets, made by the program itself (nothing
 # committed): small .tets files (a mesh, its leaves, a multi-chunk file),
 # the meshes export writes from them, tagged with the importer's format
-# byte, and option texts.
+# byte, option texts, closed surfaces in each format (tagged likewise), and
+# small .vdb files as `grid` writes them.
 #   bash tests/fuzz/make_seeds.sh OUTDIR TETSTREAM
 set -euo pipefail
 out=$1
 tetstream=$2
 rm -rf "$out"
-mkdir -p "$out/tets_reader" "$out/import" "$out/options" "$out/work"
+mkdir -p "$out/tets_reader" "$out/import" "$out/options" "$out/surface" "$out/vdb" "$out/work"
 w=$out/work
 "$tetstream" gen box --cells 1 -o "$w/one.tets" --quiet >/dev/null
 "$tetstream" gen box --cells 2 --chunk-tets 12 -o "$w/chunks.tets" --quiet >/dev/null
@@ -32,4 +33,29 @@ for text in surface crossing:0.5 error:0.01 error:5% size deform:0.1@D surface@p
     *) { printf '\x00'; printf '%s' "$text"; } >"$out/options/$i" ;;
   esac
 done
+# A tetrahedron's surface. The surface reader's format byte: 0 .stl, 1 .obj, 2 .ply (fuzz_surface.cpp).
+{ printf '\x00'; printf 'solid t\n'
+  for f in "0 0 0|0 1 0|1 0 0" "0 0 0|1 0 0|0 0 1" "0 0 0|0 0 1|0 1 0" "1 0 0|0 1 0|0 0 1"; do
+    printf 'facet normal 0 0 0\nouter loop\n'
+    IFS='|' read -r a b c <<<"$f"
+    printf 'vertex %s\nvertex %s\nvertex %s\n' "$a" "$b" "$c"
+    printf 'endloop\nendfacet\n'
+  done
+  printf 'endsolid t\n'; } >"$out/surface/ascii.stl"
+{ printf '\x00'; head -c 80 /dev/zero; printf '\x01\x00\x00\x00'; head -c 12 /dev/zero
+  printf '\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00\x00'
+  printf '\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00\x00\x00'
+  printf '\x00\x00\x00\x00\x00\x00\x80\x3f\x00\x00\x00\x00\x00\x00'; } >"$out/surface/binary.stl"
+{ printf '\x01'; printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2/1 3/1 4/1\n'; } \
+  >"$out/surface/tet.obj"
+{ printf '\x02'; printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n'
+  printf 'property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n'
+  printf '0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n'; } >"$out/surface/ascii.ply"
+{ printf '\x02'; printf 'ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\n'
+  printf 'property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n'
+  head -c 12 /dev/zero; printf '\x00\x00\x80\x3f'; head -c 8 /dev/zero; printf '\x00\x00\x00\x00\x00\x00\x80\x3f'
+  head -c 4 /dev/zero; head -c 8 /dev/zero; printf '\x00\x00\x80\x3f'
+  printf '\x03\x00\x00\x00\x00\x01\x00\x00\x00\x02\x00\x00\x00'; } >"$out/surface/binary.ply"
+"$tetstream" grid sphere --radius 0.3 --voxel 0.1 -o "$out/vdb/sphere.vdb" >/dev/null
+"$tetstream" grid box --min 0 0 0 --max 0.5 0.4 0.3 --voxel 0.1 --half-width 2 --name box -o "$out/vdb/box.vdb" >/dev/null
 rm -rf "$w"

@@ -62,6 +62,20 @@ double radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 /// corners all but coplanar, the solvers that read it divide by its volume).
 inline constexpr double kDegenerateRelativeVolume = 1e-12;
 
+/// The range of coordinates tetstream computes in: within it a volume (a
+/// length cubed) and an area (the root of a length to the fourth, as
+/// triangle_area computes it) stay finite doubles, so no sum or test meets
+/// an overflow; beyond it a mesh is refused (rescale it).
+inline constexpr double kLargestCoordinate = 1e75;
+inline bool is_coordinate_in_range(double c) {
+    return std::fabs(c) <= kLargestCoordinate;  // false for NaN and infinities
+}
+
+/// The least six-volume (|orient3d|) of an input tetrahedron: its leaves,
+/// down to the level ceiling (8 to a level), keep normal volumes, above
+/// the doubles' underflow at 2e-308.
+inline constexpr double kSmallestInputSixVolume = 1e-270;
+
 /// orient3d(a, b, c, d) / (|b - a| |c - a| |d - a|): 1/sqrt(2) for the
 /// regular tetrahedron, 1 for a cube corner, 0 when flat, negative when
 /// inverted; independent of scale. NaN for coincident corners.

@@ -64,6 +64,11 @@ public:
     /// Returns true if it had to.
     bool widen_band(std::size_t index, double distance);
 
+    /// About how many voxels widen_band(index, distance) makes (the band's
+    /// surface, its active voxels over its width, thickened to `distance`
+    /// on each side), so a caller can refuse it before it allocates.
+    double widened_voxels(std::size_t index, double distance) const;
+
 private:
     std::vector<Field> fields_;
 };

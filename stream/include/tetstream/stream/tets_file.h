@@ -192,7 +192,10 @@ private:
     [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
     void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);
     std::string path_;
-    std::FILE* file_ = nullptr;
+    struct CloseFile {
+        void operator()(std::FILE* f) const { std::fclose(f); }
+    };
+    std::unique_ptr<std::FILE, CloseFile> file_;  // closed on every exit, a constructor's throw included
     std::uint64_t file_bytes_ = 0;
     TetsHeader header_;
     TetsSummary summary_;

@@ -175,6 +175,19 @@ TEST_CASE("criteria: grids that do not fit are errors before any work", "[criter
         plan_fields({parse_split_rule("error:0.1@pressure")}, grids),
         Catch::Contains("'pressure'") && Catch::Contains("temperature (scalar)") && Catch::Contains("D (vec3)"));
     CHECK_THROWS_WITH(plan_fields({parse_split_rule("deform:0.1@temperature")}, grids), Catch::Contains("vec3"));
+    // Rules that could never fire: an iso value outside the grid's values,
+    // a grid with no active voxel.
+    GridSet sphere;
+    sphere.add(make_sphere_level_set(openvdb::Vec3d(0.5), 0.3, 0.01, 3, "phi"));
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("surface:-1")}, sphere),
+                      Catch::Contains("iso value -1 lies outside the values of (built in):phi"));
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("crossing:0.5")}, sphere), Catch::Contains("no edge can cross it"));
+    CHECK_NOTHROW(plan_fields({parse_split_rule("surface:0.02"), parse_split_rule("crossing:-0.01")}, sphere));
+    Field empty = make_sphere_level_set(openvdb::Vec3d(0.5), 0.3, 0.01, 3, "empty");
+    empty.scalar->clear();
+    GridSet nothing;
+    nothing.add(empty);
+    CHECK_THROWS_WITH(plan_fields({parse_split_rule("surface")}, nothing), Catch::Contains("has no active voxel"));
     CHECK_THROWS_WITH(plan_fields({parse_split_rule("error:0.1"), parse_split_rule("deform:0.1")}, GridSet{}),
                       Catch::Contains("needs a scalar grid"));
     const FieldPlan plan = plan_fields({parse_split_rule("error:0.1"), parse_split_rule("deform:0.1")}, grids);

@@ -11,11 +11,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
+#include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
-#include <unordered_map>
+#include <vector>
 
 #include "physical_memory.h"
 #include "tetstream/core/printable.h"

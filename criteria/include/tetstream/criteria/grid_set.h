@@ -5,7 +5,10 @@
 // double-precision grids (exact for float input) so that one sampler type
 // serves all. Everything is checked before any work starts: a missing file,
 // a missing grid name (the message lists the grids that are there), a value
-// type or grid class that does not fit is a GridError.
+// type or grid class that does not fit is a GridError; so is a file whose
+// structure fails vdb_file_check.h (checked before OpenVDB reads a byte of
+// it) and a grid holding a NaN or an infinity anywhere. Grids are read in
+// full at load (no delayed loading inside worker threads).
 //
 // Thread safety: loading and preparation are single-threaded; afterwards the
 // grids are read-only and shared by all threads, each of which samples them

@@ -323,3 +323,40 @@ TEST_CASE("import_export: a damaged file's bytes are quoted escaped, and a .vtu'
         CHECK_FALSE(fs::exists(o.output));
     }
 }
+
+TEST_CASE("import: a mesh in any units within +-1e75 imports alike; beyond, or too small, it is refused",
+          "[stream][import][reliability]") {
+    const auto dir = test::work_dir("import_scales");
+    // Two tetrahedra, one of each orientation, scaled by s.
+    auto write = [&](const std::string& s) {
+        const std::string path = (dir / ("m" + s + ".msh")).string();
+        std::ofstream(path) << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n5\n1 0 0 0\n2 " << s << " 0 0\n3 0 " << s
+                            << " 0\n4 0 0 " << s << "\n5 " << s << " " << s << " " << s
+                            << "\n$EndNodes\n$Elements\n2\n1 4 2 0 1 1 2 3 4\n2 4 2 0 1 2 3 5 4\n$EndElements\n";
+        return path;
+    };
+    for (const char* s : {"1e-60", "1e-20", "1", "1e20", "1e75"}) {
+        INFO("scale " << s);
+        const std::string tets = (dir / "m.tets").string(), leaves = (dir / "l.tets").string();
+        const test::Run r = test::run(test::cli() + " import " + write(s) + " -o " + tets + " --quiet");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("1 reoriented"));
+        REQUIRE(test::run(test::cli() + " refine " + tets + " -o " + leaves + " --max-level 3 --quiet").status == 0);
+        const test::Run v = test::run(test::cli() + " verify " + leaves + " --input " + tets);
+        INFO(v.output);
+        CHECK(v.status == 0);
+        CHECK_THAT(v.output, !Catch::Contains("nan") && !Catch::Contains("inf"));
+    }
+    for (const auto& [s, message] : {std::pair{"1e80", "beyond tetstream's +-1e+75 (rescale the mesh)"},
+                                     std::pair{"1e300", "beyond tetstream's +-1e+75"},
+                                     std::pair{"1e-80", "below the 2e-201 whose leaves keep normal doubles"},
+                                     std::pair{"1e-150", "too small for a double"},
+                                     std::pair{"1e-300", "too small for a double"}}) {
+        INFO("scale " << s);
+        const test::Run r = test::run(test::cli() + " import " + write(s) + " -o " + (dir / "x.tets").string());
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains(message));
+        CHECK_FALSE(fs::exists(dir / "x.tets"));
+    }
+}

@@ -71,10 +71,12 @@ inline bool is_coordinate_in_range(double c) {
     return std::fabs(c) <= kLargestCoordinate;  // false for NaN and infinities
 }
 
-/// The least six-volume (|orient3d|) of an input tetrahedron: its leaves,
-/// down to the level ceiling (8 to a level), keep normal volumes, above
-/// the doubles' underflow at 2e-308.
-inline constexpr double kSmallestInputSixVolume = 1e-270;
+/// The least six-volume (|orient3d|) of an input tetrahedron: about the
+/// cube of an edge of 1e-67, so that its leaves down to the level ceiling
+/// (edges halved 30 times) keep their areas' squares (an edge to the
+/// fourth, as triangle_area computes them) above the doubles' underflow at
+/// 2e-308, and their volumes with them.
+inline constexpr double kSmallestInputSixVolume = 1e-200;
 
 /// orient3d(a, b, c, d) / (|b - a| |c - a| |d - a|): 1/sqrt(2) for the
 /// regular tetrahedron, 1 for a cube corner, 0 when flat, negative when

@@ -13,7 +13,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <cstdlib>
 #include <sstream>
 
 #include "stream_check.h"
@@ -39,17 +39,26 @@ std::vector<std::string> documented_commands(const fs::path& markdown) {
 }
 
 /// The command with the three size options capped (see the file comment).
-std::string small(std::string command) {
-    auto cap = [&](const char* option, double limit, bool floor, const char* value) {
-        const std::regex re(std::string(option) + " ([0-9.e+-]+)");
-        std::smatch m;
-        if (std::regex_search(command, m, re) && (floor ? std::stod(m[1]) < limit : std::stod(m[1]) > limit))
-            command = std::regex_replace(command, re, std::string(option) + " " + value);
-    };
-    cap("--cells", 4, false, "4");
-    cap("--voxel", 0.02, true, "0.02");
-    cap("--min-length", 0.05, true, "0.05");
-    return command;
+/// Word by word (std::regex trips GCC 12's -Wmaybe-uninitialized under
+/// the sanitizers).
+std::string small(const std::string& command) {
+    std::istringstream in(command);
+    std::vector<std::string> words;
+    for (std::string w; in >> w;)
+        words.push_back(w);
+    for (std::size_t i = 0; i + 1 < words.size(); ++i) {
+        const std::string& option = words[i];
+        char* end = nullptr;
+        const double v = std::strtod(words[i + 1].c_str(), &end);
+        if (end != words[i + 1].c_str() + words[i + 1].size()) continue;
+        if (option == "--cells" && v > 4) words[i + 1] = "4";
+        if (option == "--voxel" && v < 0.02) words[i + 1] = "0.02";
+        if (option == "--min-length" && v < 0.05) words[i + 1] = "0.05";
+    }
+    std::string out;
+    for (const std::string& w : words)
+        out += (out.empty() ? "" : " ") + w;
+    return out;
 }
 
 template <class GridT>

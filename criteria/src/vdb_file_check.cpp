@@ -311,9 +311,7 @@ std::string value_type_of(const std::string& type) {
 }
 
 /// io::Archive::readGrid: compression flags, metadata, transform, tree.
-std::uint64_t walk_grid(Reader& r, const std::string& type, bool half) {
-    TreeLayout t{};
-    layout_of(type, half, t);
+std::uint64_t walk_grid(Reader& r, TreeLayout t) {
     t.compression = r.value<std::uint32_t>("the grid's compression flags");
     if (t.compression & ~std::uint32_t(7)) r.fail("the grid's compression flags are " + std::to_string(t.compression));
     const DelayedLoad delayed = skip_metadata(r, "the grid's metadata count");
@@ -368,13 +366,13 @@ std::vector<VdbGridEntry> check(std::istream& in, std::uint64_t size, const std:
                    std::to_string(pos[2]) + " do not lie in order within the file's " + std::to_string(size) +
                    " bytes (truncated or damaged)");
         e.value_type = value_type_of(type);
-        TreeLayout unused;
-        e.supported = layout_of(type, e.half_float, unused);
+        TreeLayout layout{};
+        e.supported = layout_of(type, e.half_float, layout);
         if (e.supported) {
             if (!parent.empty()) r.fail("shares the tree of grid '" + printable(parent) + "' (an instance): not supported");
             r.seek(std::uint64_t(pos[0]), "the grid");
             r.limit(std::uint64_t(pos[2]));
-            e.leaves = walk_grid(r, type, e.half_float);
+            e.leaves = walk_grid(r, layout);
             r.limit(size);
         }
         r.seek(std::uint64_t(pos[2]), "the next grid");  // GridDescriptor::seekToEnd

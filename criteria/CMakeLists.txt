@@ -9,6 +9,6 @@ target_link_libraries(tetstream_criteria INTERFACE tetstream::core)
 # Debian's OpenVDB ships a Find module, no config package (shared/reference/environment.md).
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)  # its FindTBB defines TBB::tbb
-add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/vdb_file_check.cpp src/field_criterion.cpp src/bricked_grid.cpp)
+add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/band_exterior.cpp src/vdb_file_check.cpp src/field_criterion.cpp src/bricked_grid.cpp)
 add_library(tetstream::grid_criteria ALIAS tetstream_grid_criteria)
 target_link_libraries(tetstream_grid_criteria PUBLIC tetstream::criteria OpenVDB::openvdb PRIVATE TBB::tbb tetstream_warnings)

@@ -18,6 +18,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_atomic_file.cpp
   stream_cli.cpp
   criteria_field.cpp
+  criteria_band_exterior.cpp
   criteria_vdb_file_check.cpp
   stream_surface_mesh.cpp
   docs_commands.cpp)

@@ -350,9 +350,10 @@ TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge th
     auto grids = std::make_shared<GridSet>();
     grids->add(dense_scalar("plane", v, [](double x, double y, double) { return x + 0.5 * y - 0.61; }));
     grids->add(dense_scalar("quadratic", v, [](double x, double y, double) { return x * x + 0.5 * y * y; }));
-    // Band wide enough for the box's longest edge, so the job need not widen
-    // it and the re-evaluation below reads the same grid.
+    // A band wide enough for the box's longest edge, and one three voxels
+    // wide whose exterior the long edges read from the band.
     grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 32.0, "sphere"));
+    grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "narrow"));
     grids->add(dense_scalar("h", v, [](double x, double, double) { return 0.08 + 0.2 * x; }));
     grids->add(dense_vector("D", v));
     struct Case {
@@ -362,7 +363,8 @@ TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge th
     };
     const Case cases[] = {{{"crossing@plane"}, 0.02, 6},       {{"surface@sphere"}, 0.03, 6},
                           {{"error:0.002@quadratic"}, 0.0, 6}, {{"size@h"}, 0.0, 8},
-                          {{"deform:0.0005@D"}, 0.0, 6},       {{"crossing@plane", "deform:0.001@D"}, 0.0, 5}};
+                          {{"deform:0.0005@D"}, 0.0, 6},       {{"crossing@plane", "deform:0.001@D"}, 0.0, 5},
+                          {{"surface@narrow"}, 0.03, 6},       {{"surface@narrow", "size@h"}, 0.03, 6}};
     for (const Case& c : cases) {
         INFO(c.rules[0] << (c.rules.size() > 1 ? " + " + c.rules[1] : ""));
         const std::string out = (dir / "leaves.tets").string();
@@ -468,15 +470,23 @@ TEST_CASE("criteria: a narrow-band level set refines like the analytic sphere", 
             for (const auto& e : kTetEdgeCorners)
                 longest = std::max(longest, std::sqrt(squared_length(c[e[0]], c[e[1]])));
         }
-        CHECK(grids.widen_band(0, 0.5 * longest));
+        // As the job samples it: the band three voxels wide, its exterior
+        // read from the band (band_exterior.h); and the same band widened by
+        // fast sweeping to half the longest edge, where no exterior is read.
+        GridSet wide = grids;
+        CHECK(wide.widen_band(0, 0.5 * longest));
         const FieldPlan plan = plan_fields({parse_split_rule("surface")}, grids);
-        FieldCriterion field(grids, plan);
-        CountingTetSink a, g;
+        const FieldPlan wide_plan = plan_fields({parse_split_rule("surface")}, wide);
+        FieldCriterion field(grids, plan), wide_field(wide, wide_plan);
+        TetRefiner wide_refiner(limits);
+        CountingTetSink a, g, w;
         for (std::uint64_t t = 0; t < box.tet_count(); ++t) {
             analytic_refiner.refine(box.tet_vertices(t), analytic, a);
             grid_refiner.refine(box.tet_vertices(t), field, g);
+            wide_refiner.refine(box.tet_vertices(t), wide_field, w);
         }
         CHECK(std::fabs(double(g.leaves) - double(a.leaves)) <= 0.02 * double(a.leaves));
+        CHECK(std::fabs(double(w.leaves) - double(a.leaves)) <= 0.02 * double(a.leaves));
         CHECK(a.leaves > 10 * box.tet_count() / 6);
     }
 }

@@ -130,11 +130,18 @@ FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : gr
             ScalarSampler::uniform_map(field.scalar->transform(), inverse_scale, translation))
             bricks_[f] = std::make_shared<const BrickedGrid>(*field.scalar);
     }
+    exteriors_.resize(grids.fields().size());
+    for (const FieldPlan::Rule& r : plan.rules) {
+        const Field& field = grids.fields()[r.field];
+        if (r.test == SplitTest::surface && field.kind == FieldKind::scalar && field.level_set &&
+            field.scalar->background() != 0.0 && !exteriors_[r.field])
+            exteriors_[r.field] = std::make_shared<const BandExterior>(*field.scalar);
+    }
     make_samplers();
 }
 
 FieldCriterion::FieldCriterion(const FieldCriterion& other)
-    : grids_(other.grids_), plan_(other.plan_), bricks_(other.bricks_) {
+    : grids_(other.grids_), plan_(other.plan_), bricks_(other.bricks_), exteriors_(other.exteriors_) {
     make_samplers();
 }
 

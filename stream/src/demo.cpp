@@ -49,7 +49,7 @@ int run_demo(const DemoOptions& o) {
     const RefineJobResult r = run_refine_job(ref);
     std::printf(
         "  3. refine      %s: --split surface (sign change or |phi(m)| < |b-a|/2), --min-length %g, "
-        "max level %u; band widened in %.2f s\n",
+        "max level %u; grid laid out in %.2f s\n",
         leaves_path.c_str(), o.min_length, o.max_level, r.prepare_seconds);
     std::printf(
         "                 %llu leaves in %.3f s (%.2f million leaves/s, %u threads), %.1f MB; per leaf %.3f "

@@ -451,14 +451,10 @@ int main(int argc, char** argv) {
             }
             if (r.threads_requested > r.threads)
                 std::printf("  %u threads requested; this machine runs %u\n", r.threads_requested, r.threads);
-            for (const auto& w : r.widened)
-                std::printf(
-                    "  widened the narrow band of %s to cover half the longest input edge (%.2f s before the "
-                    "pipeline)\n",
-                    w.c_str(), r.prepare_seconds);
             if (!ref.split_rules.empty())
-                std::printf("  %.3f grid samples a leaf\n",
-                            double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)));
+                std::printf("  %.3f grid samples a leaf; grids loaded and laid out in %.2f s before the pipeline\n",
+                            double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)),
+                            r.prepare_seconds);
             std::printf("  %llu pieces, %.1f MB (%.1f bytes a leaf), digest %s\n",
                         static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
                         double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)),
@@ -470,7 +466,6 @@ int main(int argc, char** argv) {
                     : json{{"name", "grid"},
                            {"split", ref.split_rules},
                            {"grids", ref.grid_files},
-                           {"widened", r.widened},
                            {"grid_samples", r.grid_samples},
                            {"prepare_seconds", r.prepare_seconds}};
             write_report(

@@ -261,37 +261,6 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
     return result;
 }
 
-/// The longest edge of the input chunks [first, end): no edge of their
-/// refinement is longer (a child's edges are no longer than its parent's).
-double longest_edge(TetsReader& reader, std::uint64_t first, std::uint64_t end) {
-    ChunkData c;
-    double longest2 = 0.0;
-    for (std::uint64_t k = first; k < end; ++k) {
-        reader.read_chunk(k, c);
-        for (const TetRecord& t : c.tets)
-            for (const auto& e : kTetEdgeCorners)
-                longest2 = std::max(longest2, squared_length(c.vertices[t.v[e[0]]], c.vertices[t.v[e[1]]]));
-    }
-    return std::sqrt(longest2);
-}
-
-/// The surface test needs true distances out to half the longest input
-/// edge; a coarse mesh over a fine grid asks for a band of billions of
-/// voxels. About 24 bytes a voxel while widening (the float band, the
-/// sweep's work, the double copy): refused past half the machine.
-void check_widening(const GridSet& grids, std::size_t field, double distance) {
-    const double voxels = grids.widened_voxels(field, distance), bytes = 24.0 * voxels;
-    if (bytes <= 0.5 * physical_memory_bytes()) return;
-    const Field& f = grids.fields()[field];
-    char text[400];
-    std::snprintf(text, sizeof text,
-                  ": the surface test needs true distances out to %.4g (half the longest input edge), a band of "
-                  "about %.3g voxels (%.3g GB) at voxel %g, more than half this machine's %.3g GB: refine the input "
-                  "mesh first, or use a coarser grid",
-                  distance, voxels, bytes * 1e-9, f.voxel, physical_memory_bytes() * 1e-9);
-    throw GridError(f.label() + text);
-}
-
 /// The sampled grids' names become the leaves' attribute names, and the
 /// names of export's point-data arrays: each must fit the header, be one
 /// the leaves do not already use, and not be "level" (export's own array).
@@ -352,19 +321,6 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
     for (const std::string& text : o.split_rules)
         rules.push_back(parse_split_rule(text));
     FieldPlan plan = plan_fields(rules, grids);
-    std::vector<std::string> widened;
-    bool surface = false;
-    for (const FieldPlan::Rule& r : plan.rules)
-        surface = surface || r.test == SplitTest::surface;
-    if (surface) {
-        const double half = 0.5 * longest_edge(reader, o.first_chunk, end_chunk) * (1.0 + 1e-6);
-        for (const FieldPlan::Rule& r : plan.rules) {
-            if (r.test != SplitTest::surface) continue;
-            check_widening(grids, static_cast<std::size_t>(r.field), half);
-            if (grids.widen_band(static_cast<std::size_t>(r.field), half))
-                widened.push_back(grids.fields()[r.field].label());
-        }
-    }
     check_attribute_names(plan.attribute_names);
     header.attribute_count = static_cast<std::uint32_t>(plan.attribute_names.size());
     for (std::size_t a = 0; a < plan.attribute_names.size(); ++a)
@@ -372,7 +328,6 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
     const FieldCriterion prototype(grids, plan);
     const auto prepared = std::chrono::steady_clock::now();
     RefineJobResult result = run_pipeline(o, reader, header, prototype, prepared);
-    result.widened = widened;
     result.prepare_seconds = std::chrono::duration<double>(prepared - start).count();
     return result;
 }

@@ -29,11 +29,14 @@
 // answer no without a sample for an edge far from the iso-value.
 //
 // Narrow-band level sets know distances only inside their band; outside they
-// return +-background. For `surface`, the refine job widens the band of the
-// grid it reads (GridSet::widen_band) until it covers half the longest input
-// edge — no edge of the refinement is longer — so the test never reads a
-// clamped value where its outcome depends on it; a value at the clamp with
-// the band still too narrow for the edge splits (the safe answer).
+// return +-background. For `surface`, an edge longer than twice the band's
+// half-width whose midpoint reads the clamp asks the band itself whether the
+// surface comes within half the edge (BandExterior, band_exterior.h: the
+// least of |m - x_v| + |phi_v| over the band's voxels, an upper bound of the
+// distance that is tight beyond the band). Only such long edges ask, and
+// each costs the band voxels within its reach, so no preparation in
+// proportion to the grid is needed. A clamped value of a grid that is not a
+// level set (no distances to read) splits such an edge: the safe answer.
 //
 // Thread safety: one FieldCriterion per thread (it owns OpenVDB accessors,
 // which are not thread-safe, and the sample cache); the grids are shared.
@@ -51,6 +54,7 @@
 #include <vector>
 
 #include "tetstream/core/criterion.h"
+#include "tetstream/criteria/band_exterior.h"
 #include "tetstream/criteria/bricked_grid.h"
 #include "tetstream/criteria/grid_set.h"
 
@@ -188,9 +192,12 @@ public:
     /// midpoint samples that value and the test is settled by the longest
     /// edge. The midpoints' bases lie in that box because the index
     /// coordinates are computed as sample() computes them and rounding is
-    /// monotone. Far from the surface of a widened level set, where the
-    /// bound of surface_splits cannot settle an edge (the band stops at
-    /// half the longest edge), this settles most input tetrahedra.
+    /// monotone. Far from the surface, where the bound of surface_splits
+    /// cannot settle an edge (the stencils read the band's clamp), this
+    /// settles most input tetrahedra: with edges longer than the band, by one
+    /// BandExterior query for the corners' box at half the longest edge,
+    /// which answers no only if the query of every midpoint inside at half
+    /// its edge would (band_exterior.h).
     bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
         if (!settles_tetrahedra_) return false;
         const int s = single_slot_;
@@ -216,8 +223,11 @@ public:
         if (!sampler.bricks->uniform_in(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2], value)) return false;
         const double longest2 = detail::longest_squared_edge(c0, c1, c2, c3);
         // surface_splits with phi(m) = value; each clause grows with the
-        // edge's length, so the longest edge settles all six.
-        return !surface_midpoint_splits(value - iso, iso, longest2, background_[single_field_]);
+        // edge's length and the region it asks about, so the longest edge
+        // and the corners' box settle all six.
+        return !surface_midpoint_splits(value - iso, iso, longest2, single_field_, [&] {
+            return BandExterior::Box{least[0], least[1], least[2], most[0], most[1], most[2]};
+        });
     }
 
     /// Fills midpoint m from the value decide() kept for its edge, or
@@ -466,7 +476,10 @@ private:
         // midpoint needs the sample anyway. The rest is combined as values
         // (each outcome is a coin toss to a branch predictor).
         if (!crossing & settled & !clamp_can_split) return false;
-        return crossing | surface_midpoint_splits(phi_at_midpoint() - iso, iso, length2, background);
+        return crossing | surface_midpoint_splits(phi_at_midpoint() - iso, iso, length2, f, [&] {
+                   const Vec3 m = midpoint_position(a, b);
+                   return BandExterior::Box{m[0], m[1], m[2], m[0], m[1], m[2]};
+               });
     }
 
     /// At the clamp (|value| = background) the true distance is only known
@@ -475,12 +488,25 @@ private:
         return background > 0.0 && 4.0 * background * background < length2;
     }
 
-    /// The surface rule's clauses on the midpoint, phi = phi(m) - iso: the
-    /// surface within half an edge of it, or a clamped value that may hide
-    /// it. surface_splits and splits_no_edge decide by this one test.
-    static bool surface_midpoint_splits(double phi, double iso, double length2, double background) {
-        return (4.0 * phi * phi < length2) |
-               (surface_clamp_can_split(background, length2) & (std::fabs(phi + iso) >= background));
+    /// The surface rule's clause on the midpoint, phi = phi(m) - iso: the
+    /// surface within half an edge of it. A value at the clamp of a band
+    /// narrower than half the edge is no distance: there the band's exterior
+    /// distance decides, for the region where() (the midpoint, or a box
+    /// holding every midpoint asked about). surface_splits and
+    /// splits_no_edge decide by this one test.
+    template <class Where>
+    bool surface_midpoint_splits(double phi, double iso, double length2, int f, Where&& where) const {
+        const double background = background_[f];
+        if (surface_clamp_can_split(background, length2) & (std::fabs(phi + iso) >= background)) [[unlikely]]
+            return beyond_band_reaches(f, where(), 0.5 * std::sqrt(length2));
+        return 4.0 * phi * phi < length2;
+    }
+
+    /// Whether the surface of field f comes within r of `where`, read from
+    /// its band (BandExterior); without one, yes: the safe answer.
+    [[gnu::noinline]] bool beyond_band_reaches(int f, const BandExterior::Box& where, double r) const {
+        const BandExterior* exterior = exteriors_[std::size_t(f)].get();
+        return exterior ? exterior->reaches(where, r) : true;
     }
 
     int components(int f) const { return samplers_[f].vector ? 3 : 1; }
@@ -512,6 +538,8 @@ private:
     const GridSet* grids_;
     const FieldPlan* plan_;
     std::vector<std::shared_ptr<const BrickedGrid>> bricks_;  ///< per field; shared by copies
+    /// Per field: the band's exterior of a level set a surface rule reads; shared by copies.
+    std::vector<std::shared_ptr<const BandExterior>> exteriors_;
     std::vector<Samplers> samplers_;
     std::vector<double> background_;
     /// Per field: (1 + L)^2 with margins, L the gradient bound in world

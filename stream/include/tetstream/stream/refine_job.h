@@ -73,9 +73,8 @@ struct RefineJobResult {
     unsigned threads_requested = 0;  ///< 0: all
     unsigned tokens = 0;
     double seconds = 0.0;              ///< the pipeline, from the first chunk read to the output complete
-    double prepare_seconds = 0.0;      ///< loading grids, widening bands, before the pipeline
-    std::uint64_t grid_samples = 0;    ///< with grid criteria
-    std::vector<std::string> widened;  ///< level sets whose band was widened for `surface`
+    double prepare_seconds = 0.0;    ///< loading grids, laying out bricks, before the pipeline
+    std::uint64_t grid_samples = 0;  ///< with grid criteria
 };
 
 /// A half-open range of chunks.

@@ -73,8 +73,8 @@ TEST_CASE("kuhn_box: no jitter within the limit can invert a tetrahedron", "[cor
 TEST_CASE("kuhn_box: bad options are rejected", "[core][kuhn_box]") {
     KuhnBox::Options o;
     o.jitter = 0.2;
-    CHECK_THROWS_AS(KuhnBox(o), std::invalid_argument);
+    CHECK_THROWS_AS(KuhnBox(o), SettingError);
     o.jitter = 0.0;
     o.cells = {0, 1, 1};
-    CHECK_THROWS_AS(KuhnBox(o), std::invalid_argument);
+    CHECK_THROWS_AS(KuhnBox(o), SettingError);
 }

@@ -636,9 +636,9 @@ TEST_CASE("refine: the sphere criterion is its documented test, in either endpoi
 }
 
 TEST_CASE("refine: the sphere criterion's radius must be positive", "[core][refine]") {
-    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, 0.0), std::invalid_argument);
-    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, -1.0), std::invalid_argument);
-    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, std::nan("")), std::invalid_argument);
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, 0.0), SettingError);
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, -1.0), SettingError);
+    CHECK_THROWS_AS(AnalyticSphereCriterion({0, 0, 0}, std::nan("")), SettingError);
 }
 
 TEST_CASE("refine: an indexed tetrahedron refines as its corner array does", "[core][refine]") {

@@ -79,7 +79,6 @@ std::string make_box(const fs::path& dir, std::uint32_t n) {
     o.jitter = 0.1;
     o.chunk_tets = 600;
     o.output = (dir / "box.tets").string();
-    o.progress = false;
     gen_box(o);
     return o.output;
 }
@@ -96,7 +95,6 @@ RefineJobResult refine_with(const std::string& box, const std::string& out, std:
     o.limits.min_length = min_length;
     o.limits.max_level = max_level;
     o.limits.shape_slack = shape_slack;
-    o.progress = false;
     return run_refine_job(o);
 }
 
@@ -437,7 +435,6 @@ TEST_CASE("criteria: sampling is bit-reproducible across threads, runs and chunk
     o.split_rules = rules;
     o.limits.min_length = 0.03;
     o.limits.max_level = 6;
-    o.progress = false;
     o.first_chunk = chunks / 2;
     o.output = (dir / "high.tets").string();
     const auto high = run_refine_job(o);  // the second half first

@@ -105,7 +105,6 @@ inline VerifyReport require_verified(const std::string& leaves, const std::strin
     VerifyOptions o;
     o.input = leaves;
     o.reference = input;
-    o.progress = false;
     const VerifyReport report = verify_mesh(o);
     for (const auto& e : report.errors)
         UNSCOPED_INFO(e);

@@ -64,7 +64,6 @@ ImportReport import_file(const std::string& in, const std::string& out, std::uin
     o.input = in;
     o.output = out;
     o.chunk_tets = chunk_tets;
-    o.progress = false;
     return import_mesh(o);
 }
 
@@ -72,7 +71,6 @@ void export_file(const std::string& in, const std::string& out) {
     ExportOptions o;
     o.input = in;
     o.output = out;
-    o.progress = false;
     o.chunks_per_piece = 3;
     export_mesh(o);
 }
@@ -139,7 +137,6 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
     o.input = mesh;
     o.output = (dir / "leaves.tets").string();
     o.threads = 2;
-    o.progress = false;
     Vec3 extent{};
     for (int a = 0; a < 3; ++a) {
         o.sphere.center[a] = 0.5 * (s.bbox_min[a] + s.bbox_max[a]);
@@ -266,7 +263,6 @@ TEST_CASE("refine: gmsh's meshes refined with several criteria stay conforming",
             o.input = mesh;
             o.output = (dir / (name + "_leaves.tets")).string();
             o.threads = 2;
-            o.progress = false;
             o.sphere.center = mid;
             o.sphere.radius = v.radius * size;
             o.limits.min_length = v.min_length * size;
@@ -287,7 +283,6 @@ TEST_CASE("import_export: a damaged file's bytes are quoted escaped, and a .vtu'
         return (dir / name).string();
     };
     ImportOptions o;
-    o.progress = false;
     o.output = (dir / "x.tets").string();
     o.input = write("junk.mesh", std::string("MeshVersionFormatted 2\nDimension 3\nVertices\n\x1b[31m\x07\xff\n"));
     try {

@@ -20,7 +20,6 @@ std::string make_box(const fs::path& dir, std::uint32_t n, double jitter, std::u
     o.seed = 7;
     o.chunk_tets = chunk_tets;
     o.output = (dir / "box.tets").string();
-    o.progress = false;
     gen_box(o);
     return o.output;
 }
@@ -34,7 +33,6 @@ RefineJobResult refine(const std::string& in, const std::string& out, unsigned t
     o.limits.min_length = h;
     o.first_chunk = first;
     o.end_chunk = end;
-    o.progress = false;
     return run_refine_job(o);
 }
 
@@ -45,7 +43,6 @@ VerifyReport verify(const std::string& leaves, const std::string& input, std::ui
     o.reference = input;
     o.first_chunk = first;
     o.end_chunk = end;
-    o.progress = false;
     return verify_mesh(o);
 }
 
@@ -169,7 +166,6 @@ TEST_CASE("refine_job: verify proves coverage and refuses two points under one k
     ExportOptions e;
     e.input = moved;
     e.output = (dir / "moved.vtu").string();
-    e.progress = false;
     CHECK_THROWS_WITH(export_mesh(e), Catch::Contains("two points share a key"));
     CHECK_FALSE(std::filesystem::exists(e.output));
 }
@@ -185,7 +181,6 @@ TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces",
     o.limits.min_length = 0.03;
     o.sphere.radius = 0.35;
     o.piece_bytes = 1 << 16;
-    o.progress = false;
     const RefineJobResult r = run_refine_job(o);
     o.output = big;
     o.piece_bytes = 64u << 20;
@@ -236,7 +231,6 @@ TEST_CASE("refine_job: verify finds cracks, inverted leaves and lost volume", "[
     o.input = box;
     o.threads = 1;
     o.limits.min_length = 0.1;
-    o.progress = false;
     o.output = a;
     o.end_chunk = 1;
     run_refine_job(o);

@@ -190,7 +190,7 @@ TEST_CASE("tets_file: the writer refuses bad chunks", "[stream][tets_file]") {
     TetsWriter w((dir / "x.tets").string(), TetsHeader{});
     ChunkData c = small_chunk(0, 0, 0);
     c.tets[0].v[2] = 9;
-    CHECK_THROWS_AS(w.append_chunk(c), std::invalid_argument);
+    CHECK_THROWS_AS(w.append_chunk(c), SettingError);
     w.append_chunk(small_chunk(0, 0, 0));
     w.append_chunk(small_chunk(0, 0, 0));  // the same (source, sequence) twice
     CHECK_THROWS_AS(w.finish(), std::logic_error);

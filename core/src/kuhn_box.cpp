@@ -22,13 +22,13 @@ double jitter_offset(std::uint64_t seed, std::uint64_t index, int axis) {
 
 KuhnBox::KuhnBox(const Options& options) : o_(options) {
     for (int a = 0; a < 3; ++a) {
-        if (o_.cells[a] == 0) throw std::invalid_argument("box needs at least one cell per axis");
-        if (!(o_.extent[a] > 0.0)) throw std::invalid_argument("box extent must be positive");
+        if (o_.cells[a] == 0) throw SettingError("box needs at least one cell per axis");
+        if (!(o_.extent[a] > 0.0)) throw SettingError("box extent must be positive");
     }
     if (!(o_.jitter >= 0.0 && o_.jitter <= 0.15))
-        throw std::invalid_argument("jitter " + std::to_string(o_.jitter) + " is outside [0, 0.15] cell sizes");
+        throw SettingError("jitter " + std::to_string(o_.jitter) + " is outside [0, 0.15] cell sizes");
     const double vertices = double(o_.cells[0] + 1.0) * (o_.cells[1] + 1.0) * (o_.cells[2] + 1.0);
-    if (vertices > 0x1.0p62) throw std::invalid_argument("box has too many vertices for 64-bit indices");
+    if (vertices > 0x1.0p62) throw SettingError("box has too many vertices for 64-bit indices");
     cell_count_ = std::uint64_t(o_.cells[0]) * o_.cells[1] * o_.cells[2];
 }
 

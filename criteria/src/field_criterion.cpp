@@ -15,7 +15,7 @@ SplitRule parse_split_rule(const std::string& text) {
     if (at != std::string::npos) {
         r.grid = rest.substr(at + 1);
         rest = rest.substr(0, at);
-        if (r.grid.empty()) throw GridError("--split " + text + ": empty grid name after '@'");
+        if (r.grid.empty()) throw GridError("split rule '" + text + "': empty grid name after '@'");
     }
     std::string name = rest, value;
     const auto colon = rest.find(':');
@@ -34,25 +34,25 @@ SplitRule parse_split_rule(const std::string& text) {
     else if (name == "deform")
         r.test = SplitTest::deform;
     else
-        throw GridError("--split " + text + ": unknown criterion '" + name +
+        throw GridError("split rule '" + text + "': unknown criterion '" + name +
                         "' (crossing, surface, error, size, deform)");
     if (!value.empty()) {
         if (value.back() == '%') {
-            if (r.test != SplitTest::error) throw GridError("--split " + text + ": only error takes a percentage");
+            if (r.test != SplitTest::error) throw GridError("split rule '" + text + "': only error takes a percentage");
             r.relative = true;
             value.pop_back();
         }
         const char* end = value.data() + value.size();
         auto [p, ec] = std::from_chars(value.data(), end, r.value);
         if (ec != std::errc() || p != end || !std::isfinite(r.value))
-            throw GridError("--split " + text + ": '" + value + "' is not a number");
+            throw GridError("split rule '" + text + "': '" + value + "' is not a number");
         if (r.relative) r.value *= 0.01;
     }
-    if (r.test == SplitTest::size && !value.empty()) throw GridError("--split " + text + ": size takes no value");
+    if (r.test == SplitTest::size && !value.empty()) throw GridError("split rule '" + text + "': size takes no value");
     if ((r.test == SplitTest::error || r.test == SplitTest::deform) && value.empty())
-        throw GridError("--split " + text + ": " + name + " needs a tolerance, e.g. " + name + ":0.01");
+        throw GridError("split rule '" + text + "': " + name + " needs a tolerance, e.g. " + name + ":0.01");
     if ((r.test == SplitTest::error || r.test == SplitTest::deform) && !(r.value > 0.0))
-        throw GridError("--split " + text + ": the tolerance must be positive");
+        throw GridError("split rule '" + text + "': the tolerance must be positive");
     return r;
 }
 
@@ -84,7 +84,7 @@ FieldPlan plan_fields(const std::vector<SplitRule>& rules, const GridSet& grids)
     for (const SplitRule& r : rules) {
         const bool vector = r.test == SplitTest::deform;
         const char* names[] = {"crossing", "surface", "error", "size", "deform"};
-        const std::string use = std::string("--split ") + names[static_cast<int>(r.test)];
+        const std::string use = std::string("split rule ") + names[static_cast<int>(r.test)];
         const auto f = static_cast<int>(grids.find(r.grid, vector ? FieldKind::vector : FieldKind::scalar, use));
         const Field& field = grids.fields()[f];
         if (r.test == SplitTest::surface && !field.level_set)

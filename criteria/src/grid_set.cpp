@@ -172,9 +172,9 @@ std::size_t GridSet::find(const std::string& name, FieldKind kind, const std::st
         list += (list.empty() ? "" : ", ") + f.name + (f.kind == FieldKind::scalar ? " (scalar)" : " (vec3)");
     if (name.empty())
         throw GridError(use + " needs a " + kind_name +
-                        " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
+                        " grid; loaded: " + (list.empty() ? "none" : list));
     throw GridError(use + " reads grid '" + name + "', which is not a loaded " + kind_name +
-                    " grid; loaded: " + (list.empty() ? "none (use --grid)" : list));
+                    " grid; loaded: " + (list.empty() ? "none" : list));
 }
 
 double GridSet::widened_voxels(std::size_t index, double distance) const {

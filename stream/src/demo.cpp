@@ -45,7 +45,6 @@ int run_demo(const DemoOptions& o) {
     ref.grids = grids;
     ref.split_rules = {"surface@phi"};
     ref.generator = "tetstream demo";
-    ref.progress = false;
     const RefineJobResult r = run_refine_job(ref);
     std::printf(
         "  3. refine      %s: --split surface (sign change or |phi(m)| < |b-a|/2), --min-length %g, "
@@ -61,7 +60,6 @@ int run_demo(const DemoOptions& o) {
     VerifyOptions ver;
     ver.input = leaves_path;
     ver.reference = box_path;
-    ver.progress = false;
     const VerifyReport v = verify_mesh(ver);
     std::printf(
         "  4. verify      %llu interior faces shared by two leaves, %llu boundary faces on the box, %llu "
@@ -75,7 +73,6 @@ int run_demo(const DemoOptions& o) {
     ExportOptions exp;
     exp.input = leaves_path;
     exp.output = vtu_path;
-    exp.progress = false;
     const ExportReport x = export_mesh(exp);
     std::printf("  5. export      %s: %llu points, %llu tetrahedra, point data level and phi (open it in ParaView)\n",
                 vtu_path.c_str(), static_cast<unsigned long long>(x.points),

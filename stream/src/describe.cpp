@@ -24,8 +24,8 @@ std::string describe(const std::string& path, bool check_chunks) {
                       std::to_string(kTetsVersionMinor) + ": what it added is not read)"
                 : std::string())
         << (check_chunks ? ", complete, every chunk read and its checksum valid\n"
-                         : ", complete (header, index and trailer valid; the chunks were not read: --check reads "
-                           "them and their checksums)\n");
+                         : ", complete (header, index and trailer valid; the chunks were not read: a full check "
+                           "reads them and their checksums)\n");
     out << "  kind           " << (h.kind == TetsKind::mesh ? "mesh (input)" : "leaves (refined)") << "\n";
     if (!h.generator.empty()) out << "  generator      " << h.generator << "\n";
     out << "  tetrahedra     " << s.tet_count << "\n";

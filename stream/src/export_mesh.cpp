@@ -18,7 +18,7 @@
 
 #include "face_matching.h"
 #include "tetstream/core/geometry.h"
-#include "progress.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -113,7 +113,7 @@ struct Spools {
 
 /// Numbers and spools chunks [first, end) of the file.
 void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools& s, ExportReport& report,
-                  ProgressReporter& progress) {
+                  ProgressThrottle& progress) {
     // A key seen in an earlier chunk must come with the same point: two
     // points under one key (a collision, or a crafted file) are an error,
     // never a merge.
@@ -383,10 +383,10 @@ ExportReport export_mesh(const ExportOptions& o) {
     TetsReader in(o.input);
     const std::string ext = extension_of(o.output);
     if (ext != ".vtu" && ext != ".pvtu" && ext != ".msh" && ext != ".mesh")
-        throw std::invalid_argument(o.output + ": unknown output format '" + ext +
+        throw SettingError(o.output + ": unknown output format '" + ext +
                                     "' (expected .vtu, .pvtu, .msh or .mesh)");
     ExportReport report;
-    ProgressReporter progress(o.progress, "export", in.chunk_count());
+    ProgressThrottle progress(o.progress, "export", in.chunk_count());
     if (ext != ".pvtu") {
         Spools s(directory_of(o.output), o.output, in.header().attribute_count);
         spool_chunks(in, 0, in.chunk_count(), s, report, progress);
@@ -399,7 +399,7 @@ ExportReport export_mesh(const ExportOptions& o) {
         return report;
     }
     // .pvtu: one .vtu per group of chunks, each numbering its points itself.
-    if (o.chunks_per_piece == 0) throw std::invalid_argument("--chunks-per-piece must be positive");
+    if (o.chunks_per_piece == 0) throw SettingError("chunks per piece must be positive");
     const fs::path index_path(o.output);
     const std::string stem = index_path.stem().string();
     const std::uint64_t pieces =

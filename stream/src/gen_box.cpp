@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "progress.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/core/kuhn_box.h"
 #include "tetstream/stream/mesh_jobs.h"
 
@@ -15,7 +15,7 @@ TetsSummary gen_box(const GenBoxOptions& o) {
     box_options.jitter = o.jitter;
     box_options.seed = o.seed;
     const KuhnBox box(box_options);  // validates cells and jitter
-    if (o.chunk_tets < 6) throw std::invalid_argument("--chunk-tets must be at least 6 (one cell)");
+    if (o.chunk_tets < 6) throw SettingError("a chunk must hold at least 6 tetrahedra (one cell)");
     // Cubic bricks of about chunk_tets / 6 cells: spatially coherent chunks.
     const auto edge = static_cast<std::uint32_t>(std::max(1.0, std::floor(std::cbrt(double(o.chunk_tets) / 6.0))));
     std::array<std::uint32_t, 3> brick{}, bricks{};
@@ -24,13 +24,13 @@ TetsSummary gen_box(const GenBoxOptions& o) {
         bricks[a] = (o.cells[a] + brick[a] - 1) / brick[a];
     }
     const std::uint64_t brick_count = std::uint64_t(bricks[0]) * bricks[1] * bricks[2];
-    if (brick_count > (std::uint64_t(1) << 40)) throw std::invalid_argument("box has too many chunks");
+    if (brick_count > (std::uint64_t(1) << 40)) throw SettingError("box has too many chunks");
 
     TetsHeader header;
     header.kind = TetsKind::mesh;
     header.generator = o.generator;
     TetsWriter writer(o.output, header);
-    ProgressReporter progress(o.progress, "gen box", brick_count);
+    ProgressThrottle progress(o.progress, "gen box", brick_count);
     ChunkData chunk;
     const std::uint64_t nx = std::uint64_t(o.cells[0]) + 1, ny = std::uint64_t(o.cells[1]) + 1;
     for (std::uint64_t b = 0; b < brick_count; ++b) {

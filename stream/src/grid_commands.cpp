@@ -30,7 +30,7 @@ namespace fs = std::filesystem;
 
 void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
     if (grid->activeVoxelCount() == 0)
-        throw std::invalid_argument(o.output + ": the level set has no active voxel (is the shape finite and larger "
+        throw SettingError(o.output + ": the level set has no active voxel (is the shape finite and larger "
                                                "than a voxel?): not written");
     grid->setName(o.name);
     grid->setGridClass(openvdb::GRID_LEVEL_SET);
@@ -67,14 +67,14 @@ void write_grid(openvdb::FloatGrid::Ptr grid, const GridMakeOptions& o) {
 void check_band(const GridMakeOptions& o, double area, double size, double band_volume, const std::string& what) {
     char text[400];
     if (!std::isfinite(area) || !std::isfinite(size) || !(size > 0.0))
-        throw std::invalid_argument(what + ": the shape's size must be a positive finite number");
-    if (!(o.voxel > 0.0) || !std::isfinite(o.voxel)) throw std::invalid_argument(what + ": --voxel must be positive");
+        throw SettingError(what + ": the shape's size must be a positive finite number");
+    if (!(o.voxel > 0.0) || !std::isfinite(o.voxel)) throw SettingError(what + ": --voxel must be positive");
     if (size < 2.0 * o.voxel) {
         std::snprintf(text, sizeof text,
                       "%s: the shape (size %g) is smaller than two voxels (--voxel %g): the grid would hold no "
                       "surface",
                       what.c_str(), size, o.voxel);
-        throw std::invalid_argument(text);
+        throw SettingError(text);
     }
     const double voxels = band_volume / (o.voxel * o.voxel * o.voxel);
     const double bytes = 8.0 * voxels, limit = 0.5 * physical_memory_bytes();
@@ -83,7 +83,7 @@ void check_band(const GridMakeOptions& o, double area, double size, double band_
                       "%s: about %.3g voxels (%.3g GB) at --voxel %g and --half-width %g, more than half this "
                       "machine's %.3g GB of memory: use a larger voxel or a narrower band",
                       what.c_str(), voxels, bytes * 1e-9, o.voxel, o.half_width, physical_memory_bytes() * 1e-9);
-        throw std::invalid_argument(text);
+        throw SettingError(text);
     }
 }
 
@@ -109,7 +109,7 @@ void print_grid(const openvdb::GridBase& g) {
 
 int run_grid_sphere(const GridMakeOptions& o, const std::array<double, 3>& center, double radius) {
     for (double c : center)
-        if (!std::isfinite(c)) throw std::invalid_argument("grid sphere: --center must be finite");
+        if (!std::isfinite(c)) throw SettingError("grid sphere: --center must be finite");
     // The shell between radius - w and radius + w, expanded (no cancellation).
     const double w = o.half_width * o.voxel;
     const double shell = radius > w ? 4.0 / 3.0 * M_PI * (6.0 * radius * radius * w + 2.0 * w * w * w)
@@ -126,7 +126,7 @@ int run_grid_sphere(const GridMakeOptions& o, const std::array<double, 3>& cente
 int run_grid_box(const GridMakeOptions& o, const std::array<double, 3>& lo, const std::array<double, 3>& hi) {
     for (int a = 0; a < 3; ++a)
         if (!(hi[a] > lo[a]) || !std::isfinite(lo[a]) || !std::isfinite(hi[a]))
-            throw std::invalid_argument("grid box: --max must exceed --min on every axis, both finite");
+            throw SettingError("grid box: --max must exceed --min on every axis, both finite");
     const double dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
     const double area = 2.0 * (dx * dy + dy * dz + dz * dx), diameter = std::sqrt(dx * dx + dy * dy + dz * dz);
     check_band(o, area, std::min({dx, dy, dz}), convex_band_volume(area, diameter, o.half_width * o.voxel),
@@ -143,9 +143,9 @@ int run_grid_box(const GridMakeOptions& o, const std::array<double, 3>& lo, cons
 
 int run_grid_platonic(const GridMakeOptions& o, int faces, double scale, const std::array<double, 3>& center) {
     if (faces != 4 && faces != 6 && faces != 8 && faces != 12 && faces != 20)
-        throw std::invalid_argument("grid platonic: --faces must be 4, 6, 8, 12 or 20");
+        throw SettingError("grid platonic: --faces must be 4, 6, 8, 12 or 20");
     for (double c : center)
-        if (!std::isfinite(c)) throw std::invalid_argument("grid platonic: --center must be finite");
+        if (!std::isfinite(c)) throw SettingError("grid platonic: --center must be finite");
     // Within the sphere of radius `scale` about the centre: its area bounds the solid's.
     check_band(o, 4.0 * M_PI * scale * scale, scale,
                convex_band_volume(4.0 * M_PI * scale * scale, 2.0 * scale, o.half_width * o.voxel), "grid platonic");

@@ -15,7 +15,7 @@
 #include <numeric>
 #include <unordered_map>
 
-#include "progress.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -623,10 +623,10 @@ std::string lower_extension(const std::string& path) {
 
 ImportReport import_mesh(const ImportOptions& o) {
     if (o.chunk_tets == 0 || o.chunk_tets > kMaxChunkTets)
-        throw std::invalid_argument("--chunk-tets must be between 1 and " + std::to_string(kMaxChunkTets));
+        throw SettingError("tetrahedra a chunk must be between 1 and " + std::to_string(kMaxChunkTets));
     const std::string ext = lower_extension(o.input);
     if (ext != ".msh" && ext != ".mesh" && ext != ".vtu")
-        throw std::invalid_argument(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
+        throw SettingError(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
     const auto start = std::chrono::steady_clock::now();
     RawMesh mesh;
     {
@@ -636,9 +636,12 @@ ImportReport import_mesh(const ImportOptions& o) {
         if (ext == ".vtu") read_vtu(src, mesh);
     }
     const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (o.progress && read_seconds > 2.0)
-        std::fprintf(stderr, "import: read %zu nodes and %zu tetrahedra in %.1f s\n", mesh.nodes.size(),
-                     mesh.tets.size(), read_seconds);
+    {
+        char text[160];
+        std::snprintf(text, sizeof text, "read %zu nodes and %zu tetrahedra in %.1f s", mesh.nodes.size(),
+                      mesh.tets.size(), read_seconds);
+        ProgressThrottle(o.progress, "import", 0).note(text, read_seconds);
+    }
     ImportReport report;
     report.nodes = mesh.nodes.size();
     report.tetrahedra = mesh.tets.size();
@@ -712,7 +715,7 @@ ImportReport import_mesh(const ImportOptions& o) {
     header.kind = TetsKind::mesh;
     header.generator = o.generator;
     TetsWriter writer(o.output, header);
-    ProgressReporter progress(o.progress, "import", (order.size() + o.chunk_tets - 1) / o.chunk_tets);
+    ProgressThrottle progress(o.progress, "import", (order.size() + o.chunk_tets - 1) / o.chunk_tets);
     ChunkData chunk;
     std::unordered_map<std::uint64_t, std::uint32_t> local;
     for (std::uint64_t first = 0, k = 0; first < order.size(); first += o.chunk_tets, ++k) {

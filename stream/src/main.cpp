@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli_progress.h"
 #include "demo.h"
 #include "grid_commands.h"
 #include "selftest.h"
@@ -90,7 +91,7 @@ std::pair<std::uint64_t, std::uint64_t> parse_chunks_option(const std::string& t
     try {
         const tetstream::ChunkRange r = tetstream::parse_chunk_range(text);
         return {r.first, r.end};
-    } catch (const std::invalid_argument& e) {
+    } catch (const tetstream::SettingError& e) {
         throw CLI::ValidationError("--chunks", e.what());
     }
 }
@@ -372,7 +373,7 @@ int main(int argc, char** argv) {
             require_extension(box.output, ".tets", "gen writes .tets files");
             check_files({{}, {box.output}}, report_path);
             box.generator = generator;
-            box.progress = !quiet;
+            box.progress = cli::progress_unless(quiet);
             const TetsSummary s = gen_box(box);
             std::printf("%s: %llu tetrahedra in %llu chunks, volume %.15g\n", box.output.c_str(),
                         static_cast<unsigned long long>(s.tet_count), static_cast<unsigned long long>(s.chunk_count),
@@ -384,7 +385,7 @@ int main(int argc, char** argv) {
             require_extension(imp.output, ".tets", "import writes .tets files");
             check_files({{imp.input}, {imp.output}}, report_path);
             imp.generator = generator;
-            imp.progress = !quiet;
+            imp.progress = cli::progress_unless(quiet);
             const ImportReport r = import_mesh(imp);
             std::printf("%s: %llu tetrahedra, %llu vertices (%llu nodes read, %llu reoriented) in %llu chunks\n",
                         imp.output.c_str(), static_cast<unsigned long long>(r.tetrahedra),
@@ -424,7 +425,7 @@ int main(int argc, char** argv) {
             scale_defaults_to_input(ref, refine_cmd->count("--min-length") > 0,
                                     refine_cmd->count("--sphere-center") > 0, refine_cmd->count("--sphere-radius") > 0);
             ref.piece_bytes = piece_mib << 20;
-            ref.progress = !quiet;
+            ref.progress = cli::progress_unless(quiet);
             ref.generator = generator;
             const RefineJobResult r = run_refine_job(ref);
             const RefineCounters& c = r.counters;
@@ -509,7 +510,7 @@ int main(int argc, char** argv) {
                 ver.first_chunk = first;
                 ver.end_chunk = end;
             }
-            ver.progress = !quiet;
+            ver.progress = cli::progress_unless(quiet);
             const VerifyReport r = verify_mesh(ver);
             std::printf(
                 "%s: %llu leaves, %llu interior faces, %llu boundary faces, volume %.15g, boundary area %.15g\n",
@@ -557,7 +558,7 @@ int main(int argc, char** argv) {
         }
         if (*export_cmd) {
             check_files({{exp.input}, {exp.output}}, report_path);
-            exp.progress = !quiet;
+            exp.progress = cli::progress_unless(quiet);
             const ExportReport r = export_mesh(exp);
             std::printf("%s: %llu points, %llu tetrahedra, %llu pieces (%llu points shared between chunks)\n",
                         exp.output.c_str(), static_cast<unsigned long long>(r.points),

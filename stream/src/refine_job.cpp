@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "physical_memory.h"
-#include "progress.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
 #include "tetstream/stream/piece_builder.h"
@@ -114,9 +114,9 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
                       "%u chunks in flight with pieces of %.0f MiB need about %.1f GB of buffers, more than half this "
                       "machine's %.1f GB: use smaller pieces or fewer tokens",
                       tokens, double(o.piece_bytes) / double(1 << 20), buffers * 1e-9, memory * 1e-9);
-        throw std::invalid_argument(text);
+        throw SettingError(text);
     }
-    if (o.piece_bytes < (1u << 16)) throw std::invalid_argument("piece size must be at least 64 KiB");
+    if (o.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
 
     TetsWriter writer(o.output, header);
 
@@ -134,7 +134,7 @@ RefineJobResult run_pipeline(const RefineJobOptions& o, TetsReader& reader, cons
         free_work.push_back(storage.back().get());
     }
     tbb::enumerable_thread_specific<Worker<Criterion>> workers([&] { return Worker<Criterion>(o.limits, prototype); });
-    ProgressReporter progress(o.progress, "refine", end_chunk - o.first_chunk);
+    ProgressThrottle progress(o.progress, "refine", end_chunk - o.first_chunk);
 
     std::uint64_t next = o.first_chunk;
     // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
@@ -287,12 +287,12 @@ ChunkRange parse_chunk_range(const std::string& text) {
     const auto colon = text.find(':');
     auto number = [&](const std::string& part) {
         if (part.empty() || part.size() > 19 || part.find_first_not_of("0123456789") != std::string::npos)
-            throw std::invalid_argument(expected + text + "'");
+            throw SettingError(expected + text + "'");
         return std::stoull(part);
     };
-    if (colon == std::string::npos) throw std::invalid_argument(expected + text + "'");
+    if (colon == std::string::npos) throw SettingError(expected + text + "'");
     const ChunkRange r{number(text.substr(0, colon)), number(text.substr(colon + 1))};
-    if (r.end <= r.first) throw std::invalid_argument(expected + text + "': B must be above A");
+    if (r.end <= r.first) throw SettingError(expected + text + "': B must be above A");
     return r;
 }
 
@@ -301,13 +301,13 @@ RefineJobResult run_refine_job(const RefineJobOptions& o) {
     TetsReader reader(o.input);
     const std::uint64_t end_chunk = std::min(o.end_chunk, reader.chunk_count());
     if (o.first_chunk > end_chunk)
-        throw std::invalid_argument(o.input + ": chunk range starts at " + std::to_string(o.first_chunk) +
+        throw SettingError(o.input + ": chunk range starts at " + std::to_string(o.first_chunk) +
                                     " but the file has " + std::to_string(reader.chunk_count()) + " chunks");
     TetsHeader header;
     header.kind = TetsKind::leaves;
     header.generator = o.generator;
     if (o.split_rules.empty()) {
-        if (!o.grid_files.empty()) throw GridError("--grid given without --split: say which criterion reads it");
+        if (!o.grid_files.empty()) throw GridError("grids given without a split rule: say which criterion reads them");
         header.attribute_count = 1;
         header.attribute_names[0] = "phi";
         const AnalyticSphereCriterion sphere(o.sphere.center, o.sphere.radius);

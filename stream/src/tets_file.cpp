@@ -121,7 +121,7 @@ std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, s
 
 TetsWriter::TetsWriter(std::string path, const TetsHeader& header) : path_(std::move(path)), header_(header) {
     if (header_.attribute_count > kMaxVertexAttributes)
-        throw std::invalid_argument("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
+        throw SettingError("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
     file_ = std::make_unique<AtomicOutputFile>(path_);
     unsigned char h[kFileHeaderBytes];
     encode_header(header_, h);
@@ -146,7 +146,7 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     const std::uint32_t attributes = header_.attribute_count;
     const std::uint64_t vc = chunk.vertices.size(), tc = chunk.tets.size();
     if (vc > kMaxChunkVertices || tc > kMaxChunkTets)
-        throw std::invalid_argument(path_ + ": chunk too large (" + std::to_string(vc) + " vertices, " +
+        throw SettingError(path_ + ": chunk too large (" + std::to_string(vc) + " vertices, " +
                                     std::to_string(tc) + " tetrahedra)");
     const std::uint64_t vrec = vertex_record_bytes(attributes);
     const std::uint64_t payload = vc * vrec + tc * kTetRecordBytes;
@@ -178,7 +178,7 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     for (const TetRecord& t : chunk.tets) {
         for (int k = 0; k < 4; ++k) {
             if (t.v[k] >= vc)
-                throw std::invalid_argument(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
+                throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
                                             " of a chunk with " + std::to_string(vc));
             put<std::uint32_t>(p + 4 * k, t.v[k]);
         }

@@ -16,7 +16,7 @@
 #include <unordered_map>
 
 #include "face_matching.h"
-#include "progress.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/topology.h"
@@ -97,7 +97,7 @@ public:
                 if (++missing_ <= 3)
                     report_(input_.path() + ": input chunk " + std::to_string(k) +
                             " has no leaves: the leaves do not cover input chunks " + range() +
-                            " (refined with --chunks? give verify the same --chunks)");
+                            " (refined from a chunk range? verify against the same range)");
             }
         if (missing_ > 3)
             report_(input_.path() + ": ... " + std::to_string(missing_ - 3) + " more input chunks have no leaves");
@@ -233,7 +233,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     if (!o.reference.empty()) {
         input = std::make_unique<TetsReader>(o.reference);
         if (o.first_chunk >= input->chunk_count() || o.end_chunk <= o.first_chunk)
-            throw std::invalid_argument(o.reference + ": chunk range " + std::to_string(o.first_chunk) + ":" +
+            throw SettingError(o.reference + ": chunk range " + std::to_string(o.first_chunk) + ":" +
                                         std::to_string(std::min(o.end_chunk, input->chunk_count())) +
                                         " is empty (the input has " + std::to_string(input->chunk_count()) +
                                         " chunks)");
@@ -243,7 +243,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     ChunkData c;
     CompensatedSum volume;
     RadiusRatioHistogram quality;
-    ProgressReporter progress(o.progress, "verify", leaves.chunk_count());
+    ProgressThrottle progress(o.progress, "verify", leaves.chunk_count());
     for (std::uint64_t k = 0; k < leaves.chunk_count(); ++k) {
         leaves.read_chunk(k, c);
         // Vertices must be unique per chunk for the in-chunk matching.
@@ -385,7 +385,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
             if (face->origin >= c.tets.size()) {
                 report(describe_face(o.input, *face) + " names origin " + std::to_string(face->origin) + " of " +
                        std::to_string(c.tets.size()) + " in input chunk " + std::to_string(source) + " of " +
-                       o.reference + ": --input must be the file these leaves were refined from");
+                       o.reference + ": the reference must be the file these leaves were refined from");
                 continue;
             }
             const FaceKey key = face_key(c, c.tets[face->origin], face->origin_face);

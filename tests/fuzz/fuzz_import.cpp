@@ -14,12 +14,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     o.input = file.path();
     o.output = file.sibling("imported.tets");
     o.chunk_tets = 64;
-    o.progress = false;
     try {
         tetstream::import_mesh(o);
     } catch (const tetstream::FormatError&) {
     } catch (const tetstream::IoError&) {
-    } catch (const std::invalid_argument&) {
+    } catch (const tetstream::SettingError&) {
     }
     return 0;
 }

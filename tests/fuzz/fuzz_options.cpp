@@ -19,7 +19,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             const tetstream::ChunkRange r = tetstream::parse_chunk_range(text);
             if (!(r.end > r.first)) __builtin_trap();  // the contract: B above A
         }
-    } catch (const std::invalid_argument&) {  // --chunks
+    } catch (const tetstream::SettingError&) {  // --chunks
     } catch (const tetstream::GridError&) {  // --split
     }
     return 0;

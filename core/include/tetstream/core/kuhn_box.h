@@ -19,6 +19,7 @@
 #include <array>
 #include <cstdint>
 
+#include "tetstream/core/error.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/vertex.h"
 
@@ -34,7 +35,7 @@ public:
         Vec3 extent{1.0, 1.0, 1.0};
     };
 
-    /// Throws std::invalid_argument for zero cells, too many vertices for a
+    /// Throws SettingError for zero cells, too many vertices for a
     /// 64-bit index, or jitter outside [0, 0.15].
     explicit KuhnBox(const Options& options);
 

@@ -61,6 +61,7 @@
 
 #include "tetstream/core/criterion.h"
 #include "tetstream/core/edge_order.h"
+#include "tetstream/core/error.h"
 #include "tetstream/core/tet_templates.h"
 #include "tetstream/core/topology.h"
 #include "tetstream/core/triangle_templates.h"
@@ -70,9 +71,9 @@ namespace tetstream {
 
 /// Thrown for inputs the engine cannot refine (inverted or degenerate
 /// element, limits out of range).
-class RefineError : public std::runtime_error {
+class RefineError : public Error {
 public:
-    using std::runtime_error::runtime_error;
+    using Error::Error;
 };
 
 /// Largest accepted maximum level: keeps pool heights (frame pool marks) in 16 bits

@@ -28,6 +28,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "tetstream/core/error.h"
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -44,7 +46,7 @@ public:
     static constexpr bool kCheaperThanEdgeCache = true;
     static constexpr bool kSymmetric = true;
 
-    /// Throws std::invalid_argument unless radius > 0 (and finite).
+    /// Throws SettingError unless radius > 0 (and finite).
     AnalyticSphereCriterion(const Vec3& center, double radius)
         : center_(center),
           radius_(radius),
@@ -52,7 +54,7 @@ public:
           four_r2_(4.0 * (radius * radius)),
           sixteen_r2_(16.0 * (radius * radius)) {
         if (!(radius > 0.0) || std::isinf(radius))
-            throw std::invalid_argument("sphere radius must be positive and finite");
+            throw SettingError("sphere radius must be positive and finite");
     }
 
     double phi(const Vec3& x) const { return std::sqrt(squared_distance(center_, x)) - radius_; }

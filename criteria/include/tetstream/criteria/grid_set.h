@@ -18,14 +18,16 @@
 #include <openvdb/openvdb.h>
 
 #include <stdexcept>
+
+#include "tetstream/core/error.h"
 #include <string>
 #include <vector>
 
 namespace tetstream {
 
-class GridError : public std::runtime_error {
+class GridError : public Error {
 public:
-    using std::runtime_error::runtime_error;
+    using Error::Error;
 };
 
 enum class FieldKind { scalar, vector };

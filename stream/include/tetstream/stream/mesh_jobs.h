@@ -1,7 +1,7 @@
 // tetstream — the file-level jobs besides refine: generate, import, export,
 // verify, describe. Each reads and writes .tets files through
 // tets_file.h, in memory bounded by a chunk (import: by the input mesh, see
-// below), and throws FormatError / IoError / std::invalid_argument with the
+// below), and throws FormatError / IoError / SettingError with the
 // file and the place in the message.
 #pragma once
 
@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream {
@@ -23,7 +24,7 @@ struct GenBoxOptions {
     std::uint64_t chunk_tets = 24576;  ///< target tetrahedra per chunk (bricks of cells)
     std::string output;
     std::string generator;
-    bool progress = true;
+    ProgressCallback progress;  ///< empty: silent (progress.h)
 };
 
 /// A box of Kuhn tetrahedra (KuhnBox), written brick by brick as it is
@@ -37,7 +38,7 @@ struct ImportOptions {
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;
-    bool progress = true;
+    ProgressCallback progress;  ///< empty: silent (progress.h)
 };
 
 struct ImportReport {
@@ -64,7 +65,7 @@ struct ExportOptions {
     std::string input;                    ///< .tets
     std::string output;                   ///< .vtu, .pvtu, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
     std::uint64_t chunks_per_piece = 64;  ///< .pvtu: chunks per .vtu piece
-    bool progress = true;
+    ProgressCallback progress;  ///< empty: silent (progress.h)
 };
 
 struct ExportReport {
@@ -93,7 +94,7 @@ struct VerifyOptions {
     std::uint64_t first_chunk = 0;
     std::uint64_t end_chunk = ~std::uint64_t(0);
     std::size_t max_reported = 10;
-    bool progress = true;
+    ProgressCallback progress;  ///< empty: silent (progress.h)
 };
 
 struct VerifyReport {

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "tetstream/core/refine.h"
+#include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream {
@@ -58,7 +59,7 @@ struct RefineJobOptions {
     std::shared_ptr<const GridSet> grids;  ///< grids made in memory, searched with the loaded ones
     std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of an output piece
     unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
-    bool progress = true;                  ///< progress lines on stderr after 2 s
+    ProgressCallback progress;  ///< empty: silent (progress.h)
     std::string generator;                 ///< recorded in the output header
 };
 
@@ -85,11 +86,11 @@ struct ChunkRange {
 
 /// Parses "A:B", A and B decimal chunk numbers with B > A: nothing else (no
 /// sign, no space, no base prefix, no exponent, no third field). Throws
-/// std::invalid_argument saying what is expected.
+/// SettingError saying what is expected.
 ChunkRange parse_chunk_range(const std::string& text);
 
 /// Runs the job. Throws FormatError, IoError, RefineError (with file, chunk
-/// and tetrahedron in the message) or std::invalid_argument.
+/// and tetrahedron in the message) or SettingError.
 RefineJobResult run_refine_job(const RefineJobOptions& options);
 
 }  // namespace tetstream

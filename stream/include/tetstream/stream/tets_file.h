@@ -33,6 +33,7 @@
 #include <tuple>
 #include <vector>
 
+#include "tetstream/core/error.h"
 #include "tetstream/core/vertex.h"
 
 namespace tetstream {
@@ -41,15 +42,15 @@ class AtomicOutputFile;
 
 /// Malformed, truncated or incomplete file; the message names the file, the
 /// chunk and the byte offset where known.
-class FormatError : public std::runtime_error {
+class FormatError : public Error {
 public:
-    using std::runtime_error::runtime_error;
+    using Error::Error;
 };
 
 /// Failure of the operating system to read or write (disk full, permission).
-class IoError : public std::runtime_error {
+class IoError : public Error {
 public:
-    using std::runtime_error::runtime_error;
+    using Error::Error;
 };
 
 inline constexpr std::uint32_t kTetsVersionMajor = 1;

@@ -14,6 +14,7 @@ set(TETSTREAM_TEST_SOURCES
   core_quality.cpp
   stream_tets_file.cpp
   stream_refine_job.cpp
+  stream_refine_stream.cpp
   stream_import_export.cpp
   stream_atomic_file.cpp
   stream_cli.cpp

@@ -15,7 +15,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "physical_memory.h"
+#include "tetstream/stream/detail/physical_memory.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/criteria/grid_set.h"
 #include "tetstream/criteria/vdb_file_check.h"

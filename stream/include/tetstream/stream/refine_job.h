@@ -1,28 +1,24 @@
-// tetstream — the out-of-core refinement job: .tets in, .tets out.
+// tetstream — the out-of-core refinement job: .tets in, .tets out, with the
+// built-in criteria (grid rules, or the analytic sphere).
 //
-// A tbb::parallel_pipeline in the shape of oneTBB's text-filter example:
-//   1. serial in order: read input chunk k (validated by TetsReader);
-//   2. parallel: sample each chunk vertex once, refine every tetrahedron
-//      depth-first (TetRefiner), collect leaves into bounded pieces;
-//   3. serial in order: write the chunk's last piece, count, report progress.
-// At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
-// written at once (TetsWriter is thread safe), so one input tetrahedron that
-// explodes into 10^8 leaves streams out in pieces of `piece_bytes` and is
-// never buffered whole: peak memory is bounded by the settings, not by the
-// mesh or the refinement.
-//
-// Determinism: each input chunk is refined by one task, in order, with
-// decisions that are functions of edges alone, so its pieces (source chunk,
-// sequence) have the same content whatever the thread count; the file's
-// index lists them in that canonical order and the content digest is a sum
-// over pieces (tets_file.h). Refining chunk ranges separately gives files
+// Two steps, so that the costly one is done once:
+//   prepare_refine_job  picks the criterion and builds it: grids loaded and
+//                       checked (grid_set.h), rules planned, bricks and band
+//                       exteriors laid out (field_criterion.h), the output's
+//                       attributes named. Nothing here reads the input mesh.
+//   run_refine_job      streams input chunks through the pipeline
+//                       (refine_stream.h) into an output file written
+//                       atomically (TetsWriter: the final name appears only
+//                       when the file is complete).
+// A PreparedRefineJob is read-only while it runs: shards of one job (chunk
+// ranges) and reruns take the same object, in turn or at the same time, and
+// pay for the preparation once. Refining chunk ranges separately gives files
 // whose digests add up to the digest of the whole run.
 //
-// Errors: an inverted input tetrahedron, a malformed chunk, or a leaf that
-// is inverted or degenerate (every piece is checked before it is written,
-// is_sound_tetrahedron) stops the job with an error naming the file, chunk
-// and tetrahedron; the output's temporary is removed (AtomicOutputFile),
-// nothing under the final name is touched.
+// Errors: an inverted input tetrahedron, a malformed chunk, or an unsound
+// leaf stops the job with an error naming the file, chunk and tetrahedron;
+// the output's temporary is removed (AtomicOutputFile), nothing under the
+// final name is touched.
 #pragma once
 
 #include <cstdint>
@@ -31,6 +27,7 @@
 #include <vector>
 
 #include "tetstream/core/refine.h"
+#include "tetstream/stream/refine_stream.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
 
@@ -70,18 +67,56 @@ struct RefineJobResult {
     std::uint64_t input_tets = 0;
     std::uint64_t output_bytes = 0;
     std::uint64_t flushed_pieces = 0;  ///< pieces written before their chunk finished (explosions)
-    unsigned threads = 0;            ///< run on: the request, at most the machine's hardware threads
-    unsigned threads_requested = 0;  ///< 0: all
+    unsigned threads = 0;              ///< run on: the request, at most the machine's hardware threads
+    unsigned threads_requested = 0;    ///< 0: all
     unsigned tokens = 0;
-    double seconds = 0.0;              ///< the pipeline, from the first chunk read to the output complete
-    double prepare_seconds = 0.0;    ///< loading grids, laying out bricks, before the pipeline
+    double seconds = 0.0;            ///< the pipeline, from the first chunk read to the output complete
+    double prepare_seconds = 0.0;    ///< preparing the job (prepare_refine_job), before the pipeline
     std::uint64_t grid_samples = 0;  ///< with grid criteria
 };
 
-/// A half-open range of chunks.
-struct ChunkRange {
-    std::uint64_t first = 0;
-    std::uint64_t end = 0;
+class FieldCriterion;
+struct FieldPlan;
+class AnalyticSphereCriterion;
+
+/// A refinement job made ready to run (see above). Movable, not copyable.
+class PreparedRefineJob {
+public:
+    /// What the job does, in the words of its options, for reports.
+    struct Description {
+        bool grid_rules = false;                  ///< else the analytic sphere
+        std::vector<std::string> split_rules;     ///< as given
+        std::vector<std::string> grid_files;      ///< as given
+        std::vector<std::string> attribute_names; ///< of the leaves' vertices
+        SphereCriterionOptions sphere;            ///< without grid rules
+        RefineLimits limits;
+    };
+
+    PreparedRefineJob(PreparedRefineJob&&) noexcept;
+    PreparedRefineJob& operator=(PreparedRefineJob&&) noexcept;
+    ~PreparedRefineJob();
+
+    const RefineJobOptions& options() const { return options_; }
+    const Description& description() const { return description_; }
+    /// The output's header: kind leaves, the attributes named.
+    const TetsHeader& header() const { return header_; }
+    double prepare_seconds() const { return prepare_seconds_; }
+    /// The criterion's prototype, for a caller that streams it itself
+    /// (refine_stream): exactly one of the two is non-null.
+    const FieldCriterion* field_criterion() const { return field_.get(); }
+    const AnalyticSphereCriterion* sphere_criterion() const { return sphere_.get(); }
+
+private:
+    friend PreparedRefineJob prepare_refine_job(const RefineJobOptions&);
+    PreparedRefineJob();
+    RefineJobOptions options_;
+    Description description_;
+    TetsHeader header_;
+    double prepare_seconds_ = 0.0;
+    std::shared_ptr<const GridSet> grids_;  ///< the criterion reads them: kept at one address
+    std::unique_ptr<FieldPlan> plan_;
+    std::unique_ptr<FieldCriterion> field_;
+    std::unique_ptr<AnalyticSphereCriterion> sphere_;
 };
 
 /// Parses "A:B", A and B decimal chunk numbers with B > A: nothing else (no
@@ -89,8 +124,16 @@ struct ChunkRange {
 /// SettingError saying what is expected.
 ChunkRange parse_chunk_range(const std::string& text);
 
-/// Runs the job. Throws FormatError, IoError, RefineError (with file, chunk
-/// and tetrahedron in the message) or SettingError.
+/// Prepares the job of `options` (its input and output are not opened).
+/// Throws GridError (a grid or rule that does not fit) or SettingError.
+PreparedRefineJob prepare_refine_job(const RefineJobOptions& options);
+
+/// Runs a prepared job on input chunks `chunks` of options().input into
+/// `output`. Throws FormatError, IoError, RefineError (with file, chunk and
+/// tetrahedron in the message) or SettingError.
+RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks);
+
+/// prepare_refine_job, then run_refine_job on the options' output and chunk range.
 RefineJobResult run_refine_job(const RefineJobOptions& options);
 
 }  // namespace tetstream

@@ -1,0 +1,239 @@
+// tetstream — the implementation of refine_stream (refine_stream.h).
+#pragma once
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "tetstream/stream/detail/tsan_handoff.h"
+#include "tetstream/stream/piece_builder.h"
+
+namespace tetstream::detail {
+
+/// Threads and tokens for the settings, checked against the machine.
+struct StreamPlan {
+    unsigned threads = 0;
+    unsigned tokens = 0;
+    std::uint64_t first_chunk = 0, end_chunk = 0;
+};
+StreamPlan plan_stream(const StreamSettings& settings, std::uint64_t input_chunks, const std::string& input);
+
+/// An unsound leaf, with the input, chunk and tetrahedron it came from in
+/// its message (the engine's own errors get those where they are caught).
+class LeafRejected : public RefineError {
+public:
+    using RefineError::RefineError;
+};
+
+/// Every leaf of a piece is checked before it leaves the pipeline: an
+/// inverted or degenerate leaf throws LeafRejected naming it (the shape rule,
+/// docs/algorithm.md, is there so that none is ever made; this is the
+/// guarantee that none passes unseen).
+void check_leaves(const ChunkData& piece, const std::string& input);
+
+/// One chunk in flight: its input and the piece being filled. Reused.
+struct StreamWork {
+    StreamWork(std::uint32_t attributes, std::uint64_t piece_bytes) : builder(attributes, piece_bytes) {}
+    std::uint64_t chunk = 0;
+    ChunkData input;
+    PieceBuilder builder;
+    std::uint64_t sequence = 0;
+    std::uint64_t flushed = 0;
+};
+
+/// Per-thread engine state: refiner (with its edge cache), criterion (with
+/// its accessors), and the chunk's corners sampled once.
+template <class Criterion>
+struct StreamWorker {
+    StreamWorker(const RefineLimits& limits, const Criterion& prototype) : refiner(limits), criterion(prototype) {}
+    TetRefiner refiner;
+    Criterion criterion;
+    std::vector<Vertex> corners;
+};
+
+/// The leaf sink: into the piece, handing it (checked) to the sink when full.
+template <class Sink>
+struct FlushingSink {
+    StreamWork& work;
+    Sink& sink;
+    const std::string& input;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        work.builder(a, b, c, d);
+        if (work.builder.full()) {
+            check_leaves(work.builder.piece(), input);
+            sink.append_chunk(work.builder.piece());
+            work.builder.reset(work.chunk, ++work.sequence);
+            ++work.flushed;
+        }
+    }
+};
+
+/// ThreadSanitizer hand-off token for the pipeline's stage objects
+/// (tsan_handoff.h); its address is all that is used.
+inline constexpr char kStagesBuilt = 0;
+
+/// Stage 2 for one chunk: sample its corners, refine each tetrahedron.
+template <class Criterion, class Sink>
+void refine_chunk(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
+    w.sequence = 0;
+    w.flushed = 0;
+    w.builder.reset(w.chunk, 0);
+    worker.corners.assign(w.input.vertices.begin(), w.input.vertices.end());
+    if constexpr (SamplingCriterion<Criterion>)
+        for (Vertex& v : worker.corners)
+            worker.criterion.sample(v);
+    FlushingSink<Sink> leaves{w, sink, input};
+    for (std::size_t t = 0; t < w.input.tets.size(); ++t) {
+        w.builder.set_origin(static_cast<std::uint32_t>(t));
+        try {
+            worker.refiner.refine(worker.corners.data(), w.input.tets[t].v, worker.criterion, leaves,
+                                  corners_sampled);
+        } catch (const LeafRejected&) {
+            throw;  // named already; its tetrahedron may be an earlier one of the piece
+        } catch (const RefineError& e) {
+            throw RefineError(input + ": chunk " + std::to_string(w.chunk) + ", tetrahedron " + std::to_string(t) +
+                              ": " + e.what());
+        }
+    }
+    check_leaves(w.builder.piece(), input);  // the chunk's last piece, handed over by the next stage
+}
+
+}  // namespace tetstream::detail
+
+namespace tetstream {
+
+template <EdgeCriterion Criterion, PieceSink Sink>
+    requires std::copy_constructible<Criterion>
+StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& sink, const StreamSettings& s) {
+    using namespace detail;
+    const auto start = std::chrono::steady_clock::now();
+    const StreamPlan plan = plan_stream(s, input.chunk_count(), input.path());
+    StreamResult result;
+    result.threads = plan.threads;
+    result.threads_requested = s.threads;
+    result.tokens = plan.tokens;
+    // One StreamWork per token, owned here; the pipeline passes them around
+    // by pointer and returns each to the free list in its last stage.
+    std::vector<std::unique_ptr<StreamWork>> storage;
+    std::vector<StreamWork*> free_work;
+    std::mutex pool_mutex;
+    for (unsigned i = 0; i < plan.tokens; ++i) {
+        storage.push_back(std::make_unique<StreamWork>(s.attribute_count, s.piece_bytes));
+        free_work.push_back(storage.back().get());
+    }
+    tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
+        [&] { return StreamWorker<Criterion>(s.limits, prototype); });
+    ProgressThrottle progress(s.progress, "refine", plan.end_chunk - plan.first_chunk);
+    auto bytes_written = [&]() -> std::uint64_t {
+        if constexpr (requires { sink.bytes_written(); })
+            return sink.bytes_written();
+        else
+            return 0;
+    };
+
+    std::uint64_t next = plan.first_chunk;
+    // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
+    // input stage's state, &result for the output stage's, each StreamWork
+    // for the item it carries.
+    TETSTREAM_HANDOFF_RELEASE(&next);
+    TETSTREAM_HANDOFF_RELEASE(&result);
+    for (StreamWork* w : free_work)
+        TETSTREAM_HANDOFF_RELEASE(w);
+    auto read_stage = [&](tbb::flow_control& fc) -> StreamWork* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&next);
+        if (next == plan.end_chunk) {
+            fc.stop();
+            TETSTREAM_HANDOFF_RELEASE(&next);
+            return nullptr;
+        }
+        StreamWork* w;
+        {
+            std::lock_guard lock(pool_mutex);
+            w = free_work.back();
+            free_work.pop_back();
+        }
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        w->chunk = next++;
+        input.read_chunk(w->chunk, w->input);
+        TETSTREAM_HANDOFF_RELEASE(&next);
+        TETSTREAM_HANDOFF_RELEASE(w);
+        return w;
+    };
+    auto refine_stage = [&](StreamWork* w) -> StreamWork* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        StreamWorker<Criterion>& worker = workers.local();
+        // On an error the item never reaches the last stage: hand it (and
+        // the worker) back to the thread that cleans up.
+        struct Release {
+            StreamWork* w;
+            StreamWorker<Criterion>* worker;
+            ~Release() {
+                TETSTREAM_HANDOFF_RELEASE(worker);
+                TETSTREAM_HANDOFF_RELEASE(w);
+            }
+        } release{w, &worker};
+        refine_chunk(*w, worker, sink, input.path());
+        return w;
+    };
+    auto write_stage = [&](StreamWork* w) {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(w);
+        TETSTREAM_HANDOFF_ACQUIRE(&result);
+        if (!w->builder.empty()) sink.append_chunk(w->builder.piece());
+        result.flushed_pieces += w->flushed;
+        result.input_tets += w->input.tets.size();
+        ++result.input_chunks;
+        progress.advance(1, bytes_written());
+        TETSTREAM_HANDOFF_RELEASE(&result);
+        TETSTREAM_HANDOFF_RELEASE(w);
+        std::lock_guard lock(pool_mutex);
+        free_work.push_back(w);
+    };
+
+    tbb::task_arena arena(static_cast<int>(plan.threads));
+    try {
+        arena.execute([&] {
+            const tbb::filter<void, void> stages =
+                tbb::make_filter<void, StreamWork*>(tbb::filter_mode::serial_in_order, read_stage) &
+                tbb::make_filter<StreamWork*, StreamWork*>(tbb::filter_mode::parallel, refine_stage) &
+                tbb::make_filter<StreamWork*, void>(tbb::filter_mode::serial_in_order, write_stage);
+            // The stage objects (TBB's copies of them) are written here and
+            // read by the workers.
+            TETSTREAM_HANDOFF_RELEASE(&kStagesBuilt);
+            tbb::parallel_pipeline(plan.tokens, stages);
+        });
+    } catch (...) {
+        // A stage threw: the items and workers it let go of are destroyed
+        // here, whichever stage they were in.
+        for (const auto& w : storage)
+            TETSTREAM_HANDOFF_ACQUIRE(w.get());
+        for (const StreamWorker<Criterion>& w : workers)
+            TETSTREAM_HANDOFF_ACQUIRE(&w);
+        throw;
+    }
+    TETSTREAM_HANDOFF_ACQUIRE(&next);
+    TETSTREAM_HANDOFF_ACQUIRE(&result);
+    {
+        std::lock_guard lock(pool_mutex);
+        for (StreamWork* w : free_work)
+            TETSTREAM_HANDOFF_ACQUIRE(w);
+    }
+    progress.finish(bytes_written());
+    for (const StreamWorker<Criterion>& w : workers) {
+        TETSTREAM_HANDOFF_ACQUIRE(&w);
+        result.counters.merge(w.refiner.counters());
+        if constexpr (requires { w.criterion.samples(); }) result.criterion_samples += w.criterion.samples();
+    }
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return result;
+}
+
+}  // namespace tetstream

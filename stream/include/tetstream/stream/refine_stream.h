@@ -1,0 +1,101 @@
+// tetstream — streaming refinement: any edge criterion over a .tets file, in
+// bounded memory, into any sink of pieces.
+//
+// The pipeline of the refine job (refine_job.h), open to any criterion that
+// drives TetRefiner (core/criterion.h: EdgeCriterion, and optionally
+// SamplingCriterion, EdgeValueCriterion, TetrahedronSettlingCriterion) and
+// any sink of leaf pieces (PieceSink: a TetsWriter, or a caller's own). A
+// tbb::parallel_pipeline in the shape of oneTBB's text-filter example:
+//   1. serial in order: read input chunk k (validated by TetsReader);
+//   2. parallel: sample each chunk vertex once (a sampling criterion), refine
+//      every tetrahedron depth-first, collect leaves into bounded pieces
+//      (PieceBuilder), check every leaf (is_sound_tetrahedron);
+//   3. serial in order: hand the chunk's last piece to the sink, count,
+//      report progress.
+// At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
+// handed over at once, from that worker, so one input tetrahedron that
+// explodes into 10^8 leaves streams out in pieces of `piece_bytes` and is
+// never buffered whole: peak memory is bounded by the settings (about 2.5
+// times tokens x piece_bytes, refused past half the machine), not by the
+// mesh or the refinement.
+//
+// Determinism: each input chunk is refined by one task, in order, with
+// decisions that are functions of edges alone, so its pieces (source chunk,
+// sequence) have the same content whatever the thread count. A sink that
+// orders pieces by (source chunk, sequence), as TetsWriter's index does,
+// sees the same file for any thread count.
+//
+// Contracts:
+// - The criterion is copied once per thread (each copy owns its mutable
+//   state: accessors, caches); the prototype is not used concurrently.
+// - The sink's append_chunk(const ChunkData&) is called from several
+//   threads at once (stage 2 flushes full pieces) and must be thread safe;
+//   a piece is valid only during the call. TetsWriter is such a sink.
+// - Errors (a malformed chunk, an inverted input tetrahedron, an unsound
+//   leaf) stop the pipeline and propagate as the library's exceptions
+//   (core/error.h), naming the input, chunk and tetrahedron; pieces already
+//   handed to the sink stay there, and the caller discards them (TetsWriter
+//   removes its temporary unless finished: atomic_file.h).
+//
+//   TetsReader in("box.tets");
+//   TetsHeader h;
+//   h.kind = TetsKind::leaves;
+//   TetsWriter out("leaves.tets", h);
+//   const StreamResult r = refine_stream(in, MyCriterion{}, out, StreamSettings{});
+//   out.finish(in.chunk_count());
+#pragma once
+
+#include <concepts>
+#include <cstdint>
+#include <string>
+
+#include "tetstream/core/refine.h"
+#include "tetstream/stream/progress.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream {
+
+/// A half-open range of chunks.
+struct ChunkRange {
+    std::uint64_t first = 0;
+    std::uint64_t end = ~std::uint64_t(0);  ///< clipped to the input's chunk count
+};
+
+struct StreamSettings {
+    unsigned threads = 0;  ///< 0: all hardware threads; more than the machine has runs on all of them
+    ChunkRange chunks;     ///< input chunks to refine
+    RefineLimits limits;
+    /// Vertex attributes in the leaves: as many as the criterion samples
+    /// (its sample() writes attributes[0..n)); the sink's header must agree.
+    std::uint32_t attribute_count = 0;
+    std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of a piece, at least 64 KiB
+    unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
+    ProgressCallback progress;             ///< empty: silent
+};
+
+struct StreamResult {
+    RefineCounters counters;
+    std::uint64_t input_chunks = 0;
+    std::uint64_t input_tets = 0;
+    std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their chunk finished (explosions)
+    unsigned threads = 0;              ///< run on: the request, at most the machine's hardware threads
+    unsigned threads_requested = 0;    ///< 0: all
+    unsigned tokens = 0;
+    double seconds = 0.0;             ///< from the first chunk read to the last piece handed over
+    std::uint64_t criterion_samples = 0;  ///< the copies' samples() summed, for a criterion that counts them
+};
+
+/// A sink of leaf pieces (see the contracts above).
+template <class S>
+concept PieceSink = requires(S& s, const ChunkData& piece) { s.append_chunk(piece); };
+
+/// Refines input chunks settings.chunks of `input` with copies of
+/// `criterion`, handing every leaf to `sink` in pieces. Throws SettingError
+/// for settings out of range (before any work), and the errors above.
+template <EdgeCriterion Criterion, PieceSink Sink>
+    requires std::copy_constructible<Criterion>
+StreamResult refine_stream(TetsReader& input, const Criterion& criterion, Sink& sink, const StreamSettings& settings);
+
+}  // namespace tetstream
+
+#include "tetstream/stream/detail/refine_stream_impl.h"

@@ -1,0 +1,235 @@
+// Tests of stream/refine_stream.h: the streaming entry point, driven by a
+// criterion of the caller's own (docs/criteria.md's worked example).
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+
+#include "stream_check.h"
+#include "tetstream/criteria/field_criterion.h"
+#include "tetstream/criteria/grid_set.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
+#include "tetstream/stream/refine_stream.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// docs/criteria.md, "Writing a criterion in C++": split iff
+// |f(b) - f(a)| > slope * |b - a|, f an analytic field.
+struct SteepField {
+    double slope2;  // slope squared
+    double f(const tetstream::Vec3& x) const { return x[0] * x[0] + std::sin(8 * x[1]); }
+
+    void sample(tetstream::Vertex& v) const { v.attributes[0] = f(v.position); }
+
+    bool operator()(const tetstream::Vertex& a, const tetstream::Vertex& b) const {
+        const double df = b.attributes[0] - a.attributes[0];
+        return df * df > slope2 * tetstream::squared_length(a, b);
+    }
+};
+static_assert(tetstream::SamplingCriterion<SteepField>);
+
+/// A criterion that samples nothing: splits edges crossing the plane x = 0.37.
+struct CrossesPlane {
+    bool operator()(const tetstream::Vertex& a, const tetstream::Vertex& b) const {
+        return (a.position[0] < 0.37) != (b.position[0] < 0.37);
+    }
+};
+
+/// A sink of the caller's own: counts leaves and pieces, from any thread.
+struct CountingPieces {
+    std::atomic<std::uint64_t> leaves{0}, pieces{0};
+    std::mutex mutex;
+    std::uint64_t largest_vertex_count = 0;
+    void append_chunk(const tetstream::ChunkData& piece) {
+        leaves += piece.tets.size();
+        ++pieces;
+        std::lock_guard lock(mutex);
+        largest_vertex_count = std::max<std::uint64_t>(largest_vertex_count, piece.vertices.size());
+    }
+};
+
+std::string make_box(const fs::path& dir, std::uint32_t n) {
+    tetstream::GenBoxOptions o;
+    o.cells = {n, n, n};
+    o.jitter = 0.1;
+    o.chunk_tets = 300;
+    o.output = (dir / "box.tets").string();
+    tetstream::gen_box(o);
+    return o.output;
+}
+
+tetstream::TetsHeader steep_header() {
+    tetstream::TetsHeader h;
+    h.kind = tetstream::TetsKind::leaves;
+    h.attribute_count = 1;
+    h.attribute_names[0] = "f";
+    return h;
+}
+
+}  // namespace
+
+namespace tetstream {
+
+TEST_CASE("refine_stream: the docs' custom criterion streams a file: conforming, criterion satisfied, any threads",
+          "[stream][refine_stream]") {
+    const auto dir = test::work_dir("refine_stream_custom");
+    const std::string box = make_box(dir, 4);
+    RefineLimits limits;
+    limits.min_length = 0.05;
+    // The criterion alone, without the shape rule (whose refusals the check
+    // below could not tell from the criterion's), to a level that makes no
+    // sliver.
+    limits.shape_slack = kNoShapeRule;
+    limits.max_level = 5;
+    std::uint64_t digest = 0, leaves = 0;
+    for (unsigned threads : {1u, 2u}) {
+        INFO("threads " << threads);
+        const std::string out = (dir / ("leaves" + std::to_string(threads) + ".tets")).string();
+        TetsReader input(box);
+        TetsWriter output(out, steep_header());
+        StreamSettings settings;
+        settings.threads = threads;
+        settings.limits = limits;
+        settings.attribute_count = 1;
+        settings.piece_bytes = 1 << 16;  // many pieces, some flushed mid-chunk
+        const StreamResult r = refine_stream(input, SteepField{0.25}, output, settings);
+        const TetsSummary s = output.finish(input.chunk_count());
+        CHECK(r.input_tets == input.summary().tet_count);
+        CHECK(r.input_chunks == input.chunk_count());
+        CHECK(r.counters.leaves == s.tet_count);
+        CHECK(s.tet_count > 4 * input.summary().tet_count);
+        if (threads == 1) {
+            digest = s.digest;
+            leaves = s.tet_count;
+        }
+        CHECK(s.digest == digest);
+        test::require_verified(out, box);
+        // Every vertex carries f, and no edge left unsplit is steep unless a
+        // limit stopped it.
+        TetsReader back(out);
+        ChunkData c;
+        std::uint64_t open_edges = 0;
+        for (std::uint64_t k = 0; k < back.chunk_count(); ++k) {
+            back.read_chunk(k, c);
+            for (const Vertex& v : c.vertices)
+                REQUIRE(v.attributes[0] == SteepField{0.25}.f(v.position));
+            for (const TetRecord& t : c.tets)
+                for (const auto& e : kTetEdgeCorners) {
+                    const Vertex &a = c.vertices[t.v[e[0]]], &b = c.vertices[t.v[e[1]]];
+                    if (squared_length(a, b) <= limits.min_length * limits.min_length ||
+                        std::max(a.level, b.level) >= limits.max_level)
+                        continue;
+                    ++open_edges;
+                    REQUIRE_FALSE(SteepField{0.25}(a, b));
+                }
+        }
+        CHECK(open_edges > 0);
+    }
+    CHECK(leaves > 0);
+    // Without the shape rule and to level 30 the criterion makes slivers:
+    // the first unsound leaf stops the stream, named once, with its chunk
+    // and tetrahedron.
+    limits.max_level = 30;
+    TetsReader input(box);
+    CountingPieces sink;
+    StreamSettings wild;
+    wild.limits = limits;
+    wild.attribute_count = 1;
+    CHECK_THROWS_WITH(refine_stream(input, SteepField{0.25}, sink, wild),
+                      Catch::StartsWith(box + ": chunk ") && Catch::Contains(", tetrahedron ") &&
+                          Catch::Contains(": a leaf is degenerate") && !Catch::Contains(": tetrahedron "));
+}
+
+TEST_CASE("refine_stream: a sink of the caller's own, a criterion that samples nothing, a chunk range",
+          "[stream][refine_stream]") {
+    const auto dir = test::work_dir("refine_stream_sink");
+    const std::string box = make_box(dir, 4);
+    TetsReader input(box);
+    REQUIRE(input.chunk_count() >= 3);
+    StreamSettings settings;
+    settings.limits.max_level = 3;
+    CountingPieces all;
+    const StreamResult r = refine_stream(input, CrossesPlane{}, all, settings);
+    CHECK(all.leaves == r.counters.leaves);
+    CHECK(r.counters.leaves > input.summary().tet_count);
+    // Two ranges give the leaves of the whole.
+    CountingPieces low, high;
+    settings.chunks = {0, 2};
+    refine_stream(input, CrossesPlane{}, low, settings);
+    settings.chunks = {2, ~std::uint64_t(0)};
+    refine_stream(input, CrossesPlane{}, high, settings);
+    CHECK(low.leaves + high.leaves == all.leaves);
+    // The same leaves as the file written by the job's writer.
+    const std::string out = (dir / "plane.tets").string();
+    TetsHeader h;
+    h.kind = TetsKind::leaves;
+    TetsWriter writer(out, h);
+    settings.chunks = {};
+    refine_stream(input, CrossesPlane{}, writer, settings);
+    CHECK(writer.finish(input.chunk_count()).tet_count == all.leaves);
+    test::require_verified(out, box);
+}
+
+TEST_CASE("refine_stream: settings out of range are SettingErrors before any work; errors share one root",
+          "[stream][refine_stream]") {
+    const auto dir = test::work_dir("refine_stream_settings");
+    const std::string box = make_box(dir, 2);
+    TetsReader input(box);
+    CountingPieces sink;
+    StreamSettings settings;
+    settings.piece_bytes = 1000;
+    CHECK_THROWS_AS(refine_stream(input, CrossesPlane{}, sink, settings), SettingError);
+    settings.piece_bytes = 1 << 20;
+    settings.chunks = {input.chunk_count() + 1, input.chunk_count() + 2};
+    CHECK_THROWS_WITH(refine_stream(input, CrossesPlane{}, sink, settings), Catch::Contains("chunk range starts at"));
+    CHECK(sink.pieces == 0);
+    // Every kind the library throws is a tetstream::Error.
+    CHECK_THROWS_AS(refine_stream(input, CrossesPlane{}, sink, settings), Error);
+    CHECK_THROWS_AS(TetsReader((dir / "missing.tets").string()), Error);
+    RefineJobOptions o;
+    o.input = box;
+    o.split_rules = {"sufrace"};
+    CHECK_THROWS_AS(prepare_refine_job(o), Error);
+}
+
+TEST_CASE("refine_job: one prepared job runs shards and reruns with the digest of a single run",
+          "[stream][refine_job]") {
+    const auto dir = test::work_dir("refine_stream_prepared");
+    const std::string box = make_box(dir, 4);
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
+    RefineJobOptions o;
+    o.input = box;
+    o.grids = grids;
+    o.split_rules = {"surface@phi"};
+    o.limits.min_length = 0.02;
+    const PreparedRefineJob job = prepare_refine_job(o);
+    CHECK(job.description().grid_rules);
+    CHECK(job.description().attribute_names == std::vector<std::string>{"phi"});
+    CHECK(job.header().attribute_count == 1);
+    REQUIRE(job.field_criterion() != nullptr);
+    const std::uint64_t chunks = TetsReader(box).chunk_count();
+    const RefineJobResult whole = run_refine_job(job, (dir / "whole.tets").string(), {});
+    const RefineJobResult again = run_refine_job(job, (dir / "again.tets").string(), {});
+    const RefineJobResult low = run_refine_job(job, (dir / "low.tets").string(), {0, chunks / 2});
+    const RefineJobResult high = run_refine_job(job, (dir / "high.tets").string(), {chunks / 2, chunks});
+    CHECK(again.output.digest == whole.output.digest);
+    CHECK(low.output.digest + high.output.digest == whole.output.digest);
+    CHECK(low.counters.leaves + high.counters.leaves == whole.counters.leaves);
+    CHECK(whole.prepare_seconds == job.prepare_seconds());
+    // The prepared criterion streams through refine_stream itself too.
+    TetsReader input(box);
+    CountingPieces sink;
+    StreamSettings settings;
+    settings.limits = o.limits;
+    settings.attribute_count = job.header().attribute_count;
+    refine_stream(input, *job.field_criterion(), sink, settings);
+    CHECK(sink.leaves == whole.counters.leaves);
+}
+
+}  // namespace tetstream

@@ -34,9 +34,26 @@ if(TETSTREAM_SANITIZE_THREAD)
   add_link_options(-fsanitize=thread)
 endif()
 
+include(GNUInstallDirs)
 add_subdirectory(core)
 add_subdirectory(criteria)
 add_subdirectory(stream)
+
+# The installed package: find_package(tetstream) gives tetstream::core,
+# tetstream::criteria, tetstream::grid_criteria and tetstream::stream, and the
+# tetstream program (stream/cmake/tetstreamConfig.cmake.in).
+include(CMakePackageConfigHelpers)
+install(TARGETS tetstream_core tetstream_criteria tetstream_grid_criteria tetstream_stream EXPORT tetstreamTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS tetstream RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY core/include/ criteria/include/ stream/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT tetstreamTargets NAMESPACE tetstream:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tetstream)
+configure_package_config_file(stream/cmake/tetstreamConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/tetstreamConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tetstream)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/tetstreamConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/tetstreamConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/tetstreamConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tetstream)
 if(TETSTREAM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

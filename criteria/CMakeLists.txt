@@ -3,12 +3,18 @@
 #   tetstream::grid_criteria  criteria sampled from OpenVDB grids (core, OpenVDB)
 add_library(tetstream_criteria INTERFACE)
 add_library(tetstream::criteria ALIAS tetstream_criteria)
-target_include_directories(tetstream_criteria INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(tetstream_criteria INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(tetstream_criteria PROPERTIES EXPORT_NAME criteria)
 target_link_libraries(tetstream_criteria INTERFACE tetstream::core)
 
-# Debian's OpenVDB ships a Find module, no config package (shared/reference/environment.md).
-list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+# Debian's OpenVDB ships a Find module, no config package (shared/reference/environment.md);
+# the installed tetstreamConfig.cmake looks there too.
+set(TETSTREAM_OPENVDB_MODULE_DIR /usr/lib/x86_64-linux-gnu/cmake/OpenVDB CACHE PATH
+    "Directory of OpenVDB's FindOpenVDB.cmake")
+list(APPEND CMAKE_MODULE_PATH ${TETSTREAM_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)  # its FindTBB defines TBB::tbb
 add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/band_exterior.cpp src/vdb_file_check.cpp src/field_criterion.cpp src/bricked_grid.cpp)
 add_library(tetstream::grid_criteria ALIAS tetstream_grid_criteria)
-target_link_libraries(tetstream_grid_criteria PUBLIC tetstream::criteria OpenVDB::openvdb PRIVATE TBB::tbb tetstream_warnings)
+target_link_libraries(tetstream_grid_criteria PUBLIC tetstream::criteria OpenVDB::openvdb PRIVATE TBB::tbb $<BUILD_INTERFACE:tetstream_warnings>)
+set_target_properties(tetstream_grid_criteria PROPERTIES EXPORT_NAME grid_criteria)

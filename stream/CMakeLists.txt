@@ -18,8 +18,11 @@ add_library(tetstream_stream STATIC
   src/verify.cpp
   src/describe.cpp)
 add_library(tetstream::stream ALIAS tetstream_stream)
-target_include_directories(tetstream_stream PUBLIC include PRIVATE src)
-target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH tetstream_warnings)
+target_include_directories(tetstream_stream PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                                         PRIVATE src)
+set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:tetstream_warnings>)
 
 add_executable(tetstream src/main.cpp src/demo.cpp src/selftest.cpp src/grid_commands.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

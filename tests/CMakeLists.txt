@@ -58,3 +58,20 @@ set_tests_properties(cli.refine_missing_input PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.info_not_tets COMMAND tetstream info ${PROJECT_SOURCE_DIR}/README.md)
 set_tests_properties(cli.info_not_tets PROPERTIES PASS_REGULAR_EXPRESSION "README.md: header, byte 0: bad magic")
 add_subdirectory(fuzz)
+
+# The installed package serves a project of a user's own (tests/consumer):
+# install into a scratch prefix, configure, build and run the consumer. Not
+# under the sanitizers, whose flags an installed static library would need
+# its consumer to repeat.
+if(NOT TETSTREAM_SANITIZE AND NOT TETSTREAM_SANITIZE_THREAD AND NOT TETSTREAM_FUZZ)
+  set(consumer_dir ${CMAKE_CURRENT_BINARY_DIR}/work/consumer)
+  add_test(NAME package.consumer
+           COMMAND sh -c "rm -rf '${consumer_dir}' && mkdir -p '${consumer_dir}/run' && \
+'${CMAKE_COMMAND}' --install '${PROJECT_BINARY_DIR}' --prefix '${consumer_dir}/prefix' > '${consumer_dir}/install.log' && \
+'${CMAKE_COMMAND}' -S '${CMAKE_CURRENT_SOURCE_DIR}/consumer' -B '${consumer_dir}/build' \
+  -DCMAKE_PREFIX_PATH='${consumer_dir}/prefix' -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER='${CMAKE_CXX_COMPILER}' > '${consumer_dir}/configure.log' && \
+'${CMAKE_COMMAND}' --build '${consumer_dir}/build' > '${consumer_dir}/build.log' && \
+'${consumer_dir}/build/stream_own_criterion' '${consumer_dir}/run'")
+  set_tests_properties(package.consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: [0-9]+ leaves .*, verified"
+                                                   TIMEOUT 600)
+endif()

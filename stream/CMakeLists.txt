@@ -8,6 +8,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 add_library(tetstream_stream STATIC
   src/tets_file.cpp
+  src/chunk_payload.cpp
   src/atomic_file.cpp
   src/refine_stream.cpp
   src/refine_job.cpp

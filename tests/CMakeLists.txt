@@ -26,7 +26,8 @@ set(TETSTREAM_TEST_SOURCES
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
                                               tetstream_warnings)
-target_include_directories(tetstream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# stream/src: the tests of private parts (chunk_payload.h).
+target_include_directories(tetstream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/stream/src)
 target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                    TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
                                                    TETSTREAM_CLI="$<TARGET_FILE:tetstream>")

@@ -3,7 +3,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "chunk_payload.h"
 #include "stream_check.h"
+#include "tetstream/core/refine.h"
 #include "tetstream/stream/tets_file.h"
 
 using namespace tetstream;
@@ -227,4 +233,180 @@ TEST_CASE("tets_file: info says what it checked, --check reads every chunk, a da
     // The version field: the header checksum speaks first.
     const std::string header = damaged("header.tets", 9);
     CHECK_THROWS_WITH(TetsReader(header), Catch::Contains("header checksum mismatch") && !Catch::Contains("version"));
+}
+
+// ---------------------------------------------------------------------------
+// Version 2.0 payloads (stream/src/chunk_payload.h) and version 1.0 files.
+
+namespace {
+
+/// A chunk that exercises every field: scattered indices, origins that
+/// repeat, step, jump back and forth, every face code, attributes with
+/// signed zeros and subnormals, levels up to the ceiling.
+ChunkData random_chunk(std::uint64_t seed, std::uint32_t vertices, std::uint32_t tets) {
+    std::mt19937_64 rng(seed);
+    ChunkData c;
+    c.source_chunk = seed;
+    c.sequence = 1;
+    std::uniform_real_distribution<double> coordinate(-3.0, 3.0);
+    for (std::uint32_t i = 0; i < vertices; ++i) {
+        Vertex v = make_input_vertex({coordinate(rng), coordinate(rng), coordinate(rng)}, rng());
+        v.key.hi = rng();
+        v.level = static_cast<std::uint32_t>(rng() % (kLevelCeiling + 1));
+        const double odd[] = {-0.0, 0.0, 4.9e-324, -1e300, 0.1};
+        for (int a = 0; a < kMaxVertexAttributes; ++a)
+            v.attributes[a] = rng() % 3 ? coordinate(rng) : odd[rng() % 5];
+        c.vertices.push_back(v);
+    }
+    std::uint32_t origin = 0;
+    for (std::uint32_t i = 0; i < tets; ++i) {
+        TetRecord t;
+        for (auto& index : t.v)
+            index = rng() % 4 ? static_cast<std::uint32_t>(rng() % vertices)
+                              : (i ? c.tets.back().v[rng() % 4] : 0u);
+        const unsigned step = static_cast<unsigned>(rng() % 5);
+        origin = step == 0 ? origin : step == 1 ? origin + 1 : step == 2 ? origin + 1000 : step == 3 && origin > 7 ? origin - 7 : 0xFFFFFFF0u + (origin & 7);
+        t.origin = origin;
+        t.faces = 0;
+        for (int f = 0; f < 4; ++f)
+            t.faces |= static_cast<std::uint16_t>((rng() % 2 ? kInteriorFace : rng() % 4) << (4 * f));
+        c.tets.push_back(t);
+    }
+    return c;
+}
+
+void require_same_content(const ChunkData& a, const ChunkData& b, std::uint32_t attributes) {
+    REQUIRE(a.vertices.size() == b.vertices.size());
+    REQUIRE(a.tets.size() == b.tets.size());
+    for (std::size_t i = 0; i < a.vertices.size(); ++i) {
+        REQUIRE(std::memcmp(a.vertices[i].position.data(), b.vertices[i].position.data(), 24) == 0);
+        REQUIRE(a.vertices[i].key == b.vertices[i].key);
+        REQUIRE(a.vertices[i].level == b.vertices[i].level);
+        REQUIRE(std::memcmp(a.vertices[i].attributes.data(), b.vertices[i].attributes.data(), 8 * attributes) == 0);
+    }
+    for (std::size_t i = 0; i < a.tets.size(); ++i) {
+        REQUIRE(a.tets[i].v == b.tets[i].v);
+        REQUIRE(a.tets[i].origin == b.tets[i].origin);
+        REQUIRE(a.tets[i].faces == b.tets[i].faces);
+    }
+}
+
+std::vector<unsigned char> encode(std::uint32_t major, std::uint32_t attributes, const ChunkData& c) {
+    std::vector<unsigned char> out(
+        detail::payload_most_bytes(major, attributes, c.vertices.size(), c.tets.size()));
+    out.resize(detail::encode_payload(major, attributes, c, out.data()));
+    return out;
+}
+
+ChunkData decode(std::uint32_t major, std::uint32_t attributes, const std::vector<unsigned char>& payload,
+                 std::size_t vertices, std::size_t tets) {
+    ChunkData c;
+    c.vertices.resize(vertices);
+    c.tets.resize(tets);
+    detail::decode_payload(major, attributes, payload.data(), payload.size(), c);
+    return c;
+}
+
+}  // namespace
+
+TEST_CASE("tets_file: version 2 payloads hold every field bit for bit, in their byte bounds", "[stream][tets_file]") {
+    for (std::uint32_t attributes = 0; attributes <= kMaxVertexAttributes; ++attributes)
+        for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+            INFO("attributes " << attributes << " seed " << seed);
+            const ChunkData c = random_chunk(seed, 1 + static_cast<std::uint32_t>(seed * 37 % 300), 500);
+            for (std::uint32_t major : {1u, 2u}) {
+                const auto payload = encode(major, attributes, c);
+                CHECK(payload.size() >= detail::payload_least_bytes(major, attributes, c.vertices.size(), 500));
+                CHECK(payload.size() <= detail::payload_most_bytes(major, attributes, c.vertices.size(), 500));
+                require_same_content(decode(major, attributes, payload, c.vertices.size(), 500), c, attributes);
+            }
+        }
+}
+
+TEST_CASE("tets_file: a version 2 payload that lies is refused with its offset, never read past its end",
+          "[stream][tets_file]") {
+    const std::uint32_t A = 1;
+    ChunkData c = random_chunk(3, 40, 60);
+    c.vertices[0].level = 5;
+    const auto good = encode(2, A, c);
+    const std::size_t fixed = 40 * (40 + 8 * A);
+    auto refuses = [&](const std::vector<unsigned char>& payload, const std::string& what) {
+        try {
+            decode(2, A, payload, 40, 60);
+            FAIL("accepted: " << what);
+        } catch (const detail::PayloadError& e) {
+            CHECK(e.offset <= payload.size());
+            CHECK_THAT(e.what, Catch::Contains(what));
+        }
+    };
+    // Cut anywhere after the fixed fields: a record runs past the end.
+    for (std::size_t n = fixed; n < good.size(); ++n)
+        refuses(std::vector<unsigned char>(good.begin(), good.begin() + static_cast<std::ptrdiff_t>(n)), "ends inside");
+    auto extra = good;
+    extra.push_back(0);
+    refuses(extra, "1 bytes are left");
+    // An overlong varint in the first level, a level past the ceiling.
+    auto overlong = good;
+    overlong.insert(overlong.begin() + static_cast<std::ptrdiff_t>(fixed), {0x80, 0x80, 0x80, 0x80, 0x80});
+    refuses(overlong, "longer than 5 bytes");
+    auto high = good;
+    high.erase(high.begin() + static_cast<std::ptrdiff_t>(fixed));  // the first level (one byte: < 128 below)
+    high.insert(high.begin() + static_cast<std::ptrdiff_t>(fixed), {0xFF, 0xFF, 0x03});
+    REQUIRE(c.vertices[0].level < 128);
+    refuses(high, "has level");
+    // A non-finite coordinate.
+    auto nan = good;
+    const double not_a_number = std::nan("");
+    std::memcpy(nan.data() + 8, &not_a_number, 8);
+    refuses(nan, "non-finite coordinate");
+    // The first record: unknown flags, then an index past the vertices.
+    std::size_t first = fixed;
+    for (const Vertex& v : c.vertices)
+        first += v.level < 128 ? 1 : v.level < 16384 ? 2 : 3;
+    auto flags = good;
+    flags[first] = 0x7F;
+    refuses(flags, "unknown flags");
+    ChunkData past = c;
+    past.tets[0] = {{0, 1, 2, 3}, 0, 0xFFFF};  // flags: same origin (0), no face on the origin's
+    auto index = encode(2, A, past);
+    REQUIRE(index[first] == 0x10);
+    REQUIRE(index[first + 1] == 0);  // the first index, zigzag(0 - 0)
+    index[first + 1] = 0x7E;         // zigzag 126: vertex 63
+    refuses(index, "refers to vertex 63 of 40");
+}
+
+TEST_CASE("tets_file: version 1.0 files are still read, and hold the leaves version 2.0 holds", "[stream][tets_file]") {
+    const auto dir = test::work_dir("tets_file_versions");
+    TetsHeader h;
+    h.kind = TetsKind::leaves;
+    h.attribute_count = 2;
+    h.attribute_names = {"phi", "psi", "", ""};
+    std::vector<ChunkData> chunks;
+    for (std::uint64_t k = 0; k < 3; ++k) {
+        chunks.push_back(random_chunk(k + 10, 200, 300));
+        chunks.back().source_chunk = k;
+    }
+    std::uint64_t bytes[3] = {};
+    for (std::uint32_t major : {1u, 2u}) {
+        h.version_major = major;
+        const std::string path = (dir / ("v" + std::to_string(major) + ".tets")).string();
+        TetsWriter w(path, h);
+        for (const ChunkData& c : chunks)
+            w.append_chunk(c);
+        const TetsSummary s = w.finish(3);
+        bytes[major] = fs::file_size(path);
+        TetsReader r(path);
+        CHECK(r.header().version_major == major);
+        CHECK(r.summary().volume == s.volume);
+        ChunkData back;
+        for (std::uint64_t k = 0; k < 3; ++k) {
+            r.read_chunk(k, back);
+            require_same_content(back, chunks[k], 2);
+        }
+        CHECK_THAT(describe(path, true), Catch::Contains("format " + std::to_string(major) + ".0, complete"));
+    }
+    // The random chunks' indices and origins jump more than leaves' do.
+    CHECK(bytes[2] < bytes[1]);
+    h.version_major = 3;
+    CHECK_THROWS_AS(TetsWriter((dir / "v3.tets").string(), h), SettingError);
 }

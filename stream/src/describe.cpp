@@ -18,10 +18,12 @@ std::string describe(const std::string& path, bool check_chunks) {
     }
     std::ostringstream out;
     out.precision(10);
-    out << path << ": tetstream chunked tetrahedra, format " << kTetsVersionMajor << "." << h.version_minor
-        << (h.version_minor > kTetsVersionMinor
-                ? " (a newer minor version than this reader's " + std::to_string(kTetsVersionMajor) + "." +
-                      std::to_string(kTetsVersionMinor) + ": what it added is not read)"
+    // The newest minor version this reader knows of the file's major one.
+    const std::uint32_t known_minor = h.version_major == kTetsVersionMajor ? kTetsVersionMinor : 0;
+    out << path << ": tetstream chunked tetrahedra, format " << h.version_major << "." << h.version_minor
+        << (h.version_minor > known_minor
+                ? " (a newer minor version than this reader's " + std::to_string(h.version_major) + "." +
+                      std::to_string(known_minor) + ": what it added is not read)"
                 : std::string())
         << (check_chunks ? ", complete, every chunk read and its checksum valid\n"
                          : ", complete (header, index and trailer valid; the chunks were not read: a full check "

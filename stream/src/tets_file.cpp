@@ -16,6 +16,8 @@
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/atomic_file.h"
 
+#include "chunk_payload.h"
+
 static_assert(std::endian::native == std::endian::little, "the .tets codec assumes a little-endian host");
 
 namespace tetstream {
@@ -43,13 +45,15 @@ std::string errno_text() {
 void encode_header(const TetsHeader& h, unsigned char* out) {
     std::memset(out, 0, kFileHeaderBytes);
     std::memcpy(out, kFileMagic, 8);
-    put<std::uint32_t>(out + 8, kTetsVersionMajor);
+    put<std::uint32_t>(out + 8, h.version_major);
     put<std::uint32_t>(out + 12, kTetsVersionMinor);
     put<std::uint32_t>(out + 16, static_cast<std::uint32_t>(kFileHeaderBytes));
     put<std::uint32_t>(out + 20, static_cast<std::uint32_t>(h.kind));
     put<std::uint32_t>(out + 24, h.attribute_count);
-    put<std::uint32_t>(out + 28, static_cast<std::uint32_t>(vertex_record_bytes(h.attribute_count)));
-    put<std::uint32_t>(out + 32, static_cast<std::uint32_t>(kTetRecordBytes));
+    if (h.version_major == 1) {  // version 2's records have no fixed size: 0
+        put<std::uint32_t>(out + 28, static_cast<std::uint32_t>(vertex_record_bytes(h.attribute_count)));
+        put<std::uint32_t>(out + 32, static_cast<std::uint32_t>(kTetRecordBytes));
+    }
     for (std::uint32_t a = 0; a < h.attribute_count; ++a)
         std::memcpy(out + 40 + 32 * a, h.attribute_names[a].data(),
                     std::min<std::size_t>(h.attribute_names[a].size(), kMaxAttributeNameBytes));
@@ -122,6 +126,10 @@ std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, s
 TetsWriter::TetsWriter(std::string path, const TetsHeader& header) : path_(std::move(path)), header_(header) {
     if (header_.attribute_count > kMaxVertexAttributes)
         throw SettingError("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
+    if (header_.version_major < kTetsOldestVersionMajor || header_.version_major > kTetsVersionMajor)
+        throw SettingError("format version " + std::to_string(header_.version_major) + " cannot be written (" +
+                           std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsVersionMajor) + ")");
+    header_.version_minor = kTetsVersionMinor;
     file_ = std::make_unique<AtomicOutputFile>(path_);
     unsigned char h[kFileHeaderBytes];
     encode_header(header_, h);
@@ -148,9 +156,16 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     if (vc > kMaxChunkVertices || tc > kMaxChunkTets)
         throw SettingError(path_ + ": chunk too large (" + std::to_string(vc) + " vertices, " +
                                     std::to_string(tc) + " tetrahedra)");
-    const std::uint64_t vrec = vertex_record_bytes(attributes);
-    const std::uint64_t payload = vc * vrec + tc * kTetRecordBytes;
-    std::vector<unsigned char> buf(kChunkHeaderBytes + payload);
+    for (const TetRecord& t : chunk.tets)
+        for (int k = 0; k < 4; ++k)
+            if (t.v[k] >= vc)
+                throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
+                                   " of a chunk with " + std::to_string(vc));
+    std::vector<unsigned char> buf(kChunkHeaderBytes +
+                                   detail::payload_most_bytes(header_.version_major, attributes, vc, tc));
+    const std::uint64_t payload =
+        detail::encode_payload(header_.version_major, attributes, chunk, buf.data() + kChunkHeaderBytes);
+    buf.resize(kChunkHeaderBytes + payload);
     unsigned char* h = buf.data();
     std::memcpy(h, kChunkMagic, 4);
     put<std::uint32_t>(h + 4, attributes);
@@ -159,35 +174,17 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     put<std::uint64_t>(h + 24, chunk.source_chunk);
     put<std::uint64_t>(h + 32, chunk.sequence);
     put<std::uint64_t>(h + 40, payload);
-    unsigned char* p = h + kChunkHeaderBytes;
+    put<std::uint64_t>(h + 48, 0);
     std::array<double, 3> lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
-    for (const Vertex& v : chunk.vertices) {
+    for (const Vertex& v : chunk.vertices)
         for (int a = 0; a < 3; ++a) {
-            put<double>(p + 8 * a, v.position[a]);
             lo[a] = std::min(lo[a], v.position[a]);
             hi[a] = std::max(hi[a], v.position[a]);
         }
-        put<std::uint64_t>(p + 24, v.key.hi);
-        put<std::uint64_t>(p + 32, v.key.lo);
-        put<std::uint32_t>(p + 40, v.level);
-        for (std::uint32_t a = 0; a < attributes; ++a)
-            put<double>(p + 48 + 8 * a, v.attributes[a]);
-        p += vrec;
-    }
     CompensatedSum volume;
-    for (const TetRecord& t : chunk.tets) {
-        for (int k = 0; k < 4; ++k) {
-            if (t.v[k] >= vc)
-                throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
-                                            " of a chunk with " + std::to_string(vc));
-            put<std::uint32_t>(p + 4 * k, t.v[k]);
-        }
-        put<std::uint32_t>(p + 16, t.origin);
-        put<std::uint16_t>(p + 20, t.faces);
+    for (const TetRecord& t : chunk.tets)
         volume.add(signed_volume(chunk.vertices[t.v[0]].position, chunk.vertices[t.v[1]].position,
                                  chunk.vertices[t.v[2]].position, chunk.vertices[t.v[3]].position));
-        p += kTetRecordBytes;
-    }
     XXH3_state_t state;
     XXH3_64bits_reset(&state);
     XXH3_64bits_update(&state, h, 56);
@@ -272,10 +269,11 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
     if (get<std::uint64_t>(h + 504) != XXH3_64bits(h, 504))
         fail("header", 504, "header checksum mismatch: the header is damaged");
     const auto major = get<std::uint32_t>(h + 8);
-    if (major != kTetsVersionMajor)
+    if (major < kTetsOldestVersionMajor || major > kTetsVersionMajor)
         fail("header", 8,
-             "format version " + std::to_string(major) +
-                 " is not supported (this reader: " + std::to_string(kTetsVersionMajor) + ")");
+             "format version " + std::to_string(major) + " is not supported (this reader: " +
+                 std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsVersionMajor) + ")");
+    header_.version_major = major;
     header_.version_minor = get<std::uint32_t>(h + 12);
     if (get<std::uint32_t>(h + 16) != kFileHeaderBytes) fail("header", 16, "unexpected header size");
     const auto kind = get<std::uint32_t>(h + 20);
@@ -286,9 +284,10 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
         fail("header", 24,
              std::to_string(header_.attribute_count) + " vertex attributes (at most " +
                  std::to_string(kMaxVertexAttributes) + ")");
-    if (get<std::uint32_t>(h + 28) != vertex_record_bytes(header_.attribute_count) ||
-        get<std::uint32_t>(h + 32) != kTetRecordBytes)
-        fail("header", 28, "record sizes do not match the attribute count");
+    const bool fixed = major == 1;
+    if (get<std::uint32_t>(h + 28) != (fixed ? vertex_record_bytes(header_.attribute_count) : 0) ||
+        get<std::uint32_t>(h + 32) != (fixed ? kTetRecordBytes : 0))
+        fail("header", 28, "record sizes do not match the attribute count and the version");
     for (std::uint32_t a = 0; a < header_.attribute_count; ++a)
         header_.attribute_names[a] = fixed_string(h + 40 + 32 * a, 32);
     header_.generator = fixed_string(h + 168, 192);
@@ -326,7 +325,6 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
     if (XXH3_64bits(index.data(), index.size()) != get<std::uint64_t>(t + 104))
         fail("index", index_offset, "index checksum mismatch");
     index_.resize(summary_.chunk_count);
-    const std::uint64_t vrec = vertex_record_bytes(header_.attribute_count);
     std::uint64_t tets = 0, vertices = 0, digest = 0;
     for (std::uint64_t k = 0; k < summary_.chunk_count; ++k) {
         const ChunkEntry e = decode_entry(index.data() + k * kIndexEntryBytes);
@@ -334,7 +332,10 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
         const std::uint64_t at = index_offset + k * kIndexEntryBytes;
         if (e.vertex_count > kMaxChunkVertices || e.tet_count > kMaxChunkTets)
             fail(where, at, "chunk counts exceed the limits");
-        if (e.bytes != kChunkHeaderBytes + e.vertex_count * vrec + e.tet_count * kTetRecordBytes)
+        const std::uint64_t least =
+            detail::payload_least_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count);
+        const std::uint64_t most = detail::payload_most_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count);
+        if (e.bytes < kChunkHeaderBytes || e.bytes - kChunkHeaderBytes < least || e.bytes - kChunkHeaderBytes > most)
             fail(where, at, "chunk size does not match its counts");
         if (e.offset < kFileHeaderBytes || e.offset > index_offset || e.bytes > index_offset - e.offset)
             fail(where, at, "chunk at byte " + std::to_string(e.offset) + " lies outside the data area");
@@ -391,53 +392,15 @@ void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
     XXH3_64bits_update(&state, h + kChunkHeaderBytes, e.bytes - kChunkHeaderBytes);
     if (XXH3_64bits_digest(&state) != e.checksum) fail(where, e.offset, "checksum mismatch: the chunk is corrupt");
 
-    const std::uint32_t attributes = header_.attribute_count;
-    const std::uint64_t vrec = vertex_record_bytes(attributes);
     out.source_chunk = e.source_chunk;
     out.sequence = e.sequence;
     out.vertices.resize(e.vertex_count);
     out.tets.resize(e.tet_count);
-    const unsigned char* p = h + kChunkHeaderBytes;
-    for (std::uint64_t i = 0; i < e.vertex_count; ++i, p += vrec) {
-        Vertex& v = out.vertices[i];
-        for (int a = 0; a < 3; ++a) {
-            v.position[a] = get<double>(p + 8 * a);
-            if (!is_coordinate_in_range(v.position[a]))
-                fail(where, e.offset + (p - h),
-                     "vertex " + std::to_string(i) +
-                         (std::isfinite(v.position[a]) ? " has a coordinate beyond +-1e75, tetstream's range"
-                                                       : " has a non-finite coordinate"));
-        }
-        v.key.hi = get<std::uint64_t>(p + 24);
-        v.key.lo = get<std::uint64_t>(p + 32);
-        const auto level = get<std::uint32_t>(p + 40);
-        if (level > kLevelCeiling)
-            fail(where, e.offset + (p - h),
-                 "vertex " + std::to_string(i) + " has level " + std::to_string(level) + " (at most " +
-                     std::to_string(kLevelCeiling) + ")");
-        v.level = level;
-        v.input_faces = 0;
-        v.size_exponent = kInputSizeExponent;  // the shape rule starts afresh in each refinement
-        v.attributes = {};
-        for (std::uint32_t a = 0; a < attributes; ++a)
-            v.attributes[a] = get<double>(p + 48 + 8 * a);
-    }
-    for (std::uint64_t i = 0; i < e.tet_count; ++i, p += kTetRecordBytes) {
-        TetRecord& t = out.tets[i];
-        for (int c = 0; c < 4; ++c) {
-            t.v[c] = get<std::uint32_t>(p + 4 * c);
-            if (t.v[c] >= e.vertex_count)
-                fail(where, e.offset + (p - h),
-                     "tetrahedron " + std::to_string(i) + " refers to vertex " + std::to_string(t.v[c]) + " of " +
-                         std::to_string(e.vertex_count));
-        }
-        t.origin = get<std::uint32_t>(p + 16);
-        t.faces = get<std::uint16_t>(p + 20);
-        for (int f = 0; f < 4; ++f) {
-            const unsigned code = t.faces >> (4 * f) & 0xFu;
-            if (code > 3 && code != kInteriorFace)
-                fail(where, e.offset + (p - h), "tetrahedron " + std::to_string(i) + " has a bad face code");
-        }
+    try {
+        detail::decode_payload(header_.version_major, header_.attribute_count, h + kChunkHeaderBytes,
+                               e.bytes - kChunkHeaderBytes, out);
+    } catch (const detail::PayloadError& error) {
+        fail(where, e.offset + kChunkHeaderBytes + error.offset, error.what);
     }
 }
 

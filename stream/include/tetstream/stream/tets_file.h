@@ -53,8 +53,10 @@ public:
     using Error::Error;
 };
 
-inline constexpr std::uint32_t kTetsVersionMajor = 1;
+/// Writers write version 2.0; readers read 1.0 and 2.0 (docs/format.md).
+inline constexpr std::uint32_t kTetsVersionMajor = 2;
 inline constexpr std::uint32_t kTetsVersionMinor = 0;
+inline constexpr std::uint32_t kTetsOldestVersionMajor = 1;
 inline constexpr int kMaxAttributeNameBytes = 31;
 
 /// Face code of a tetrahedron record: 4 bits per face (face i is opposite
@@ -72,7 +74,10 @@ struct TetsHeader {
     std::uint32_t attribute_count = 0;  ///< doubles per vertex, <= kMaxVertexAttributes
     std::array<std::string, kMaxVertexAttributes> attribute_names{};
     std::string generator;  ///< free text: program, version, command (<= 191 bytes)
-    std::uint32_t version_minor = kTetsVersionMinor;  ///< as read (writers write kTetsVersionMinor)
+    /// As read. A writer writes version_major (kTetsVersionMajor, or 1 for
+    /// tools that read only version 1.0's fixed records) and kTetsVersionMinor.
+    std::uint32_t version_major = kTetsVersionMajor;
+    std::uint32_t version_minor = kTetsVersionMinor;
 };
 
 /// A tetrahedron record: chunk-local vertex indices (positively oriented),
@@ -118,7 +123,8 @@ struct TetsSummary {
     std::uint64_t digest = 0;  ///< content digest, see content_digest()
 };
 
-/// Bytes of a vertex record with `attributes` attributes.
+/// Bytes of a version 1.0 vertex record with `attributes` attributes (a
+/// version 2.0 chunk takes about half; PieceBuilder bounds a piece by these).
 constexpr std::uint64_t vertex_record_bytes(std::uint32_t attributes) {
     return 48 + 8 * std::uint64_t(attributes);
 }

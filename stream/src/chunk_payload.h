@@ -1,0 +1,57 @@
+// tetstream — the payload of a .tets chunk, versions 1 and 2 (docs/format.md).
+//
+// Version 1: fixed records, 48 + 8A bytes a vertex and 24 a tetrahedron.
+// Version 2: the same content, lossless, in about half the bytes:
+//   positions  V x 3 f64      (bit for bit)
+//   keys       V x 2 u64      (high word, low word)
+//   attributes V x A f64
+//   levels     V varints
+//   tetrahedra T records: a flags byte (bits 0..3: faces of the tetrahedron
+//              that lie on a face of its origin; bit 4: the origin is the
+//              previous record's; bit 5: it is the previous one's + 1), a
+//              byte of 2-bit origin face codes when bits 0..3 are not all
+//              clear, the origin as a zigzag varint of its difference from
+//              the previous record's when bits 4 and 5 are clear, then the
+//              four vertex indices, each a zigzag varint of its difference
+//              from the same corner of the previous record (differences
+//              modulo 2^32; the first record's are from zeros).
+// Varints are LEB128 (7 bits a byte, low first), at most 5 bytes for 32 bits.
+//
+// Decoding checks everything against the chunk's counts and bytes before it
+// is used: truncated or overlong varints, indices past V, a record that runs
+// past the payload or a payload with bytes left over, coordinates out of
+// range, levels past the ceiling, bad face codes. A failure throws
+// PayloadError with the offset within the payload; the reader names the
+// file and chunk.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream::detail {
+
+struct PayloadError {
+    std::uint64_t offset;  ///< within the payload
+    std::string what;
+};
+
+/// The most bytes a payload of V vertices and T tetrahedra takes.
+std::uint64_t payload_most_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
+                                 std::uint64_t tets);
+/// The fewest.
+std::uint64_t payload_least_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
+                                  std::uint64_t tets);
+
+/// Encodes `chunk` (indices already checked against its vertex count) into
+/// out, which holds payload_most_bytes; returns the bytes written.
+std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk,
+                             unsigned char* out);
+
+/// Decodes a payload of `bytes` bytes into out.vertices and out.tets (their
+/// sizes set to the counts). Throws PayloadError.
+void decode_payload(std::uint32_t major, std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes,
+                    ChunkData& out);
+
+}  // namespace tetstream::detail

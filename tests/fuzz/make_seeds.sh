@@ -9,12 +9,25 @@ set -euo pipefail
 out=$1
 tetstream=$2
 rm -rf "$out"
-mkdir -p "$out/tets_reader" "$out/import" "$out/options" "$out/surface" "$out/vdb" "$out/work"
+mkdir -p "$out/tets_reader" "$out/payload" "$out/import" "$out/options" "$out/surface" "$out/vdb" "$out/work"
 w=$out/work
 "$tetstream" gen box --cells 1 -o "$w/one.tets" --quiet >/dev/null
 "$tetstream" gen box --cells 2 --chunk-tets 12 -o "$w/chunks.tets" --quiet >/dev/null
 "$tetstream" refine "$w/one.tets" -o "$w/leaves.tets" --min-length 0.4 --quiet >/dev/null
 cp "$w/one.tets" "$w/chunks.tets" "$w/leaves.tets" "$out/tets_reader/"
+# The first chunk's payload of a file, as fuzz_payload.cpp takes it: a byte
+# (bit 0: version 2; bits 1..3: attributes), V and T as u16, the payload.
+payload_seed() {  # FILE ATTRIBUTES OUT
+  local v t p
+  v=$(od -An -t u8 -j 520 -N 8 "$1" | tr -d ' ')
+  t=$(od -An -t u8 -j 528 -N 8 "$1" | tr -d ' ')
+  p=$(od -An -t u8 -j 552 -N 8 "$1" | tr -d ' ')
+  { printf "$(printf '\\x%02x\\x%02x\\x%02x\\x%02x\\x%02x' $((1 | $2 << 1)) $((v & 255)) $((v >> 8)) $((t & 255)) $((t >> 8)))"
+    dd if="$1" bs=1 skip=576 count="$p" status=none; } >"$3"
+}
+payload_seed "$w/one.tets" 0 "$out/payload/mesh"
+payload_seed "$w/chunks.tets" 0 "$out/payload/chunk"
+payload_seed "$w/leaves.tets" 1 "$out/payload/leaves"
 "$tetstream" export "$w/one.tets" -o "$w/one.msh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null

@@ -1,5 +1,5 @@
-# stream: the chunked file format, the TBB pipeline, import/export, verify,
-# and the command-line program over them.
+# stream: the chunked file format, the TBB pipeline, import/export, verify
+# (src/, include/), and the command-line program over them (cli/).
 find_package(CLI11 CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -25,7 +25,11 @@ target_include_directories(tetstream_stream PUBLIC $<BUILD_INTERFACE:${CMAKE_CUR
 set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
 target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:tetstream_warnings>)
 
-add_executable(tetstream src/main.cpp src/demo.cpp src/selftest.cpp src/grid_commands.cpp)
-target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# The command line: a table of subcommands (cli/main.cpp), one file each.
+add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
+  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_verify.cpp
+  cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_demo.cpp
+  cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
+target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tetstream PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json tetstream_warnings)
 target_compile_definitions(tetstream PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")

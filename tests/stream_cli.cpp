@@ -1,4 +1,4 @@
-// Tests of the command-line program's guards (stream/src/main.cpp and the
+// Tests of the command-line program's guards (stream/cli/ and the
 // jobs it runs): what cannot work is refused before it allocates, with a
 // message that says why, and what is capped says so.
 #include <openvdb/openvdb.h>

@@ -3,7 +3,7 @@
 // Library code prints nothing. A job that runs long reports through the
 // ProgressCallback its options carry (empty: silent), and the caller
 // decides what to show: the command line prints a line on stderr
-// (stream/src/cli_progress.h), a GUI might move a bar, a batch driver log.
+// (stream/cli/cli_progress.h), a GUI might move a bar, a batch driver log.
 //
 // A ProgressThrottle makes the calls: none in the first two seconds (short
 // runs report nothing), then at most one every two seconds, and a last one

@@ -14,6 +14,7 @@ struct DemoOptions {
     std::uint32_t max_level = 30;
     std::string directory = "tetstream-demo";
     unsigned threads = 0;
+    std::string report;  ///< non-empty: a JSON report of each step (report_json.h)
 };
 
 /// Generates a jittered Kuhn box (.tets), builds a sphere level set in

@@ -1,6 +1,8 @@
 // tetstream demo: gen box -> refine -> verify -> export; see demo.h.
 #include "demo.h"
 
+#include "report_json.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +26,8 @@ int run_demo(const DemoOptions& o) {
     box.output = box_path;
     box.generator = "tetstream demo";
     const TetsSummary b = gen_box(box);
+    json report;
+    report["gen"] = gen_report_json(box, b);
     std::printf("tetstream demo\n");
     std::printf("  1. gen box     %s: %ux%ux%u cells, %llu tetrahedra in %llu chunks (jitter %g, seed %llu)\n",
                 box_path.c_str(), o.cells, o.cells, o.cells, static_cast<unsigned long long>(b.tet_count),
@@ -45,7 +49,9 @@ int run_demo(const DemoOptions& o) {
     ref.grids = grids;
     ref.split_rules = {"surface@phi"};
     ref.generator = "tetstream demo";
-    const RefineJobResult r = run_refine_job(ref);
+    const PreparedRefineJob job = prepare_refine_job(ref);
+    const RefineJobResult r = run_refine_job(job, ref.output, {ref.first_chunk, ref.end_chunk});
+    report["refine"] = refine_report_json(ref, job.description(), r);
     std::printf(
         "  3. refine      %s: --split surface (sign change or |phi(m)| < |b-a|/2), --min-length %g, "
         "max level %u; grid laid out in %.2f s\n",
@@ -61,6 +67,7 @@ int run_demo(const DemoOptions& o) {
     ver.input = leaves_path;
     ver.reference = box_path;
     const VerifyReport v = verify_mesh(ver);
+    report["verify"] = verify_report_json(ver, v);
     std::printf(
         "  4. verify      %llu interior faces shared by two leaves, %llu boundary faces on the box, %llu "
         "inverted; volume %.15f (box %.15f, relative error %.1e)\n",
@@ -74,6 +81,8 @@ int run_demo(const DemoOptions& o) {
     exp.input = leaves_path;
     exp.output = vtu_path;
     const ExportReport x = export_mesh(exp);
+    report["export"] = export_report_json(exp, x);
+    write_report(o.report, report, "demo");
     std::printf("  5. export      %s: %llu points, %llu tetrahedra, point data level and phi (open it in ParaView)\n",
                 vtu_path.c_str(), static_cast<unsigned long long>(x.points),
                 static_cast<unsigned long long>(x.tetrahedra));

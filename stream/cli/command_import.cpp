@@ -1,0 +1,43 @@
+// tetstream import: a Gmsh, MEDIT or VTK mesh to .tets.
+#include <cstdio>
+#include <memory>
+
+#include "cli.h"
+#include "cli_progress.h"
+#include "report_json.h"
+
+namespace tetstream::cli {
+
+Subcommand add_import(CLI::App& app, Context& context) {
+    CLI::App* cmd =
+        app.add_subcommand("import", "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh or VTK .vtu mesh to .tets");
+    auto imp = std::make_shared<ImportOptions>();
+    cmd->add_option("input", imp->input, "Input mesh")->required()->check(CLI::ExistingFile);
+    cmd->add_option("-o,--output", imp->output, "Output .tets file")->required();
+    cmd->add_option("--chunk-tets", imp->chunk_tets, "Tetrahedra per chunk (Hilbert order)")
+        ->capture_default_str()
+        ->check(CLI::Range(1ull, 1ull << 28));
+    context.add_common(cmd);
+    return {cmd, [imp, &context] {
+                require_extension(imp->output, ".tets", "import writes .tets files");
+                check_files({{imp->input}, {imp->output}}, context.report_path);
+                imp->generator = context.generator;
+                imp->progress = progress_unless(context.quiet);
+                const ImportReport r = import_mesh(*imp);
+                std::printf("%s: %llu tetrahedra, %llu vertices (%llu nodes read, %llu reoriented) in %llu chunks\n",
+                            imp->output.c_str(), static_cast<unsigned long long>(r.tetrahedra),
+                            static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.nodes),
+                            static_cast<unsigned long long>(r.reoriented),
+                            static_cast<unsigned long long>(r.summary.chunk_count));
+                if (r.other_cells) {
+                    std::fprintf(stderr, "tetstream import: %s: skipped %llu cells that are not 4-node tetrahedra:\n",
+                                 imp->input.c_str(), static_cast<unsigned long long>(r.other_cells));
+                    for (const auto& k : r.other_cell_kinds)
+                        std::fprintf(stderr, "  %s\n", k.c_str());
+                }
+                write_report(context.report_path, import_report_json(*imp, r), "import");
+                return 0;
+            }};
+}
+
+}  // namespace tetstream::cli

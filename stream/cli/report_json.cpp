@@ -1,0 +1,117 @@
+// tetstream CLI — job reports as JSON; see report_json.h.
+#include "report_json.h"
+
+#include <cmath>
+
+#include "cli.h"
+#include "tetstream/stream/atomic_file.h"
+
+namespace tetstream::cli {
+
+json summary_json(const TetsSummary& s) {
+    return {{"chunks", s.chunk_count}, {"tetrahedra", s.tet_count}, {"vertex_records", s.vertex_records},
+            {"volume", s.volume},      {"bbox_min", s.bbox_min},    {"bbox_max", s.bbox_max},
+            {"digest", hex(s.digest)}};
+}
+
+json gen_report_json(const GenBoxOptions& o, const TetsSummary& s) {
+    return {{"output", o.output}, {"file", summary_json(s)}};
+}
+
+json import_report_json(const ImportOptions& o, const ImportReport& r) {
+    return {{"input", o.input},
+            {"output", o.output},
+            {"nodes", r.nodes},
+            {"vertices", r.vertices},
+            {"tetrahedra", r.tetrahedra},
+            {"reoriented", r.reoriented},
+            {"skipped_cells", r.other_cells},
+            {"skipped_cell_kinds", r.other_cell_kinds},
+            {"file", summary_json(r.summary)}};
+}
+
+json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Description& job,
+                        const RefineJobResult& r) {
+    const RefineCounters& c = r.counters;
+    // The criterion as given: the grid rules, or the built-in sphere.
+    const json criterion =
+        job.grid_rules ? json{{"name", "grid"},
+                              {"split", job.split_rules},
+                              {"grids", job.grid_files},
+                              {"attributes", job.attribute_names},
+                              {"grid_samples", r.grid_samples},
+                              {"prepare_seconds", r.prepare_seconds}}
+                       : json{{"name", "analytic sphere"},
+                              {"center", job.sphere.center},
+                              {"radius", job.sphere.radius},
+                              {"prepare_seconds", r.prepare_seconds}};
+    const RefineLimits& l = job.limits;
+    return {{"input", o.input},
+            {"output", o.output},
+            {"chunks", {o.first_chunk, o.first_chunk + r.input_chunks}},
+            {"threads", r.threads},
+            {"tokens", r.tokens},
+            {"seconds", r.seconds},
+            {"input_tetrahedra", r.input_tets},
+            {"leaves", c.leaves},
+            {"splits", c.splits},
+            {"edge_decisions", c.decisions},
+            {"criterion_calls", c.evaluations},
+            {"edge_cache_hits", c.cache_hits},
+            {"inputs_settled_whole", c.settled},
+            {"midpoints", c.midpoints},
+            {"deepest_chain", c.max_depth},
+            {"max_stack", c.max_stack},
+            {"max_pool", c.max_pool},
+            {"pieces_flushed_early", r.flushed_pieces},
+            {"output_bytes", r.output_bytes},
+            {"limits",
+             {{"min_length", l.min_length},
+              {"max_level", l.max_level},
+              {"max_length", std::isinf(l.max_length) ? json(nullptr) : json(l.max_length)}}},
+            {"criterion", criterion},
+            {"file", summary_json(r.output)}};
+}
+
+json verify_report_json(const VerifyOptions& o, const VerifyReport& r) {
+    return {{"file", o.input},
+            {"input", o.reference},
+            {"ok", r.ok},
+            {"errors", r.errors},
+            {"errors_total", r.errors_total},
+            {"leaves", r.leaves},
+            {"interior_faces", r.interior_faces},
+            {"boundary_faces", r.boundary_faces},
+            {"inverted", r.inverted},
+            {"worst_radius_ratio", r.worst_radius_ratio},
+            {"radius_ratio_p1", r.radius_ratio_p1},
+            {"volume", r.volume},
+            {"boundary_area", r.boundary_area},
+            {"input_volume", r.reference_volume},
+            {"input_chunks", {r.covered_first, r.covered_end}},
+            {"input_tetrahedra_covered", r.covered_tets},
+            {"input_boundary_area", r.reference_boundary_area},
+            {"peak_open_faces", r.peak_open_faces}};
+}
+
+json export_report_json(const ExportOptions& o, const ExportReport& r) {
+    return {{"file", o.input},
+            {"output", o.output},
+            {"points", r.points},
+            {"tetrahedra", r.tetrahedra},
+            {"pieces", r.pieces},
+            {"shared_points", r.shared_points},
+            {"peak_boundary_map", r.peak_boundary_map}};
+}
+
+void write_report(const std::string& path, json report, const std::string& command) {
+    if (path.empty()) return;
+    report["command"] = command;
+    report["version"] = TETSTREAM_VERSION;
+    const std::string text = report.dump(2) + "\n";
+    AtomicOutputFile out(path);
+    out.write(text.data(), text.size());
+    out.commit();
+}
+
+}  // namespace tetstream::cli

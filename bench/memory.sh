@@ -4,23 +4,26 @@
 # table to stdout; the files go to a scratch directory (default ./bench-memory,
 # needs about 30 GB free for the largest run).
 #
-#   bash bench/memory.sh [--quick] [--huge] [--bin build/release/stream/tetstream] [--dir DIR]
+#   bash bench/memory.sh [--quick] [--huge | --huge-only] [--bin build/release/stream/tetstream] [--dir DIR]
 #
 # --quick: only the small runs (a minute). --huge: add a run whose output is
-# larger than this machine's RAM (output size chosen from /proc/meminfo).
+# larger than this machine's RAM (output size chosen from /proc/meminfo);
+# --huge-only: that run alone.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=build/release/stream/tetstream
 dir=bench-memory
 quick=0
 huge=0
+huge_only=0
 while (($#)); do
   case "$1" in
     --bin) bin=$2; shift 2 ;;
     --dir) dir=$2; shift 2 ;;
     --quick) quick=1; shift ;;
     --huge) huge=1; shift ;;
-    *) echo "usage: bash bench/memory.sh [--quick] [--huge] [--bin PATH] [--dir DIR]" >&2; exit 2 ;;
+    --huge-only) huge=1; huge_only=1; shift ;;
+    *) echo "usage: bash bench/memory.sh [--quick] [--huge | --huge-only] [--bin PATH] [--dir DIR]" >&2; exit 2 ;;
   esac
 done
 [ -x "$bin" ] || { echo "bench/memory.sh: $bin not built (bash .ci/quickstart demo builds it)" >&2; exit 2; }
@@ -53,6 +56,7 @@ echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.1f GiB", $2 / 104857
 echo
 echo '| run | box cells | input tetrahedra | leaves | output GiB | Mleaves/s | wall | peak RSS MiB |'
 echo '|---|---|---|---|---|---|---|---|'
+if ((!huge_only)); then
 # Inputs of 10^5, 10^6, 10^7 tetrahedra, each refined about two levels near the sphere.
 run "input 10^5" 26 0.0154
 run "input 10^6" 56 0.0071
@@ -62,9 +66,10 @@ run "input 10^7" 119 0.0034
 run "output 10^7" 40 0.00286
 run "output 10^8" 40 0.000906
 run "output 5x10^8" 40 0.00037
+fi
 if ((huge)); then
-  # Leaves of about 35 bytes; 1/h^2 overestimates by ~15 %: aim at about 1.2x this machine's RAM.
+  # Leaves of about 16 bytes (format 2.0); 1/h^2 overestimates by ~15 %: aim at about 1.2x this machine's RAM.
   ram=$(awk '/MemTotal/ {print $2 * 1024}' /proc/meminfo)
-  h=$(awk -v ram="$ram" 'BEGIN { printf "%.6g", 0.005 * sqrt(3.3e6 * 35 / (ram * 1.4)) }')
+  h=$(awk -v ram="$ram" 'BEGIN { printf "%.6g", 0.005 * sqrt(3.3e6 * 16 / (ram * 1.4)) }')
   run "output > RAM" 40 "$h"
 fi

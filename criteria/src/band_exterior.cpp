@@ -80,7 +80,6 @@ int sub_block_of(openvdb::Index offset) {
 
 BandExterior::BandExterior(const openvdb::DoubleGrid& grid)
     : grid_(&grid), background_(std::fabs(grid.background())) {
-    using Tree = openvdb::DoubleTree;
     if (auto m = grid.transform().constMap<openvdb::math::UniformScaleMap>()) {
         uniform_ = true;
         scale_ = m->getScale()[0];
@@ -89,7 +88,13 @@ BandExterior::BandExterior(const openvdb::DoubleGrid& grid)
         scale_ = mt->getScale()[0];
         translation_ = mt->getTranslation();
     }
-    for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
+    index_leaves();
+    index_tiles();
+    group_into_cells();
+}
+
+void BandExterior::index_leaves() {
+    for (auto leaf = grid_->tree().cbeginLeaf(); leaf; ++leaf) {
         double least = std::numeric_limits<double>::infinity();
         float sub[64];
         std::fill(std::begin(sub), std::end(sub), std::numeric_limits<float>::infinity());
@@ -105,8 +110,11 @@ BandExterior::BandExterior(const openvdb::DoubleGrid& grid)
             {world_box(leaf->getNodeBoundingBox()), least, &*leaf, static_cast<std::uint32_t>(sub_least_.size())});
         sub_least_.insert(sub_least_.end(), std::begin(sub), std::end(sub));
     }
-    auto tile = grid.tree().cbeginValueOn();
-    tile.setMaxDepth(Tree::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only
+}
+
+void BandExterior::index_tiles() {
+    auto tile = grid_->tree().cbeginValueOn();
+    tile.setMaxDepth(openvdb::DoubleTree::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only
     for (; tile; ++tile) {
         if (!(std::fabs(*tile) < background_)) continue;
         openvdb::CoordBBox bbox;
@@ -114,6 +122,9 @@ BandExterior::BandExterior(const openvdb::DoubleGrid& grid)
         const bool large = bbox.dim().x() > (1 << kCellLog2);
         (large ? large_ : blocks_).push_back({world_box(bbox), std::fabs(*tile), nullptr, 0, bbox.min()});
     }
+}
+
+void BandExterior::group_into_cells() {
     // Blocks grouped by the 16^3 cell of their first voxel (they are leaf
     // nodes or 8^3 tiles, aligned within one cell); a tile larger than a
     // cell is in large_, which every query reads.

@@ -16,7 +16,7 @@
 #include <memory>
 #include <unordered_map>
 
-#include "face_matching.h"
+#include "tetstream/stream/face_matching.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/atomic_file.h"
@@ -27,10 +27,6 @@ namespace tetstream {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct KeyHash {
-    std::size_t operator()(const VertexKey& k) const { return static_cast<std::size_t>(k.lo ^ (k.hi >> 3)); }
-};
 
 /// A binary scratch file beside the output (ScratchFile: unlinked at once,
 /// so nothing is left behind however the process ends).
@@ -121,7 +117,7 @@ void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools
         std::uint64_t index;
         Vec3 position;
     };
-    std::unordered_map<VertexKey, SharedPoint, KeyHash> shared;
+    std::unordered_map<VertexKey, SharedPoint, VertexKeyHash> shared;
     ChunkData c;
     std::vector<std::uint64_t> global;
     std::vector<std::uint8_t> on_boundary;
@@ -130,7 +126,7 @@ void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools
         in.read_chunk(k, c);
         on_boundary.assign(c.vertices.size(), 0);
         std::uint64_t interior = 0;
-        detail::match_chunk_faces(
+        match_chunk_faces(
             c,
             [&](std::uint32_t t, std::uint8_t f, bool) {
                 for (int i = 0; i < 3; ++i)

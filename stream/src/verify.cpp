@@ -15,7 +15,7 @@
 #include <sstream>
 #include <unordered_map>
 
-#include "face_matching.h"
+#include "tetstream/stream/face_matching.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
@@ -25,7 +25,6 @@
 namespace tetstream {
 namespace {
 
-using detail::match_chunk_faces;
 using detail::sort3;
 
 /// Radius ratios in bins of equal width in log scale (1 % apart, down to
@@ -177,8 +176,8 @@ struct FaceKey {
 };
 struct FaceKeyHash {
     std::size_t operator()(const FaceKey& f) const {
-        return static_cast<std::size_t>(f.k[0].lo * 0x9e3779b97f4a7c15ULL ^ f.k[1].lo * 0xc2b2ae3d27d4eb4fULL ^
-                                        f.k[2].lo ^ f.k[0].hi >> 17);
+        return static_cast<std::size_t>(key_hash(f.k[0]) * 0x9e3779b97f4a7c15ULL ^
+                                        key_hash(f.k[1]) * 0xc2b2ae3d27d4eb4fULL ^ key_hash(f.k[2]));
     }
 };
 

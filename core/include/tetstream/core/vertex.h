@@ -41,6 +41,18 @@ struct VertexKey {
     }
 };
 
+/// The one hash of a vertex key for the tables that look vertices up (a
+/// piece's vertex interning, export's shared points, the face maps of
+/// verify and export). A key is already a mixed 128-bit value (fmix64
+/// outputs, midpoint_key), so folding its words is enough; tables take the
+/// low bits.
+inline std::uint64_t key_hash(const VertexKey& k) {
+    return k.lo ^ std::rotl(k.hi, 29);
+}
+struct VertexKeyHash {
+    std::size_t operator()(const VertexKey& k) const { return static_cast<std::size_t>(key_hash(k)); }
+};
+
 /// Number of scalar attributes a vertex can carry (sampled field values).
 inline constexpr int kMaxVertexAttributes = 4;
 

@@ -97,6 +97,9 @@ private:
     bool block_reaches(const Block& b, const Box& box, double r) const;
     bool voxels_reach(const openvdb::DoubleTree::LeafNodeType& leaf, int sub, const Box& box, double r) const;
     Box world_box(const openvdb::CoordBBox& index) const;
+    void index_leaves();
+    void index_tiles();
+    void group_into_cells();
     void index_cells(const std::vector<CellKey>& keys);
     /// The index-space box of `box` widened by r.
     void index_range(const Box& box, double r, double (&lo)[3], double (&hi)[3]) const;

@@ -69,7 +69,7 @@ private:
     static constexpr std::uint32_t kEmpty = 0xFFFFFFFFu;
 
     std::uint32_t intern(const Vertex& v) {
-        std::uint64_t i = (v.key.lo ^ (v.key.hi >> 7)) & mask_;
+        std::uint64_t i = key_hash(v.key) & mask_;
         while (true) {
             const std::uint32_t s = slots_[i];
             if (s == kEmpty) break;

@@ -1,10 +1,22 @@
 // tetstream — matching the faces of one chunk by chunk-local vertex indices.
 //
-// Vertices are unique within a chunk, so two leaves share a face exactly
-// when the face has the same three local indices; a flat open-addressing
-// table over 8x the tetrahedron count finds the pairs without allocating
-// per face. Used by verify (faces left open go on to the cross-chunk map)
-// and export (their vertices are the only ones another chunk can share).
+// Vertices are unique within a chunk (TetsWriter's pieces, PieceBuilder), so
+// two tetrahedra of a chunk share a face exactly when the face has the same
+// three local indices; a flat open-addressing table over 8x the tetrahedron
+// count finds the pairs without allocating per face. The first level of any
+// out-of-core face matching: verify sends the faces left open to its
+// cross-chunk map keyed by vertex keys, export numbers their vertices as the
+// only ones another chunk can share, and a later tool (boundary extraction,
+// shards' seams) starts from the same open faces.
+//
+// Contract: match_chunk_faces(chunk, open, error, interior) calls
+// open(tet, face, odd) once for each face no other tetrahedron of the chunk
+// holds (odd: its corners, sorted by local index, are an odd permutation of
+// the face's own order; a twin in another chunk has the other parity),
+// error(message) for a face held on the same side twice or by three
+// tetrahedra, and adds the matched pairs to `interior`. Open faces come in
+// table order, a function of the chunk alone. Thread safety: none needed (no
+// shared state); one call per chunk, from any thread.
 #pragma once
 
 #include <array>
@@ -16,7 +28,8 @@
 #include "tetstream/core/topology.h"
 #include "tetstream/stream/tets_file.h"
 
-namespace tetstream::detail {
+namespace tetstream {
+namespace detail {
 
 /// Sorts three items, returning the parity of the permutation (true: odd).
 template <class T, class Less>
@@ -27,6 +40,8 @@ bool sort3(std::array<T, 3>& a, Less less) {
     if (less(a[1], a[0])) std::swap(a[0], a[1]), odd = !odd;
     return odd;
 }
+
+}  // namespace detail
 
 /// The in-chunk level of face matching, shared by the leaf and the input
 /// passes: calls `open(tet, face, sorted_local, odd)` for each face left
@@ -50,7 +65,7 @@ void match_chunk_faces(const ChunkData& c, Open&& open, Error&& error, std::uint
         for (std::uint8_t f = 0; f < 4; ++f) {
             std::array<std::uint32_t, 3> v{c.tets[t].v[kTetFaceCorners[f][0]], c.tets[t].v[kTetFaceCorners[f][1]],
                                            c.tets[t].v[kTetFaceCorners[f][2]]};
-            const bool odd = sort3(v, std::less<>());
+            const bool odd = detail::sort3(v, std::less<>());
             std::size_t i = (v[0] * 0x9e3779b1u ^ v[1] * 0x85ebca6bu ^ v[2] * 0xc2b2ae35u) & mask;
             while (table[i].tet != 0xFFFFFFFFu && table[i].v != v)
                 i = (i + 1) & mask;
@@ -74,4 +89,4 @@ void match_chunk_faces(const ChunkData& c, Open&& open, Error&& error, std::uint
         if (s.tet != 0xFFFFFFFFu && s.count == 1) open(s.tet, s.face, s.odd);
 }
 
-}  // namespace tetstream::detail
+}  // namespace tetstream

@@ -177,16 +177,6 @@ std::size_t GridSet::find(const std::string& name, FieldKind kind, const std::st
                     " grid; loaded: " + (list.empty() ? "none" : list));
 }
 
-double GridSet::widened_voxels(std::size_t index, double distance) const {
-    const Field& f = fields_.at(index);
-    const double width = f.scalar->background();  // the band's half-width, world units
-    if (!(width > 0) || distance <= width) return double(f.scalar->activeVoxelCount());
-    // Active voxels over the band's thickness 2 width is the surface, in
-    // voxels; the wide band is that surface times 2 distance, and twice
-    // that for its rims about a curved surface.
-    return 2.0 * double(f.scalar->activeVoxelCount()) * (distance / width);
-}
-
 bool GridSet::widen_band(std::size_t index, double distance) {
     Field& f = fields_.at(index);
     if (!f.level_set) return false;

@@ -66,13 +66,11 @@ public:
     /// Widens the narrow band of level set `index` so that it holds true
     /// distances at least out to `distance` (world units) from its zero
     /// crossing, by extending the signed distance (tools::dilateSdf).
-    /// Returns true if it had to.
+    /// Returns true if it had to. Jobs no longer need it (band_exterior.h
+    /// reads distances beyond the band); benchmarks that compare with peers
+    /// on one grid do.
     bool widen_band(std::size_t index, double distance);
 
-    /// About how many voxels widen_band(index, distance) makes (the band's
-    /// surface, its active voxels over its width, thickened to `distance`
-    /// on each side), so a caller can refuse it before it allocates.
-    double widened_voxels(std::size_t index, double distance) const;
 
 private:
     std::vector<Field> fields_;

@@ -1,5 +1,6 @@
 // tetstream — the payload of a .tets chunk; see chunk_payload.h.
 #include "chunk_payload.h"
+#include "little_endian.h"
 
 #include <cmath>
 #include <cstring>
@@ -10,16 +11,6 @@
 namespace tetstream::detail {
 namespace {
 
-template <class T>
-void put(unsigned char* p, T v) {
-    std::memcpy(p, &v, sizeof v);
-}
-template <class T>
-T get(const unsigned char* p) {
-    T v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-}
 
 constexpr std::uint64_t kMostLevelBytes = 3;  // kLevelCeiling < 2^21
 constexpr std::uint64_t kMostTetBytes = 1 + 1 + 5 + 4 * 5;

@@ -17,6 +17,7 @@
 #include "tetstream/stream/atomic_file.h"
 
 #include "chunk_payload.h"
+#include "little_endian.h"
 
 static_assert(std::endian::native == std::endian::little, "the .tets codec assumes a little-endian host");
 
@@ -27,16 +28,8 @@ constexpr unsigned char kFileMagic[8] = {0x89, 'T', 'E', 'T', 'S', 0x0D, 0x0A, 0
 constexpr unsigned char kChunkMagic[4] = {'C', 'H', 'N', 'K'};
 constexpr unsigned char kTrailerMagic[8] = {'T', 'E', 'T', 'S', '-', 'E', 'N', 'D'};
 
-template <class T>
-void put(unsigned char* p, T v) {
-    std::memcpy(p, &v, sizeof v);
-}
-template <class T>
-T get(const unsigned char* p) {
-    T v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-}
+using detail::get;
+using detail::put;
 
 std::string errno_text() {
     return std::strerror(errno);

@@ -9,11 +9,11 @@
 //   1. serial in order: read input chunk k (validated by TetsReader);
 //   2. parallel: sample each chunk vertex once (a sampling criterion), refine
 //      every tetrahedron depth-first, collect leaves into bounded pieces
-//      (PieceBuilder), check every leaf (is_sound_tetrahedron);
-//   3. serial in order: hand the chunk's last piece to the sink, count,
-//      report progress.
+//      (PieceBuilder), check every leaf (is_sound_tetrahedron), hand each
+//      piece to the sink from the worker (so encoding runs on every core);
+//   3. serial in order: count, report progress.
 // At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
-// handed over at once, from that worker, so one input tetrahedron that
+// handed over at once, so one input tetrahedron that
 // explodes into 10^8 leaves streams out in pieces of `piece_bytes` and is
 // never buffered whole: peak memory is bounded by the settings (about 2.5
 // times tokens x piece_bytes, refused past half the machine), not by the

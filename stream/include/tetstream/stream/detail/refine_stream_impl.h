@@ -101,7 +101,10 @@ void refine_chunk(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, co
                               ": " + e.what());
         }
     }
-    check_leaves(w.builder.piece(), input);  // the chunk's last piece, handed over by the next stage
+    // The chunk's last piece, handed over here too: encoding and checksums
+    // run on every worker, and the sink's index restores the order.
+    check_leaves(w.builder.piece(), input);
+    if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
 }
 
 }  // namespace tetstream::detail
@@ -187,7 +190,6 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(w);
         TETSTREAM_HANDOFF_ACQUIRE(&result);
-        if (!w->builder.empty()) sink.append_chunk(w->builder.piece());
         result.flushed_pieces += w->flushed;
         result.input_tets += w->input.tets.size();
         ++result.input_chunks;

@@ -1,5 +1,6 @@
 // tetstream demo and selftest: the main job on a built-in default, and the
 // check of the compiled templates; the work is in demo.cpp and selftest.cpp.
+#include <filesystem>
 #include <memory>
 
 #include "cli.h"
@@ -32,7 +33,12 @@ Subcommand add_demo(CLI::App& app, Context& context) {
                     "Write a JSON report of each step (the reports of gen, refine, verify and export)");
     return {cmd, [demo, &context] {
                 demo->report = context.report_path;
-                if (!demo->report.empty()) check_files({{}, {}}, demo->report);
+                // The report is never one of the demo's own files.
+                const std::string& d = demo->directory;
+                if (!demo->report.empty()) {
+                    std::filesystem::create_directories(d);  // run_demo makes it too
+                    check_files({{}, {d + "/box.tets", d + "/leaves.tets", d + "/leaves.vtu"}}, demo->report);
+                }
                 return run_demo(*demo);
             }};
 }

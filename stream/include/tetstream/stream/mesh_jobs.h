@@ -24,7 +24,7 @@ struct GenBoxOptions {
     std::uint64_t chunk_tets = 24576;  ///< target tetrahedra per chunk (bricks of cells)
     std::string output;
     std::string generator;
-    ProgressCallback progress;  ///< empty: silent (progress.h)
+    ProgressCallback progress;             ///< empty: silent (progress.h)
 };
 
 /// A box of Kuhn tetrahedra (KuhnBox), written brick by brick as it is
@@ -38,7 +38,7 @@ struct ImportOptions {
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;
-    ProgressCallback progress;  ///< empty: silent (progress.h)
+    ProgressCallback progress;             ///< empty: silent (progress.h)
 };
 
 struct ImportReport {
@@ -65,7 +65,7 @@ struct ExportOptions {
     std::string input;                    ///< .tets
     std::string output;                   ///< .vtu, .pvtu, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
     std::uint64_t chunks_per_piece = 64;  ///< .pvtu: chunks per .vtu piece
-    ProgressCallback progress;  ///< empty: silent (progress.h)
+    ProgressCallback progress;             ///< empty: silent (progress.h)
 };
 
 struct ExportReport {
@@ -94,7 +94,7 @@ struct VerifyOptions {
     std::uint64_t first_chunk = 0;
     std::uint64_t end_chunk = ~std::uint64_t(0);
     std::size_t max_reported = 10;
-    ProgressCallback progress;  ///< empty: silent (progress.h)
+    ProgressCallback progress;             ///< empty: silent (progress.h)
 };
 
 struct VerifyReport {

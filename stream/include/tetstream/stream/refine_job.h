@@ -56,7 +56,7 @@ struct RefineJobOptions {
     std::shared_ptr<const GridSet> grids;  ///< grids made in memory, searched with the loaded ones
     std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of an output piece
     unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
-    ProgressCallback progress;  ///< empty: silent (progress.h)
+    ProgressCallback progress;             ///< empty: silent (progress.h)
     std::string generator;                 ///< recorded in the output header
 };
 

@@ -132,23 +132,20 @@ std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned c
 }
 
 /// The fields every version stores the same way, checked; `offset` is
-/// where the vertex's data lies in the payload.
-void check_vertex(const Vertex& v, std::uint64_t i, std::uint64_t offset) {
+/// where the field lies in the payload.
+void check_position(const Vertex& v, std::uint64_t i, std::uint64_t offset) {
     for (int a = 0; a < 3; ++a)
         if (!is_coordinate_in_range(v.position[a]))
             throw PayloadError{offset, "vertex " + std::to_string(i) +
                                            (std::isfinite(v.position[a])
                                                 ? " has a coordinate beyond +-1e75, tetstream's range"
                                                 : " has a non-finite coordinate")};
+}
+
+void check_level(const Vertex& v, std::uint64_t i, std::uint64_t offset) {
     if (v.level > kLevelCeiling)
         throw PayloadError{offset, "vertex " + std::to_string(i) + " has level " + std::to_string(v.level) +
                                        " (at most " + std::to_string(kLevelCeiling) + ")"};
-}
-
-void check_vertex_position(const Vertex& v, std::uint64_t i, std::uint64_t offset) {
-    Vertex probe = v;
-    probe.level = 0;
-    check_vertex(probe, i, offset);
 }
 
 void reset_derived(Vertex& v) {
@@ -170,7 +167,8 @@ void decode_v1(std::uint32_t attributes, const unsigned char* payload, ChunkData
         for (std::uint32_t a = 0; a < attributes; ++a)
             v.attributes[a] = get<double>(p + 48 + 8 * a);
         reset_derived(v);
-        check_vertex(v, i, std::uint64_t(p - payload));
+        check_position(v, i, std::uint64_t(p - payload));
+        check_level(v, i, std::uint64_t(p - payload));
     }
     for (std::uint64_t i = 0; i < out.tets.size(); ++i, p += kTetRecordBytes) {
         TetRecord& t = out.tets[i];
@@ -205,7 +203,7 @@ void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint
         std::memcpy(out.vertices[i].attributes.data(), p, 8 * attributes);
     }
     for (std::uint64_t i = 0; i < vc; ++i)  // positions: at 24 i
-        check_vertex_position(out.vertices[i], i, 24 * i);
+        check_position(out.vertices[i], i, 24 * i);
     // The fixed fields fit (the reader checked the least bytes); varints follow.
     Cursor at(p, payload + bytes, std::uint64_t(p - payload));
     for (std::uint64_t i = 0; i < vc; ++i) {
@@ -213,7 +211,7 @@ void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint
         const std::uint64_t offset = at.offset();
         v.level = at.varint("a vertex level");
         reset_derived(v);
-        check_vertex(v, i, offset);
+        check_level(v, i, offset);
     }
     TetRecord previous{{0, 0, 0, 0}, 0, 0};
     for (std::uint64_t i = 0; i < out.tets.size(); ++i) {

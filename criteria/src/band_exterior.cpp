@@ -365,9 +365,4 @@ bool BandExterior::reaches(const Box& box, double r) const {
     return false;
 }
 
-std::size_t BandExterior::memory_bytes() const {
-    return (blocks_.capacity() + large_.capacity()) * sizeof(Block) + sub_least_.capacity() * sizeof(float) + cells_.capacity() * sizeof(Cell) +
-           dense_.capacity() * sizeof(std::int32_t) + supers_.capacity() * sizeof(Super) + sparse_.size() * (sizeof(CellKey) + 32);
-}
-
 }  // namespace tetstream

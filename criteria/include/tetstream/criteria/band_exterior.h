@@ -62,7 +62,6 @@ public:
     }
 
     std::size_t block_count() const { return blocks_.size() + large_.size(); }
-    std::size_t memory_bytes() const;
 
 private:
     /// A leaf node (or an active tile) and the least |phi| of its voxels,

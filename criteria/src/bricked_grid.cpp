@@ -46,6 +46,66 @@ void visit_foreground_tiles(const openvdb::DoubleTree& tree, Visit&& visit) {
     }
 }
 
+
+/// What a brick reads: the 2 x 2 x 2 blocks from its own to its +x, +y, +z
+/// neighbours (index d = 4 dx + 2 dy + dz), each a leaf node's buffer or,
+/// where there is none, the one value of its tile or the background.
+struct BrickSources {
+    const double* leaf[8];
+    double value[8];
+};
+
+BrickSources brick_sources(openvdb::DoubleGrid::ConstAccessor& accessor, const openvdb::Coord& block) {
+    BrickSources s;
+    for (int d = 0; d < 8; ++d) {
+        const openvdb::Coord o((block.x() + (d >> 2 & 1)) * 8, (block.y() + (d >> 1 & 1)) * 8,
+                               (block.z() + (d & 1)) * 8);
+        const auto* leaf = accessor.probeConstLeaf(o);
+        s.leaf[d] = leaf ? leaf->buffer().data() : nullptr;
+        s.value[d] = leaf ? 0.0 : accessor.getValue(o);
+    }
+    return s;
+}
+
+/// The 9^3 values of a brick (x major, as BrickedGrid lays them out) from
+/// its sources: voxel (i, j, k) of the brick is voxel (i & 7, j & 7, k & 7)
+/// of source 4 (i >> 3) + 2 (j >> 3) + (k >> 3); a leaf buffer is x major
+/// too (offset 64 x + 8 y + z).
+template <class V>
+void fill_brick(const BrickSources& s, V* out) {
+    for (int i = 0; i < 9; ++i)
+        for (int j = 0; j < 9; ++j) {
+            const int low = (i >> 3) * 4 + (j >> 3) * 2, high = low + 1;
+            const int offset = (i & 7) * 64 + (j & 7) * 8;
+            V* row = out + i * 81 + j * 9;
+            if (s.leaf[low])
+                for (int k = 0; k < 8; ++k)
+                    row[k] = static_cast<V>(s.leaf[low][offset + k]);
+            else
+                for (int k = 0; k < 8; ++k)
+                    row[k] = static_cast<V>(s.value[low]);
+            row[8] = static_cast<V>(s.leaf[high] ? s.leaf[high][offset] : s.value[high]);
+        }
+}
+
+/// True when the brick's own block is a leaf node of two values or more:
+/// then the brick is not of one value, found in a few comparisons for most.
+bool own_leaf_varies(const BrickSources& s) {
+    if (!s.leaf[0]) return false;
+    const std::uint64_t first = bits_of(s.leaf[0][0]);
+    for (int i = 1; i < 512; ++i)
+        if (bits_of(s.leaf[0][i]) != first) return true;
+    return false;
+}
+
+/// True iff the brick's values are all one (bit for bit).
+bool one_value_in(const double* brick) {
+    const std::uint64_t first = bits_of(brick[0]);
+    for (int i = 1; i < 729; ++i)
+        if (bits_of(brick[i]) != first) return false;
+    return true;
+}
+
 }  // namespace
 
 namespace detail {
@@ -60,7 +120,6 @@ HugePageArray<T>::HugePageArray(std::size_t n) : size_(n) {
 #if defined(__linux__)
     madvise(data_, bytes, MADV_HUGEPAGE);  // a hint: without it, plain pages
 #endif
-    std::memset(static_cast<void*>(data_), 0, bytes);
 }
 
 template <class T>
@@ -89,7 +148,6 @@ bool holds_only_floats(const openvdb::DoubleGrid& grid) {
 }
 
 BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
-    using Leaf = openvdb::DoubleTree::LeafNodeType;
     const openvdb::DoubleTree& tree = grid.tree();
     // Blocks (8^3 voxels, a leaf node's) by their coordinates: voxel >> 3;
     // and the content's box: the leaf nodes and the tiles of another value
@@ -221,68 +279,52 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     brick_count_ = brick_block.size();
     std::vector<double>().swap(one_value);
 
-    // Fill the bricks: the block's own 8^3 voxels from its leaf node's buffer
-    // (or its tile), the +1 faces through the accessor.
+    // Fill the bricks in two passes over the candidates: the first finds
+    // those of one value (a leaf node saturated at a widened band's limit,
+    // say: that value instead, no brick to read), the second writes the
+    // others straight into their final place, numbered in table order, and
+    // bounds their gradients. Neither pass touches memory that is not kept.
     single_ = holds_only_floats(grid);
-    if (single_)
-        floats_ = detail::HugePageArray<float>(brick_count_ * kBrickValues);
-    else
-        doubles_ = detail::HugePageArray<double>(brick_count_ * kBrickValues);
+    std::vector<std::int32_t> renumbered(brick_count_);
     std::vector<double> brick_gradient2(brick_count_, 0.0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, brick_count_), [&](const tbb::blocked_range<std::size_t>& bs) {
-        auto accessor = grid.getConstAccessor();
-        for (std::size_t b = bs.begin(); b != bs.end(); ++b) {
-            const openvdb::Coord o(brick_block[b].x() * 8, brick_block[b].y() * 8, brick_block[b].z() * 8);
-            const Leaf* leaf = accessor.probeConstLeaf(o);
-            const double tile = leaf ? 0.0 : accessor.getValue(o);
-            auto put = [&](int i, int j, int k, double v) {
-                const std::size_t at = b * kBrickValues + std::size_t(i * 81 + j * 9 + k);
-                if (single_)
-                    floats_[at] = static_cast<float>(v);
-                else
-                    doubles_[at] = v;
-            };
-            for (int i = 0; i < 9; ++i)
-                for (int j = 0; j < 9; ++j)
-                    for (int k = 0; k < 9; ++k) {
-                        if (i < 8 && j < 8 && k < 8)
-                            put(i, j, k, leaf ? leaf->buffer()[Leaf::coordToOffset(o.offsetBy(i, j, k))] : tile);
-                        else
-                            put(i, j, k, accessor.getValue(o.offsetBy(i, j, k)));
-                    }
-            brick_gradient2[b] = single_ ? cell_gradient2(floats_.data() + b * kBrickValues)
-                                         : cell_gradient2(doubles_.data() + b * kBrickValues);
-        }
-    });
-    // A brick of one value (a leaf node saturated at the band's limit, say)
-    // is that value instead: no brick to read, and less memory.
     {
-        std::vector<std::int32_t> renumbered(brick_count_);
+        std::vector<double> uniform_value(brick_count_);
+        std::vector<char> uniform(brick_count_);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, brick_count_),
+                          [&](const tbb::blocked_range<std::size_t>& bs) {
+                              auto accessor = grid.getConstAccessor();
+                              double scratch[kBrickValues];
+                              for (std::size_t b = bs.begin(); b != bs.end(); ++b) {
+                                  const BrickSources sources = brick_sources(accessor, brick_block[b]);
+                                  if (own_leaf_varies(sources)) continue;  // uniform[b] stays 0
+                                  fill_brick(sources, scratch);
+                                  uniform[b] = one_value_in(scratch);
+                                  uniform_value[b] = scratch[0];
+                              }
+                          });
         std::size_t kept = 0;
-        auto compact = [&](auto& values, auto& packed) {
-            for (std::size_t b = 0; b < brick_count_; ++b) {
-                const auto* v = values.data() + b * kBrickValues;
-                bool uniform = true;
-                for (int i = 1; i < kBrickValues && uniform; ++i)
-                    uniform = std::memcmp(&v[i], &v[0], sizeof v[0]) == 0;
-                renumbered[b] = uniform ? constant_entry(v[0]) : static_cast<std::int32_t>(kept++);
-            }
-            using Array = std::remove_reference_t<decltype(values)>;
-            packed = Array(kept * kBrickValues);
-            for (std::size_t b = 0; b < brick_count_; ++b)
-                if (renumbered[b] >= 0)
-                    std::memcpy(packed.data() + std::size_t(renumbered[b]) * kBrickValues,
-                                values.data() + b * kBrickValues, sizeof(values[0]) * kBrickValues);
-        };
-        if (single_) {
-            detail::HugePageArray<float> packed;
-            compact(floats_, packed);
-            floats_ = std::move(packed);
-        } else {
-            detail::HugePageArray<double> packed;
-            compact(doubles_, packed);
-            doubles_ = std::move(packed);
-        }
+        for (std::size_t b = 0; b < brick_count_; ++b)
+            renumbered[b] = uniform[b] ? constant_entry(uniform_value[b]) : static_cast<std::int32_t>(kept++);
+        if (single_)
+            floats_ = detail::HugePageArray<float>(kept * kBrickValues);
+        else
+            doubles_ = detail::HugePageArray<double>(kept * kBrickValues);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, brick_count_),
+                          [&](const tbb::blocked_range<std::size_t>& bs) {
+                              auto accessor = grid.getConstAccessor();
+                              for (std::size_t b = bs.begin(); b != bs.end(); ++b) {
+                                  if (renumbered[b] < 0) continue;
+                                  const std::size_t at = std::size_t(renumbered[b]) * kBrickValues;
+                                  const BrickSources sources = brick_sources(accessor, brick_block[b]);
+                                  if (single_) {
+                                      fill_brick(sources, floats_.data() + at);
+                                      brick_gradient2[b] = cell_gradient2(floats_.data() + at);
+                                  } else {
+                                      fill_brick(sources, doubles_.data() + at);
+                                      brick_gradient2[b] = cell_gradient2(doubles_.data() + at);
+                                  }
+                              }
+                          });
         for (std::size_t i = 0; i < blocks_.size(); ++i)
             if (blocks_[i] >= 0) blocks_[i] = renumbered[std::size_t(blocks_[i])];
         brick_count_ = kept;
@@ -356,16 +398,27 @@ double BrickedGrid::cell_gradient2(const V* brick) {
     // On a cell, each partial derivative of the trilinear interpolant is a
     // convex combination of the differences along its four edges in that
     // direction, so |grad|^2 <= dx^2 + dy^2 + dz^2 with d the largest
-    // difference along each axis.
+    // difference along each axis. The edges' differences are taken once
+    // (each serves four cells), in rows the compiler vectorises.
+    double along[3][9][9][9];  // [axis][i][j][k]: |value(i, j, k) - value of the next along axis|
+    auto at = [brick](int i, int j, int k) { return double(brick[i * 81 + j * 9 + k]); };
+    for (int i = 0; i < 9; ++i)
+        for (int j = 0; j < 9; ++j)
+            for (int k = 0; k < 9; ++k) {
+                along[0][i][j][k] = i < 8 ? std::fabs(at(i + 1, j, k) - at(i, j, k)) : 0.0;
+                along[1][i][j][k] = j < 8 ? std::fabs(at(i, j + 1, k) - at(i, j, k)) : 0.0;
+                along[2][i][j][k] = k < 8 ? std::fabs(at(i, j, k + 1) - at(i, j, k)) : 0.0;
+            }
     double most = 0.0;
     for (int i = 0; i < 8; ++i)
         for (int j = 0; j < 8; ++j)
             for (int k = 0; k < 8; ++k) {
-                const V* c = brick + i * 81 + j * 9 + k;
-                auto diff = [&](int from, int to) { return std::fabs(double(c[to]) - double(c[from])); };
-                const double dx = std::max(std::max(diff(0, 81), diff(1, 82)), std::max(diff(9, 90), diff(10, 91)));
-                const double dy = std::max(std::max(diff(0, 9), diff(1, 10)), std::max(diff(81, 90), diff(82, 91)));
-                const double dz = std::max(std::max(diff(0, 1), diff(9, 10)), std::max(diff(81, 82), diff(90, 91)));
+                const double dx = std::max(std::max(along[0][i][j][k], along[0][i][j][k + 1]),
+                                           std::max(along[0][i][j + 1][k], along[0][i][j + 1][k + 1]));
+                const double dy = std::max(std::max(along[1][i][j][k], along[1][i][j][k + 1]),
+                                           std::max(along[1][i + 1][j][k], along[1][i + 1][j][k + 1]));
+                const double dz = std::max(std::max(along[2][i][j][k], along[2][i][j + 1][k]),
+                                           std::max(along[2][i + 1][j][k], along[2][i + 1][j + 1][k]));
                 most = std::max(most, dx * dx + dy * dy + dz * dz);
             }
     return most;

@@ -62,15 +62,29 @@ bool finite(const openvdb::Vec3d& v) {
 
 /// A NaN or an infinity anywhere in a grid (a voxel, a tile or the
 /// background, active or not: the samplers read them all) is an error.
+/// Leaf nodes are checked through their buffers (a value iterator costs
+/// several times as much a voxel), then the tiles; the voxel named is the
+/// first bad one of a leaf node if there is one, else of a tile.
 template <class GridT>
 void check_finite(const GridT& g, const std::string& label) {
+    auto fail = [&](const openvdb::Coord& c) {
+        throw GridError(label + ": the value at voxel (" + std::to_string(c.x()) + ", " + std::to_string(c.y()) +
+                        ", " + std::to_string(c.z()) + ") is not finite");
+    };
     if (!finite(g.background())) throw GridError(label + ": the background value is not finite");
-    for (auto it = g.tree().cbeginValueAll(); it; ++it)
-        if (!finite(*it)) {
-            const openvdb::Coord c = it.getCoord();
-            throw GridError(label + ": the value at voxel (" + std::to_string(c.x()) + ", " + std::to_string(c.y()) +
-                            ", " + std::to_string(c.z()) + ") is not finite");
-        }
+    for (auto leaf = g.tree().cbeginLeaf(); leaf; ++leaf) {
+        const auto* v = leaf->buffer().data();
+        bool all = true;
+        for (openvdb::Index i = 0; i < leaf->size(); ++i)
+            all &= finite(v[i]);
+        if (all) continue;
+        for (openvdb::Index i = 0; i < leaf->size(); ++i)
+            if (!finite(v[i])) fail(leaf->offsetToGlobalCoord(i));
+    }
+    auto tile = g.tree().cbeginValueAll();
+    tile.setMaxDepth(GridT::TreeType::ValueAllCIter::LEAF_DEPTH - 1);  // tiles only
+    for (; tile; ++tile)
+        if (!finite(*tile)) fail(tile.getCoord());
 }
 
 template <class SourceGrid>

@@ -26,6 +26,7 @@ constexpr std::int64_t kVdbMagic = 0x56444220;  // "VDB " (OPENVDB_MAGIC)
 constexpr std::uint32_t kOldestFormat = 222;    // OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION
 constexpr std::uint32_t kNewestFormat = openvdb::OPENVDB_FILE_VERSION;
 constexpr std::uint32_t kLongestName = 1u << 16;  // names and type names; values may be longer
+constexpr std::uint64_t kSkipThroughBytes = 1u << 16;  // skips read through, not sought over
 
 /// Bytes read in order from [start, end) of a seekable stream, every read
 /// checked against `end` before it happens.
@@ -60,6 +61,11 @@ public:
     void skip(std::uint64_t bytes, const char* what) {
         need(bytes, what);
         pos_ += bytes;
+        // A seek drops the stream's buffer, and most skips (a leaf node's
+        // compressed values) are a few kilobytes: reading through them is
+        // several times faster than a system call each.
+        if (bytes <= kSkipThroughBytes && in_.ignore(static_cast<std::streamsize>(bytes))) return;
+        in_.clear();
         in_.seekg(static_cast<std::streamoff>(pos_));
     }
     void seek(std::uint64_t to, const char* what) {

@@ -48,7 +48,9 @@
 namespace tetstream {
 namespace detail {
 
-/// An array of trivial values, zeroed, in 2 MiB huge pages where the system
+/// An array of trivial values, uninitialized (the caller writes every
+/// element before reading it: zeroing first would touch every page twice),
+/// in 2 MiB huge pages where the system
 /// grants them (Linux: madvise): samples land anywhere in the bricks, and
 /// with 4 KiB pages most would also miss the TLB.
 template <class T>

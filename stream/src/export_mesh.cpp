@@ -1,9 +1,8 @@
 // tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .msh,
 // .mesh); see mesh_jobs.h.
 //
-// One pass over the chunks numbers the points: a vertex on a face that is
-// unmatched inside its chunk may be shared with another chunk and is looked
-// up by key in the cross-chunk map; every other vertex is new. Points,
+// One pass over the chunks numbers the points (CrossChunkNumbering,
+// vertex_numbering.h). Points,
 // their data and the connectivity are spooled to temporary files next to the
 // output, because each format wants each array (or section) contiguous and
 // prefixed by its size; the output is then assembled from the spools into an
@@ -16,12 +15,12 @@
 #include <memory>
 #include <unordered_map>
 
-#include "tetstream/stream/face_matching.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/vertex_numbering.h"
 
 namespace tetstream {
 namespace {
@@ -110,66 +109,28 @@ struct Spools {
 /// Numbers and spools chunks [first, end) of the file.
 void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools& s, ExportReport& report,
                   ProgressThrottle& progress) {
-    // A key seen in an earlier chunk must come with the same point: two
-    // points under one key (a collision, or a crafted file) are an error,
-    // never a merge.
-    struct SharedPoint {
-        std::uint64_t index;
-        Vec3 position;
-    };
-    std::unordered_map<VertexKey, SharedPoint, VertexKeyHash> shared;
+    CrossChunkNumbering numbering(in.path());
     ChunkData c;
     std::vector<std::uint64_t> global;
-    std::vector<std::uint8_t> on_boundary;
     const std::uint32_t attributes = in.header().attribute_count;
     for (std::uint64_t k = first; k < end; ++k) {
         in.read_chunk(k, c);
-        on_boundary.assign(c.vertices.size(), 0);
-        std::uint64_t interior = 0;
-        match_chunk_faces(
-            c,
-            [&](std::uint32_t t, std::uint8_t f, bool) {
-                for (int i = 0; i < 3; ++i)
-                    on_boundary[c.tets[t].v[kTetFaceCorners[f][i]]] = 1;
-            },
-            [&](const std::string& msg) {
-                throw FormatError(in.path() + ": chunk " + std::to_string(k) + ": " + msg + " (run tetstream verify)");
-            },
-            interior);
-        global.resize(c.vertices.size());
-        for (std::size_t i = 0; i < c.vertices.size(); ++i) {
+        numbering.number(c, k, global, [&](std::size_t i) {
             const Vertex& v = c.vertices[i];
-            if (on_boundary[i]) {
-                auto [it, inserted] = shared.try_emplace(v.key, SharedPoint{s.point_count, v.position});
-                if (!inserted) {
-                    if (it->second.position != v.position) {
-                        char text[400];
-                        std::snprintf(text, sizeof text,
-                                      ": chunk %llu, vertex %zu is at (%.17g %.17g %.17g), but an earlier chunk has its "
-                                      "key at (%.17g %.17g %.17g)",
-                                      static_cast<unsigned long long>(k), i, v.position[0], v.position[1],
-                                      v.position[2], it->second.position[0], it->second.position[1],
-                                      it->second.position[2]);
-                        throw FormatError(in.path() + text + ": two points share a key (run tetstream verify)");
-                    }
-                    global[i] = it->second.index;
-                    ++report.shared_points;
-                    continue;
-                }
-            }
-            global[i] = s.point_count++;
             s.points.write(v.position.data(), 3 * sizeof(double));
             s.levels.put(static_cast<std::int32_t>(v.level));
             for (std::uint32_t a = 0; a < attributes; ++a)
                 s.attribute[a]->put(v.attributes[a]);
-        }
+        });
         for (const TetRecord& t : c.tets)
             for (int j = 0; j < 4; ++j)
                 s.connectivity.put(global[t.v[j]]);
         s.tet_count += c.tets.size();
-        report.peak_boundary_map = std::max<std::uint64_t>(report.peak_boundary_map, shared.size());
+        report.peak_boundary_map = std::max<std::uint64_t>(report.peak_boundary_map, numbering.seam_vertices());
         progress.advance(1, 0);
     }
+    s.point_count = numbering.point_count();
+    report.shared_points += numbering.shared_points();
 }
 
 // --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------

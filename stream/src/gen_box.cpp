@@ -3,8 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "tetstream/stream/progress.h"
 #include "tetstream/core/kuhn_box.h"
+#include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
 
 namespace tetstream {
@@ -26,12 +26,7 @@ TetsSummary gen_box(const GenBoxOptions& o) {
     const std::uint64_t brick_count = std::uint64_t(bricks[0]) * bricks[1] * bricks[2];
     if (brick_count > (std::uint64_t(1) << 40)) throw SettingError("box has too many chunks");
 
-    TetsHeader header;
-    header.kind = TetsKind::mesh;
-    header.generator = o.generator;
-    TetsWriter writer(o.output, header);
-    ProgressThrottle progress(o.progress, "gen box", brick_count);
-    ChunkData chunk;
+    MeshChunkWriter out(o.output, o.generator, brick_count, o.progress, "gen box");
     const std::uint64_t nx = std::uint64_t(o.cells[0]) + 1, ny = std::uint64_t(o.cells[1]) + 1;
     for (std::uint64_t b = 0; b < brick_count; ++b) {
         const std::uint32_t bi = static_cast<std::uint32_t>(b % bricks[0]);
@@ -41,15 +36,14 @@ TetsSummary gen_box(const GenBoxOptions& o) {
         std::array<std::uint32_t, 3> hi{};
         for (int a = 0; a < 3; ++a)
             hi[a] = std::min(o.cells[a], lo[a] + brick[a]);
-        const std::uint32_t vx = hi[0] - lo[0] + 1, vy = hi[1] - lo[1] + 1, vz = hi[2] - lo[2] + 1;
-        chunk.clear();
-        chunk.source_chunk = b;
-        chunk.sequence = 0;
-        chunk.vertices.reserve(std::uint64_t(vx) * vy * vz);
+        const std::uint32_t vx = hi[0] - lo[0] + 1, vy = hi[1] - lo[1] + 1;
+        out.begin_chunk();
+        // The brick's vertices in x-fastest order: local number
+        // ((k - lo z) vy + (j - lo y)) vx + (i - lo x).
         for (std::uint32_t k = lo[2]; k <= hi[2]; ++k)
             for (std::uint32_t j = lo[1]; j <= hi[1]; ++j)
                 for (std::uint32_t i = lo[0]; i <= hi[0]; ++i)
-                    chunk.vertices.push_back(box.vertex(box.vertex_index(i, j, k)));
+                    out.add_vertex(box.vertex(box.vertex_index(i, j, k)));
         auto local = [&](std::uint64_t g) {
             const std::uint64_t i = g % nx, j = (g / nx) % ny, k = g / (nx * ny);
             return static_cast<std::uint32_t>(((k - lo[2]) * vy + (j - lo[1])) * vx + (i - lo[0]));
@@ -60,15 +54,12 @@ TetsSummary gen_box(const GenBoxOptions& o) {
                     const std::uint64_t cell = (std::uint64_t(k) * o.cells[1] + j) * o.cells[0] + i;
                     for (std::uint64_t p = 0; p < 6; ++p) {
                         const auto g = box.tet(6 * cell + p);
-                        const auto origin = static_cast<std::uint32_t>(chunk.tets.size());
-                        chunk.tets.push_back({{local(g[0]), local(g[1]), local(g[2]), local(g[3])}, origin, kOwnFaces});
+                        out.add_tet({local(g[0]), local(g[1]), local(g[2]), local(g[3])});
                     }
                 }
-        writer.append_chunk(chunk);
-        progress.advance(1, writer.bytes_written());
+        out.end_chunk();
     }
-    progress.finish(writer.bytes_written());
-    return writer.finish();
+    return out.finish();
 }
 
 }  // namespace tetstream

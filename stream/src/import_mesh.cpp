@@ -18,6 +18,7 @@
 #include "tetstream/stream/progress.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
+#include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
 
 namespace tetstream {
@@ -582,36 +583,6 @@ void read_vtu(Source& src, RawMesh& mesh) {
     }
 }
 
-/// Position along a 3-D Hilbert curve of a point with 21-bit coordinates
-/// (Skilling, "Programming the Hilbert curve", 2004).
-std::uint64_t hilbert_index(std::array<std::uint32_t, 3> x) {
-    constexpr int bits = 21;
-    for (std::uint32_t q = 1u << (bits - 1); q > 1; q >>= 1) {
-        const std::uint32_t p = q - 1;
-        for (int i = 0; i < 3; ++i) {
-            if (x[i] & q)
-                x[0] ^= p;
-            else {
-                const std::uint32_t t = (x[0] ^ x[i]) & p;
-                x[0] ^= t;
-                x[i] ^= t;
-            }
-        }
-    }
-    for (int i = 1; i < 3; ++i)
-        x[i] ^= x[i - 1];
-    std::uint32_t t = 0;
-    for (std::uint32_t q = 1u << (bits - 1); q > 1; q >>= 1)
-        if (x[2] & q) t ^= q - 1;
-    for (int i = 0; i < 3; ++i)
-        x[i] ^= t;
-    std::uint64_t h = 0;
-    for (int b = bits - 1; b >= 0; --b)
-        for (int i = 0; i < 3; ++i)
-            h = (h << 1) | ((x[i] >> b) & 1u);
-    return h;
-}
-
 std::string lower_extension(const std::string& path) {
     std::string e = fs::path(path).extension().string();
     for (char& ch : e)
@@ -711,34 +682,21 @@ ImportReport import_mesh(const ImportOptions& o) {
     }
     std::sort(order.begin(), order.end());
 
-    TetsHeader header;
-    header.kind = TetsKind::mesh;
-    header.generator = o.generator;
-    TetsWriter writer(o.output, header);
-    ProgressThrottle progress(o.progress, "import", (order.size() + o.chunk_tets - 1) / o.chunk_tets);
-    ChunkData chunk;
-    std::unordered_map<std::uint64_t, std::uint32_t> local;
-    for (std::uint64_t first = 0, k = 0; first < order.size(); first += o.chunk_tets, ++k) {
-        chunk.clear();
-        chunk.source_chunk = k;
-        chunk.sequence = 0;
-        local.clear();
+    MeshChunkWriter out(o.output, o.generator, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress,
+                        "import");
+    for (std::uint64_t first = 0; first < order.size(); first += o.chunk_tets) {
+        out.begin_chunk();
         const std::uint64_t end = std::min<std::uint64_t>(order.size(), first + o.chunk_tets);
         for (std::uint64_t i = first; i < end; ++i) {
             const auto& v = mesh.tets[order[i].second];
-            TetRecord r{{0, 0, 0, 0}, static_cast<std::uint32_t>(i - first), kOwnFaces};
-            for (int c = 0; c < 4; ++c) {
-                auto [it, inserted] = local.try_emplace(v[c], static_cast<std::uint32_t>(chunk.vertices.size()));
-                if (inserted) chunk.vertices.push_back(make_input_vertex(mesh.nodes[v[c]], id[v[c]]));
-                r.v[c] = it->second;
-            }
-            chunk.tets.push_back(r);
+            std::array<std::uint32_t, 4> local{};
+            for (int c = 0; c < 4; ++c)
+                local[c] = out.intern(v[c], [&] { return make_input_vertex(mesh.nodes[v[c]], id[v[c]]); });
+            out.add_tet(local);
         }
-        writer.append_chunk(chunk);
-        progress.advance(1, writer.bytes_written());
+        out.end_chunk();
     }
-    progress.finish(writer.bytes_written());
-    report.summary = writer.finish();
+    report.summary = out.finish();
     return report;
 }
 

@@ -1,0 +1,108 @@
+// tetstream — one global number for each distinct vertex of a sequence of
+// chunks, out of core.
+//
+// A vertex another chunk can hold lies on a face its own chunk leaves open
+// (face_matching.h): only those are looked up, by key, in a map of the
+// vertices seen on earlier chunks' open faces; every other vertex is new.
+// The map holds the vertices of open faces, not the mesh: the chunks' seams.
+// Export numbers a file's points this way; a dataset of parts (one
+// numbering over many files) and a boundary extraction start from it too.
+//
+// Contract: number(chunk, k, global, new_point) sets global[i] for every
+// vertex i of chunk k and calls new_point(i) for each vertex that gets a new
+// number, in increasing order of those numbers (0, 1, ...: the caller writes
+// the point then). Chunks are numbered in the order given. A key met again
+// with another position (a key collision, or a crafted file) is a
+// FormatError naming the file, the chunk and the vertex: never a merge. So is
+// a chunk whose faces do not match (run verify). Thread safety: one object
+// per sequence, used by one thread.
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "tetstream/core/error.h"
+#include "tetstream/core/topology.h"
+#include "tetstream/core/vertex.h"
+#include "tetstream/stream/face_matching.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream {
+
+class CrossChunkNumbering {
+public:
+    /// `file` names the chunks' file in errors.
+    explicit CrossChunkNumbering(std::string file) : file_(std::move(file)) {}
+
+    template <class NewPoint>
+    void number(const ChunkData& c, std::uint64_t chunk, std::vector<std::uint64_t>& global, NewPoint&& new_point);
+
+    /// Numbers given so far: the next new vertex gets this one.
+    std::uint64_t point_count() const { return points_; }
+    /// Vertices found again in a later chunk (numbered once, held by both).
+    std::uint64_t shared_points() const { return shared_points_; }
+    /// Entries of the map of seam vertices: its peak is the memory bound.
+    std::size_t seam_vertices() const { return seam_.size(); }
+
+private:
+    struct SeamPoint {
+        std::uint64_t index;
+        Vec3 position;
+    };
+    [[noreturn]] void collision(std::uint64_t chunk, std::size_t i, const Vec3& here, const Vec3& earlier) const;
+
+    std::string file_;
+    std::unordered_map<VertexKey, SeamPoint, VertexKeyHash> seam_;
+    std::vector<std::uint8_t> on_seam_;
+    std::uint64_t points_ = 0, shared_points_ = 0;
+};
+
+// ---------------------------------------------------------------------------
+
+template <class NewPoint>
+void CrossChunkNumbering::number(const ChunkData& c, std::uint64_t chunk, std::vector<std::uint64_t>& global,
+                                 NewPoint&& new_point) {
+    on_seam_.assign(c.vertices.size(), 0);
+    std::uint64_t interior = 0;
+    match_chunk_faces(
+        c,
+        [&](std::uint32_t t, std::uint8_t f, bool) {
+            for (int i = 0; i < 3; ++i)
+                on_seam_[c.tets[t].v[kTetFaceCorners[f][i]]] = 1;
+        },
+        [&](const std::string& msg) {
+            throw FormatError(file_ + ": chunk " + std::to_string(chunk) + ": " + msg + " (run tetstream verify)");
+        },
+        interior);
+    global.resize(c.vertices.size());
+    for (std::size_t i = 0; i < c.vertices.size(); ++i) {
+        const Vertex& v = c.vertices[i];
+        if (on_seam_[i]) {
+            auto [it, inserted] = seam_.try_emplace(v.key, SeamPoint{points_, v.position});
+            if (!inserted) {
+                if (it->second.position != v.position) collision(chunk, i, v.position, it->second.position);
+                global[i] = it->second.index;
+                ++shared_points_;
+                continue;
+            }
+        }
+        global[i] = points_++;
+        new_point(i);
+    }
+}
+
+inline void CrossChunkNumbering::collision(std::uint64_t chunk, std::size_t i, const Vec3& here,
+                                           const Vec3& earlier) const {
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  ": chunk %llu, vertex %zu is at (%.17g %.17g %.17g), but an earlier chunk has its key at "
+                  "(%.17g %.17g %.17g)",
+                  static_cast<unsigned long long>(chunk), i, here[0], here[1], here[2], earlier[0], earlier[1],
+                  earlier[2]);
+    throw FormatError(file_ + text + ": two points share a key (run tetstream verify)");
+}
+
+}  // namespace tetstream

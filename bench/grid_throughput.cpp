@@ -4,12 +4,17 @@
 //   criterion (split iff |b - a| > h and (sign phi(a) != sign phi(b) or
 //   |phi(m)| < |b - a| / 2)), trilinear BoxSampler in world space, the band
 //   widened to half the longest input edge; engine to a counting sink.
+//   With --narrow-band, the same engine also runs on the grid as the refine
+//   command reads it (three voxels each side, no widening; distances beyond
+//   the band from BandExterior), in the same rounds: the engine's rate on
+//   the product's own path, for the pipeline to be measured against.
 // Reports leaves per second and grid samples per leaf on 1 and 2 threads,
 // the leaf count against the analytic sphere, and VTK's vtkStreamingTessellator
 // with the same grid and sampler in the same run when built with the peer;
 // one-thread, two-thread and peer runs alternate, one each per round.
 //
 //   tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]
+//                        [--narrow-band]
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -18,6 +23,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -37,7 +43,8 @@ struct Run {
 };
 
 constexpr const char* kUsage =
-    "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer]\n";
+    "usage: tetstream-bench-grid [--cells N] [--h H] [--repeat R] [--edge-cache-bits B] [--no-peer] "
+    "[--narrow-band]\n";
 
 }  // namespace
 
@@ -45,12 +52,12 @@ int main(int argc, char** argv) {
     std::uint32_t cells = 40;
     double h = 0.005;
     int repeat = 3;
-    bool peer = true;
+    bool peer = true, narrow_band = false;
     std::uint32_t edge_cache_bits = RefineLimits{}.edge_cache_bits;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--no-peer") {
-            peer = false;
+        if (a == "--no-peer" || a == "--narrow-band") {
+            (a == "--no-peer" ? peer : narrow_band) = a == "--narrow-band";
             continue;
         }
         if (i + 1 >= argc) {
@@ -73,8 +80,9 @@ int main(int argc, char** argv) {
     bench::SphereWorkload workload;
     std::vector<Vertex> vertices;
     const double longest = bench::make_kuhn_workload(cells, h, workload, vertices);
-    GridSet grids;
+    GridSet grids, narrow_grids;
     grids.add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, h / 2, 3.0, "phi"));
+    narrow_grids.add(grids.fields()[0]);  // shares the grid until widen_band replaces grids' copy
     const auto widen_start = std::chrono::steady_clock::now();
     grids.widen_band(0, 0.5 * longest * (1 + 1e-6));
     const double widen_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - widen_start).count();
@@ -86,6 +94,11 @@ int main(int argc, char** argv) {
     const double layout_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - layout_start).count();
     const BrickedGrid& bricks = *prototype.bricks(0);
+    const auto narrow_start = std::chrono::steady_clock::now();
+    const std::unique_ptr<const FieldCriterion> narrow_prototype =
+        narrow_band ? std::make_unique<const FieldCriterion>(narrow_grids, plan) : nullptr;
+    const double narrow_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - narrow_start).count();
     {
         // Each vertex sampled once before timing, as a chunk's vertices are in
         // the pipeline (refine(..., corners_sampled)); VTK's records likewise.
@@ -104,14 +117,14 @@ int main(int argc, char** argv) {
     limits.min_length = h;
     limits.edge_cache_bits = edge_cache_bits;
     // One timed run on `threads` threads, its workers made afresh.
-    auto run = [&](unsigned threads) {
+    auto run = [&](unsigned threads, const FieldCriterion& criterion_prototype) {
         struct Worker {
             Worker(const RefineLimits& l, const FieldCriterion& c) : refiner(l), criterion(c) {}
             TetRefiner refiner;
             FieldCriterion criterion;
             CountingTetSink sink;
         };
-        tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, prototype); });
+        tbb::enumerable_thread_specific<Worker> workers([&] { return Worker(limits, criterion_prototype); });
         tbb::task_arena arena(static_cast<int>(threads));
         const auto start = std::chrono::steady_clock::now();
         arena.execute([&] {
@@ -137,12 +150,17 @@ int main(int argc, char** argv) {
     // Rounds of one run on one thread and one on two (and, with the peer,
     // one of the peer's), `repeat` times, best of the rounds for each: a
     // spell of load on the host slows all of them, not the ratios.
-    Run one, two;
+    Run one, two, narrow_one, narrow_two;
     auto run_round = [&] {
-        const Run r1 = run(1);
+        const Run r1 = run(1, prototype);
         if (r1.seconds < one.seconds) one = r1;
-        const Run r2 = run(2);
+        const Run r2 = run(2, prototype);
         if (r2.seconds < two.seconds) two = r2;
+        if (!narrow_prototype) return;
+        const Run n1 = run(1, *narrow_prototype);
+        if (n1.seconds < narrow_one.seconds) narrow_one = n1;
+        const Run n2 = run(2, *narrow_prototype);
+        if (n2.seconds < narrow_two.seconds) narrow_two = n2;
     };
 #ifdef TETSTREAM_PEER_VTK
     bench::PeerResult vtk;
@@ -178,6 +196,15 @@ int main(int argc, char** argv) {
                 100.0 * (double(one.leaves) - double(analytic_leaves)) / double(analytic_leaves));
     std::printf("input tetrahedra settled whole (no edge asked): %.1f %%\n",
                 100.0 * double(one.settled) / double(workload.tets.size()));
+    if (narrow_prototype) {
+        std::printf("narrow band (as refine reads the grid; bricks and band exterior laid out in %.2f s):\n",
+                    narrow_seconds);
+        row("tetstream narrow band, 1 thread", narrow_one);
+        row("tetstream narrow band, 2 threads", narrow_two);
+        std::printf("narrow band 2 threads / 1 thread: %.2fx; narrow / widened leaves: %+.3f %%\n",
+                    narrow_one.seconds / narrow_two.seconds,
+                    100.0 * (double(narrow_one.leaves) - double(one.leaves)) / double(one.leaves));
+    }
 #ifdef TETSTREAM_PEER_VTK
     if (!peer) return 0;
     Run v;

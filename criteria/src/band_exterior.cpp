@@ -109,6 +109,13 @@ void BandExterior::index_leaves() {
         blocks_.push_back(
             {world_box(leaf->getNodeBoundingBox()), least, &*leaf, static_cast<std::uint32_t>(sub_least_.size())});
         sub_least_.insert(sub_least_.end(), std::begin(sub), std::end(sub));
+        // Then the least of each octant (4^3 voxels, 2^3 sub-blocks; octant
+        // o = 4 (i >> 1) + 2 (j >> 1) + (k >> 1) of sub-block (i, j, k)).
+        float octant[8];
+        std::fill(std::begin(octant), std::end(octant), std::numeric_limits<float>::infinity());
+        for (int i = 0; i < 64; ++i)
+            octant[octant_of_sub(i)] = std::min(octant[octant_of_sub(i)], sub[i]);
+        sub_least_.insert(sub_least_.end(), std::begin(octant), std::end(octant));
     }
 }
 
@@ -217,8 +224,12 @@ bool BandExterior::block_reaches(const Block& b, const Box& box, double r) const
     // A uniform map's sub-block boxes are products of intervals: the squared
     // gap along each axis is worked out once for each of the four, and a
     // sub-block's is their sum in squared_gap's order (the same bits).
-    // So is a voxel's, from the squared gap of each of its coordinates.
-    double gap2[3][4], voxel_gap2[3][8];
+    // So is a voxel's, from the squared gap of each of its coordinates, and
+    // an octant's (two sub-blocks a side), which prunes eight sub-blocks at
+    // once: an octant's interval holds its sub-blocks' (the voxels' computed
+    // coordinates are monotone along an axis), its least is their least,
+    // so where its test fails theirs do, bit for bit.
+    double gap2[3][4], voxel_gap2[3][8], octant_gap2[3][2];
     for (int axis = 0; axis < 3; ++axis) {
         double x[8];
         for (int k = 0; k < 8; ++k) {
@@ -226,27 +237,41 @@ bool BandExterior::block_reaches(const Block& b, const Box& box, double r) const
             const double gap = std::max({0.0, x[k] - box[axis + 3], box[axis] - x[k]});
             voxel_gap2[axis][k] = gap * gap;
         }
-        for (int k = 0; k < 4; ++k) {
-            const double lo = std::min(x[2 * k], x[2 * k + 1]), hi = std::max(x[2 * k], x[2 * k + 1]);
+        auto interval_gap2 = [&](double from, double to) {
+            const double lo = std::min(from, to), hi = std::max(from, to);
             const double gap = std::max({0.0, lo - box[axis + 3], box[axis] - hi});
-            gap2[axis][k] = gap * gap;
-        }
+            return gap * gap;
+        };
+        for (int k = 0; k < 4; ++k)
+            gap2[axis][k] = interval_gap2(x[2 * k], x[2 * k + 1]);
+        for (int h = 0; h < 2; ++h)
+            octant_gap2[axis][h] = interval_gap2(x[4 * h], x[4 * h + 3]);
     }
     const auto& buffer = b.leaf->buffer();
     const auto& mask = b.leaf->getValueMask();
-    for (int sub = 0; sub < 64; ++sub) {
-        const double slack = r - double(sub_least[sub]);
-        if (!(slack > 0.0)) continue;
-        const int i = sub >> 4, j = sub >> 2 & 3, k = sub & 3;
-        if (0.0 + gap2[0][i] + gap2[1][j] + gap2[2][k] >= slack * slack) continue;
-        for (int v = 0; v < 8; ++v) {
-            const int x = 2 * i + (v >> 2), y = 2 * j + (v >> 1 & 1), z = 2 * k + (v & 1);
-            const openvdb::Index offset = openvdb::Index(x << 6 | y << 3 | z);
-            if (!mask.isOn(offset)) continue;
-            const double value = std::fabs(buffer[offset]);
-            const double voxel_slack = r - value;
-            if (!(value < background_) || !(voxel_slack > 0.0)) continue;
-            if (0.0 + voxel_gap2[0][x] + voxel_gap2[1][y] + voxel_gap2[2][z] < voxel_slack * voxel_slack) return true;
+    const float* octant_least = sub_least + 64;
+    for (int octant = 0; octant < 8; ++octant) {
+        const double octant_slack = r - double(octant_least[octant]);
+        if (!(octant_slack > 0.0)) continue;
+        const int oi = octant >> 2, oj = octant >> 1 & 1, ok = octant & 1;
+        if (0.0 + octant_gap2[0][oi] + octant_gap2[1][oj] + octant_gap2[2][ok] >= octant_slack * octant_slack)
+            continue;
+        for (int n = 0; n < 8; ++n) {
+            const int i = 2 * oi + (n >> 2), j = 2 * oj + (n >> 1 & 1), k = 2 * ok + (n & 1);
+            const int sub = i << 4 | j << 2 | k;
+            const double slack = r - double(sub_least[sub]);
+            if (!(slack > 0.0)) continue;
+            if (0.0 + gap2[0][i] + gap2[1][j] + gap2[2][k] >= slack * slack) continue;
+            for (int v = 0; v < 8; ++v) {
+                const int x = 2 * i + (v >> 2), y = 2 * j + (v >> 1 & 1), z = 2 * k + (v & 1);
+                const openvdb::Index offset = openvdb::Index(x << 6 | y << 3 | z);
+                if (!mask.isOn(offset)) continue;
+                const double value = std::fabs(buffer[offset]);
+                const double voxel_slack = r - value;
+                if (!(value < background_) || !(voxel_slack > 0.0)) continue;
+                if (0.0 + voxel_gap2[0][x] + voxel_gap2[1][y] + voxel_gap2[2][z] < voxel_slack * voxel_slack)
+                    return true;
+            }
         }
     }
     return false;

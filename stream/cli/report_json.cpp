@@ -40,7 +40,9 @@ json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Desc
                               {"grids", job.grid_files},
                               {"attributes", job.attribute_names},
                               {"grid_samples", r.grid_samples},
-                              {"prepare_seconds", r.prepare_seconds}}
+                              {"prepare_seconds", r.prepare_seconds},
+                              {"grid_read_seconds", job.grid_read_seconds},
+                              {"grid_layout_seconds", job.grid_layout_seconds}}
                        : json{{"name", "analytic sphere"},
                               {"center", job.sphere.center},
                               {"radius", job.sphere.radius},

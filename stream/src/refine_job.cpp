@@ -31,10 +31,17 @@ void check_attribute_names(const std::vector<std::string>& names) {
     }
 }
 
+double seconds_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 /// The grid criterion of the options: grids loaded and checked, rules
-/// planned, the criterion built (bricks, band exteriors).
+/// planned, the criterion built (bricks, band exteriors); the two phases
+/// timed into `described`.
 void prepare_grid_rules(const RefineJobOptions& o, std::shared_ptr<const GridSet>& grids,
-                        std::unique_ptr<FieldPlan>& plan, std::unique_ptr<FieldCriterion>& field) {
+                        std::unique_ptr<FieldPlan>& plan, std::unique_ptr<FieldCriterion>& field,
+                        PreparedRefineJob::Description& described) {
+    const auto read_start = std::chrono::steady_clock::now();
     auto loaded = std::make_shared<GridSet>(o.grids ? *o.grids : GridSet{});
     for (const std::string& file : o.grid_files)
         loaded->load(file);
@@ -44,7 +51,10 @@ void prepare_grid_rules(const RefineJobOptions& o, std::shared_ptr<const GridSet
     plan = std::make_unique<FieldPlan>(plan_fields(rules, *loaded));
     check_attribute_names(plan->attribute_names);
     grids = loaded;
+    described.grid_read_seconds = seconds_since(read_start);
+    const auto layout_start = std::chrono::steady_clock::now();
     field = std::make_unique<FieldCriterion>(*grids, *plan);
+    described.grid_layout_seconds = seconds_since(layout_start);
 }
 
 /// The pipeline into an output file, TetsWriter the sink.
@@ -77,7 +87,7 @@ RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& 
     r.grid_samples = s.criterion_samples;
     r.output = writer.finish(reader.chunk_count());
     r.output_bytes = std::filesystem::file_size(output);
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    r.seconds = seconds_since(start);
     r.prepare_seconds = job.prepare_seconds();
     return r;
 }
@@ -118,7 +128,7 @@ PreparedRefineJob prepare_refine_job(const RefineJobOptions& o) {
         job.sphere_ = std::make_unique<AnalyticSphereCriterion>(o.sphere.center, o.sphere.radius);
         job.description_.attribute_names = {"phi"};
     } else {
-        prepare_grid_rules(o, job.grids_, job.plan_, job.field_);
+        prepare_grid_rules(o, job.grids_, job.plan_, job.field_, job.description_);
         job.description_.grid_rules = true;
         job.description_.attribute_names = job.plan_->attribute_names;
     }
@@ -126,7 +136,7 @@ PreparedRefineJob prepare_refine_job(const RefineJobOptions& o) {
     job.header_.attribute_count = static_cast<std::uint32_t>(names.size());
     for (std::size_t a = 0; a < names.size(); ++a)
         job.header_.attribute_names[a] = names[a];
-    job.prepare_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    job.prepare_seconds_ = seconds_since(start);
     return job;
 }
 

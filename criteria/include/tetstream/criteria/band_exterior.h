@@ -71,7 +71,7 @@ private:
         Box world;  ///< contains every voxel's computed world position (widened a little)
         double least = 0.0;
         const openvdb::DoubleTree::LeafNodeType* leaf = nullptr;  ///< null: a tile of value `least`
-        std::uint32_t sub_least = 0;                              ///< leaf: index of its 64 floats in sub_least_
+        std::uint32_t sub_least = 0;  ///< leaf: index in sub_least_ of its 64 sub-blocks' floats, then 8 octants'
         openvdb::Coord tile_origin{0, 0, 0};                      ///< a tile's first voxel
     };
     /// 16^3 voxels (2^3 leaf nodes): the blocks within, contiguous in blocks_.
@@ -116,7 +116,9 @@ private:
     bool uniform_ = false;
     double scale_ = 1.0;
     openvdb::Vec3d translation_{0.0, 0.0, 0.0};
-    std::vector<float> sub_least_;  ///< 64 a leaf block
+    std::vector<float> sub_least_;  ///< 64 + 8 a leaf block: sub-blocks (2^3 voxels), then octants (4^3)
+    /// The octant (4 (i >> 1) + 2 (j >> 1) + (k >> 1)) of sub-block 16 i + 4 j + k.
+    static int octant_of_sub(int sub) { return (sub >> 5 & 1) << 2 | (sub >> 3 & 1) << 1 | (sub >> 1 & 1); }
     std::vector<Block> blocks_;  ///< grouped by cell
     std::vector<Block> large_;   ///< tiles larger than a cell
     std::vector<Cell> cells_;

@@ -90,6 +90,8 @@ public:
         std::vector<std::string> attribute_names; ///< of the leaves' vertices
         SphereCriterionOptions sphere;            ///< without grid rules
         RefineLimits limits;
+        double grid_read_seconds = 0.0;    ///< of prepare_seconds: grid files read and checked
+        double grid_layout_seconds = 0.0;  ///< of prepare_seconds: bricks and band exteriors laid out
     };
 
     PreparedRefineJob(PreparedRefineJob&&) noexcept;

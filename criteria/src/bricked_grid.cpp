@@ -46,7 +46,6 @@ void visit_foreground_tiles(const openvdb::DoubleTree& tree, Visit&& visit) {
     }
 }
 
-
 /// What a brick reads: the 2 x 2 x 2 blocks from its own to its +x, +y, +z
 /// neighbours (index d = 4 dx + 2 dy + dz), each a leaf node's buffer or,
 /// where there is none, the one value of its tile or the background.

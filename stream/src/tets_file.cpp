@@ -143,6 +143,22 @@ std::uint64_t TetsWriter::bytes_written() const {
     return offset_;
 }
 
+TetsWriter::Buffer TetsWriter::take_buffer(std::size_t bytes) {
+    Buffer b;
+    {
+        std::lock_guard lock(mutex_);
+        if (!spare_buffers_.empty()) {
+            b = std::move(spare_buffers_.back());
+            spare_buffers_.pop_back();
+        }
+    }
+    if (b.capacity < bytes) {
+        b.data.reset(new unsigned char[bytes]);
+        b.capacity = bytes;
+    }
+    return b;
+}
+
 ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     const std::uint32_t attributes = header_.attribute_count;
     const std::uint64_t vc = chunk.vertices.size(), tc = chunk.tets.size();
@@ -154,12 +170,10 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
             if (t.v[k] >= vc)
                 throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
                                    " of a chunk with " + std::to_string(vc));
-    std::vector<unsigned char> buf(kChunkHeaderBytes +
-                                   detail::payload_most_bytes(header_.version_major, attributes, vc, tc));
-    const std::uint64_t payload =
-        detail::encode_payload(header_.version_major, attributes, chunk, buf.data() + kChunkHeaderBytes);
-    buf.resize(kChunkHeaderBytes + payload);
-    unsigned char* h = buf.data();
+    Buffer buf = take_buffer(kChunkHeaderBytes + detail::payload_most_bytes(header_.version_major, attributes, vc, tc));
+    unsigned char* h = buf.data.get();
+    const std::uint64_t payload = detail::encode_payload(header_.version_major, attributes, chunk, h + kChunkHeaderBytes);
+    const std::size_t bytes = kChunkHeaderBytes + payload;
     std::memcpy(h, kChunkMagic, 4);
     put<std::uint32_t>(h + 4, attributes);
     put<std::uint64_t>(h + 8, vc);
@@ -187,8 +201,9 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
 
     std::lock_guard lock(mutex_);
     if (finished_) throw std::logic_error("TetsWriter::append_chunk after finish");
-    ChunkEntry e{offset_, buf.size(), vc, tc, chunk.source_chunk, chunk.sequence, checksum};
-    write_bytes(buf.data(), buf.size());
+    ChunkEntry e{offset_, bytes, vc, tc, chunk.source_chunk, chunk.sequence, checksum};
+    write_bytes(h, bytes);
+    spare_buffers_.push_back(std::move(buf));
     index_.push_back(e);
     summary_.chunk_count += 1;
     summary_.tet_count += tc;

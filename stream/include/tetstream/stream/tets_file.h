@@ -165,6 +165,12 @@ public:
     std::uint64_t bytes_written() const;
 
 private:
+    /// An encoding buffer, uninitialised.
+    struct Buffer {
+        std::unique_ptr<unsigned char[]> data;
+        std::size_t capacity = 0;
+    };
+    Buffer take_buffer(std::size_t bytes);
     void write_bytes(const void* data, std::size_t n);
     std::string path_;
     TetsHeader header_;
@@ -175,6 +181,11 @@ private:
     std::vector<std::tuple<std::uint64_t, std::uint64_t, double>> chunk_volumes_;  ///< (source, sequence, volume)
     TetsSummary summary_;
     bool finished_ = false;
+    /// Encoding buffers given back after their write, one for each thread
+    /// that appends at once: a fresh one for every chunk (megabytes) would
+    /// be new pages, zeroed by the kernel and faulted in under the lock of
+    /// the process's address space that every appending thread shares.
+    std::vector<Buffer> spare_buffers_;
 };
 
 class TetsReader {

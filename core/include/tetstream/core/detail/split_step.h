@@ -37,9 +37,9 @@ inline void emit_midpoint(const Vertex& a, const Vertex& b, Vertex& m, Criterion
 /// own members it could not, across the stores into vertices.
 template <class Criterion, class Sink>
 struct TetSplitStep {
-    Vertex* pool;
-    TetFrame* stack;
-    std::uint32_t pool_capacity, stack_capacity, max_level;
+    Vertex* const pool;
+    TetFrame* const stack;
+    const std::uint32_t pool_capacity, stack_capacity, max_level;
     EdgeDecider<Criterion>& decide;
     Criterion& criterion;
     Sink& sink;

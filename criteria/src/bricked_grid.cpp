@@ -227,6 +227,25 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
         return region_block_origin[r].offsetBy(n >> 8, (n >> 4) & (kRegionBlocks - 1), n & (kRegionBlocks - 1));
     };
 
+    // The gradient bound holds outside the layout only if everything there
+    // is the background: no tile of another value reaches a region that is
+    // not near a leaf node. Else it is unknown (a level set's inside, say),
+    // and the bricks' cells are not measured for it.
+    bool outside_is_background = true;
+    visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& tile) {
+        const openvdb::Coord r0(tile.min().x() >> kRegionLog2, tile.min().y() >> kRegionLog2,
+                                tile.min().z() >> kRegionLog2);
+        const openvdb::Coord r1(tile.max().x() >> kRegionLog2, tile.max().y() >> kRegionLog2,
+                                tile.max().z() >> kRegionLog2);
+        for (int x = r0.x(); x <= r1.x() && outside_is_background; ++x)
+            for (int y = r0.y(); y <= r1.y() && outside_is_background; ++y)
+                for (int z = r0.z(); z <= r1.z() && outside_is_background; ++z) {
+                    std::size_t slot;
+                    if (!table_slot(openvdb::Coord(x, y, z), slot) || !near[slot]) outside_is_background = false;
+                }
+        return outside_is_background;
+    });
+
     // Each block: a brick (marked 0 for now) if its stencils can see two
     // values, else the one value its eight blocks hold (tiles or background).
     blocks_ = detail::HugePageArray<std::int32_t>(region_count_ * kBlocksPerRegion);
@@ -282,7 +301,7 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
     // those of one value (a leaf node saturated at a widened band's limit,
     // say: that value instead, no brick to read), the second writes the
     // others straight into their final place, numbered in table order, and
-    // bounds their gradients. Neither pass touches memory that is not kept.
+    // bounds their gradients where the bound can hold. Neither pass touches memory that is not kept.
     single_ = holds_only_floats(grid);
     std::vector<std::int32_t> renumbered(brick_count_);
     std::vector<double> brick_gradient2(brick_count_, 0.0);
@@ -317,10 +336,12 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
                                   const BrickSources sources = brick_sources(accessor, brick_block[b]);
                                   if (single_) {
                                       fill_brick(sources, floats_.data() + at);
-                                      brick_gradient2[b] = cell_gradient2(floats_.data() + at);
+                                      if (outside_is_background)
+                                          brick_gradient2[b] = cell_gradient2(floats_.data() + at);
                                   } else {
                                       fill_brick(sources, doubles_.data() + at);
-                                      brick_gradient2[b] = cell_gradient2(doubles_.data() + at);
+                                      if (outside_is_background)
+                                          brick_gradient2[b] = cell_gradient2(doubles_.data() + at);
                                   }
                               }
                           });
@@ -331,23 +352,6 @@ BrickedGrid::BrickedGrid(const openvdb::DoubleGrid& grid) {
 
     measure_extents();
 
-    // The bound holds outside the layout only if everything there is the
-    // background: no tile of another value reaches a region that is not
-    // near a leaf node.
-    bool outside_is_background = true;
-    visit_foreground_tiles(tree, [&](const openvdb::CoordBBox& tile) {
-        const openvdb::Coord r0(tile.min().x() >> kRegionLog2, tile.min().y() >> kRegionLog2,
-                                tile.min().z() >> kRegionLog2);
-        const openvdb::Coord r1(tile.max().x() >> kRegionLog2, tile.max().y() >> kRegionLog2,
-                                tile.max().z() >> kRegionLog2);
-        for (int x = r0.x(); x <= r1.x() && outside_is_background; ++x)
-            for (int y = r0.y(); y <= r1.y() && outside_is_background; ++y)
-                for (int z = r0.z(); z <= r1.z() && outside_is_background; ++z) {
-                    std::size_t slot;
-                    if (!table_slot(openvdb::Coord(x, y, z), slot) || !near[slot]) outside_is_background = false;
-                }
-        return outside_is_background;
-    });
     if (outside_is_background) {
         double g2 = 0.0;
         for (double v : brick_gradient2)
@@ -397,29 +401,49 @@ double BrickedGrid::cell_gradient2(const V* brick) {
     // On a cell, each partial derivative of the trilinear interpolant is a
     // convex combination of the differences along its four edges in that
     // direction, so |grad|^2 <= dx^2 + dy^2 + dz^2 with d the largest
-    // difference along each axis. The edges' differences are taken once
-    // (each serves four cells), in rows the compiler vectorises.
-    double along[3][9][9][9];  // [axis][i][j][k]: |value(i, j, k) - value of the next along axis|
-    auto at = [brick](int i, int j, int k) { return double(brick[i * 81 + j * 9 + k]); };
-    for (int i = 0; i < 9; ++i)
-        for (int j = 0; j < 9; ++j)
-            for (int k = 0; k < 9; ++k) {
-                along[0][i][j][k] = i < 8 ? std::fabs(at(i + 1, j, k) - at(i, j, k)) : 0.0;
-                along[1][i][j][k] = j < 8 ? std::fabs(at(i, j + 1, k) - at(i, j, k)) : 0.0;
-                along[2][i][j][k] = k < 8 ? std::fabs(at(i, j, k + 1) - at(i, j, k)) : 0.0;
-            }
+    // difference along each axis. Differences of values converted to
+    // double, as the scalar loop below takes them; the maxima are exact, so
+    // the SSE2 lanes (two cells along z at a time) give its bits.
     double most = 0.0;
+#if defined(__SSE2__)
+    const __m128d magnitude = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFLL));
+    auto diff = [magnitude](__m128d from, __m128d to) { return _mm_and_pd(_mm_sub_pd(to, from), magnitude); };
+    __m128d lanes = _mm_setzero_pd();
+    for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 8; ++j) {
+            const V* r00 = brick + i * 81 + j * 9;  // the rows (i, j), (i, j + 1), (i + 1, j), (i + 1, j + 1)
+            const V* r01 = r00 + 9;
+            const V* r10 = r00 + 81;
+            const V* r11 = r10 + 9;
+            for (int k = 0; k < 8; k += 2) {
+                const __m128d a00 = detail::load_pair(r00 + k), b00 = detail::load_pair(r00 + k + 1);
+                const __m128d a01 = detail::load_pair(r01 + k), b01 = detail::load_pair(r01 + k + 1);
+                const __m128d a10 = detail::load_pair(r10 + k), b10 = detail::load_pair(r10 + k + 1);
+                const __m128d a11 = detail::load_pair(r11 + k), b11 = detail::load_pair(r11 + k + 1);
+                const __m128d dx = _mm_max_pd(_mm_max_pd(diff(a00, a10), diff(b00, b10)),
+                                              _mm_max_pd(diff(a01, a11), diff(b01, b11)));
+                const __m128d dy = _mm_max_pd(_mm_max_pd(diff(a00, a01), diff(b00, b01)),
+                                              _mm_max_pd(diff(a10, a11), diff(b10, b11)));
+                const __m128d dz = _mm_max_pd(_mm_max_pd(diff(a00, b00), diff(a01, b01)),
+                                              _mm_max_pd(diff(a10, b10), diff(a11, b11)));
+                const __m128d sum =
+                    _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz));
+                lanes = _mm_max_pd(lanes, sum);
+            }
+        }
+    most = std::max(_mm_cvtsd_f64(lanes), _mm_cvtsd_f64(_mm_unpackhi_pd(lanes, lanes)));
+#else
     for (int i = 0; i < 8; ++i)
         for (int j = 0; j < 8; ++j)
             for (int k = 0; k < 8; ++k) {
-                const double dx = std::max(std::max(along[0][i][j][k], along[0][i][j][k + 1]),
-                                           std::max(along[0][i][j + 1][k], along[0][i][j + 1][k + 1]));
-                const double dy = std::max(std::max(along[1][i][j][k], along[1][i][j][k + 1]),
-                                           std::max(along[1][i + 1][j][k], along[1][i + 1][j][k + 1]));
-                const double dz = std::max(std::max(along[2][i][j][k], along[2][i][j + 1][k]),
-                                           std::max(along[2][i + 1][j][k], along[2][i + 1][j + 1][k]));
+                const V* c = brick + i * 81 + j * 9 + k;
+                auto diff = [&](int from, int to) { return std::fabs(double(c[to]) - double(c[from])); };
+                const double dx = std::max(std::max(diff(0, 81), diff(1, 82)), std::max(diff(9, 90), diff(10, 91)));
+                const double dy = std::max(std::max(diff(0, 9), diff(1, 10)), std::max(diff(81, 90), diff(82, 91)));
+                const double dz = std::max(std::max(diff(0, 1), diff(9, 10)), std::max(diff(81, 82), diff(90, 91)));
                 most = std::max(most, dx * dx + dy * dy + dz * dz);
             }
+#endif
     return most;
 }
 

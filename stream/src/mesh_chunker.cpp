@@ -46,7 +46,7 @@ std::uint64_t hilbert_index(std::array<std::uint32_t, 3> x) {
 
 MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& generator, std::uint64_t chunk_count,
                                  const ProgressCallback& progress, std::string task)
-    : writer_(output, mesh_header(generator)), progress_(progress, std::move(task), chunk_count) {}
+    : writer_(output, mesh_header(generator)), callback_(progress), progress_(callback_, std::move(task), chunk_count) {}
 
 void MeshChunkWriter::begin_chunk() {
     chunk_.clear();

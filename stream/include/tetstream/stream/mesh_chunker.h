@@ -63,6 +63,7 @@ public:
 
 private:
     TetsWriter writer_;
+    ProgressCallback callback_;  ///< a copy: the throttle holds a reference
     ProgressThrottle progress_;
     ChunkData chunk_;
     std::unordered_map<std::uint64_t, std::uint32_t> local_;

@@ -32,6 +32,8 @@ struct ProgressUpdate {
 
 using ProgressCallback = std::function<void(const ProgressUpdate&)>;
 
+/// Rate-limited updates of one task to a callback, which it holds by
+/// reference: the callback must outlive the throttle.
 class ProgressThrottle {
 public:
     ProgressThrottle(const ProgressCallback& callback, std::string task, std::uint64_t total)

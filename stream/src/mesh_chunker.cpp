@@ -43,7 +43,6 @@ std::uint64_t hilbert_index(std::array<std::uint32_t, 3> x) {
     return h;
 }
 
-
 MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& generator, std::uint64_t chunk_count,
                                  const ProgressCallback& progress, std::string task)
     : writer_(output, mesh_header(generator)), callback_(progress), progress_(callback_, std::move(task), chunk_count) {}

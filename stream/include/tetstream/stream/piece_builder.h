@@ -101,9 +101,7 @@ private:
         const auto index = static_cast<std::uint32_t>(piece_.vertices.size());
         if (index + 1 > slots_.size() / 2) {
             grow();
-            i = h & mask_;
-            while (slots_[i] != kEmpty)
-                i = (i + 1) & mask_;
+            i = free_slot(h);
         }
         slots_[i] = index;
         Vertex& stored = piece_.vertices.emplace_back(v);
@@ -116,12 +114,16 @@ private:
     void grow() {
         slots_.assign(std::min<std::uint64_t>(most_slots_, 2 * slots_.size()), kEmpty);
         mask_ = slots_.size() - 1;
-        for (std::uint32_t s = 0; s < piece_.vertices.size(); ++s) {
-            std::uint64_t i = key_hash(piece_.vertices[s].key) & mask_;
-            while (slots_[i] != kEmpty)
-                i = (i + 1) & mask_;
-            slots_[i] = s;
-        }
+        for (std::uint32_t s = 0; s < piece_.vertices.size(); ++s)
+            slots_[free_slot(key_hash(piece_.vertices[s].key))] = s;
+    }
+
+    /// The first empty slot probed from hash h (linear probing).
+    std::uint64_t free_slot(std::uint64_t h) const {
+        std::uint64_t i = h & mask_;
+        while (slots_[i] != kEmpty)
+            i = (i + 1) & mask_;
+        return i;
     }
 
     /// The table starts small enough for a core's L2 cache (new vertices

@@ -33,7 +33,13 @@ target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJE
                                                    TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
                                                    TETSTREAM_CLI="$<TARGET_FILE:tetstream>")
 add_dependencies(tetstream_tests tetstream)
-catch_discover_tests(tetstream_tests)
+# Under the sanitizers: OpenVDB's own leak on a damaged file's error path
+# (lsan.supp) is not ours to report.
+set(TETSTREAM_TEST_ENVIRONMENT "")
+if(TETSTREAM_SANITIZE)
+  set(TETSTREAM_TEST_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
+endif()
+catch_discover_tests(tetstream_tests PROPERTIES ENVIRONMENT "${TETSTREAM_TEST_ENVIRONMENT}")
 
 # The command-line program: its checks must pass and its errors be clear.
 add_test(NAME cli.version COMMAND tetstream --version)
@@ -71,7 +77,7 @@ if(NOT TETSTREAM_SANITIZE AND NOT TETSTREAM_SANITIZE_THREAD AND NOT TETSTREAM_FU
            COMMAND sh -c "rm -rf '${consumer_dir}' && mkdir -p '${consumer_dir}/run' && \
 '${CMAKE_COMMAND}' --install '${PROJECT_BINARY_DIR}' --prefix '${consumer_dir}/prefix' > '${consumer_dir}/install.log' && \
 '${CMAKE_COMMAND}' -S '${CMAKE_CURRENT_SOURCE_DIR}/consumer' -B '${consumer_dir}/build' \
-  -DCMAKE_PREFIX_PATH='${consumer_dir}/prefix' -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER='${CMAKE_CXX_COMPILER}' > '${consumer_dir}/configure.log' && \
+  -G '${CMAKE_GENERATOR}' -DCMAKE_PREFIX_PATH='${consumer_dir}/prefix' -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER='${CMAKE_CXX_COMPILER}' > '${consumer_dir}/configure.log' && \
 '${CMAKE_COMMAND}' --build '${consumer_dir}/build' > '${consumer_dir}/build.log' && \
 '${consumer_dir}/build/stream_own_criterion' '${consumer_dir}/run'")
   set_tests_properties(package.consumer PROPERTIES PASS_REGULAR_EXPRESSION "consumer: [0-9]+ leaves .*, verified"

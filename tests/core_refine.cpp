@@ -626,8 +626,8 @@ TEST_CASE("refine: the sphere criterion is its documented test, in either endpoi
         const bool crossing = (a.attributes[0] < 0.0) != (b.attributes[0] < 0.0);
         REQUIRE(ab == (crossing || u < 0.0 || u * u < 64.0 * r2 * d2));
         // And away from the threshold, the definition with a square root.
-        const double phi_m = sphere.phi(midpoint_position(a, b)), half = 0.5 * std::sqrt(squared_length(a, b));
-        if (std::abs(std::abs(phi_m) - half) > 1e-12) REQUIRE(ab == (crossing || std::abs(phi_m) < half));
+        const double phi_m = sphere.phi(midpoint_position(a, b)), half_length = 0.5 * std::sqrt(squared_length(a, b));
+        if (std::abs(std::abs(phi_m) - half_length) > 1e-12) REQUIRE(ab == (crossing || std::abs(phi_m) < half_length));
         splits += ab;
     }
     // Both answers occur: the sample straddles the threshold.

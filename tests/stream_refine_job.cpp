@@ -99,20 +99,20 @@ TEST_CASE("refine_job: the content is the same for any thread count and any chun
         CHECK(a.index()[k].checksum == b.index()[k].checksum);
 
     const std::uint64_t chunks = TetsReader(box).chunk_count();
-    const std::uint64_t half = chunks / 2;
-    const auto low = refine(box, (dir / "low.tets").string(), 2, 0.03, 0, half);
-    const auto high = refine(box, (dir / "high.tets").string(), 2, 0.03, half);
+    const std::uint64_t middle = chunks / 2;
+    const auto low = refine(box, (dir / "low.tets").string(), 2, 0.03, 0, middle);
+    const auto high = refine(box, (dir / "high.tets").string(), 2, 0.03, middle);
     CHECK(low.input_chunks + high.input_chunks == chunks);
     CHECK(low.output.digest + high.output.digest == one.output.digest);
     CHECK(low.counters.leaves + high.counters.leaves == one.counters.leaves);
-    // Each half verifies against the part of the input it covers, and
-    // fails against the whole: it covers only half of it.
-    require_ok(verify((dir / "low.tets").string(), box, 0, half));
-    require_ok(verify((dir / "high.tets").string(), box, half));
+    // Each middle verifies against the part of the input it covers, and
+    // fails against the whole: it covers only middle of it.
+    require_ok(verify((dir / "low.tets").string(), box, 0, middle));
+    require_ok(verify((dir / "high.tets").string(), box, middle));
     const VerifyReport partial = verify((dir / "low.tets").string(), box);
     CHECK_FALSE(partial.ok);
     REQUIRE_FALSE(partial.errors.empty());
-    CHECK_THAT(partial.errors[0], Catch::Contains("input chunk " + std::to_string(half) + " has no leaves"));
+    CHECK_THAT(partial.errors[0], Catch::Contains("input chunk " + std::to_string(middle) + " has no leaves"));
     CHECK(partial.covered_tets < TetsReader(box).summary().tet_count);
 }
 

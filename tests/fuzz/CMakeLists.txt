@@ -13,7 +13,8 @@ foreach(target ${TETSTREAM_FUZZ_TARGETS})
   add_test(NAME fuzz.replay_${target}
            COMMAND fuzz_replay_${target} ${fuzz_seeds}/${target} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${target})
   set_tests_properties(fuzz.replay_${target} PROPERTIES FIXTURES_REQUIRED fuzz_seeds
-                                                        PASS_REGULAR_EXPRESSION "replayed [1-9][0-9]* inputs")
+                                                        PASS_REGULAR_EXPRESSION "replayed [1-9][0-9]* inputs"
+                                                        ENVIRONMENT "${TETSTREAM_TEST_ENVIRONMENT}")
   if(TETSTREAM_FUZZ)
     add_executable(fuzz_${target} fuzz_${target}.cpp)
     target_link_libraries(fuzz_${target} PRIVATE tetstream::stream)

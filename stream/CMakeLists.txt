@@ -14,6 +14,7 @@ add_library(tetstream_stream STATIC
   src/refine_job.cpp
   src/gen_box.cpp
   src/mesh_chunker.cpp
+  src/work_blocks.cpp
   src/import_mesh.cpp
   src/surface_mesh.cpp
   src/export_mesh.cpp

@@ -178,8 +178,13 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
     export_file(o.output, (dir / "leaves.pvtu").string());
     CHECK(fs::exists(dir / "leaves_00000.vtu"));
     std::uint64_t piece_tets = 0;
-    for (int p = 0; fs::exists(dir / ("leaves_0000" + std::to_string(p) + ".vtu")); ++p) {
-        const std::string c = meshio_counts((dir / ("leaves_0000" + std::to_string(p) + ".vtu")).string());
+    auto piece_file = [&](int p) {
+        char name[32];
+        std::snprintf(name, sizeof name, "leaves_%05d.vtu", p);
+        return dir / name;
+    };
+    for (int p = 0; fs::exists(piece_file(p)); ++p) {
+        const std::string c = meshio_counts(piece_file(p).string());
         piece_tets += std::stoull(c.substr(c.find(' ') + 1));
     }
     CHECK(piece_tets == refined.counters.leaves);

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <filesystem>
 #include <mutex>
+#include <set>
+#include <tuple>
 
 #include "stream_check.h"
 #include "tetstream/criteria/field_criterion.h"
@@ -173,6 +175,107 @@ TEST_CASE("refine_stream: a sink of the caller's own, a criterion that samples n
     refine_stream(input, CrossesPlane{}, writer, settings);
     CHECK(writer.finish(input.chunk_count()).tet_count == all.leaves);
     test::require_verified(out, box);
+}
+
+TEST_CASE("work_blocks: 256 tetrahedra a block, numbered over the file in chunk order, from the index alone",
+          "[stream][work_blocks]") {
+    std::vector<ChunkEntry> index(4);
+    index[0].tet_count = 300;  // two blocks, the second of 44
+    index[1].tet_count = 0;    // none
+    index[2].tet_count = 256;
+    index[3].tet_count = 1;
+    const WorkBlocks blocks(index);
+    CHECK(blocks.count() == 4);
+    CHECK(blocks.chunk_count() == 4);
+    CHECK(blocks.blocks_in_chunk(0) == 2);
+    CHECK(blocks.blocks_in_chunk(1) == 0);
+    CHECK(blocks.first_of_chunk(2) == 2);
+    CHECK(blocks.first_of_chunk(4) == 4);
+    CHECK(blocks.chunk_of(0) == 0);
+    CHECK(blocks.chunk_of(1) == 0);
+    CHECK(blocks.chunk_of(2) == 2);
+    CHECK(blocks.chunk_of(3) == 3);
+    CHECK_THROWS(blocks.chunk_of(4));
+    CHECK(piece_sequence(0, 5) == 5);
+    CHECK(piece_sequence(3, 1) == (std::uint64_t(3) << 32 | 1));
+}
+
+TEST_CASE("refine_stream: runs over any partition of the work blocks write the whole run's pieces",
+          "[stream][refine_stream][work_blocks]") {
+    // Blocks cut inside chunks, run in shuffled order: each run's pieces are
+    // pieces of the whole run, byte for byte (the same checksums under the
+    // same names), and together they are all of them.
+    const auto dir = test::work_dir("refine_stream_blocks");
+    GenBoxOptions o;
+    o.cells = {6, 6, 6};  // 1296 tetrahedra in chunks of about 650: three blocks each
+    o.jitter = 0.1;
+    o.chunk_tets = 1000;
+    o.output = (dir / "box.tets").string();
+    gen_box(o);
+    const std::string box = o.output;
+    TetsReader input(box);
+    const WorkBlocks blocks(input.index());
+    const std::uint64_t n = blocks.count();
+    REQUIRE(blocks.blocks_in_chunk(0) >= 2);  // the cut at block 1 lies inside chunk 0
+    std::uint64_t middle = 2;                 // and the second cut inside a later chunk
+    while (middle < n && blocks.first_of_chunk(blocks.chunk_of(middle)) == middle)
+        ++middle;
+    REQUIRE(middle < n);
+    StreamSettings settings;
+    settings.limits.min_length = 0.04;
+    settings.limits.max_level = 6;
+    settings.attribute_count = 1;
+    settings.piece_bytes = 1 << 16;  // pieces flushed inside blocks too
+    auto run = [&](const std::string& name, BlockRange range, unsigned threads) {
+        const std::string out = (dir / name).string();
+        TetsWriter writer(out, steep_header());
+        settings.blocks = range;
+        settings.threads = threads;
+        const StreamResult r = refine_stream(input, SteepField{0.25}, writer, settings);
+        const TetsSummary s = writer.finish(input.chunk_count());
+        return std::tuple{r, s, out};
+    };
+    const auto [whole, whole_summary, whole_path] = run("whole.tets", {}, 2);
+    CHECK(whole.input_blocks == n);
+    CHECK(whole_summary.tet_count > 4 * input.summary().tet_count);
+    std::set<std::tuple<std::uint64_t, std::uint64_t, std::uint64_t>> expected, seen;
+    const TetsReader whole_file(whole_path);
+    for (const ChunkEntry& e : whole_file.index())
+        expected.emplace(e.source_chunk, e.sequence, e.checksum);
+    std::uint64_t digest = 0, tets = 0, block_count = 0;
+    for (const auto& [name, range] : {std::pair{"c.tets", BlockRange{middle, n}}, std::pair{"a.tets", BlockRange{0, 1}},
+                                      std::pair{"b.tets", BlockRange{1, middle}}}) {
+        INFO(name);
+        const auto [r, s, path] = run(name, range, 1);
+        digest += s.digest;
+        tets += r.input_tets;
+        block_count += r.input_blocks;
+        CHECK(r.input_blocks == range.end - range.first);
+        TetsReader part(path);
+        ChunkData piece;
+        for (std::uint64_t k = 0; k < part.chunk_count(); ++k) {
+            const ChunkEntry& e = part.index()[k];
+            CHECK(seen.emplace(e.source_chunk, e.sequence, e.checksum).second);
+            // A piece lies inside one block, the one its sequence names.
+            const std::uint64_t block = blocks.first_of_chunk(e.source_chunk) + (e.sequence >> 32);
+            CHECK(block >= range.first);
+            CHECK(block < range.end);
+            part.read_chunk(k, piece);
+            for (const TetRecord& t : piece.tets)
+                REQUIRE(t.origin / kWorkBlockTets == e.sequence >> 32);
+        }
+    }
+    CHECK(seen == expected);
+    CHECK(digest == whole_summary.digest);
+    CHECK(tets == input.summary().tet_count);
+    CHECK(block_count == n);
+    // A block range past the file's blocks is refused before any work.
+    CountingPieces sink;
+    settings.blocks = {n + 1, n + 3};
+    CHECK_THROWS_WITH(refine_stream(input, SteepField{0.25}, sink, settings),
+                      Catch::Contains("work block range " + std::to_string(n + 1) + ":" + std::to_string(n + 3) +
+                                      " is not within the file's " + std::to_string(n) + " blocks"));
+    CHECK(sink.pieces == 0);
 }
 
 TEST_CASE("refine_stream: settings out of range are SettingErrors before any work; errors share one root",

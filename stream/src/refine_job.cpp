@@ -60,20 +60,21 @@ void prepare_grid_rules(const RefineJobOptions& o, std::shared_ptr<const GridSet
 /// The pipeline into an output file, TetsWriter the sink.
 template <class Criterion>
 RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& criterion, const std::string& output,
-                                 ChunkRange chunks) {
+                                 ChunkRange chunks, BlockRange blocks) {
     const RefineJobOptions& o = job.options();
     const auto start = std::chrono::steady_clock::now();
     TetsReader reader(o.input);
     StreamSettings settings;
     settings.threads = o.threads;
     settings.chunks = chunks;
+    settings.blocks = blocks;
     settings.limits = o.limits;
     settings.attribute_count = job.header().attribute_count;
     settings.piece_bytes = o.piece_bytes;
     settings.tokens_per_thread = o.tokens_per_thread;
     settings.progress = o.progress;
     // Settings are checked before the output's temporary exists.
-    detail::plan_stream(settings, reader.chunk_count(), reader.path());
+    detail::plan_stream(settings, WorkBlocks(reader.index()), reader.path());
     TetsWriter writer(output, job.header());
     const StreamResult s = refine_stream(reader, criterion, writer, settings);
     RefineJobResult r;
@@ -140,9 +141,11 @@ PreparedRefineJob prepare_refine_job(const RefineJobOptions& o) {
     return job;
 }
 
-RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks) {
-    if (const FieldCriterion* field = job.field_criterion()) return stream_into_file(job, *field, output, chunks);
-    return stream_into_file(job, *job.sphere_criterion(), output, chunks);
+RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks,
+                               BlockRange blocks) {
+    if (const FieldCriterion* field = job.field_criterion())
+        return stream_into_file(job, *field, output, chunks, blocks);
+    return stream_into_file(job, *job.sphere_criterion(), output, chunks, blocks);
 }
 
 RefineJobResult run_refine_job(const RefineJobOptions& o) {

@@ -3,19 +3,36 @@
 
 #include <tbb/info.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "tetstream/stream/detail/physical_memory.h"
 
 namespace tetstream::detail {
 
-StreamPlan plan_stream(const StreamSettings& s, std::uint64_t input_chunks, const std::string& input) {
+StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const std::string& input) {
     StreamPlan plan;
+    const std::uint64_t input_chunks = blocks.chunk_count();
     plan.first_chunk = s.chunks.first;
     plan.end_chunk = std::min(s.chunks.end, input_chunks);
     if (plan.first_chunk > plan.end_chunk)
         throw SettingError(input + ": chunk range starts at " + std::to_string(plan.first_chunk) +
                            " but the file has " + std::to_string(input_chunks) + " chunks");
+    if (s.blocks.first > s.blocks.end || (s.blocks.first > blocks.count() && s.blocks.first != s.blocks.end))
+        throw SettingError(input + ": work block range " + std::to_string(s.blocks.first) + ":" +
+                           std::to_string(s.blocks.end) + " is not within the file's " +
+                           std::to_string(blocks.count()) + " blocks");
+    // The blocks of the chunks in range, and of them those in the block
+    // range; then only the chunks that hold some of those.
+    const std::uint64_t lo = blocks.first_of_chunk(plan.first_chunk), hi = blocks.first_of_chunk(plan.end_chunk);
+    plan.first_block = std::clamp(s.blocks.first, lo, hi);
+    plan.end_block = std::clamp(s.blocks.end, plan.first_block, hi);
+    if (plan.first_block < plan.end_block) {
+        plan.first_chunk = blocks.chunk_of(plan.first_block);
+        plan.end_chunk = blocks.chunk_of(plan.end_block - 1) + 1;
+    } else if (s.blocks.first != 0 || s.blocks.end != BlockRange{}.end) {
+        plan.end_chunk = plan.first_chunk;  // a block range that holds none of the chunks' blocks: nothing
+    }
     if (s.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
     // TBB runs no more workers than the machine has: more would be reported
     // and sized for (a piece buffer per token) without running.

@@ -130,10 +130,13 @@ ChunkRange parse_chunk_range(const std::string& text);
 /// Throws GridError (a grid or rule that does not fit) or SettingError.
 PreparedRefineJob prepare_refine_job(const RefineJobOptions& options);
 
-/// Runs a prepared job on input chunks `chunks` of options().input into
-/// `output`. Throws FormatError, IoError, RefineError (with file, chunk and
+/// Runs a prepared job on input chunks `chunks` of options().input, and of
+/// them the work blocks `blocks` (work_blocks.h), into `output`. Runs over
+/// disjoint ranges write disjoint pieces whose digests add up to the whole
+/// run's. Throws FormatError, IoError, RefineError (with file, chunk and
 /// tetrahedron in the message) or SettingError.
-RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks);
+RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks,
+                               BlockRange blocks = {});
 
 /// prepare_refine_job, then run_refine_job on the options' output and chunk range.
 RefineJobResult run_refine_job(const RefineJobOptions& options);

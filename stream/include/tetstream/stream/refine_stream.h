@@ -8,9 +8,11 @@
 // tbb::parallel_pipeline in the shape of oneTBB's text-filter example:
 //   1. serial in order: read input chunk k (validated by TetsReader);
 //   2. parallel: sample each chunk vertex once (a sampling criterion), refine
-//      every tetrahedron depth-first, collect leaves into bounded pieces
-//      (PieceBuilder), check every leaf (is_sound_tetrahedron), hand each
-//      piece to the sink from the worker (so encoding runs on every core);
+//      every tetrahedron of the chunk's work blocks in the range
+//      (work_blocks.h) depth-first, collect leaves into bounded pieces
+//      (PieceBuilder), a new one at every block, check every leaf
+//      (is_sound_tetrahedron), hand each piece to the sink from the worker
+//      (so encoding runs on every core);
 //   3. serial in order: count, report progress.
 // At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
 // handed over at once, so one input tetrahedron that
@@ -20,10 +22,12 @@
 // mesh or the refinement.
 //
 // Determinism: each input chunk is refined by one task, in order, with
-// decisions that are functions of edges alone, so its pieces (source chunk,
-// sequence) have the same content whatever the thread count. A sink that
-// orders pieces by (source chunk, sequence), as TetsWriter's index does,
-// sees the same file for any thread count.
+// decisions that are functions of edges alone, and its pieces start at its
+// work blocks, so a piece (source chunk, sequence) has the same content
+// whatever the thread count and whatever range of blocks or chunks is
+// refined. A sink that orders pieces by (source chunk, sequence), as
+// TetsWriter's index does, sees the same file for any thread count; runs
+// over disjoint ranges write disjoint pieces of that file.
 //
 // Contracts:
 // - The criterion is copied once per thread (each copy owns its mutable
@@ -52,6 +56,7 @@
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
+#include "tetstream/stream/work_blocks.h"
 
 namespace tetstream {
 
@@ -64,6 +69,7 @@ struct ChunkRange {
 struct StreamSettings {
     unsigned threads = 0;  ///< 0: all hardware threads; more than the machine has runs on all of them
     ChunkRange chunks;     ///< input chunks to refine
+    BlockRange blocks;     ///< and of them, the work blocks (work_blocks.h) to refine
     RefineLimits limits;
     /// Vertex attributes in the leaves: as many as the criterion samples
     /// (its sample() writes attributes[0..n)); the sink's header must agree.
@@ -75,8 +81,9 @@ struct StreamSettings {
 
 struct StreamResult {
     RefineCounters counters;
-    std::uint64_t input_chunks = 0;
+    std::uint64_t input_chunks = 0;  ///< chunks of which some block was refined
     std::uint64_t input_tets = 0;
+    std::uint64_t input_blocks = 0;
     std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their chunk finished (explosions)
     unsigned threads = 0;              ///< run on: the request, at most the machine's hardware threads
     unsigned threads_requested = 0;    ///< 0: all

@@ -16,13 +16,15 @@
 
 namespace tetstream::detail {
 
-/// Threads and tokens for the settings, checked against the machine.
+/// Threads and tokens for the settings, checked against the machine, and
+/// the chunks and work blocks (numbered over the file) to refine.
 struct StreamPlan {
     unsigned threads = 0;
     unsigned tokens = 0;
     std::uint64_t first_chunk = 0, end_chunk = 0;
+    std::uint64_t first_block = 0, end_block = 0;
 };
-StreamPlan plan_stream(const StreamSettings& settings, std::uint64_t input_chunks, const std::string& input);
+StreamPlan plan_stream(const StreamSettings& settings, const WorkBlocks& blocks, const std::string& input);
 
 /// An unsound leaf, with the input, chunk and tetrahedron it came from in
 /// its message (the engine's own errors get those where they are caught).
@@ -41,6 +43,7 @@ void check_leaves(const ChunkData& piece, const std::string& input);
 struct StreamWork {
     StreamWork(std::uint32_t attributes, std::uint64_t piece_bytes) : builder(attributes, piece_bytes) {}
     std::uint64_t chunk = 0;
+    std::uint64_t first_block = 0, end_block = 0;  ///< of the chunk, counted from its first
     ChunkData input;
     PieceBuilder builder;
     std::uint64_t sequence = 0;
@@ -78,33 +81,43 @@ struct FlushingSink {
 /// (tsan_handoff.h); its address is all that is used.
 inline constexpr char kStagesBuilt = 0;
 
-/// Stage 2 for one chunk: sample its corners, refine each tetrahedron.
+/// Stage 2 for one chunk: sample its corners, refine each tetrahedron of
+/// its blocks in the range, a new piece at each block.
 template <class Criterion, class Sink>
 void refine_chunk(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
-    w.sequence = 0;
     w.flushed = 0;
-    w.builder.reset(w.chunk, 0);
     worker.corners.assign(w.input.vertices.begin(), w.input.vertices.end());
     if constexpr (SamplingCriterion<Criterion>)
         for (Vertex& v : worker.corners)
             worker.criterion.sample(v);
     FlushingSink<Sink> leaves{w, sink, input};
-    for (std::size_t t = 0; t < w.input.tets.size(); ++t) {
-        w.builder.set_origin(static_cast<std::uint32_t>(t));
-        try {
-            worker.refiner.refine(worker.corners.data(), w.input.tets[t].v, worker.criterion, leaves,
-                                  corners_sampled);
-        } catch (const LeafRejected&) {
-            throw;  // named already; its tetrahedron may be an earlier one of the piece
-        } catch (const RefineError& e) {
-            throw RefineError(input + ": chunk " + std::to_string(w.chunk) + ", tetrahedron " + std::to_string(t) +
-                              ": " + e.what());
+    for (std::uint64_t block = w.first_block; block < w.end_block; ++block) {
+        w.sequence = piece_sequence(block, 0);
+        w.builder.reset(w.chunk, w.sequence);
+        const std::size_t end = std::min<std::size_t>(w.input.tets.size(), (block + 1) * kWorkBlockTets);
+        for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
+            w.builder.set_origin(static_cast<std::uint32_t>(t));
+            try {
+                worker.refiner.refine(worker.corners.data(), w.input.tets[t].v, worker.criterion, leaves,
+                                      corners_sampled);
+            } catch (const LeafRejected&) {
+                throw;  // named already; its tetrahedron may be an earlier one of the piece
+            } catch (const RefineError& e) {
+                throw RefineError(input + ": chunk " + std::to_string(w.chunk) + ", tetrahedron " +
+                                  std::to_string(t) + ": " + e.what());
+            }
         }
+        // The block's last piece, handed over here too: encoding and
+        // checksums run on every worker, and the sink's index restores the
+        // order.
+        check_leaves(w.builder.piece(), input);
+        if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
     }
-    // The chunk's last piece, handed over here too: encoding and checksums
-    // run on every worker, and the sink's index restores the order.
-    check_leaves(w.builder.piece(), input);
-    if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
+}
+
+/// The tetrahedra of blocks [first, end) of a chunk of `tets`.
+inline std::uint64_t tets_in_blocks(std::uint64_t tets, std::uint64_t first, std::uint64_t end) {
+    return std::min(tets, end * kWorkBlockTets) - std::min(tets, first * kWorkBlockTets);
 }
 
 }  // namespace tetstream::detail
@@ -116,7 +129,8 @@ template <EdgeCriterion Criterion, PieceSink Sink>
 StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& sink, const StreamSettings& s) {
     using namespace detail;
     const auto start = std::chrono::steady_clock::now();
-    const StreamPlan plan = plan_stream(s, input.chunk_count(), input.path());
+    const WorkBlocks blocks(input.index());
+    const StreamPlan plan = plan_stream(s, blocks, input.path());
     StreamResult result;
     result.threads = plan.threads;
     result.threads_requested = s.threads;
@@ -164,6 +178,9 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         }
         TETSTREAM_HANDOFF_ACQUIRE(w);
         w->chunk = next++;
+        const std::uint64_t chunk_start = blocks.first_of_chunk(w->chunk);
+        w->first_block = std::max(plan.first_block, chunk_start) - chunk_start;
+        w->end_block = std::min(plan.end_block, chunk_start + blocks.blocks_in_chunk(w->chunk)) - chunk_start;
         input.read_chunk(w->chunk, w->input);
         TETSTREAM_HANDOFF_RELEASE(&next);
         TETSTREAM_HANDOFF_RELEASE(w);
@@ -191,7 +208,8 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         TETSTREAM_HANDOFF_ACQUIRE(w);
         TETSTREAM_HANDOFF_ACQUIRE(&result);
         result.flushed_pieces += w->flushed;
-        result.input_tets += w->input.tets.size();
+        result.input_tets += tets_in_blocks(w->input.tets.size(), w->first_block, w->end_block);
+        result.input_blocks += w->end_block - w->first_block;
         ++result.input_chunks;
         progress.advance(1, bytes_written());
         TETSTREAM_HANDOFF_RELEASE(&result);

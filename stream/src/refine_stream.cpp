@@ -23,15 +23,17 @@ StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const 
                            std::to_string(s.blocks.end) + " is not within the file's " +
                            std::to_string(blocks.count()) + " blocks");
     // The blocks of the chunks in range, and of them those in the block
-    // range; then only the chunks that hold some of those.
+    // range; for a block range given, only the chunks that hold some of
+    // those (none if it holds none of the chunks' blocks).
     const std::uint64_t lo = blocks.first_of_chunk(plan.first_chunk), hi = blocks.first_of_chunk(plan.end_chunk);
     plan.first_block = std::clamp(s.blocks.first, lo, hi);
     plan.end_block = std::clamp(s.blocks.end, plan.first_block, hi);
-    if (plan.first_block < plan.end_block) {
+    const bool every_block = s.blocks.first == 0 && s.blocks.end == BlockRange{}.end;
+    if (!every_block && plan.first_block == plan.end_block) {
+        plan.end_chunk = plan.first_chunk;
+    } else if (!every_block) {
         plan.first_chunk = blocks.chunk_of(plan.first_block);
         plan.end_chunk = blocks.chunk_of(plan.end_block - 1) + 1;
-    } else if (s.blocks.first != 0 || s.blocks.end != BlockRange{}.end) {
-        plan.end_chunk = plan.first_chunk;  // a block range that holds none of the chunks' blocks: nothing
     }
     if (s.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
     // TBB runs no more workers than the machine has: more would be reported

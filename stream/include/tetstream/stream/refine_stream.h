@@ -83,8 +83,8 @@ struct StreamResult {
     RefineCounters counters;
     std::uint64_t input_chunks = 0;  ///< chunks of which some block was refined
     std::uint64_t input_tets = 0;
-    std::uint64_t input_blocks = 0;
-    std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their chunk finished (explosions)
+    std::uint64_t input_blocks = 0;  ///< work blocks refined (work_blocks.h)
+    std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their block finished (explosions)
     unsigned threads = 0;              ///< run on: the request, at most the machine's hardware threads
     unsigned threads_requested = 0;    ///< 0: all
     unsigned tokens = 0;

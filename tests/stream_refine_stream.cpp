@@ -55,11 +55,11 @@ struct CountingPieces {
     }
 };
 
-std::string make_box(const fs::path& dir, std::uint32_t n) {
+std::string make_box(const fs::path& dir, std::uint32_t n, std::uint64_t chunk_tets = 300) {
     tetstream::GenBoxOptions o;
     o.cells = {n, n, n};
     o.jitter = 0.1;
-    o.chunk_tets = 300;
+    o.chunk_tets = chunk_tets;
     o.output = (dir / "box.tets").string();
     tetstream::gen_box(o);
     return o.output;
@@ -206,13 +206,7 @@ TEST_CASE("refine_stream: runs over any partition of the work blocks write the w
     // pieces of the whole run, byte for byte (the same checksums under the
     // same names), and together they are all of them.
     const auto dir = test::work_dir("refine_stream_blocks");
-    GenBoxOptions o;
-    o.cells = {6, 6, 6};  // 1296 tetrahedra in chunks of about 650: three blocks each
-    o.jitter = 0.1;
-    o.chunk_tets = 1000;
-    o.output = (dir / "box.tets").string();
-    gen_box(o);
-    const std::string box = o.output;
+    const std::string box = make_box(dir, 6, 1000);  // 1296 tetrahedra in chunks of up to 1000: several blocks each
     TetsReader input(box);
     const WorkBlocks blocks(input.index());
     const std::uint64_t n = blocks.count();

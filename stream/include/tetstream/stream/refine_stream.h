@@ -81,7 +81,7 @@ struct StreamSettings {
 
 struct StreamResult {
     RefineCounters counters;
-    std::uint64_t input_chunks = 0;  ///< chunks of which some block was refined
+    std::uint64_t input_chunks = 0;  ///< chunks read: those of the range that hold its blocks (a whole run: all)
     std::uint64_t input_tets = 0;
     std::uint64_t input_blocks = 0;  ///< work blocks refined (work_blocks.h)
     std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their block finished (explosions)

@@ -15,6 +15,9 @@ add_library(tetstream_stream STATIC
   src/gen_box.cpp
   src/mesh_chunker.cpp
   src/work_blocks.cpp
+  src/dataset.cpp
+  src/dataset_job.cpp
+  src/merge.cpp
   src/import_mesh.cpp
   src/surface_mesh.cpp
   src/export_mesh.cpp
@@ -25,12 +28,12 @@ target_include_directories(tetstream_stream PUBLIC $<BUILD_INTERFACE:${CMAKE_CUR
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE src)
 set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
-target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:tetstream_warnings>)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
   cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_verify.cpp
-  cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_demo.cpp
+  cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_merge.cpp cli/command_demo.cpp
   cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tetstream PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json tetstream_warnings)

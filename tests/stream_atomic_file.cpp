@@ -179,7 +179,8 @@ TEST_CASE("atomic_file: no command overwrites its input, and refusals change not
         {" import " + mesh + " -o x.vtu", "expected a name ending in .tets"},
         {" gen box --cells 2 -o " + f.box + " --report " + f.box, "the same file as the output"},
         {" gen box --cells 2 -o n.tets --report ./n.tets", "named as two outputs"},
-        {" refine " + f.box + " -o " + f.dir.string(), "expected a name ending in .tets"},
+        {" refine " + f.box + " -o " + f.dir.string(), "holds other files and no dataset.json: not a dataset"},
+        {" refine " + f.box + " -o " + f.leaves + "/", "cannot create the dataset's directory"},
         {" info /dev/null", "character device"},
         {" grid sphere --voxel 0.05 -o g.tets", "expected a name ending in .vdb"},
     };

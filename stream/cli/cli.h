@@ -40,6 +40,7 @@ Subcommand add_verify(CLI::App& app, Context& context);
 Subcommand add_export(CLI::App& app, Context& context);
 Subcommand add_grid(CLI::App& app, Context& context);
 Subcommand add_info(CLI::App& app, Context& context);
+Subcommand add_merge(CLI::App& app, Context& context);
 Subcommand add_demo(CLI::App& app, Context& context);
 Subcommand add_selftest(CLI::App& app, Context& context);
 

@@ -12,7 +12,7 @@ Subcommand add_export(CLI::App& app, Context& context) {
     CLI::App* cmd = app.add_subcommand(
         "export", "Write a .tets file as an indexed mesh: .vtu, .pvtu, .msh (Gmsh 4.1) or .mesh (MEDIT)");
     auto exp = std::make_shared<ExportOptions>();
-    cmd->add_option("file", exp->input, "Input .tets file")->required()->check(CLI::ExistingFile);
+    cmd->add_option("file", exp->input, "Input .tets file, or a dataset directory")->required()->check(CLI::ExistingPath);
     cmd->add_option("-o,--output", exp->output, "Output mesh; the extension picks the format")->required();
     cmd->add_option("--chunks-per-piece", exp->chunks_per_piece, ".pvtu: chunks per piece")
         ->capture_default_str()

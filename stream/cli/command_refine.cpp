@@ -8,6 +8,7 @@
 #include "cli_progress.h"
 #include "report_json.h"
 #include "tetstream/criteria/grid_set.h"
+#include "tetstream/stream/dataset_job.h"
 #include "tetstream/stream/refine_job.h"
 
 namespace tetstream::cli {
@@ -76,12 +77,83 @@ struct RefineCommand {
     RefineJobOptions job;
     std::string chunk_range;
     std::uint64_t piece_mib = 8;
+    std::string shard;  ///< "I/N" or "auto"; a dataset's output only
+    bool restart = false;
+    std::uint64_t units = DatasetJobOptions{}.units;
 };
+
+ShardSpec shard_option(const std::string& text) {
+    try {
+        if (text.empty()) return {};
+        if (text == "auto") return shard_from_slurm_environment();
+        return parse_shard(text);
+    } catch (const SettingError& e) {
+        throw CLI::ValidationError("--shard", e.what());
+    }
+}
+
+void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r) {
+    const RefineJobResult& run = r.refined;
+    std::printf("%s: shard %llu/%llu, units %llu:%llu of %llu (%llu kept, %llu refined), %llu leaves, digest %s\n",
+                d.directory.c_str(), static_cast<unsigned long long>(d.shard.index),
+                static_cast<unsigned long long>(d.shard.count), static_cast<unsigned long long>(r.shard_units.first),
+                static_cast<unsigned long long>(r.shard_units.end), static_cast<unsigned long long>(r.units_total),
+                static_cast<unsigned long long>(r.units_kept), static_cast<unsigned long long>(r.units_refined),
+                static_cast<unsigned long long>(r.shard_leaves), hex(r.shard_digest).c_str());
+    if (r.planned)
+        std::printf("  planned %llu units in %.2f s (a probe refinement %u levels deep estimates each block's cost)\n",
+                    static_cast<unsigned long long>(r.units_total), r.plan_seconds, kProbeLevels);
+    if (r.units_kept) std::printf("  %llu parts already there checked in %.2f s and kept\n",
+                                  static_cast<unsigned long long>(r.units_kept), r.check_seconds);
+    for (const std::string& why : r.replaced)
+        std::printf("  refined again: %s\n", why.c_str());
+    if (r.temporaries_removed)
+        std::printf("  removed %llu temporaries of killed runs\n", static_cast<unsigned long long>(r.temporaries_removed));
+    if (r.units_refined)
+        std::printf("  %llu leaves refined in %.3f s, %.2f million leaves/s on %u threads, %.1f MB\n",
+                    static_cast<unsigned long long>(run.counters.leaves), run.seconds,
+                    double(run.counters.leaves) / run.seconds * 1e-6, run.threads, double(run.output_bytes) * 1e-6);
+    if (r.units_missing)
+        std::printf("  the dataset lacks %llu of %llu units (other shards'): tetstream info %s lists them\n",
+                    static_cast<unsigned long long>(r.units_missing), static_cast<unsigned long long>(r.units_total),
+                    d.directory.c_str());
+    else
+        std::printf("  the dataset is complete: tetstream info %s\n", d.directory.c_str());
+}
+
+int run_dataset(CLI::App* cmd, RefineCommand& o, const Context& context) {
+    RefineJobOptions& ref = o.job;
+    if (!o.chunk_range.empty())
+        throw CLI::ValidationError("--chunks", "a dataset's shards take work units, not chunk ranges: use --shard I/N");
+    DatasetJobOptions d;
+    d.directory = ref.output;
+    d.shard = shard_option(o.shard);
+    d.restart = o.restart;
+    d.units = o.units;
+    JobFiles files{{ref.input}, {}};
+    for (const std::string& g : ref.grid_files)
+        files.inputs.push_back(GridSet::file_of(g));
+    check_files(files, context.report_path);
+    scale_defaults_to_input(ref, cmd->count("--min-length") > 0, cmd->count("--sphere-center") > 0,
+                            cmd->count("--sphere-radius") > 0);
+    ref.piece_bytes = o.piece_mib << 20;
+    ref.progress = progress_unless(context.quiet);
+    ref.generator = context.generator;
+    const PreparedRefineJob job = prepare_refine_job(ref);
+    const DatasetJobResult r = run_dataset_job(job, d);
+    print_dataset_summary(d, r);
+    write_report(context.report_path, dataset_report_json(ref, job.description(), d.shard.index, d.shard.count, r),
+                 "refine");
+    return 0;
+}
 
 void add_options(CLI::App* cmd, RefineCommand& o) {
     RefineJobOptions& ref = o.job;
-    cmd->add_option("input", ref.input, "Input .tets file")->required()->check(CLI::ExistingFile);
-    cmd->add_option("-o,--output", ref.output, "Output .tets file (appears when complete)")->required();
+    cmd->add_option("input", ref.input, "Input .tets file, or a dataset directory")->required()->check(CLI::ExistingPath);
+    cmd->add_option("-o,--output", ref.output,
+                    "Output .tets file (appears when complete), or a dataset directory DIR (a name without an "
+                    "extension: resumable, shards)")
+        ->required();
     cmd->add_option("--min-length", ref.limits.min_length, "Never split edges no longer than this")
         ->capture_default_str()
         ->check(finite_number(0.0, true));
@@ -114,6 +186,13 @@ void add_options(CLI::App* cmd, RefineCommand& o) {
         ->capture_default_str()
         ->check(CLI::Range(0u, 65536u));
     cmd->add_option("--chunks", o.chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
+    cmd->add_option("--shard", o.shard,
+                    "With -o DIR: refine shard I of N (I from 0) of the dataset's work units, or 'auto' in a Slurm "
+                    "array job (docs/cluster.md)");
+    cmd->add_flag("--restart", o.restart, "With -o DIR: discard the dataset's earlier work instead of resuming it");
+    cmd->add_option("--units", o.units, "With -o DIR: work units of a new dataset's plan")
+        ->capture_default_str()
+        ->check(CLI::Range(std::uint64_t(1), kMaxDatasetUnits));
     cmd->add_option("--piece-mib", o.piece_mib, "Flush an output piece at this size")
         ->capture_default_str()
         ->check(CLI::Range(1ull, 4096ull));
@@ -128,6 +207,10 @@ void add_options(CLI::App* cmd, RefineCommand& o) {
 
 int run(CLI::App* cmd, RefineCommand& o, const Context& context) {
     RefineJobOptions& ref = o.job;
+    if (names_dataset(ref.output)) return run_dataset(cmd, o, context);
+    if (!o.shard.empty() || o.restart || cmd->count("--units"))
+        throw CLI::ValidationError("--shard", "--shard, --restart and --units write a dataset: give -o a directory "
+                                              "(a name without an extension), not a file");
     if (!o.chunk_range.empty()) {
         const auto [first, end] = parse_chunks_option(o.chunk_range);
         ref.first_chunk = first;

@@ -44,7 +44,7 @@ Subcommand add_verify(CLI::App& app, Context& context) {
     CLI::App* cmd = app.add_subcommand("verify", "Check, out of core, that a .tets file is a conforming mesh");
     auto o = std::make_shared<VerifyCommand>();
     VerifyOptions& ver = o->options;
-    cmd->add_option("file", ver.input, "Leaves (.tets)")->required()->check(CLI::ExistingFile);
+    cmd->add_option("file", ver.input, "Leaves: a .tets file or a dataset directory")->required()->check(CLI::ExistingPath);
     cmd->add_option("--input", ver.reference, "The .tets file they were refined from: check its boundary and volume")
         ->check(CLI::ExistingFile);
     cmd->add_option("--volume-tolerance", ver.volume_tolerance, "Relative")

@@ -2,6 +2,7 @@
 #include "report_json.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include "cli.h"
 #include "tetstream/stream/atomic_file.h"
@@ -73,6 +74,30 @@ json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Desc
               {"max_length", std::isinf(l.max_length) ? json(nullptr) : json(l.max_length)}}},
             {"criterion", criterion},
             {"file", summary_json(r.output)}};
+}
+
+json dataset_report_json(const RefineJobOptions& o, const PreparedRefineJob::Description& job, std::uint64_t shard,
+                         std::uint64_t shards, const DatasetJobResult& r) {
+    json report = refine_report_json(o, job, r.refined);
+    report.erase("chunks");
+    char digest[24];
+    std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.shard_digest));
+    report["dataset"] = {{"directory", o.output},
+                         {"shard", {shard, shards}},
+                         {"units", {r.shard_units.first, r.shard_units.end}},
+                         {"units_total", r.units_total},
+                         {"units_refined", r.units_refined},
+                         {"units_kept", r.units_kept},
+                         {"units_replaced", r.replaced},
+                         {"units_missing_in_dataset", r.units_missing},
+                         {"shard_leaves", r.shard_leaves},
+                         {"shard_digest", digest},
+                         {"shard_estimated_cost", r.shard_cost},
+                         {"plan_estimated_cost", r.plan_cost},
+                         {"planned", r.planned},
+                         {"plan_seconds", r.plan_seconds},
+                         {"check_seconds", r.check_seconds}};
+    return report;
 }
 
 json verify_report_json(const VerifyOptions& o, const VerifyReport& r) {

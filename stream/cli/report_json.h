@@ -7,6 +7,7 @@
 #include <string>
 
 #include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/dataset_job.h"
 #include "tetstream/stream/refine_job.h"
 
 namespace tetstream::cli {
@@ -22,6 +23,10 @@ json import_report_json(const ImportOptions& options, const ImportReport& r);
 /// what it did.
 json refine_report_json(const RefineJobOptions& options, const PreparedRefineJob::Description& job,
                         const RefineJobResult& r);
+/// A shard's run into a dataset: the refine report of the units it refined,
+/// and the shard's share of the dataset.
+json dataset_report_json(const RefineJobOptions& options, const PreparedRefineJob::Description& job,
+                         std::uint64_t shard, std::uint64_t shards, const DatasetJobResult& r);
 json verify_report_json(const VerifyOptions& options, const VerifyReport& r);
 json export_report_json(const ExportOptions& options, const ExportReport& r);
 

@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -111,6 +112,10 @@ std::string directory_of(const std::string& path) {
 AtomicOutputFile::AtomicOutputFile(std::string target) : target_(std::move(target)) {
     if (target_.empty()) throw IoError("the output file name is empty");
     const int fd = create_exclusive(target_, temporary_);
+    // Held until the file is renamed or the process ends, however it ends:
+    // remove_abandoned_temporaries() tells a live writer's temporary from a
+    // killed one's by it. A file system without locks makes this a no-op.
+    (void)::flock(fd, LOCK_EX | LOCK_NB);
     try {
         slot_ = claim_slot(temporary_);
     } catch (...) {
@@ -160,9 +165,14 @@ void AtomicOutputFile::commit() {
             if (std::ferror(file_)) throw IoError(target_ + ": an earlier write failed");
             if (std::fflush(file_) != 0) throw IoError(target_ + ": flush failed (disk full?): " + errno_text());
             if (::fsync(::fileno(file_)) != 0) throw IoError(target_ + ": fsync failed: " + errno_text());
+            // Renamed while still open, so still locked: no clean-up of
+            // abandoned temporaries can take it for one in between.
+            if (::rename(temporary_.c_str(), target_.c_str()) != 0)
+                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + errno_text());
+            committed_ = true;
             const int rc = std::fclose(file_);
             file_ = nullptr;
-            if (rc != 0) throw IoError(target_ + ": close failed: " + errno_text());
+            if (rc != 0) throw IoError(target_ + ": close failed after the rename: " + errno_text());
         } else {
             // Written by path (close_for_path_writer): make it durable too.
             const int fd = ::open(temporary_.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
@@ -172,16 +182,40 @@ void AtomicOutputFile::commit() {
                 throw IoError(target_ + ": fsync failed: " + why);
             }
             ::close(fd);
+            if (::rename(temporary_.c_str(), target_.c_str()) != 0)
+                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + errno_text());
         }
-        if (::rename(temporary_.c_str(), target_.c_str()) != 0)
-            throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + errno_text());
     } catch (...) {
-        discard();
+        if (!committed_) discard();
+        release_slot(slot_);
+        slot_ = -1;
         throw;
     }
     committed_ = true;
     release_slot(slot_);
     slot_ = -1;
+}
+
+std::uint64_t remove_abandoned_temporaries(const std::string& target) {
+    const std::string dir = directory_of(target);
+    const std::string name = target.substr(target.find_last_of('/') == std::string::npos ? 0 : target.find_last_of('/') + 1);
+    const std::string prefix = "." + name + ".";
+    std::uint64_t removed = 0;
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+        const std::string file = entry.path().filename().string();
+        // ".NAME." then 16 hexadecimal digits then ".tmp": temporary_name's pattern.
+        if (file.size() != prefix.size() + 20 || file.compare(0, prefix.size(), prefix) != 0 ||
+            file.compare(file.size() - 4, 4, ".tmp") != 0 ||
+            file.find_first_not_of("0123456789abcdef", prefix.size()) != file.size() - 4)
+            continue;
+        const std::string path = entry.path().string();
+        const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+        if (fd < 0) continue;
+        if (::flock(fd, LOCK_EX | LOCK_NB) == 0 && ::unlink(path.c_str()) == 0) ++removed;
+        ::close(fd);
+    }
+    return removed;
 }
 
 // ---------------------------------------------------------------------------
@@ -228,10 +262,19 @@ void check_job_files(const JobFiles& files) {
                               ": refusing to overwrite it");
         seen.push_back({path, st.st_dev, st.st_ino, role});
     };
+    std::vector<Seen> dataset_inputs;
     for (const std::string& in : files.inputs) {
         if (in.empty()) throw IoError("the input file name is empty");
         const struct stat st = stat_or_throw(in, "input");
-        if (!S_ISREG(st.st_mode)) throw IoError(in + ": the input is " + kind_of(st.st_mode) + ", not a regular file");
+        // A directory is a dataset's (dataset.h) if it has a manifest.
+        struct stat manifest {};
+        if (S_ISDIR(st.st_mode) && ::stat((in + "/dataset.json").c_str(), &manifest) == 0) {
+            dataset_inputs.push_back({in, st.st_dev, st.st_ino, "input"});
+        } else if (S_ISDIR(st.st_mode)) {
+            throw IoError(in + ": the input is a directory without a dataset.json: not a dataset");
+        } else if (!S_ISREG(st.st_mode)) {
+            throw IoError(in + ": the input is " + kind_of(st.st_mode) + ", not a regular file");
+        }
         same_as_seen(in, st, "input");
     }
     std::vector<std::string> absent;
@@ -255,6 +298,10 @@ void check_job_files(const JobFiles& files) {
         const std::string dir = directory_of(out);
         const struct stat dst = stat_or_throw(dir, "output's directory");
         if (!S_ISDIR(dst.st_mode)) throw IoError(out + ": " + dir + " is not a directory");
+        for (const Seen& d : dataset_inputs)
+            if (d.device == dst.st_dev && d.inode == dst.st_ino)
+                throw IoError(out + ": the output would be written inside the input dataset " + d.path +
+                              ": write it elsewhere");
         if (::access(dir.c_str(), W_OK | X_OK) != 0)
             throw IoError(out + ": cannot write in the directory " + dir + ": " + errno_text());
     }

@@ -334,6 +334,29 @@ std::string extension_of(const std::string& path) {
     return lower;
 }
 
+/// The chunk ranges of a .pvtu's pieces: a dataset's parts (so ParaView
+/// reads each part in parallel), consecutive parts grouped past
+/// kMaxPieces; a file's chunks `per_piece` at a time.
+std::vector<std::pair<std::uint64_t, std::uint64_t>> piece_ranges(const TetsReader& in, std::uint64_t per_piece) {
+    constexpr std::uint64_t kMaxPieces = 2048;  // uncommitted outputs at once: atomic_file.cpp's slots
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
+    if (in.is_dataset()) {
+        const auto& parts = in.parts();
+        const std::uint64_t group = std::max<std::uint64_t>(1, (parts.size() + kMaxPieces - 1) / kMaxPieces);
+        for (std::size_t p = 0; p < parts.size(); p += group) {
+            const TetsPart& last = parts[std::min(parts.size(), p + group) - 1];
+            ranges.emplace_back(parts[p].first_chunk, last.first_chunk + last.chunk_count);
+        }
+    } else {
+        if (per_piece == 0) throw SettingError("chunks per piece must be positive");
+        per_piece = std::max(per_piece, (in.chunk_count() + kMaxPieces - 1) / kMaxPieces);
+        for (std::uint64_t first = 0; first < in.chunk_count(); first += per_piece)
+            ranges.emplace_back(first, std::min(in.chunk_count(), first + per_piece));
+    }
+    if (ranges.empty()) ranges.emplace_back(0, 0);
+    return ranges;
+}
+
 }  // namespace
 
 ExportReport export_mesh(const ExportOptions& o) {
@@ -356,11 +379,10 @@ ExportReport export_mesh(const ExportOptions& o) {
         return report;
     }
     // .pvtu: one .vtu per group of chunks, each numbering its points itself.
-    if (o.chunks_per_piece == 0) throw SettingError("chunks per piece must be positive");
+    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges = piece_ranges(in, o.chunks_per_piece);
     const fs::path index_path(o.output);
     const std::string stem = index_path.stem().string();
-    const std::uint64_t pieces =
-        std::max<std::uint64_t>(1, (in.chunk_count() + o.chunks_per_piece - 1) / o.chunks_per_piece);
+    const std::uint64_t pieces = ranges.size();
     // The pieces and the index appear together or not at all: every piece
     // stays a temporary until all are written, then the pieces get their
     // names, and the index last, so no reader ever sees an index whose
@@ -374,8 +396,7 @@ ExportReport export_mesh(const ExportOptions& o) {
         const std::string name = stem + suffix;
         const fs::path piece_path = index_path.parent_path() / name;
         Spools s(directory_of(o.output), piece_path.string(), in.header().attribute_count);
-        const std::uint64_t first = p * o.chunks_per_piece;
-        spool_chunks(in, first, std::min(in.chunk_count(), first + o.chunks_per_piece), s, report, progress);
+        spool_chunks(in, ranges[p].first, ranges[p].second, s, report, progress);
         report.points += s.point_count;
         report.tetrahedra += s.tet_count;
         written.emplace_back();

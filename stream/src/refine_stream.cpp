@@ -10,31 +10,85 @@
 
 namespace tetstream::detail {
 
+namespace {
+
+std::string range_text(const BlockRange& r) {
+    return std::to_string(r.first) + ":" + std::to_string(r.end);
+}
+
+/// The block ranges to refine, within the chunks' blocks [lo, hi): the
+/// settings' list, checked, or their single range (clipped).
+std::vector<BlockRange> block_ranges(const StreamSettings& s, const WorkBlocks& blocks, std::uint64_t lo,
+                                     std::uint64_t hi, const std::string& input) {
+    const auto outside = [&](const BlockRange& r) {
+        return SettingError(input + ": work block range " + range_text(r) + " is not within the file's " +
+                            std::to_string(blocks.count()) + " blocks");
+    };
+    std::vector<BlockRange> ranges;
+    if (s.block_ranges.empty()) {
+        if (s.blocks.first > s.blocks.end || (s.blocks.first > blocks.count() && s.blocks.first != s.blocks.end))
+            throw outside(s.blocks);
+        const std::uint64_t first = std::clamp(s.blocks.first, lo, hi);
+        ranges.push_back({first, std::clamp(s.blocks.end, first, hi)});
+        return ranges;
+    }
+    for (const BlockRange& r : s.block_ranges) {
+        if (r.first >= r.end || r.end > blocks.count()) throw outside(r);
+        if (!ranges.empty() && r.first < ranges.back().end)
+            throw SettingError(input + ": work block ranges " + range_text(ranges.back()) + " and " + range_text(r) +
+                               " overlap or are out of order");
+        const BlockRange clipped{std::clamp(r.first, lo, hi), std::clamp(r.end, lo, hi)};
+        if (clipped.first == clipped.end) continue;
+        if (!ranges.empty() && ranges.back().end == clipped.first)
+            ranges.back().end = clipped.end;  // adjacent: items may span both
+        else
+            ranges.push_back(clipped);
+    }
+    return ranges;
+}
+
+/// Items of at most `per_item` blocks of one chunk, in file order, over the
+/// ranges; with `empty_chunks`, an item without blocks for each chunk of
+/// [first_chunk, end_chunk) that has none (a whole run reads them all).
+std::vector<StreamItem> stream_items(const std::vector<BlockRange>& ranges, const WorkBlocks& blocks,
+                                     std::uint64_t per_item, bool empty_chunks, std::uint64_t first_chunk,
+                                     std::uint64_t end_chunk) {
+    std::vector<StreamItem> items;
+    std::size_t r = 0;
+    for (std::uint64_t c = first_chunk; c < end_chunk; ++c) {
+        const std::uint64_t start = blocks.first_of_chunk(c), stop = blocks.first_of_chunk(c + 1);
+        if (start == stop && empty_chunks) items.push_back({c, 0, 0, true});
+        while (r < ranges.size() && ranges[r].end <= start)
+            ++r;
+        for (std::size_t k = r; k < ranges.size() && ranges[k].first < stop; ++k) {
+            const std::uint64_t a = std::max(ranges[k].first, start), b = std::min(ranges[k].end, stop);
+            for (std::uint64_t f = a; f < b; f += per_item)
+                items.push_back({c, f - start, std::min(b, f + per_item) - start, false});
+        }
+        if (!items.empty() && items.back().chunk == c) items.back().last_of_chunk = true;
+    }
+    return items;
+}
+
+}  // namespace
+
 StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const std::string& input) {
     StreamPlan plan;
     const std::uint64_t input_chunks = blocks.chunk_count();
-    plan.first_chunk = s.chunks.first;
-    plan.end_chunk = std::min(s.chunks.end, input_chunks);
-    if (plan.first_chunk > plan.end_chunk)
-        throw SettingError(input + ": chunk range starts at " + std::to_string(plan.first_chunk) +
-                           " but the file has " + std::to_string(input_chunks) + " chunks");
-    if (s.blocks.first > s.blocks.end || (s.blocks.first > blocks.count() && s.blocks.first != s.blocks.end))
-        throw SettingError(input + ": work block range " + std::to_string(s.blocks.first) + ":" +
-                           std::to_string(s.blocks.end) + " is not within the file's " +
-                           std::to_string(blocks.count()) + " blocks");
+    const std::uint64_t first_chunk = s.chunks.first, end_chunk = std::min(s.chunks.end, input_chunks);
+    if (first_chunk > end_chunk)
+        throw SettingError(input + ": chunk range starts at " + std::to_string(first_chunk) + " but the file has " +
+                           std::to_string(input_chunks) + " chunks");
+    if (s.blocks_per_item == 0) throw SettingError("blocks per item must be at least 1");
     // The blocks of the chunks in range, and of them those in the block
-    // range; for a block range given, only the chunks that hold some of
-    // those (none if it holds none of the chunks' blocks).
-    const std::uint64_t lo = blocks.first_of_chunk(plan.first_chunk), hi = blocks.first_of_chunk(plan.end_chunk);
-    plan.first_block = std::clamp(s.blocks.first, lo, hi);
-    plan.end_block = std::clamp(s.blocks.end, plan.first_block, hi);
-    const bool every_block = s.blocks.first == 0 && s.blocks.end == BlockRange{}.end;
-    if (!every_block && plan.first_block == plan.end_block) {
-        plan.end_chunk = plan.first_chunk;
-    } else if (!every_block) {
-        plan.first_chunk = blocks.chunk_of(plan.first_block);
-        plan.end_chunk = blocks.chunk_of(plan.end_block - 1) + 1;
-    }
+    // ranges; for block ranges given, only the chunks that hold some of
+    // those are read.
+    const std::vector<BlockRange> ranges =
+        block_ranges(s, blocks, blocks.first_of_chunk(first_chunk), blocks.first_of_chunk(end_chunk), input);
+    const bool every_block = s.block_ranges.empty() && s.blocks.first == 0 && s.blocks.end == BlockRange{}.end;
+    plan.items = stream_items(ranges, blocks, s.blocks_per_item, every_block, first_chunk, end_chunk);
+    for (const StreamItem& item : plan.items)
+        plan.chunks += item.last_of_chunk;
     if (s.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
     // TBB runs no more workers than the machine has: more would be reported
     // and sized for (a piece buffer per token) without running.

@@ -15,6 +15,7 @@
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/dataset.h"
 
 #include "chunk_payload.h"
 #include "little_endian.h"
@@ -182,6 +183,30 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     put<std::uint64_t>(h + 32, chunk.sequence);
     put<std::uint64_t>(h + 40, payload);
     put<std::uint64_t>(h + 48, 0);
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    XXH3_64bits_update(&state, h, 56);
+    XXH3_64bits_update(&state, h + kChunkHeaderBytes, payload);
+    const std::uint64_t checksum = XXH3_64bits_digest(&state);
+    put<std::uint64_t>(h + 56, checksum);
+    const ChunkEntry e = write_chunk(chunk, h, bytes, checksum);
+    std::lock_guard lock(mutex_);
+    spare_buffers_.push_back(std::move(buf));
+    return e;
+}
+
+ChunkEntry TetsWriter::append_encoded_chunk(const ChunkData& chunk, const std::vector<unsigned char>& bytes) {
+    const unsigned char* h = bytes.data();
+    if (bytes.size() < kChunkHeaderBytes || std::memcmp(h, kChunkMagic, 4) != 0 ||
+        get<std::uint32_t>(h + 4) != header_.attribute_count || get<std::uint64_t>(h + 8) != chunk.vertices.size() ||
+        get<std::uint64_t>(h + 16) != chunk.tets.size() || get<std::uint64_t>(h + 24) != chunk.source_chunk ||
+        get<std::uint64_t>(h + 32) != chunk.sequence || get<std::uint64_t>(h + 40) != bytes.size() - kChunkHeaderBytes)
+        throw SettingError(path_ + ": an encoded chunk that does not match its content or this file's attributes");
+    return write_chunk(chunk, h, bytes.size(), get<std::uint64_t>(h + 56));
+}
+
+ChunkEntry TetsWriter::write_chunk(const ChunkData& chunk, const unsigned char* bytes, std::size_t n,
+                                   std::uint64_t checksum) {
     std::array<double, 3> lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
     for (const Vertex& v : chunk.vertices)
         for (int a = 0; a < 3; ++a) {
@@ -192,18 +217,11 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     for (const TetRecord& t : chunk.tets)
         volume.add(signed_volume(chunk.vertices[t.v[0]].position, chunk.vertices[t.v[1]].position,
                                  chunk.vertices[t.v[2]].position, chunk.vertices[t.v[3]].position));
-    XXH3_state_t state;
-    XXH3_64bits_reset(&state);
-    XXH3_64bits_update(&state, h, 56);
-    XXH3_64bits_update(&state, h + kChunkHeaderBytes, payload);
-    const std::uint64_t checksum = XXH3_64bits_digest(&state);
-    put<std::uint64_t>(h + 56, checksum);
-
+    const std::uint64_t vc = chunk.vertices.size(), tc = chunk.tets.size();
     std::lock_guard lock(mutex_);
     if (finished_) throw std::logic_error("TetsWriter::append_chunk after finish");
-    ChunkEntry e{offset_, bytes, vc, tc, chunk.source_chunk, chunk.sequence, checksum};
-    write_bytes(h, bytes);
-    spare_buffers_.push_back(std::move(buf));
+    ChunkEntry e{offset_, n, vc, tc, chunk.source_chunk, chunk.sequence, checksum};
+    write_bytes(bytes, n);
     index_.push_back(e);
     summary_.chunk_count += 1;
     summary_.tet_count += tc;
@@ -251,16 +269,79 @@ TetsSummary TetsWriter::finish(std::uint64_t source_chunk_count) {
 
 // ---------------------------------------------------------------------------
 
-TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
-    // A FIFO would block the open and a device has no size: only regular files.
+TetsReader::TetsReader(std::string path) : path_(std::move(path)), file_path_(path_) {
+    // A FIFO would block the open and a device has no size: only regular
+    // files, or a dataset's directory.
     std::error_code kind_error;
     const auto type = std::filesystem::status(path_, kind_error).type();
+    if (!kind_error && type == std::filesystem::file_type::directory) {
+        open_dataset();
+        return;
+    }
     if (!kind_error && type != std::filesystem::file_type::regular)
         throw IoError(path_ + ": not a regular file (a " +
-                      (type == std::filesystem::file_type::directory ? std::string("directory")
-                       : type == std::filesystem::file_type::fifo    ? std::string("FIFO")
-                                                                     : std::string("device or socket")) +
+                      (type == std::filesystem::file_type::fifo ? std::string("FIFO") : std::string("device or socket")) +
                       ")");
+    open_file();
+    parts_.push_back({path_, file_bytes_, 0, index_.size(), header_.version_major});
+}
+
+void TetsReader::open_dataset() {
+    dataset_ = true;
+    const DatasetManifest m = read_manifest(path_);
+    std::vector<std::uint64_t> missing;
+    CompensatedSum volume;
+    summary_.bbox_min = {INFINITY, INFINITY, INFINITY};
+    summary_.bbox_max = {-INFINITY, -INFINITY, -INFINITY};
+    header_.kind = TetsKind::leaves;
+    for (std::uint64_t u = 0; u < m.units.size(); ++u) {
+        const std::string part_file = part_path(path_, u);
+        std::error_code ec;
+        if (!std::filesystem::exists(part_file, ec)) {
+            missing.push_back(u);
+            continue;
+        }
+        const TetsReader part(part_file);
+        if (const std::string fault = part_fault(m, u, part); !fault.empty())
+            throw FormatError(part_file + ": " + fault);
+        const TetsHeader& h = part.header();
+        if (parts_.empty()) {
+            header_ = h;
+        } else if (h.attribute_count != header_.attribute_count || h.attribute_names != header_.attribute_names) {
+            throw FormatError(part_file + ": its vertex attributes differ from " + parts_.front().path + "'s");
+        }
+        parts_.push_back({part_file, part.parts_.front().bytes, index_.size(), part.chunk_count(), h.version_major});
+        index_.insert(index_.end(), part.index().begin(), part.index().end());
+        const TetsSummary& s = part.summary();
+        summary_.tet_count += s.tet_count;
+        summary_.vertex_records += s.vertex_records;
+        summary_.digest += s.digest;
+        volume.add(s.volume);
+        for (int a = 0; a < 3 && s.chunk_count; ++a) {
+            summary_.bbox_min[a] = std::min(summary_.bbox_min[a], s.bbox_min[a]);
+            summary_.bbox_max[a] = std::max(summary_.bbox_max[a], s.bbox_max[a]);
+        }
+    }
+    if (!missing.empty())
+        throw FormatError(path_ + ": incomplete dataset: " + std::to_string(missing.size()) + " of " +
+                          std::to_string(m.units.size()) + " units have no part (units " + unit_list(missing) +
+                          "): run the shards that make them; tetstream info lists what is there");
+    summary_.chunk_count = index_.size();
+    summary_.source_chunk_count = m.input_chunks;
+    summary_.volume = volume.value();
+    if (index_.empty()) summary_.bbox_min = summary_.bbox_max = {0, 0, 0};
+    if (!parts_.empty()) open_part(0);
+}
+
+void TetsReader::open_part(std::size_t p) {
+    file_.reset(std::fopen(parts_[p].path.c_str(), "rb"));
+    if (!file_) throw IoError(parts_[p].path + ": cannot open: " + errno_text());
+    open_part_ = p;
+    file_path_ = parts_[p].path;
+    file_bytes_ = parts_[p].bytes;
+}
+
+void TetsReader::open_file() {
     file_.reset(std::fopen(path_.c_str(), "rb"));
     if (!file_) throw IoError(path_ + ": cannot open: " + errno_text());
     std::error_code ec;
@@ -368,7 +449,7 @@ TetsReader::TetsReader(std::string path) : path_(std::move(path)) {
 TetsReader::~TetsReader() = default;
 
 void TetsReader::fail(const std::string& where, std::uint64_t offset, const std::string& what) const {
-    throw FormatError(path_ + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
+    throw FormatError(file_path_ + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
 }
 
 void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where) {
@@ -377,14 +458,20 @@ void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const 
              "truncated: needs " + std::to_string(n) + " bytes, the file has " +
                  std::to_string(file_bytes_ - std::min(offset, file_bytes_)));
     if (fseeko(file_.get(), static_cast<off_t>(offset), SEEK_SET) != 0 || std::fread(data, 1, n, file_.get()) != n)
-        throw IoError(path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
+        throw IoError(file_path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
 }
 
 void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
     if (k >= index_.size())
         throw std::out_of_range(path_ + ": chunk " + std::to_string(k) + " of " + std::to_string(index_.size()));
     const ChunkEntry& e = index_[k];
-    const std::string where = "chunk " + std::to_string(k);
+    if (k < parts_[open_part_].first_chunk || k - parts_[open_part_].first_chunk >= parts_[open_part_].chunk_count) {
+        const auto p = std::upper_bound(parts_.begin(), parts_.end(), k,
+                                        [](std::uint64_t c, const TetsPart& part) { return c < part.first_chunk; });
+        open_part(static_cast<std::size_t>(p - parts_.begin()) - 1);
+    }
+    const std::uint32_t major = parts_[open_part_].version_major;
+    const std::string where = "chunk " + std::to_string(k - parts_[open_part_].first_chunk);
     buffer_.resize(e.bytes);  // bounded: the index entry was checked against the limits and the file size
     read_at(e.offset, buffer_.data(), e.bytes, where);
     const unsigned char* h = buffer_.data();
@@ -405,7 +492,7 @@ void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
     out.vertices.resize(e.vertex_count);
     out.tets.resize(e.tet_count);
     try {
-        detail::decode_payload(header_.version_major, header_.attribute_count, h + kChunkHeaderBytes,
+        detail::decode_payload(major, header_.attribute_count, h + kChunkHeaderBytes,
                                e.bytes - kChunkHeaderBytes, out);
     } catch (const detail::PayloadError& error) {
         fail(where, e.offset + kChunkHeaderBytes + error.offset, error.what);

@@ -100,6 +100,13 @@ struct JobFiles {
 /// are the same file (by device and inode, or by path for absent outputs).
 void check_job_files(const JobFiles& files);
 
+/// Removes the temporaries that writers of `target` left when they were
+/// killed (SIGKILL, a node lost): each live writer holds an flock(2) on its
+/// temporary until it is renamed, so a temporary that can be locked is
+/// abandoned. Returns how many were removed. A resumed job calls it before
+/// writing a target again, so that killed runs do not fill the disk.
+std::uint64_t remove_abandoned_temporaries(const std::string& target);
+
 /// The directory part of `path` ("." for a bare name).
 std::string directory_of(const std::string& path);
 

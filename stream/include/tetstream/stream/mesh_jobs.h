@@ -125,6 +125,21 @@ struct VerifyReport {
 /// chunks read so far.
 VerifyReport verify_mesh(const VerifyOptions& options);
 
+// --- merge -----------------------------------------------------------------
+
+struct MergeOptions {
+    std::string input;   ///< a dataset directory (or a .tets file)
+    std::string output;  ///< .tets
+    std::string generator;
+    ProgressCallback progress;  ///< empty: silent (progress.h)
+};
+
+/// One file of a complete dataset's parts, in canonical order: each chunk
+/// read and its checksum checked, then copied as it is encoded (no
+/// re-encoding), so the file has the dataset's pieces, leaf count and
+/// content digest. The output appears when complete (atomic_file.h).
+TetsSummary merge_dataset(const MergeOptions& options);
+
 // --- info ------------------------------------------------------------------
 
 /// Human-readable description (counts, box, chunk table summary, attributes,

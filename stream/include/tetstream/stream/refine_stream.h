@@ -7,23 +7,24 @@
 // any sink of leaf pieces (PieceSink: a TetsWriter, or a caller's own). A
 // tbb::parallel_pipeline in the shape of oneTBB's text-filter example:
 //   1. serial in order: read input chunk k (validated by TetsReader);
-//   2. parallel: sample each chunk vertex once (a sampling criterion), refine
-//      every tetrahedron of the chunk's work blocks in the range
-//      (work_blocks.h) depth-first, collect leaves into bounded pieces
+//   2. parallel, over items of at most blocks_per_item work blocks of a
+//      chunk (work_blocks.h): sample each vertex the item uses once (a
+//      sampling criterion), refine every tetrahedron of its blocks
+//      depth-first, collect leaves into bounded pieces
 //      (PieceBuilder), a new one at every block, check every leaf
 //      (is_sound_tetrahedron), hand each piece to the sink from the worker
 //      (so encoding runs on every core);
 //   3. serial in order: count, report progress.
-// At most `tokens` chunks are in flight. A piece that fills up in stage 2 is
+// At most `tokens` items are in flight (and as many chunks, plus one). A piece that fills up in stage 2 is
 // handed over at once, so one input tetrahedron that
 // explodes into 10^8 leaves streams out in pieces of `piece_bytes` and is
 // never buffered whole: peak memory is bounded by the settings (about 2.5
 // times tokens x piece_bytes, refused past half the machine), not by the
 // mesh or the refinement.
 //
-// Determinism: each input chunk is refined by one task, in order, with
-// decisions that are functions of edges alone, and its pieces start at its
-// work blocks, so a piece (source chunk, sequence) has the same content
+// Determinism: each work block is refined by one task, in order, with
+// decisions that are functions of edges alone, and its pieces start at the
+// block, so a piece (source chunk, sequence) has the same content
 // whatever the thread count and whatever range of blocks or chunks is
 // refined. A sink that orders pieces by (source chunk, sequence), as
 // TetsWriter's index does, sees the same file for any thread count; runs
@@ -52,6 +53,7 @@
 #include <concepts>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/progress.h"
@@ -70,6 +72,13 @@ struct StreamSettings {
     unsigned threads = 0;  ///< 0: all hardware threads; more than the machine has runs on all of them
     ChunkRange chunks;     ///< input chunks to refine
     BlockRange blocks;     ///< and of them, the work blocks (work_blocks.h) to refine
+    /// If not empty, the work blocks to refine instead of `blocks`: ranges
+    /// in increasing order, disjoint (a dataset's units, dataset.h).
+    std::vector<BlockRange> block_ranges;
+    /// A pipeline item is at most this many blocks of one chunk (the chunk
+    /// is read once for all its items): a mesh of few large chunks still
+    /// keeps every thread busy. Pieces do not depend on it.
+    std::uint64_t blocks_per_item = 16;
     RefineLimits limits;
     /// Vertex attributes in the leaves: as many as the criterion samples
     /// (its sample() writes attributes[0..n)); the sink's header must agree.
@@ -95,6 +104,14 @@ struct StreamResult {
 /// A sink of leaf pieces (see the contracts above).
 template <class S>
 concept PieceSink = requires(S& s, const ChunkData& piece) { s.append_chunk(piece); };
+
+/// A sink that is also told when a work block is complete: block_done(b),
+/// b numbered over the file, is called once for each block refined, after
+/// the block's last piece was handed over, from the worker that refined it
+/// (so concurrently, in any order). A dataset's sink (dataset.h) finishes a
+/// unit's file when its last block is done.
+template <class S>
+concept BlockAwareSink = PieceSink<S> && requires(S& s, std::uint64_t block) { s.block_done(block); };
 
 /// Refines input chunks settings.chunks of `input` with copies of
 /// `criterion`, handing every leaf to `sink` in pieces. Throws SettingError

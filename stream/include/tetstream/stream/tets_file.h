@@ -157,6 +157,11 @@ public:
     /// safe. Returns its index entry.
     ChunkEntry append_chunk(const ChunkData& chunk);
 
+    /// Appends a chunk read from another file (TetsReader::chunk_bytes, the
+    /// same attribute count and version) as it is, without encoding it
+    /// again; `chunk` is its decoded content (for the box and the volume).
+    ChunkEntry append_encoded_chunk(const ChunkData& chunk, const std::vector<unsigned char>& bytes);
+
     /// Writes the index and trailer, flushes, renames to the final path.
     /// `source_chunk_count` is recorded for refined files.
     TetsSummary finish(std::uint64_t source_chunk_count = 0);
@@ -171,6 +176,7 @@ private:
         std::size_t capacity = 0;
     };
     Buffer take_buffer(std::size_t bytes);
+    ChunkEntry write_chunk(const ChunkData& chunk, const unsigned char* bytes, std::size_t n, std::uint64_t checksum);
     void write_bytes(const void* data, std::size_t n);
     std::string path_;
     TetsHeader header_;
@@ -188,10 +194,22 @@ private:
     std::vector<Buffer> spare_buffers_;
 };
 
+/// A file a reader reads: the file itself, or one part of a dataset.
+struct TetsPart {
+    std::string path;
+    std::uint64_t bytes = 0;
+    std::uint64_t first_chunk = 0, chunk_count = 0;  ///< its chunks, in the reader's index
+    std::uint32_t version_major = kTetsVersionMajor;
+};
+
 class TetsReader {
 public:
     /// Opens and validates header, trailer and index. Throws FormatError (or
-    /// IoError if the file cannot be opened).
+    /// IoError if the file cannot be opened). A directory is read as a
+    /// dataset (dataset.h): its parts, in unit order, as one file, after
+    /// checking that each belongs to its unit and none is missing (the
+    /// summary's volume is the parts' volumes summed, which may differ from
+    /// a single file's in the last bits; counts and digest are exact).
     explicit TetsReader(std::string path);
     ~TetsReader();
     TetsReader(const TetsReader&) = delete;
@@ -202,14 +220,27 @@ public:
     const TetsSummary& summary() const { return summary_; }
     const std::vector<ChunkEntry>& index() const { return index_; }
     std::uint64_t chunk_count() const { return index_.size(); }
+    /// The files read: one, or a dataset's parts.
+    const std::vector<TetsPart>& parts() const { return parts_; }
+    bool is_dataset() const { return dataset_; }
 
     /// Reads and validates chunk k (index order) into `out`.
     void read_chunk(std::uint64_t k, ChunkData& out);
+    /// The encoded bytes (chunk header and payload) of the chunk read last,
+    /// checksum verified: a merge copies them without encoding again.
+    const std::vector<unsigned char>& chunk_bytes() const { return buffer_; }
 
 private:
+    void open_file();
+    void open_dataset();
+    void open_part(std::size_t p);
     [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
     void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);
     std::string path_;
+    std::string file_path_;  ///< of the file open: path_, or a part's
+    std::vector<TetsPart> parts_;
+    std::size_t open_part_ = 0;
+    bool dataset_ = false;
     struct CloseFile {
         void operator()(std::FILE* f) const { std::fclose(f); }
     };

@@ -16,13 +16,21 @@
 
 namespace tetstream::detail {
 
+/// A pipeline item: blocks [first_block, end_block) of a chunk, counted from
+/// the chunk's first (none: an empty chunk of a whole run, read and counted).
+struct StreamItem {
+    std::uint64_t chunk = 0;
+    std::uint64_t first_block = 0, end_block = 0;
+    bool last_of_chunk = false;
+};
+
 /// Threads and tokens for the settings, checked against the machine, and
-/// the chunks and work blocks (numbered over the file) to refine.
+/// the items to refine, in file order.
 struct StreamPlan {
     unsigned threads = 0;
     unsigned tokens = 0;
-    std::uint64_t first_chunk = 0, end_chunk = 0;
-    std::uint64_t first_block = 0, end_block = 0;
+    std::vector<StreamItem> items;
+    std::uint64_t chunks = 0;  ///< chunks the items are of
 };
 StreamPlan plan_stream(const StreamSettings& settings, const WorkBlocks& blocks, const std::string& input);
 
@@ -39,25 +47,30 @@ public:
 /// guarantee that none passes unseen).
 void check_leaves(const ChunkData& piece, const std::string& input);
 
-/// One chunk in flight: its input and the piece being filled. Reused.
+/// One item in flight: its chunk (shared with the chunk's other items) and
+/// the piece being filled. Reused.
 struct StreamWork {
     StreamWork(std::uint32_t attributes, std::uint64_t piece_bytes) : builder(attributes, piece_bytes) {}
-    std::uint64_t chunk = 0;
-    std::uint64_t first_block = 0, end_block = 0;  ///< of the chunk, counted from its first
-    ChunkData input;
+    StreamItem item;
+    std::uint64_t chunk_start = 0;  ///< the chunk's first block, numbered over the file
+    std::shared_ptr<const ChunkData> input;
     PieceBuilder builder;
     std::uint64_t sequence = 0;
     std::uint64_t flushed = 0;
 };
 
 /// Per-thread engine state: refiner (with its edge cache), criterion (with
-/// its accessors), and the chunk's corners sampled once.
+/// its accessors), and the item's corners, each sampled once: `stamp` says
+/// for which item a corner was (a vertex that two items use is sampled by
+/// each, to the same values).
 template <class Criterion>
 struct StreamWorker {
     StreamWorker(const RefineLimits& limits, const Criterion& prototype) : refiner(limits), criterion(prototype) {}
     TetRefiner refiner;
     Criterion criterion;
     std::vector<Vertex> corners;
+    std::vector<std::uint64_t> stamp;
+    std::uint64_t items = 0;
 };
 
 /// The leaf sink: into the piece, handing it (checked) to the sink when full.
@@ -71,7 +84,7 @@ struct FlushingSink {
         if (work.builder.full()) {
             check_leaves(work.builder.piece(), input);
             sink.append_chunk(work.builder.piece());
-            work.builder.reset(work.chunk, ++work.sequence);
+            work.builder.reset(work.item.chunk, ++work.sequence);
             ++work.flushed;
         }
     }
@@ -81,29 +94,47 @@ struct FlushingSink {
 /// (tsan_handoff.h); its address is all that is used.
 inline constexpr char kStagesBuilt = 0;
 
-/// Stage 2 for one chunk: sample its corners, refine each tetrahedron of
-/// its blocks in the range, a new piece at each block.
+/// The corners of the item's tetrahedra [first, end), copied from its chunk
+/// and sampled (a sampling criterion), once each.
+template <class Criterion>
+void sample_corners(const ChunkData& chunk, std::size_t first, std::size_t end, StreamWorker<Criterion>& worker) {
+    if (worker.corners.size() < chunk.vertices.size()) {
+        worker.corners.resize(chunk.vertices.size());
+        worker.stamp.resize(chunk.vertices.size(), 0);
+    }
+    const std::uint64_t item = ++worker.items;
+    for (std::size_t t = first; t < end; ++t)
+        for (const std::uint32_t v : chunk.tets[t].v) {
+            if (worker.stamp[v] == item) continue;
+            worker.stamp[v] = item;
+            worker.corners[v] = chunk.vertices[v];
+            if constexpr (SamplingCriterion<Criterion>) worker.criterion.sample(worker.corners[v]);
+        }
+}
+
+/// Stage 2 for one item: sample its corners, refine each tetrahedron of
+/// its blocks, a new piece at each block.
 template <class Criterion, class Sink>
-void refine_chunk(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
+void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
     w.flushed = 0;
-    worker.corners.assign(w.input.vertices.begin(), w.input.vertices.end());
-    if constexpr (SamplingCriterion<Criterion>)
-        for (Vertex& v : worker.corners)
-            worker.criterion.sample(v);
+    const ChunkData& chunk = *w.input;
+    const std::size_t tets = chunk.tets.size();
+    sample_corners(chunk, std::min<std::size_t>(tets, w.item.first_block * kWorkBlockTets),
+                   std::min<std::size_t>(tets, w.item.end_block * kWorkBlockTets), worker);
     FlushingSink<Sink> leaves{w, sink, input};
-    for (std::uint64_t block = w.first_block; block < w.end_block; ++block) {
+    for (std::uint64_t block = w.item.first_block; block < w.item.end_block; ++block) {
         w.sequence = piece_sequence(block, 0);
-        w.builder.reset(w.chunk, w.sequence);
-        const std::size_t end = std::min<std::size_t>(w.input.tets.size(), (block + 1) * kWorkBlockTets);
+        w.builder.reset(w.item.chunk, w.sequence);
+        const std::size_t end = std::min<std::size_t>(tets, (block + 1) * kWorkBlockTets);
         for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
             w.builder.set_origin(static_cast<std::uint32_t>(t));
             try {
-                worker.refiner.refine(worker.corners.data(), w.input.tets[t].v, worker.criterion, leaves,
+                worker.refiner.refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, leaves,
                                       corners_sampled);
             } catch (const LeafRejected&) {
                 throw;  // named already; its tetrahedron may be an earlier one of the piece
             } catch (const RefineError& e) {
-                throw RefineError(input + ": chunk " + std::to_string(w.chunk) + ", tetrahedron " +
+                throw RefineError(input + ": chunk " + std::to_string(w.item.chunk) + ", tetrahedron " +
                                   std::to_string(t) + ": " + e.what());
             }
         }
@@ -112,6 +143,7 @@ void refine_chunk(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, co
         // order.
         check_leaves(w.builder.piece(), input);
         if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
+        if constexpr (BlockAwareSink<Sink>) sink.block_done(w.chunk_start + block);
     }
 }
 
@@ -137,16 +169,34 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     result.tokens = plan.tokens;
     // One StreamWork per token, owned here; the pipeline passes them around
     // by pointer and returns each to the free list in its last stage.
+    std::mutex pool_mutex;
+    std::vector<std::unique_ptr<ChunkData>> free_chunks;  // declared first: the items' chunks return here
     std::vector<std::unique_ptr<StreamWork>> storage;
     std::vector<StreamWork*> free_work;
-    std::mutex pool_mutex;
     for (unsigned i = 0; i < plan.tokens; ++i) {
         storage.push_back(std::make_unique<StreamWork>(s.attribute_count, s.piece_bytes));
         free_work.push_back(storage.back().get());
     }
+    // Chunks in flight, shared by their items; each goes back to the free
+    // list (its buffers kept) when its last item lets it go.
+    auto take_chunk = [&] {
+        std::unique_ptr<ChunkData> c;
+        {
+            std::lock_guard lock(pool_mutex);
+            if (!free_chunks.empty()) {
+                c = std::move(free_chunks.back());
+                free_chunks.pop_back();
+            }
+        }
+        if (!c) c = std::make_unique<ChunkData>();
+        return std::shared_ptr<ChunkData>(c.release(), [&](ChunkData* done) {
+            std::lock_guard lock(pool_mutex);
+            free_chunks.emplace_back(done);
+        });
+    };
     tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
         [&] { return StreamWorker<Criterion>(s.limits, prototype); });
-    ProgressThrottle progress(s.progress, "refine", plan.end_chunk - plan.first_chunk);
+    ProgressThrottle progress(s.progress, "refine", plan.chunks);
     auto bytes_written = [&]() -> std::uint64_t {
         if constexpr (requires { sink.bytes_written(); })
             return sink.bytes_written();
@@ -154,7 +204,9 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
             return 0;
     };
 
-    std::uint64_t next = plan.first_chunk;
+    std::size_t next = 0;
+    std::shared_ptr<ChunkData> current;  // the chunk the next item may be of
+    std::uint64_t current_chunk = 0;
     // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
     // input stage's state, &result for the output stage's, each StreamWork
     // for the item it carries.
@@ -165,7 +217,8 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     auto read_stage = [&](tbb::flow_control& fc) -> StreamWork* {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
-        if (next == plan.end_chunk) {
+        if (next == plan.items.size()) {
+            current.reset();
             fc.stop();
             TETSTREAM_HANDOFF_RELEASE(&next);
             return nullptr;
@@ -177,11 +230,16 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
             free_work.pop_back();
         }
         TETSTREAM_HANDOFF_ACQUIRE(w);
-        w->chunk = next++;
-        const std::uint64_t chunk_start = blocks.first_of_chunk(w->chunk);
-        w->first_block = std::max(plan.first_block, chunk_start) - chunk_start;
-        w->end_block = std::min(plan.end_block, chunk_start + blocks.blocks_in_chunk(w->chunk)) - chunk_start;
-        input.read_chunk(w->chunk, w->input);
+        w->item = plan.items[next++];
+        w->chunk_start = blocks.first_of_chunk(w->item.chunk);
+        if (!current || current_chunk != w->item.chunk) {
+            current.reset();
+            current = take_chunk();
+            current_chunk = w->item.chunk;
+            input.read_chunk(current_chunk, *current);
+        }
+        w->input = current;
+        if (w->item.last_of_chunk) current.reset();
         TETSTREAM_HANDOFF_RELEASE(&next);
         TETSTREAM_HANDOFF_RELEASE(w);
         return w;
@@ -200,7 +258,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
                 TETSTREAM_HANDOFF_RELEASE(w);
             }
         } release{w, &worker};
-        refine_chunk(*w, worker, sink, input.path());
+        refine_item(*w, worker, sink, input.path());
         return w;
     };
     auto write_stage = [&](StreamWork* w) {
@@ -208,10 +266,13 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         TETSTREAM_HANDOFF_ACQUIRE(w);
         TETSTREAM_HANDOFF_ACQUIRE(&result);
         result.flushed_pieces += w->flushed;
-        result.input_tets += tets_in_blocks(w->input.tets.size(), w->first_block, w->end_block);
-        result.input_blocks += w->end_block - w->first_block;
-        ++result.input_chunks;
-        progress.advance(1, bytes_written());
+        result.input_tets += tets_in_blocks(w->input->tets.size(), w->item.first_block, w->item.end_block);
+        result.input_blocks += w->item.end_block - w->item.first_block;
+        if (w->item.last_of_chunk) {
+            ++result.input_chunks;
+            progress.advance(1, bytes_written());
+        }
+        w->input.reset();
         TETSTREAM_HANDOFF_RELEASE(&result);
         TETSTREAM_HANDOFF_RELEASE(w);
         std::lock_guard lock(pool_mutex);
@@ -233,8 +294,11 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     } catch (...) {
         // A stage threw: the items and workers it let go of are destroyed
         // here, whichever stage they were in.
-        for (const auto& w : storage)
+        for (const auto& w : storage) {
             TETSTREAM_HANDOFF_ACQUIRE(w.get());
+            w->input.reset();
+        }
+        current.reset();
         for (const StreamWorker<Criterion>& w : workers)
             TETSTREAM_HANDOFF_ACQUIRE(&w);
         throw;

@@ -32,7 +32,7 @@ target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteri
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
-  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_verify.cpp
+  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/refine_options.cpp cli/command_verify.cpp
   cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_merge.cpp cli/command_demo.cpp
   cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -45,4 +45,18 @@ target_compile_definitions(tetstream PRIVATE TETSTREAM_VERSION="${PROJECT_VERSIO
 option(TETSTREAM_UNITY_CLI "Compile the command line's files in unity batches" ON)
 if(TETSTREAM_UNITY_CLI)
   set_target_properties(tetstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 7)
+endif()
+
+# The MPI driver (stream/mpi/), built when MPI is found: no MPI anywhere else.
+find_package(MPI COMPONENTS CXX QUIET)
+if(MPI_CXX_FOUND)
+  add_executable(tetstream-mpi mpi/main.cpp mpi/unit_handout.cpp cli/cli.cpp cli/report_json.cpp cli/refine_options.cpp)
+  target_include_directories(tetstream-mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
+  target_link_libraries(tetstream-mpi PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json MPI::MPI_CXX
+                                              tetstream_warnings)
+  target_compile_definitions(tetstream-mpi PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")
+  install(TARGETS tetstream-mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  message(STATUS "tetstream: MPI found: building tetstream-mpi")
+else()
+  message(STATUS "tetstream: MPI not found: tetstream-mpi is not built (Debian: libopenmpi-dev)")
 endif()

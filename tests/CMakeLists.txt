@@ -25,6 +25,10 @@ set(TETSTREAM_TEST_SOURCES
   criteria_vdb_file_check.cpp
   stream_surface_mesh.cpp
   docs_commands.cpp)
+# The MPI driver's tests, where it is built (stream/CMakeLists.txt).
+if(TARGET tetstream-mpi)
+  list(APPEND TETSTREAM_TEST_SOURCES stream_mpi.cpp)
+endif()
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
                                               tetstream_warnings)
@@ -34,6 +38,11 @@ target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJE
                                                    TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
                                                    TETSTREAM_CLI="$<TARGET_FILE:tetstream>")
 add_dependencies(tetstream_tests tetstream)
+if(TARGET tetstream-mpi)
+  target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_MPI_CLI="$<TARGET_FILE:tetstream-mpi>"
+                                                     TETSTREAM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(tetstream_tests tetstream-mpi)
+endif()
 # Under the sanitizers: OpenVDB's own leak on a damaged file's error path
 # (lsan.supp) is not ours to report.
 set(TETSTREAM_TEST_ENVIRONMENT "")

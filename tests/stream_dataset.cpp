@@ -5,6 +5,7 @@
 // damaged or foreign part is named.
 #include <fcntl.h>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -57,18 +58,20 @@ std::size_t temporaries_in(const fs::path& dir) {
 pid_t start_refine(const fs::path& in, const fs::path& dir, std::vector<std::string> args) {
     std::vector<std::string> argv{TETSTREAM_CLI, "refine", in.string(), "-o", dir.string(), "--quiet"};
     argv.insert(argv.end(), args.begin(), args.end());
-    const pid_t pid = ::fork();
-    REQUIRE(pid >= 0);
-    if (pid == 0) {
-        const int null = ::open("/dev/null", O_WRONLY);  // its summary lines: the test reads the directory
-        if (null >= 0) ::dup2(null, 1);
-        std::vector<char*> c;
-        for (std::string& a : argv)
-            c.push_back(a.data());
-        c.push_back(nullptr);
-        ::execv(TETSTREAM_CLI, c.data());
-        ::_exit(127);
-    }
+    std::vector<char*> c;
+    for (std::string& a : argv)
+        c.push_back(a.data());
+    c.push_back(nullptr);
+    // posix_spawn, not fork: the test process has threads (and atfork
+    // handlers) that a forked child could deadlock on. Its summary lines go
+    // to /dev/null: the test reads the directory.
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+    pid_t pid = -1;
+    const int spawned = ::posix_spawn(&pid, TETSTREAM_CLI, &actions, nullptr, c.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    REQUIRE(spawned == 0);
     return pid;
 }
 

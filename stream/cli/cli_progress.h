@@ -16,6 +16,11 @@ inline void print_progress(const ProgressUpdate& u) {
     }
     char written[48] = "";
     if (u.bytes_written) std::snprintf(written, sizeof written, ", %.1f MB written", double(u.bytes_written) * 1e-6);
+    if (u.total == 0) {  // a total not known in advance (units handed out as the job goes)
+        std::fprintf(stderr, "%.*s: %llu chunks%s, %.1f s\n", task, u.task.data(),
+                     static_cast<unsigned long long>(u.done), written, u.seconds);
+        return;
+    }
     std::fprintf(stderr, "%.*s: %llu/%llu chunks (%.1f%%)%s, %.1f s\n", task, u.task.data(),
                  static_cast<unsigned long long>(u.done), static_cast<unsigned long long>(u.total),
                  u.total ? 100.0 * double(u.done) / double(u.total) : 100.0, written, u.seconds);

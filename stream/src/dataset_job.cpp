@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -123,22 +124,22 @@ std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const Prepa
 }
 
 /// The sink of refine_units: each piece into its unit's part, created at
-/// the unit's first piece and finished at its last block.
+/// the unit's first piece and finished at its last block. Units are added
+/// (add) by the pipeline's input stage before any of their items is issued.
 class DatasetSink {
 public:
-    DatasetSink(const DatasetManifest& m, const std::string& dir, const std::vector<std::uint64_t>& units,
-                const TetsHeader& header)
-        : manifest_(m) {
-        for (const std::uint64_t u : units) {
-            auto unit = std::make_unique<Unit>();
-            unit->number = u;
-            unit->first_block = m.units[u].first_block;
-            unit->remaining = m.units[u].end_block - m.units[u].first_block;
-            unit->path = part_path(dir, u);
-            unit->header = header;
-            unit->header.generator = part_generator(m, u, header.generator);
-            units_.push_back(std::move(unit));
-        }
+    DatasetSink(const DatasetManifest& m, const std::string& dir, const TetsHeader& header)
+        : manifest_(m), dir_(dir), header_(header), units_(m.units.size()) {}
+
+    void add(std::uint64_t u) {
+        if (units_[u]) throw SettingError(dir_ + ": unit " + std::to_string(u) + " handed out twice");
+        auto unit = std::make_unique<Unit>();
+        unit->remaining = manifest_.units[u].end_block - manifest_.units[u].first_block;
+        unit->path = part_path(dir_, u);
+        unit->header = header_;
+        unit->header.generator = part_generator(manifest_, u, header_.generator);
+        units_[u] = std::move(unit);
+        ++added_;
     }
 
     void append_chunk(const ChunkData& piece) {
@@ -156,11 +157,11 @@ public:
     }
 
     std::uint64_t bytes_written() const { return bytes_; }
+    std::uint64_t added() const { return added_; }
     std::uint64_t finished() const { return finished_; }
 
 private:
     struct Unit {
-        std::uint64_t number = 0, first_block = 0;
         std::atomic<std::uint64_t> remaining{0};
         std::string path;
         TetsHeader header;
@@ -168,36 +169,47 @@ private:
         std::unique_ptr<TetsWriter> writer;
     };
     Unit& unit_of(std::uint64_t block) {
-        const auto after = std::upper_bound(units_.begin(), units_.end(), block,
-                                            [](std::uint64_t b, const auto& u) { return b < u->first_block; });
-        return **(after - 1);
+        const auto after = std::upper_bound(manifest_.units.begin(), manifest_.units.end(), block,
+                                            [](std::uint64_t b, const DatasetUnit& u) { return b < u.first_block; });
+        return *units_[static_cast<std::size_t>(after - manifest_.units.begin()) - 1];
     }
     const DatasetManifest& manifest_;
-    std::vector<std::unique_ptr<Unit>> units_;  // by first block
+    std::string dir_;
+    TetsHeader header_;
+    std::vector<std::unique_ptr<Unit>> units_;  // by unit number; null: not handed to this run
+    std::uint64_t added_ = 0;                   // by the input stage only
     std::atomic<std::uint64_t> bytes_{0}, finished_{0};
 };
 
 template <class Criterion>
 RefineJobResult refine_units_with(const Criterion& criterion, const PreparedRefineJob& job, const DatasetManifest& m,
-                                  const std::string& dir, const std::vector<std::uint64_t>& units) {
+                                  const std::string& dir, const std::function<bool(std::uint64_t&)>& next_unit) {
     const RefineJobOptions& o = job.options();
     const auto start = std::chrono::steady_clock::now();
     TetsReader reader(o.input);
     if (reader.summary().digest != m.input_digest || reader.chunk_count() != m.input_chunks)
         throw SettingError(dir + ": the dataset was made from another input than " + o.input);
+    DatasetSink sink(m, dir, job.header());
     StreamSettings settings;
     settings.threads = o.threads;
-    for (const std::uint64_t u : units)
-        settings.block_ranges.push_back({m.units[u].first_block, m.units[u].end_block});
+    settings.next_blocks = [&](BlockRange& range) {
+        std::uint64_t u = 0;
+        if (!next_unit(u)) return false;
+        if (u >= m.units.size())
+            throw SettingError(dir + ": unit " + std::to_string(u) + " is not one of the plan's " +
+                               std::to_string(m.units.size()));
+        sink.add(u);
+        range = {m.units[u].first_block, m.units[u].end_block};
+        return true;
+    };
     settings.limits = o.limits;
     settings.attribute_count = job.header().attribute_count;
     settings.piece_bytes = o.piece_bytes;
     settings.tokens_per_thread = o.tokens_per_thread;
     settings.progress = o.progress;
-    DatasetSink sink(m, dir, units, job.header());
     const StreamResult s = refine_stream(reader, criterion, sink, settings);
-    if (sink.finished() != units.size())
-        throw std::logic_error(dir + ": " + std::to_string(units.size() - sink.finished()) + " units were not finished");
+    if (sink.finished() != sink.added())
+        throw std::logic_error(dir + ": " + std::to_string(sink.added() - sink.finished()) + " units were not finished");
     RefineJobResult r;
     r.counters = s.counters;
     r.input_chunks = s.input_chunks;
@@ -209,6 +221,7 @@ RefineJobResult refine_units_with(const Criterion& criterion, const PreparedRefi
     r.grid_samples = s.criterion_samples;
     r.output_bytes = sink.bytes_written();
     r.output.tet_count = s.counters.leaves;
+    r.output.chunk_count = sink.finished();
     r.seconds = seconds_since(start);
     r.prepare_seconds = job.prepare_seconds();
     return r;
@@ -379,16 +392,21 @@ std::string check_part(const DatasetManifest& m, const std::string& dir, std::ui
 }
 
 RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest& m, const std::string& dir,
+                             const std::function<bool(std::uint64_t&)>& next_unit) {
+    if (const FieldCriterion* field = job.field_criterion()) return refine_units_with(*field, job, m, dir, next_unit);
+    return refine_units_with(*job.sphere_criterion(), job, m, dir, next_unit);
+}
+
+RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest& m, const std::string& dir,
                              std::vector<std::uint64_t> units) {
-    std::sort(units.begin(), units.end());
-    if (std::adjacent_find(units.begin(), units.end()) != units.end())
-        throw SettingError(dir + ": a unit listed twice");
-    if (!units.empty() && units.back() >= m.units.size())
-        throw SettingError(dir + ": unit " + std::to_string(units.back()) + " is not one of the plan's " +
-                           std::to_string(m.units.size()));
     if (units.empty()) return {};
-    if (const FieldCriterion* field = job.field_criterion()) return refine_units_with(*field, job, m, dir, units);
-    return refine_units_with(*job.sphere_criterion(), job, m, dir, units);
+    std::sort(units.begin(), units.end());
+    std::size_t next = 0;
+    return refine_units(job, m, dir, [&](std::uint64_t& u) {
+        if (next == units.size()) return false;
+        u = units[next++];
+        return true;
+    });
 }
 
 DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobOptions& o) {

@@ -72,6 +72,15 @@ std::vector<StreamItem> stream_items(const std::vector<BlockRange>& ranges, cons
 
 }  // namespace
 
+std::vector<StreamItem> items_of_range(const BlockRange& r, const WorkBlocks& blocks, std::uint64_t per_item,
+                                       const std::string& input) {
+    if (r.first >= r.end || r.end > blocks.count())
+        throw SettingError(input + ": work block range " + range_text(r) + " is not within the file's " +
+                           std::to_string(blocks.count()) + " blocks");
+    return stream_items({r}, blocks, std::max<std::uint64_t>(1, per_item), false, blocks.chunk_of(r.first),
+                        blocks.chunk_of(r.end - 1) + 1);
+}
+
 StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const std::string& input) {
     StreamPlan plan;
     const std::uint64_t input_chunks = blocks.chunk_count();
@@ -86,9 +95,11 @@ StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const 
     const std::vector<BlockRange> ranges =
         block_ranges(s, blocks, blocks.first_of_chunk(first_chunk), blocks.first_of_chunk(end_chunk), input);
     const bool every_block = s.block_ranges.empty() && s.blocks.first == 0 && s.blocks.end == BlockRange{}.end;
-    plan.items = stream_items(ranges, blocks, s.blocks_per_item, every_block, first_chunk, end_chunk);
-    for (const StreamItem& item : plan.items)
-        plan.chunks += item.last_of_chunk;
+    if (!s.next_blocks) {
+        plan.items = stream_items(ranges, blocks, s.blocks_per_item, every_block, first_chunk, end_chunk);
+        for (const StreamItem& item : plan.items)
+            plan.chunks += item.last_of_chunk;
+    }
     if (s.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
     // TBB runs no more workers than the machine has: more would be reported
     // and sized for (a piece buffer per token) without running.

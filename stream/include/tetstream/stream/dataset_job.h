@@ -36,6 +36,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,14 @@ std::string check_part(const DatasetManifest& m, const std::string& dir, std::ui
 /// finished before an error stay.
 RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest& m, const std::string& dir,
                              std::vector<std::uint64_t> units);
+
+/// The same with the units handed out one at a time by `next_unit` (false:
+/// no more), called from the pipeline's serial input stage when it has
+/// issued the previous unit's blocks: an MPI rank asks its coordinator
+/// there, and its pipeline never drains between units. A unit handed out
+/// twice is an error (SettingError).
+RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest& m, const std::string& dir,
+                             const std::function<bool(std::uint64_t&)>& next_unit);
 
 /// One shard's run (see above).
 DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobOptions& options);

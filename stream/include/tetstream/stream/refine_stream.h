@@ -51,6 +51,7 @@
 #pragma once
 
 #include <concepts>
+#include <functional>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -75,6 +76,13 @@ struct StreamSettings {
     /// If not empty, the work blocks to refine instead of `blocks`: ranges
     /// in increasing order, disjoint (a dataset's units, dataset.h).
     std::vector<BlockRange> block_ranges;
+    /// If set, the work blocks to refine come from here instead, one range
+    /// at a time: the serial input stage calls it for the next range when it
+    /// has issued the last one's items (so the pipeline never drains
+    /// between ranges), until it returns false. A dataset's units handed out
+    /// by an MPI coordinator arrive this way (dataset_job.h). The chunk and
+    /// block settings above are then not used.
+    std::function<bool(BlockRange&)> next_blocks;
     /// A pipeline item is at most this many blocks of one chunk (the chunk
     /// is read once for all its items): a mesh of few large chunks still
     /// keeps every thread busy. Pieces do not depend on it.
@@ -90,7 +98,8 @@ struct StreamSettings {
 
 struct StreamResult {
     RefineCounters counters;
-    std::uint64_t input_chunks = 0;  ///< chunks read: those of the range that hold its blocks (a whole run: all)
+    std::uint64_t input_chunks = 0;  ///< chunks read: those of the range that hold its blocks (a whole run: all;
+                                     ///< with next_blocks, a chunk read again for a later range counts again)
     std::uint64_t input_tets = 0;
     std::uint64_t input_blocks = 0;  ///< work blocks refined (work_blocks.h)
     std::uint64_t flushed_pieces = 0;  ///< pieces handed over before their block finished (explosions)

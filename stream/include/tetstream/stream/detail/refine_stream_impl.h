@@ -34,6 +34,11 @@ struct StreamPlan {
 };
 StreamPlan plan_stream(const StreamSettings& settings, const WorkBlocks& blocks, const std::string& input);
 
+/// The items of one more range (StreamSettings::next_blocks), checked
+/// against the file's blocks.
+std::vector<StreamItem> items_of_range(const BlockRange& range, const WorkBlocks& blocks, std::uint64_t per_item,
+                                       const std::string& input);
+
 /// An unsound leaf, with the input, chunk and tetrahedron it came from in
 /// its message (the engine's own errors get those where they are caught).
 class LeafRejected : public RefineError {
@@ -162,7 +167,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     using namespace detail;
     const auto start = std::chrono::steady_clock::now();
     const WorkBlocks blocks(input.index());
-    const StreamPlan plan = plan_stream(s, blocks, input.path());
+    StreamPlan plan = plan_stream(s, blocks, input.path());
     StreamResult result;
     result.threads = plan.threads;
     result.threads_requested = s.threads;
@@ -217,6 +222,11 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     auto read_stage = [&](tbb::flow_control& fc) -> StreamWork* {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
+        BlockRange more;
+        while (next == plan.items.size() && s.next_blocks && s.next_blocks(more)) {
+            plan.items = items_of_range(more, blocks, s.blocks_per_item, input.path());
+            next = 0;
+        }
         if (next == plan.items.size()) {
             current.reset();
             fc.stop();

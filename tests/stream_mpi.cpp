@@ -1,0 +1,126 @@
+// Tests of the MPI driver (stream/mpi/): `mpirun -np K tetstream-mpi refine`
+// gives the single run's leaves and digest for K = 1, 2, 3, and a job that
+// loses a rank (SIGKILL) or is stopped (SIGTERM to mpirun) resumes to the
+// same digest with the same command.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <filesystem>
+#include <regex>
+#include <thread>
+
+#include "stream_check.h"
+#include "tetstream/stream/dataset.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string content_digest(const std::string& path) {
+    std::smatch m;
+    const std::string text = test::run(test::cli() + " info " + path).output;
+    return std::regex_search(text, m, std::regex("content digest ([0-9a-f]{16})")) ? m[1].str() : "none";
+}
+
+/// mpirun as the tests run it: every rank on this machine (--oversubscribe:
+/// more ranks than cores), as root where CI runs as root.
+std::string mpirun(int ranks) {
+    return std::string(TETSTREAM_MPIEXEC) + " --oversubscribe" + (::geteuid() == 0 ? " --allow-run-as-root" : "") +
+           " -np " + std::to_string(ranks) + " " + TETSTREAM_MPI_CLI;
+}
+
+std::size_t parts_in(const fs::path& dir) {
+    std::size_t n = 0;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+        n += e.path().filename().string().rfind("unit-", 0) == 0;
+    return n;
+}
+
+/// Runs `command` in the background (its own process group) until `dir`
+/// holds `parts` parts, then sends `signal_number` to what `target` picks:
+/// the group (mpirun and its ranks), or one rank. Returns whether the run
+/// was caught before it ended.
+bool interrupt(const std::string& command, const fs::path& dir, std::size_t parts, int signal_number, bool one_rank) {
+    // posix_spawn, not fork: the test process has threads (and atfork
+    // handlers) that a forked child could deadlock on.
+    const std::string quiet = command + " > /dev/null 2>&1";
+    const char* argv[] = {"sh", "-c", quiet.c_str(), nullptr};
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&attributes, 0);  // its own group: mpirun and the ranks get one signal
+    pid_t pid = -1;
+    const int spawned = ::posix_spawn(&pid, "/bin/sh", nullptr, &attributes, const_cast<char* const*>(argv), environ);
+    posix_spawnattr_destroy(&attributes);
+    REQUIRE(spawned == 0);
+
+    bool caught = false;
+    for (int i = 0; i < 30000 && !caught; ++i) {
+        int status = 0;
+        if (::waitpid(pid, &status, WNOHANG) == pid) return false;
+        caught = parts_in(dir) >= parts;
+        if (!caught) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (one_rank)  // a node lost: one rank killed, the others ended by mpirun
+        // (mp[i]: the pattern does not match the shell that runs pkill)
+        CHECK(test::run("pkill -KILL -n -f 'tetstream-mp[i] refine.* " + dir.filename().string() + "'").status == 0);
+    else
+        ::kill(-pid, signal_number);
+    int status = 0;
+    REQUIRE(::waitpid(pid, &status, 0) == pid);
+    CHECK(!(WIFEXITED(status) && WEXITSTATUS(status) == 0));
+    return caught;
+}
+
+}  // namespace
+
+TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and the dataset verifies",
+          "[stream][mpi][dataset][cli]") {
+    const auto dir = test::work_dir("mpi_ranks");
+    const std::string cli = "cd " + dir.string() + " && ";
+    REQUIRE(test::run(cli + test::cli() + " gen box --cells 12 --chunk-tets 3000 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + test::cli() + " refine box.tets -o single.tets --min-length 0.01 --quiet").status == 0);
+    const std::string single = content_digest((dir / "single.tets").string());
+    for (const int ranks : {1, 2, 3}) {
+        INFO(ranks << " ranks");
+        const std::string ds = std::to_string(ranks) + "_ranks";
+        const test::Run r = test::run(cli + mpirun(ranks) + " refine box.tets -o " + ds + " --min-length 0.01 --quiet");
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("refined on " + std::to_string(ranks) + " ranks"));
+        CHECK(content_digest((dir / ds).string()) == single);
+        CHECK(test::run(cli + test::cli() + " verify " + ds + " --input box.tets").status == 0);
+    }
+    // Run again: everything is kept, nothing refined.
+    const test::Run again = test::run(cli + mpirun(2) + " refine box.tets -o 2_ranks --min-length 0.01 --quiet");
+    REQUIRE(again.status == 0);
+    CHECK_THAT(again.output, Catch::Contains("0 units refined") && Catch::Contains("45 kept"));
+    // Not a dataset, or a shard option: refused by every rank alike.
+    const test::Run file = test::run(cli + mpirun(2) + " refine box.tets -o f.tets --quiet");
+    CHECK(file.status != 0);
+    CHECK_THAT(file.output, Catch::Contains("tetstream-mpi writes a dataset"));
+}
+
+TEST_CASE("mpi: a job that loses a rank or is stopped, run again, gives the uninterrupted digest",
+          "[stream][mpi][dataset][cli][reliability]") {
+    const auto dir = test::work_dir("mpi_resume");
+    const std::string cli = "cd " + dir.string() + " && ";
+    REQUIRE(test::run(cli + test::cli() + " gen box --cells 12 --chunk-tets 3000 -o box.tets --quiet").status == 0);
+    const std::string job = " refine box.tets --min-length 0.003 --threads 1 --quiet -o ";
+    REQUIRE(test::run(cli + test::cli() + job + "single.tets").status == 0);
+    const std::string single = content_digest((dir / "single.tets").string());
+    fs::remove(dir / "single.tets");
+    CHECK(interrupt(cli + mpirun(2) + job + "ds", dir / "ds", 5, SIGKILL, true));
+    CHECK(interrupt(cli + mpirun(2) + job + "ds", dir / "ds", 25, SIGTERM, false));
+    const DatasetStatus part_way = dataset_status((dir / "ds").string());
+    CHECK(part_way.faulty.empty());
+    CHECK_FALSE(part_way.missing.empty());
+    const test::Run r = test::run(cli + mpirun(3) + job + "ds");
+    REQUIRE(r.status == 0);
+    CHECK(content_digest((dir / "ds").string()) == single);
+}

@@ -16,7 +16,6 @@
 #include <fstream>
 #include <numeric>
 #include <random>
-#include <regex>
 #include <thread>
 
 #include "stream_check.h"
@@ -34,8 +33,9 @@ std::string digest_of(const std::string& path) {
 
 /// "content digest 0123..." from info's text.
 std::string content_digest(const std::string& info_text) {
-    std::smatch m;
-    return std::regex_search(info_text, m, std::regex("content digest ([0-9a-f]{16})")) ? m[1].str() : "none";
+    // (std::regex trips GCC 12's maybe-uninitialized warning under the sanitizers)
+    const auto at = info_text.find("content digest ");
+    return at == std::string::npos ? "none" : info_text.substr(at + 15, 16);
 }
 
 std::size_t parts_in(const fs::path& dir) {
@@ -91,7 +91,7 @@ struct Workload {
     std::string single_digest;
 };
 
-/// A box of 10,368 tetrahedra in 8 chunks (41 work blocks) and the digest
+/// A box of 10,368 tetrahedra in 8 chunks (48 work blocks, 45 units) and the digest
 /// of its single-file refinement with `refine_args`.
 Workload workload(const std::string& name, const std::string& refine_args) {
     Workload w;
@@ -164,9 +164,9 @@ TEST_CASE("dataset: shards of an adaptive refinement get about equal work", "[st
                         .status == 0);
             std::ifstream report(dir / "r.json");
             const std::string text((std::istreambuf_iterator<char>(report)), std::istreambuf_iterator<char>());
-            std::smatch m;
-            REQUIRE(std::regex_search(text, m, std::regex("\"shard_leaves\": ?([0-9]+)")));
-            leaves.push_back(std::stoull(m[1].str()));
+            const auto at = text.find("\"shard_leaves\":");
+            REQUIRE(at != std::string::npos);
+            leaves.push_back(std::stoull(text.substr(text.find_first_of("0123456789", at))));
         }
         const double mean = double(std::accumulate(leaves.begin(), leaves.end(), std::uint64_t(0))) / shards;
         const double largest = double(*std::max_element(leaves.begin(), leaves.end()));
@@ -178,7 +178,7 @@ TEST_CASE("dataset: a shard killed at several points, then run again, gives the 
           "[stream][dataset][cli][reliability]") {
     const Workload w = workload("dataset_kill", "--min-length 0.003");
     const fs::path ds = w.dir / "ds";
-    // Killed with SIGKILL after 4, then after 20 of the 41 parts (each time
+    // Killed with SIGKILL after 4, then after 20 of the 45 parts (each time
     // on one thread, so the run is long enough to be caught).
     for (const std::size_t parts : {4u, 20u}) {
         INFO("killed after " << parts << " parts");

@@ -10,7 +10,6 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
-#include <regex>
 #include <thread>
 
 #include "stream_check.h"
@@ -22,9 +21,9 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string content_digest(const std::string& path) {
-    std::smatch m;
     const std::string text = test::run(test::cli() + " info " + path).output;
-    return std::regex_search(text, m, std::regex("content digest ([0-9a-f]{16})")) ? m[1].str() : "none";
+    const auto at = text.find("content digest ");  // (no std::regex: GCC 12's warnings under the sanitizers)
+    return at == std::string::npos ? "none" : text.substr(at + 15, 16);
 }
 
 /// mpirun as the tests run it: every rank on this machine (--oversubscribe:

@@ -1,7 +1,10 @@
 // tetstream CLI — progress lines on stderr, the command line's ProgressCallback.
 #pragma once
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <memory>
 
 #include "tetstream/stream/progress.h"
 
@@ -26,7 +29,22 @@ inline void print_progress(const ProgressUpdate& u) {
                  u.total ? 100.0 * double(u.done) / double(u.total) : 100.0, written, u.seconds);
 }
 
-/// The callback for a command: silent with --quiet.
-inline ProgressCallback progress_unless(bool quiet) { return quiet ? ProgressCallback{} : ProgressCallback{print_progress}; }
+/// Seconds between lines when stderr is not a terminal.
+inline constexpr double kLogProgressSeconds = 60.0;
+
+/// The callback for a command: silent with --quiet; on a terminal a line
+/// at every update (every two seconds); into a file or a pipe (a batch
+/// job's log) a line a minute and the last, so that a day-long job logs a
+/// few thousand lines, not forty thousand.
+inline ProgressCallback progress_unless(bool quiet) {
+    if (quiet) return {};
+    if (::isatty(2)) return print_progress;
+    auto last = std::make_shared<double>(-kLogProgressSeconds);
+    return [last](const ProgressUpdate& u) {
+        if (!u.last && u.note.empty() && u.seconds - *last < kLogProgressSeconds) return;
+        *last = u.seconds;
+        print_progress(u);
+    };
+}
 
 }  // namespace tetstream::cli

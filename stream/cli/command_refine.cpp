@@ -47,6 +47,14 @@ void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
 
 void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r) {
     const RefineJobResult& run = r.refined;
+    if (d.plan_only) {
+        std::printf("%s: %s %llu units, %llu still to refine", d.directory.c_str(),
+                    r.planned ? "planned" : "already planned:", static_cast<unsigned long long>(r.units_total),
+                    static_cast<unsigned long long>(r.units_missing));
+        if (r.planned) std::printf(", in %.2f s", r.plan_seconds);
+        std::printf("\n");
+        return;
+    }
     std::printf("%s: shard %llu/%llu, units %llu:%llu of %llu (%llu kept, %llu refined), %llu leaves, digest %s\n",
                 d.directory.c_str(), static_cast<unsigned long long>(d.shard.index),
                 static_cast<unsigned long long>(d.shard.count), static_cast<unsigned long long>(r.shard_units.first),
@@ -83,6 +91,7 @@ int run_dataset(CLI::App* cmd, RefineCommand& o, const Context& context) {
     d.shard = shard_option(o.shard);
     d.restart = o.restart;
     d.units = o.units;
+    d.plan_only = o.plan_only;
     finish_refine_options(cmd, o, context);
     const PreparedRefineJob job = prepare_refine_job(ref);
     const DatasetJobResult r = run_dataset_job(job, d);
@@ -95,9 +104,9 @@ int run_dataset(CLI::App* cmd, RefineCommand& o, const Context& context) {
 int run(CLI::App* cmd, RefineCommand& o, const Context& context) {
     RefineJobOptions& ref = o.job;
     if (names_dataset(ref.output)) return run_dataset(cmd, o, context);
-    if (!o.shard.empty() || o.restart || cmd->count("--units"))
-        throw CLI::ValidationError("--shard", "--shard, --restart and --units write a dataset: give -o a directory "
-                                              "(a name without an extension), not a file");
+    if (!o.shard.empty() || o.restart || o.plan_only || cmd->count("--units"))
+        throw CLI::ValidationError("--shard", "--shard, --restart, --plan-only and --units write a dataset: give -o a "
+                                              "directory (a name without an extension), not a file");
     if (!o.chunk_range.empty()) {
         const auto [first, end] = parse_chunks_option(o.chunk_range);
         ref.first_chunk = first;

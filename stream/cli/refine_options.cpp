@@ -106,6 +106,9 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
                     "With -o DIR: refine shard I of N (I from 0) of the dataset's work units, or 'auto' in a Slurm "
                     "array job (docs/cluster.md)");
     cmd->add_flag("--restart", o.restart, "With -o DIR: discard the dataset's earlier work instead of resuming it");
+    cmd->add_flag("--plan-only", o.plan_only,
+                  "With -o DIR: make the dataset's plan (estimate the work, cut it into units) and stop, once before "
+                  "an array of shards");
     cmd->add_option("--units", o.units, "With -o DIR: work units of a new dataset's plan")
         ->capture_default_str()
         ->check(CLI::Range(std::uint64_t(1), kMaxDatasetUnits));

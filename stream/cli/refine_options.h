@@ -21,6 +21,7 @@ struct RefineCommand {
     std::uint64_t piece_mib = 8;
     std::string shard;  ///< "I/N" or "auto"; a dataset's output only
     bool restart = false;
+    bool plan_only = false;
     std::uint64_t units = DatasetJobOptions{}.units;
 };
 

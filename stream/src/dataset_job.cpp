@@ -431,6 +431,11 @@ DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobO
     r.shard_units = shard_units(m.units, o.shard.index, o.shard.count);
     for (const DatasetUnit& u : m.units)
         r.plan_cost += u.cost;
+    if (o.plan_only) {
+        for (std::uint64_t u = 0; u < m.units.size(); ++u)
+            r.units_missing += fs::exists(part_path(dir, u), ec) ? 0 : 1;
+        return r;
+    }
 
     const auto check_start = std::chrono::steady_clock::now();
     std::vector<std::uint64_t> pending;

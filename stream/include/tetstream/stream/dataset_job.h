@@ -66,6 +66,7 @@ struct DatasetJobOptions {
     ShardSpec shard;
     bool restart = false;        ///< discard what the directory holds of a dataset first
     std::uint64_t units = 1024;  ///< units of a new plan (fewer if the input has fewer blocks)
+    bool plan_only = false;      ///< make (or check) the plan and stop: before an array of shards
 };
 
 struct DatasetJobResult {

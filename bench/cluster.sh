@@ -20,7 +20,7 @@ work=$(mktemp -d /tmp/tetstream-cluster.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 
-seconds() { local s; s=$(date +%s.%N); "$@" >/dev/null 2>&1; echo "$(date +%s.%N) - $s" | bc; }
+seconds() { local s e; s=$(date +%s%N); "$@" >/dev/null 2>&1; e=$(date +%s%N); awk -v d=$((e - s)) 'BEGIN { printf "%.3f", d / 1e9 }'; }
 median() { printf '%s\n' "$@" | sort -g | sed -n "$((($# + 1) / 2))p"; }
 leaves_of() { /usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['dataset']['shard_leaves'])" "$1"; }
 

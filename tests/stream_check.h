@@ -48,6 +48,23 @@ inline std::string cli() {
     return TETSTREAM_CLI;
 }
 
+/// How many files in `dir` have names that begin with `prefix` (a
+/// dataset's parts: "unit-").
+inline std::size_t files_named(const std::filesystem::path& dir, const std::string& prefix) {
+    std::size_t n = 0;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+        n += e.path().filename().string().rfind(prefix, 0) == 0;
+    return n;
+}
+
+/// The content digest `tetstream info` shows for a file or a dataset ("none" if it shows none).
+inline std::string content_digest(const std::string& path) {
+    const std::string text = run(cli() + " info " + path).output;
+    const auto at = text.find("content digest ");  // (no std::regex: GCC 12's warnings under the sanitizers)
+    return at == std::string::npos ? "none" : text.substr(at + 15, 16);
+}
+
 /// An input .tets file as a TetMesh with global point ids (one per key), and
 /// the global index of each chunk's first tetrahedron.
 struct LoadedMesh {

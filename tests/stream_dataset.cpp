@@ -27,25 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string digest_of(const std::string& path) {
-    return test::run(test::cli() + " info " + path).output;
-}
-
-/// "content digest 0123..." from info's text.
-std::string content_digest(const std::string& info_text) {
-    // (std::regex trips GCC 12's maybe-uninitialized warning under the sanitizers)
-    const auto at = info_text.find("content digest ");
-    return at == std::string::npos ? "none" : info_text.substr(at + 15, 16);
-}
-
-std::size_t parts_in(const fs::path& dir) {
-    std::size_t n = 0;
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(dir, ec))
-        n += e.path().filename().string().rfind("unit-", 0) == 0;
-    return n;
-}
-
 std::size_t temporaries_in(const fs::path& dir) {
     std::size_t n = 0;
     std::error_code ec;
@@ -78,7 +59,7 @@ pid_t start_refine(const fs::path& in, const fs::path& dir, std::vector<std::str
 /// Waits until `dir` holds at least `parts` parts; false if the run ended first.
 bool wait_for_parts(pid_t pid, const fs::path& dir, std::size_t parts) {
     for (int i = 0; i < 30000; ++i) {
-        if (parts_in(dir) >= parts) return true;
+        if (test::files_named(dir, "unit-") >= parts) return true;
         int status = 0;
         if (::waitpid(pid, &status, WNOHANG) == pid) return false;
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -100,7 +81,7 @@ Workload workload(const std::string& name, const std::string& refine_args) {
     const std::string cli = "cd " + w.dir.string() + " && " + test::cli();
     REQUIRE(test::run(cli + " gen box --cells 12 --chunk-tets 3000 -o box.tets --quiet").status == 0);
     REQUIRE(test::run(cli + " refine box.tets -o single.tets --quiet " + refine_args).status == 0);
-    w.single_digest = content_digest(digest_of((w.dir / "single.tets").string()));
+    w.single_digest = test::content_digest((w.dir / "single.tets").string());
     REQUIRE(w.single_digest != "none");
     fs::remove(w.dir / "single.tets");
     return w;
@@ -125,14 +106,14 @@ TEST_CASE("dataset: shards 1, 2 and 7 run in shuffled order give the single run'
             REQUIRE(r.status == 0);
             CHECK_THAT(r.output, Catch::Contains("shard " + std::to_string(s) + "/" + std::to_string(shards)));
         }
-        CHECK(content_digest(digest_of((w.dir / dir).string())) == w.single_digest);
+        CHECK(test::content_digest((w.dir / dir).string()) == w.single_digest);
         const test::Run v = test::run(cli + " verify " + dir + " --input box.tets");
         CHECK(v.status == 0);
         CHECK_THAT(v.output, Catch::Contains("10368 input tetrahedra covered"));
         const test::Run m = test::run(cli + " merge " + dir + " -o merged" + std::to_string(shards) + ".tets --quiet");
         REQUIRE(m.status == 0);
         const std::string merged = (w.dir / ("merged" + std::to_string(shards) + ".tets")).string();
-        CHECK(content_digest(test::run(test::cli() + " info --check " + merged).output) == w.single_digest);
+        CHECK(test::content_digest("--check " + merged) == w.single_digest);
     }
     // verify, then the independent conformity check, over the parts read
     // as one file: faces between parts (and chunks) match.
@@ -196,7 +177,7 @@ TEST_CASE("dataset: a shard killed at several points, then run again, gives the 
     REQUIRE(r.status == 0);
     CHECK_THAT(r.output, Catch::Contains("kept"));
     CHECK(temporaries_in(ds) == 0);
-    CHECK(content_digest(digest_of(ds.string())) == w.single_digest);
+    CHECK(test::content_digest(ds.string()) == w.single_digest);
 
     SECTION("SIGTERM stops within 5 s, leaves only complete parts, and the run resumes") {
         const fs::path ts = w.dir / "ts";
@@ -217,7 +198,7 @@ TEST_CASE("dataset: a shard killed at several points, then run again, gives the 
         REQUIRE(test::run(test::cli() + " refine " + w.box.string() + " -o " + ts.string() +
                           " --min-length 0.003 --quiet")
                     .status == 0);
-        CHECK(content_digest(digest_of(ts.string())) == w.single_digest);
+        CHECK(test::content_digest(ts.string()) == w.single_digest);
     }
 }
 
@@ -254,7 +235,7 @@ TEST_CASE("dataset: a missing, damaged or foreign part, an edited manifest or an
     REQUIRE(rerun.status == 0);
     CHECK_THAT(rerun.output, Catch::Contains("refined again: ") && Catch::Contains("unit-000005.tets") &&
                                  Catch::Contains("unit-000003.tets"));
-    CHECK(content_digest(digest_of((w.dir / "ds").string())) == w.single_digest);
+    CHECK(test::content_digest((w.dir / "ds").string()) == w.single_digest);
 
     // Another job's options, or another input, into the same directory.
     const test::Run options = test::run(cli + " refine box.tets -o ds --min-length 0.03 --quiet");
@@ -267,8 +248,8 @@ TEST_CASE("dataset: a missing, damaged or foreign part, an edited manifest or an
     // --restart discards it on purpose.
     REQUIRE(test::run(cli + " refine small.tets -o ds --restart" + job).status == 0);
     REQUIRE(test::run(cli + " refine small.tets -o small_single.tets" + job).status == 0);
-    CHECK(content_digest(digest_of((w.dir / "ds").string())) ==
-          content_digest(digest_of((w.dir / "small_single.tets").string())));
+    CHECK(test::content_digest((w.dir / "ds").string()) ==
+          test::content_digest((w.dir / "small_single.tets").string()));
 
     // An edited manifest.
     {
@@ -315,7 +296,7 @@ TEST_CASE("dataset: --shard auto reads a Slurm array task's variables and is an 
         REQUIRE(r.status == 0);
         CHECK_THAT(r.output, Catch::Contains("shard " + std::to_string((id - 10) / 3) + "/3"));
     }
-    CHECK(content_digest(digest_of((w.dir / "ds").string())) == w.single_digest);
+    CHECK(test::content_digest((w.dir / "ds").string()) == w.single_digest);
     const test::Run list = test::run(cli + "SLURM_ARRAY_TASK_ID=4 SLURM_ARRAY_TASK_MIN=1 SLURM_ARRAY_TASK_COUNT=3 " +
                                      test::cli() + job);
     CHECK(list.status != 0);
@@ -335,7 +316,7 @@ TEST_CASE("dataset: two runs of the same shard at once both finish, and the part
         CHECK(WEXITSTATUS(status) == 0);
     }
     CHECK(temporaries_in(ds) == 0);
-    CHECK(content_digest(test::run(test::cli() + " info --check " + ds.string()).output) == w.single_digest);
+    CHECK(test::content_digest("--check " + ds.string()) == w.single_digest);
 }
 
 TEST_CASE("dataset: units are of equal estimated cost and shards of equal shares", "[stream][dataset]") {

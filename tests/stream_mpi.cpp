@@ -20,25 +20,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string content_digest(const std::string& path) {
-    const std::string text = test::run(test::cli() + " info " + path).output;
-    const auto at = text.find("content digest ");  // (no std::regex: GCC 12's warnings under the sanitizers)
-    return at == std::string::npos ? "none" : text.substr(at + 15, 16);
-}
-
 /// mpirun as the tests run it: every rank on this machine (--oversubscribe:
-/// more ranks than cores), as root where CI runs as root.
+/// more ranks than cores), as root where CI runs as root. Under the
+/// sanitizers, without LeakSanitizer: Open MPI's components keep what they
+/// allocate until the process ends, through dlopen'ed code no suppression
+/// can name (the library code the driver runs is leak-checked through
+/// tetstream's own tests). Elsewhere the variable does nothing.
 std::string mpirun(int ranks) {
-    return std::string(TETSTREAM_MPIEXEC) + " --oversubscribe" + (::geteuid() == 0 ? " --allow-run-as-root" : "") +
+    return std::string("ASAN_OPTIONS=detect_leaks=0 ") + TETSTREAM_MPIEXEC + " --oversubscribe" +
+           (::geteuid() == 0 ? " --allow-run-as-root" : "") +
            " -np " + std::to_string(ranks) + " " + TETSTREAM_MPI_CLI;
-}
-
-std::size_t parts_in(const fs::path& dir) {
-    std::size_t n = 0;
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(dir, ec))
-        n += e.path().filename().string().rfind("unit-", 0) == 0;
-    return n;
 }
 
 /// Runs `command` in the background (its own process group) until `dir`
@@ -63,7 +54,7 @@ bool interrupt(const std::string& command, const fs::path& dir, std::size_t part
     for (int i = 0; i < 30000 && !caught; ++i) {
         int status = 0;
         if (::waitpid(pid, &status, WNOHANG) == pid) return false;
-        caught = parts_in(dir) >= parts;
+        caught = test::files_named(dir, "unit-") >= parts;
         if (!caught) std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
     if (one_rank)  // a node lost: one rank killed, the others ended by mpirun
@@ -85,14 +76,14 @@ TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and th
     const std::string cli = "cd " + dir.string() + " && ";
     REQUIRE(test::run(cli + test::cli() + " gen box --cells 12 --chunk-tets 3000 -o box.tets --quiet").status == 0);
     REQUIRE(test::run(cli + test::cli() + " refine box.tets -o single.tets --min-length 0.01 --quiet").status == 0);
-    const std::string single = content_digest((dir / "single.tets").string());
+    const std::string single = test::content_digest((dir / "single.tets").string());
     for (const int ranks : {1, 2, 3}) {
         INFO(ranks << " ranks");
         const std::string ds = std::to_string(ranks) + "_ranks";
         const test::Run r = test::run(cli + mpirun(ranks) + " refine box.tets -o " + ds + " --min-length 0.01 --quiet");
         REQUIRE(r.status == 0);
         CHECK_THAT(r.output, Catch::Contains("refined on " + std::to_string(ranks) + " ranks"));
-        CHECK(content_digest((dir / ds).string()) == single);
+        CHECK(test::content_digest((dir / ds).string()) == single);
         CHECK(test::run(cli + test::cli() + " verify " + ds + " --input box.tets").status == 0);
     }
     // Run again: everything is kept, nothing refined.
@@ -112,7 +103,7 @@ TEST_CASE("mpi: a job that loses a rank or is stopped, run again, gives the unin
     REQUIRE(test::run(cli + test::cli() + " gen box --cells 12 --chunk-tets 3000 -o box.tets --quiet").status == 0);
     const std::string job = " refine box.tets --min-length 0.003 --threads 1 --quiet -o ";
     REQUIRE(test::run(cli + test::cli() + job + "single.tets").status == 0);
-    const std::string single = content_digest((dir / "single.tets").string());
+    const std::string single = test::content_digest((dir / "single.tets").string());
     fs::remove(dir / "single.tets");
     CHECK(interrupt(cli + mpirun(2) + job + "ds", dir / "ds", 5, SIGKILL, true));
     CHECK(interrupt(cli + mpirun(2) + job + "ds", dir / "ds", 25, SIGTERM, false));
@@ -121,5 +112,5 @@ TEST_CASE("mpi: a job that loses a rank or is stopped, run again, gives the unin
     CHECK_FALSE(part_way.missing.empty());
     const test::Run r = test::run(cli + mpirun(3) + job + "ds");
     REQUIRE(r.status == 0);
-    CHECK(content_digest((dir / "ds").string()) == single);
+    CHECK(test::content_digest((dir / "ds").string()) == single);
 }

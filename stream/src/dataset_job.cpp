@@ -190,8 +190,7 @@ RefineJobResult refine_units_with(const Criterion& criterion, const PreparedRefi
     if (reader.summary().digest != m.input_digest || reader.chunk_count() != m.input_chunks)
         throw SettingError(dir + ": the dataset was made from another input than " + o.input);
     DatasetSink sink(m, dir, job.header());
-    StreamSettings settings;
-    settings.threads = o.threads;
+    StreamSettings settings = stream_settings(job);
     settings.next_blocks = [&](BlockRange& range) {
         std::uint64_t u = 0;
         if (!next_unit(u)) return false;
@@ -202,28 +201,14 @@ RefineJobResult refine_units_with(const Criterion& criterion, const PreparedRefi
         range = {m.units[u].first_block, m.units[u].end_block};
         return true;
     };
-    settings.limits = o.limits;
-    settings.attribute_count = job.header().attribute_count;
-    settings.piece_bytes = o.piece_bytes;
-    settings.tokens_per_thread = o.tokens_per_thread;
-    settings.progress = o.progress;
     const StreamResult s = refine_stream(reader, criterion, sink, settings);
     if (sink.finished() != sink.added())
         throw std::logic_error(dir + ": " + std::to_string(sink.added() - sink.finished()) + " units were not finished");
-    RefineJobResult r;
-    r.counters = s.counters;
-    r.input_chunks = s.input_chunks;
-    r.input_tets = s.input_tets;
-    r.flushed_pieces = s.flushed_pieces;
-    r.threads = s.threads;
-    r.threads_requested = s.threads_requested;
-    r.tokens = s.tokens;
-    r.grid_samples = s.criterion_samples;
+    RefineJobResult r = job_result(job, s);
     r.output_bytes = sink.bytes_written();
     r.output.tet_count = s.counters.leaves;
     r.output.chunk_count = sink.finished();
     r.seconds = seconds_since(start);
-    r.prepare_seconds = job.prepare_seconds();
     return r;
 }
 

@@ -64,19 +64,35 @@ RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& 
     const RefineJobOptions& o = job.options();
     const auto start = std::chrono::steady_clock::now();
     TetsReader reader(o.input);
-    StreamSettings settings;
-    settings.threads = o.threads;
+    StreamSettings settings = stream_settings(job);
     settings.chunks = chunks;
     settings.blocks = blocks;
+    // Settings are checked before the output's temporary exists.
+    detail::plan_stream(settings, WorkBlocks(reader.index()), reader.path());
+    TetsWriter writer(output, job.header());
+    const StreamResult s = refine_stream(reader, criterion, writer, settings);
+    RefineJobResult r = job_result(job, s);
+    r.output = writer.finish(reader.chunk_count());
+    r.output_bytes = std::filesystem::file_size(output);
+    r.seconds = seconds_since(start);
+    return r;
+}
+
+}  // namespace
+
+StreamSettings stream_settings(const PreparedRefineJob& job) {
+    const RefineJobOptions& o = job.options();
+    StreamSettings settings;
+    settings.threads = o.threads;
     settings.limits = o.limits;
     settings.attribute_count = job.header().attribute_count;
     settings.piece_bytes = o.piece_bytes;
     settings.tokens_per_thread = o.tokens_per_thread;
     settings.progress = o.progress;
-    // Settings are checked before the output's temporary exists.
-    detail::plan_stream(settings, WorkBlocks(reader.index()), reader.path());
-    TetsWriter writer(output, job.header());
-    const StreamResult s = refine_stream(reader, criterion, writer, settings);
+    return settings;
+}
+
+RefineJobResult job_result(const PreparedRefineJob& job, const StreamResult& s) {
     RefineJobResult r;
     r.counters = s.counters;
     r.input_chunks = s.input_chunks;
@@ -86,14 +102,10 @@ RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& 
     r.threads_requested = s.threads_requested;
     r.tokens = s.tokens;
     r.grid_samples = s.criterion_samples;
-    r.output = writer.finish(reader.chunk_count());
-    r.output_bytes = std::filesystem::file_size(output);
-    r.seconds = seconds_since(start);
+    r.seconds = s.seconds;
     r.prepare_seconds = job.prepare_seconds();
     return r;
 }
-
-}  // namespace
 
 PreparedRefineJob::PreparedRefineJob() = default;
 PreparedRefineJob::PreparedRefineJob(PreparedRefineJob&&) noexcept = default;

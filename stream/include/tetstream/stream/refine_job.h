@@ -138,6 +138,16 @@ PreparedRefineJob prepare_refine_job(const RefineJobOptions& options);
 RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& output, ChunkRange chunks,
                                BlockRange blocks = {});
 
+/// The pipeline's settings of a prepared job (threads, limits, attributes,
+/// piece size, tokens, progress), for a caller that streams it into a sink
+/// of its own (a dataset's, dataset_job.h); the range settings are left
+/// at "everything".
+StreamSettings stream_settings(const PreparedRefineJob& job);
+
+/// A job's result from its pipeline's (counters, threads, seconds; the
+/// output's summary and bytes are the caller's to fill).
+RefineJobResult job_result(const PreparedRefineJob& job, const StreamResult& s);
+
 /// prepare_refine_job, then run_refine_job on the options' output and chunk range.
 RefineJobResult run_refine_job(const RefineJobOptions& options);
 

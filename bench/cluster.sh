@@ -6,7 +6,8 @@
 #      the largest over the mean; beside it, 2 shards by chunk range;
 #   2. the whole command, wall time with start-up, median of 3 alternated
 #      runs: one process into a file, one into a dataset, mpirun -np 1 and
-#      -np 2 (--bind-to none: every rank may use every core);
+#      -np 2 (Open MPI binds each rank to a core: one thread each), and
+#      --bind-to none -np 1 (one rank, every core);
 #   3. the cost of a work unit: a job with almost no work (--min-length 1)
 #      cut into 15 and into 1,500 units, one process and 2 ranks.
 set -euo pipefail
@@ -45,20 +46,22 @@ echo "by chunk range (2 shards of the $chunks chunks): $a and $b leaves"
 
 echo "== 2. the whole command: box --cells 20, --min-length 0.002"
 opts=(--min-length 0.002 --quiet)
-one=() ds=() m1=() m2=()
+one=() ds=() m0=() m1=() m2=()
 for r in 1 2 3; do
-  rm -rf one.tets d m1 m2
+  rm -rf one.tets d m0 m1 m2
   one+=("$(seconds "$t" refine box.tets -o one.tets "${opts[@]}")")
   ds+=("$(seconds "$t" refine box.tets -o d "${opts[@]}")")
-  m1+=("$(seconds "${mpirun[@]}" -np 1 "$mpi" refine box.tets -o m1 "${opts[@]}")")
-  m2+=("$(seconds "${mpirun[@]}" --bind-to none -np 2 "$mpi" refine box.tets -o m2 "${opts[@]}")")
+  m0+=("$(seconds "${mpirun[@]}" -np 1 "$mpi" refine box.tets -o m0 "${opts[@]}")")
+  m1+=("$(seconds "${mpirun[@]}" --bind-to none -np 1 "$mpi" refine box.tets -o m1 "${opts[@]}")")
+  m2+=("$(seconds "${mpirun[@]}" -np 2 "$mpi" refine box.tets -o m2 "${opts[@]}")")
 done
 "$t" info one.tets | grep -E "tetrahedra|content digest"
-for d in d m1 m2; do echo "$d: $("$t" info $d | grep 'content digest')"; done
+for d in d m0 m1 m2; do echo "$d: $("$t" info $d | grep 'content digest')"; done
 echo "one process, one file:     median $(median "${one[@]}") s  (${one[*]})"
 echo "one process, a dataset:    median $(median "${ds[@]}") s  (${ds[*]})"
-echo "mpirun -np 1:              median $(median "${m1[@]}") s  (${m1[*]})"
-echo "mpirun -np 2 --bind-to none: median $(median "${m2[@]}") s  (${m2[*]})"
+echo "mpirun -np 1 (bound to a core, a thread):  median $(median "${m0[@]}") s  (${m0[*]})"
+echo "mpirun --bind-to none -np 1 (2 threads): median $(median "${m1[@]}") s  (${m1[*]})"
+echo "mpirun -np 2 (a core, a thread each):  median $(median "${m2[@]}") s  (${m2[*]})"
 
 echo "== 3. the cost of a unit: box --cells 40 (1,500 blocks), --min-length 1 (no split)"
 "$t" gen box --cells 40 -o flat.tets --quiet

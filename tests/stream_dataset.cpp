@@ -134,7 +134,7 @@ TEST_CASE("dataset: shards of an adaptive refinement get about equal work", "[st
     // The sphere workload: 48,000 tetrahedra, the work where the surface is.
     const auto dir = test::work_dir("dataset_balance");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
-    REQUIRE(test::run(cli + " gen box --cells 20 --chunk-tets 12000 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + " gen box --cells 20 -o box.tets --quiet").status == 0);
     for (const int shards : {4, 7}) {
         INFO(shards << " shards");
         std::vector<std::uint64_t> leaves;

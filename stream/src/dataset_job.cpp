@@ -61,10 +61,35 @@ std::uint64_t file_digest(const std::string& path) {
     return digest;
 }
 
-/// Counts leaves, keeps none.
-struct LeafCounter {
-    std::uint64_t leaves = 0;
-    void operator()(const Vertex&, const Vertex&, const Vertex&, const Vertex&) { ++leaves; }
+/// The probe's sink: the estimated cost of the leaves it sees, keeping
+/// none. A leaf that stopped above the probe's level cap is final: 1. A
+/// leaf at the cap may split on; it counts for the leaves it would make if
+/// the refinement below went on as near a surface (four times as many a
+/// level: the criteria of docs/criteria.md mostly act on surfaces) until
+/// its longest edge reached the minimum length, or the level limit.
+struct LeafCost {
+    std::uint32_t cap = 0;
+    std::uint32_t levels_left = 0;  ///< below the cap: max_level - cap, at most kMaxCostLevels
+    double min_length2 = 0.0;
+    std::uint64_t cost = 0;
+    static constexpr std::uint32_t kMaxCostLevels = 10;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        if (std::max({a.level, b.level, c.level, d.level}) < cap) {
+            ++cost;
+            return;
+        }
+        double longest2 = 0.0;
+        const Vertex* v[4] = {&a, &b, &c, &d};
+        for (int i = 0; i < 4; ++i)
+            for (int j = i + 1; j < 4; ++j)
+                longest2 = std::max(longest2, squared_length(*v[i], *v[j]));
+        std::uint32_t levels = 0;
+        while (levels < levels_left && longest2 > min_length2) {
+            longest2 *= 0.25;
+            ++levels;
+        }
+        cost += std::uint64_t(1) << (2 * levels);
+    }
 };
 
 /// A thread's probe: refiners by level cap (a chunk's deepest corner plus
@@ -107,7 +132,8 @@ std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const Prepa
                 Probe<Criterion>& probe = probes.local();
                 TetRefiner& refiner = probe.refiner(cap);
                 for (std::uint64_t b = range.begin(); b < range.end(); ++b) {
-                    LeafCounter count;
+                    LeafCost count{cap, std::min(limits.max_level - cap, LeafCost::kMaxCostLevels),
+                                   limits.min_length * limits.min_length};
                     const std::size_t end = std::min<std::size_t>(chunk.tets.size(), (b + 1) * kWorkBlockTets);
                     for (std::size_t t = b * kWorkBlockTets; t < end; ++t) {
                         const auto& v = chunk.tets[t].v;
@@ -115,7 +141,7 @@ std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const Prepa
                                                             chunk.vertices[v[2]], chunk.vertices[v[3]]};
                         refiner.refine(corners, probe.criterion, count);
                     }
-                    costs[first + b] = count.leaves;
+                    costs[first + b] = count.cost;
                 }
             });
         });

@@ -23,12 +23,14 @@
 // interruptions.
 //
 // The cost estimate: every input tetrahedron is refined with the job's
-// criterion and limits but at most kProbeLevels levels below its corners,
-// and its leaves are counted (no output). It finds where the criterion
-// acts and how much of each tetrahedron it acts on, at a few percent of the
-// job's engine time on the workloads of docs/benchmarks.md; deeper
-// refinement below the probe is assumed to grow alike everywhere, which is
-// what limits the balance (docs/cluster.md).
+// criterion and limits but at most kProbeLevels levels below its corners
+// (no output). A leaf that stopped above that cap costs 1; a leaf at the cap
+// costs what it would make if it went on as refinement near a surface does,
+// four times the leaves a level, until its longest edge reached the minimum
+// length (or the level limit). It finds where the criterion acts and how
+// much of each tetrahedron it acts on, at a few percent of the job's engine
+// time; what limits the balance is refinement that grows otherwise below
+// the cap (docs/cluster.md).
 //
 // Thread safety: as refine_job.h; two runs over one directory may run at
 // once (other shards, or by mistake the same one: each writes its own

@@ -72,7 +72,7 @@ struct Workload {
     std::string single_digest;
 };
 
-/// A box of 10,368 tetrahedra in 8 chunks (48 work blocks, 45 units) and the digest
+/// A box of 10,368 tetrahedra in 8 chunks (48 work blocks, about 45 units) and the digest
 /// of its single-file refinement with `refine_args`.
 Workload workload(const std::string& name, const std::string& refine_args) {
     Workload w;
@@ -159,7 +159,7 @@ TEST_CASE("dataset: a shard killed at several points, then run again, gives the 
           "[stream][dataset][cli][reliability]") {
     const Workload w = workload("dataset_kill", "--min-length 0.003");
     const fs::path ds = w.dir / "ds";
-    // Killed with SIGKILL after 4, then after 20 of the 45 parts (each time
+    // Killed with SIGKILL after 4, then after 20 of the about 45 parts (each time
     // on one thread, so the run is long enough to be caught).
     for (const std::size_t parts : {4u, 20u}) {
         INFO("killed after " << parts << " parts");

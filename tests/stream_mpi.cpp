@@ -89,7 +89,8 @@ TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and th
     // Run again: everything is kept, nothing refined.
     const test::Run again = test::run(cli + mpirun(2) + " refine box.tets -o 2_ranks --min-length 0.01 --quiet");
     REQUIRE(again.status == 0);
-    CHECK_THAT(again.output, Catch::Contains("0 units refined") && Catch::Contains("45 kept"));
+    const std::size_t units = read_manifest((dir / "2_ranks").string()).units.size();
+    CHECK_THAT(again.output, Catch::Contains("0 units refined") && Catch::Contains(std::to_string(units) + " kept"));
     // Not a dataset, or a shard option: refused by every rank alike.
     const test::Run file = test::run(cli + mpirun(2) + " refine box.tets -o f.tets --quiet");
     CHECK(file.status != 0);

@@ -98,13 +98,19 @@ check=$(sbatch --parsable --dependency=afterok:"$array" --export=ALL,INPUT=box.t
   "$root/bench/slurm/check.sbatch")
 echo "submitted array job $array (tasks 0-3) and the check $check (afterok:$array)"
 
-# Task 1 requeued while it runs (about a third of the way: a task here runs for seconds).
-for _ in $(seq 3000); do
-  [ "$(squeue -h -j "${array}_1" -o %T 2>/dev/null)" = RUNNING ] && break
-  sleep 0.1
+# Task 1 requeued while it runs: once its tetstream has started, a second
+# later (a task runs for about two seconds here).
+task1() {
+  for p in $(pgrep -f "tetstream refine box.tets -o box_dataset" || true); do
+    tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx "SLURM_ARRAY_TASK_ID=1" && echo "$p"
+  done
+}
+for _ in $(seq 1200); do
+  [ -n "$(task1)" ] && break
+  sleep 0.05
 done
-sleep 1.5
-echo "== task 1 is $(squeue -h -j "${array}_1" -o %T): requeued (SIGTERM, then back in the queue)"
+sleep 1
+echo "== task 1 is $(squeue -h -j "${array}_1" -o %T), its tetstream $(task1) running, $(find box_dataset -name 'unit-*.tets' | wc -l) parts in the dataset: requeued (SIGTERM, then back in the queue)"
 scontrol requeue "${array}_1"
 # A requeued job waits two minutes before it may start again; here, not.
 for _ in $(seq 300); do

@@ -420,11 +420,14 @@ RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest
     });
 }
 
-DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobOptions& o) {
-    DatasetJobResult r;
+namespace {
+
+/// The dataset's directory made ready: created if missing; never a
+/// directory of the user's other files, nor the input itself; emptied of
+/// the dataset's files on a restart.
+void prepare_directory(const PreparedRefineJob& job, const DatasetJobOptions& o, DatasetJobResult& r) {
     const std::string& dir = o.directory;
     std::error_code ec;
-    // Never a directory of the user's other files, nor the input itself.
     if (fs::is_directory(dir, ec) && !fs::exists(manifest_path(dir), ec) && !fs::is_empty(dir, ec))
         throw IoError(dir + ": exists, holds other files and no " + kManifestName +
                       ": not a dataset; give a new or an empty directory");
@@ -435,21 +438,13 @@ DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobO
     if (!fs::is_directory(dir, ec))
         throw IoError(dir + ": cannot create the dataset's directory" + (made ? ": " + made.message() : std::string()));
     if (o.restart) r.temporaries_removed += remove_dataset_files(dir);
-    const auto plan_start = std::chrono::steady_clock::now();
-    const DatasetManifest m = plan_dataset(job, dir, o.units, &r.planned);
-    r.plan_seconds = seconds_since(plan_start);
-    r.units_total = m.units.size();
-    r.shard_units = shard_units(m.units, o.shard.index, o.shard.count);
-    for (const DatasetUnit& u : m.units)
-        r.plan_cost += u.cost;
-    if (o.plan_only) {
-        for (std::uint64_t u = 0; u < m.units.size(); ++u)
-            r.units_missing += fs::exists(part_path(dir, u), ec) ? 0 : 1;
-        return r;
-    }
+}
 
-    const auto check_start = std::chrono::steady_clock::now();
+/// The shard's units without a sound part; the kept and the replaced
+/// counted in `r`, the killed writers' temporaries removed.
+std::vector<std::uint64_t> units_to_refine(const DatasetManifest& m, const std::string& dir, DatasetJobResult& r) {
     std::vector<std::uint64_t> pending;
+    std::error_code ec;
     for (std::uint64_t u = r.shard_units.first; u < r.shard_units.end; ++u) {
         r.shard_cost += m.units[u].cost;
         const std::string fault = check_part(m, dir, u);
@@ -462,6 +457,36 @@ DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobO
         r.temporaries_removed += remove_abandoned_temporaries(path);
         pending.push_back(u);
     }
+    return pending;
+}
+
+std::uint64_t units_missing(const DatasetManifest& m, const std::string& dir) {
+    std::uint64_t missing = 0;
+    std::error_code ec;
+    for (std::uint64_t u = 0; u < m.units.size(); ++u)
+        missing += fs::exists(part_path(dir, u), ec) ? 0 : 1;
+    return missing;
+}
+
+}  // namespace
+
+DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobOptions& o) {
+    DatasetJobResult r;
+    const std::string& dir = o.directory;
+    prepare_directory(job, o, r);
+    const auto plan_start = std::chrono::steady_clock::now();
+    const DatasetManifest m = plan_dataset(job, dir, o.units, &r.planned);
+    r.plan_seconds = seconds_since(plan_start);
+    r.units_total = m.units.size();
+    r.shard_units = shard_units(m.units, o.shard.index, o.shard.count);
+    for (const DatasetUnit& u : m.units)
+        r.plan_cost += u.cost;
+    if (o.plan_only) {
+        r.units_missing = units_missing(m, dir);
+        return r;
+    }
+    const auto check_start = std::chrono::steady_clock::now();
+    const std::vector<std::uint64_t> pending = units_to_refine(m, dir, r);
     r.check_seconds = seconds_since(check_start);
     r.refined = refine_units(job, m, dir, pending);
     r.units_refined = pending.size();
@@ -471,8 +496,7 @@ DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobO
         r.shard_digest += part.summary().digest;
     }
     write_shard_record(dir, o, r, m, job.options().generator);
-    for (std::uint64_t u = 0; u < m.units.size(); ++u)
-        r.units_missing += fs::exists(part_path(dir, u), ec) ? 0 : 1;
+    r.units_missing = units_missing(m, dir);
     return r;
 }
 

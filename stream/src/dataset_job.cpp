@@ -24,6 +24,7 @@
 #include "tetstream/criteria/field_criterion.h"
 #include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/detail/tsan_handoff.h"
 
 namespace tetstream {
 namespace {
@@ -110,6 +111,26 @@ struct Probe {
     std::vector<std::pair<std::uint32_t, std::unique_ptr<TetRefiner>>> refiners;
 };
 
+/// The probe's cost of blocks [first, end) of a chunk, into costs[first, end).
+template <class Criterion>
+void probe_blocks(Probe<Criterion>& probe, const ChunkData& chunk, std::uint32_t cap, std::uint64_t first,
+                  std::uint64_t end, std::uint64_t* costs) {
+    const RefineLimits& limits = probe.limits;
+    TetRefiner& refiner = probe.refiner(cap);
+    for (std::uint64_t b = first; b < end; ++b) {
+        LeafCost count{cap, std::min(limits.max_level - cap, LeafCost::kMaxCostLevels),
+                       limits.min_length * limits.min_length};
+        const std::size_t stop = std::min<std::size_t>(chunk.tets.size(), (b + 1) * kWorkBlockTets);
+        for (std::size_t t = b * kWorkBlockTets; t < stop; ++t) {
+            const auto& v = chunk.tets[t].v;
+            const std::array<Vertex, 4> corners{chunk.vertices[v[0]], chunk.vertices[v[1]], chunk.vertices[v[2]],
+                                                chunk.vertices[v[3]]};
+            refiner.refine(corners, probe.criterion, count);
+        }
+        costs[b] = count.cost;
+    }
+}
+
 template <class Criterion>
 std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const PreparedRefineJob& job, TetsReader& input) {
     const RefineLimits& limits = job.options().limits;
@@ -127,25 +148,23 @@ std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const Prepa
             deepest = std::max<std::uint32_t>(deepest, v.level);
         const std::uint32_t cap = std::min(limits.max_level, deepest + kProbeLevels);
         const std::uint64_t first = blocks.first_of_chunk(c);
+        // Hand-offs through TBB, which ThreadSanitizer cannot see
+        // (tsan_handoff.h): the chunk to the tasks, the costs back.
+        TETSTREAM_HANDOFF_RELEASE(&chunk);
         arena.execute([&] {
             tbb::parallel_for(tbb::blocked_range<std::uint64_t>(0, blocks.blocks_in_chunk(c)), [&](const auto& range) {
+                TETSTREAM_HANDOFF_ACQUIRE(&chunk);
                 Probe<Criterion>& probe = probes.local();
-                TetRefiner& refiner = probe.refiner(cap);
-                for (std::uint64_t b = range.begin(); b < range.end(); ++b) {
-                    LeafCost count{cap, std::min(limits.max_level - cap, LeafCost::kMaxCostLevels),
-                                   limits.min_length * limits.min_length};
-                    const std::size_t end = std::min<std::size_t>(chunk.tets.size(), (b + 1) * kWorkBlockTets);
-                    for (std::size_t t = b * kWorkBlockTets; t < end; ++t) {
-                        const auto& v = chunk.tets[t].v;
-                        const std::array<Vertex, 4> corners{chunk.vertices[v[0]], chunk.vertices[v[1]],
-                                                            chunk.vertices[v[2]], chunk.vertices[v[3]]};
-                        refiner.refine(corners, probe.criterion, count);
-                    }
-                    costs[first + b] = count.cost;
-                }
+                TETSTREAM_HANDOFF_ACQUIRE(&probe);
+                probe_blocks(probe, chunk, cap, range.begin(), range.end(), costs.data() + first);
+                TETSTREAM_HANDOFF_RELEASE(&probe);
+                TETSTREAM_HANDOFF_RELEASE(&costs);
             });
         });
+        TETSTREAM_HANDOFF_ACQUIRE(&costs);
     }
+    for (Probe<Criterion>& probe : probes)
+        TETSTREAM_HANDOFF_ACQUIRE(&probe);  // destroyed on this thread
     return costs;
 }
 

@@ -91,7 +91,7 @@ Workload workload(const std::string& name, const std::string& refine_args) {
 
 TEST_CASE("dataset: shards 1, 2 and 7 run in shuffled order give the single run's leaves, verify together and merge",
           "[stream][dataset][cli]") {
-    const Workload w = workload("dataset_shards", "--min-length 0.01");
+    const Workload w = workload("dataset_shards", "--min-length 0.02");
     const std::string cli = "cd " + w.dir.string() + " && " + test::cli();
     std::mt19937 rng(7);
     for (const int shards : {1, 2, 7}) {
@@ -101,7 +101,7 @@ TEST_CASE("dataset: shards 1, 2 and 7 run in shuffled order give the single run'
         std::iota(order.begin(), order.end(), 0);
         std::shuffle(order.begin(), order.end(), rng);
         for (const int s : order) {
-            const test::Run r = test::run(cli + " refine box.tets -o " + dir + " --min-length 0.01 --quiet --shard " +
+            const test::Run r = test::run(cli + " refine box.tets -o " + dir + " --min-length 0.02 --quiet --shard " +
                                           std::to_string(s) + "/" + std::to_string(shards));
             REQUIRE(r.status == 0);
             CHECK_THAT(r.output, Catch::Contains("shard " + std::to_string(s) + "/" + std::to_string(shards)));

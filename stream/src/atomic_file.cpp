@@ -71,14 +71,22 @@ std::string temporary_name(const std::string& target) {
 }
 
 /// Opens a new file exclusively (never through a link, never an existing
-/// file), retrying on the rare name collision.
-int create_exclusive(const std::string& target, std::string& name, int access = O_WRONLY) {
+/// file), retrying on the rare name collision. With `slot`, each name is
+/// registered for the signal handler before the file exists, so that a
+/// signal between the creation and the registration cannot leave it behind.
+int create_exclusive(const std::string& target, std::string& name, int access = O_WRONLY, int* slot = nullptr) {
     for (int attempt = 0; attempt < 16; ++attempt) {
         name = temporary_name(target);
+        if (slot) *slot = claim_slot(name);
         const int fd = ::open(name.c_str(), access | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
         if (fd >= 0) return fd;
-        if (errno != EEXIST)
-            throw IoError(target + ": cannot create a file in " + directory_of(target) + ": " + errno_text());
+        const int error = errno;
+        if (slot) {
+            release_slot(*slot);
+            *slot = -1;
+        }
+        if (error != EEXIST)
+            throw IoError(target + ": cannot create a file in " + directory_of(target) + ": " + std::strerror(error));
     }
     throw IoError(target + ": cannot find a free temporary name in " + directory_of(target));
 }
@@ -111,18 +119,11 @@ std::string directory_of(const std::string& path) {
 
 AtomicOutputFile::AtomicOutputFile(std::string target) : target_(std::move(target)) {
     if (target_.empty()) throw IoError("the output file name is empty");
-    const int fd = create_exclusive(target_, temporary_);
+    const int fd = create_exclusive(target_, temporary_, O_WRONLY, &slot_);
     // Held until the file is renamed or the process ends, however it ends:
     // remove_abandoned_temporaries() tells a live writer's temporary from a
     // killed one's by it. A file system without locks makes this a no-op.
     (void)::flock(fd, LOCK_EX | LOCK_NB);
-    try {
-        slot_ = claim_slot(temporary_);
-    } catch (...) {
-        ::close(fd);
-        ::unlink(temporary_.c_str());
-        throw;
-    }
     file_ = ::fdopen(fd, "wb");
     if (!file_) {
         ::close(fd);

@@ -25,9 +25,12 @@ namespace {
 /// sanitizers, without LeakSanitizer: Open MPI's components keep what they
 /// allocate until the process ends, through dlopen'ed code no suppression
 /// can name (the library code the driver runs is leak-checked through
-/// tetstream's own tests). Elsewhere the variable does nothing.
+/// tetstream's own tests). Elsewhere the variable does nothing. Open MPI's
+/// shared-memory transport copies without cross-process reads, which
+/// containers often forbid.
 std::string mpirun(int ranks) {
-    return std::string("ASAN_OPTIONS=detect_leaks=0 ") + TETSTREAM_MPIEXEC + " --oversubscribe" +
+    return std::string("ASAN_OPTIONS=detect_leaks=0 OMPI_MCA_btl_vader_single_copy_mechanism=none ") +
+           TETSTREAM_MPIEXEC + " --oversubscribe" +
            (::geteuid() == 0 ? " --allow-run-as-root" : "") +
            " -np " + std::to_string(ranks) + " " + TETSTREAM_MPI_CLI;
 }

@@ -51,8 +51,7 @@ DatasetManifest plan_and_check(const PreparedRefineJob& job, const cli::RefineCo
     const std::string& dir = o.job.output;
     if (rank == 0) {
         std::error_code ec;
-        if (std::filesystem::is_directory(dir, ec) && !std::filesystem::exists(manifest_path(dir), ec) &&
-            !std::filesystem::is_empty(dir, ec))
+        if (holds_other_files(dir))
             throw IoError(dir + ": exists, holds other files and no dataset.json: not a dataset; give a new or an "
                                 "empty directory");
         std::filesystem::create_directories(dir, ec);

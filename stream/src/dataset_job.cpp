@@ -383,6 +383,21 @@ DatasetManifest plan_dataset(const PreparedRefineJob& job, const std::string& di
     return read_manifest(dir);
 }
 
+bool holds_other_files(const std::string& dir) {
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec) || fs::exists(manifest_path(dir), ec)) return false;
+    // A dataset's own files and temporaries are not "other": a shard that
+    // started a moment earlier may be writing the manifest.
+    constexpr std::size_t kSuffix = 1 + 16 + 4;  // ".<16 hex digits>.tmp" (atomic_file.h)
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+        const std::string name = entry.path().filename().string();
+        const bool temporary = name.size() > 1 + kSuffix && name[0] == '.' &&
+                               dataset_file(name.substr(1, name.size() - 1 - kSuffix));
+        if (!dataset_file(name) && !temporary) return true;
+    }
+    return false;
+}
+
 std::uint64_t remove_dataset_files(const std::string& dir) {
     std::error_code ec;
     std::vector<std::string> files, temporary_targets;
@@ -447,7 +462,7 @@ namespace {
 void prepare_directory(const PreparedRefineJob& job, const DatasetJobOptions& o, DatasetJobResult& r) {
     const std::string& dir = o.directory;
     std::error_code ec;
-    if (fs::is_directory(dir, ec) && !fs::exists(manifest_path(dir), ec) && !fs::is_empty(dir, ec))
+    if (holds_other_files(dir))
         throw IoError(dir + ": exists, holds other files and no " + kManifestName +
                       ": not a dataset; give a new or an empty directory");
     if (fs::equivalent(job.options().input, dir, ec))

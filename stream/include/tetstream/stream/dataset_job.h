@@ -103,6 +103,11 @@ std::vector<std::uint64_t> estimate_block_costs(const PreparedRefineJob& job, Te
 DatasetManifest plan_dataset(const PreparedRefineJob& job, const std::string& dir, std::uint64_t units,
                              bool* planned = nullptr);
 
+/// Whether `dir` is a directory without a manifest that holds files other
+/// than a dataset's own (and their temporaries): a directory a dataset
+/// must not be written into.
+bool holds_other_files(const std::string& dir);
+
 /// Removes a dataset's files from `dir` (manifest, parts, shard records,
 /// abandoned temporaries), and nothing else. Returns how many.
 std::uint64_t remove_dataset_files(const std::string& dir);

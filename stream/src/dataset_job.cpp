@@ -266,6 +266,15 @@ bool dataset_file(const std::string& name) {
     return name == kManifestName || (starts("unit-") && ends(".tets")) || (starts("shard-") && ends(".json"));
 }
 
+/// The dataset file a temporary ".NAME.<16 hex digits>.tmp" (atomic_file.h)
+/// is being written for, or empty if `name` is not one of a dataset file.
+std::string temporary_target(const std::string& name) {
+    constexpr std::size_t kSuffix = 1 + 16 + 4;
+    if (name.size() <= 1 + kSuffix || name[0] != '.') return {};
+    std::string target = name.substr(1, name.size() - 1 - kSuffix);
+    return dataset_file(target) ? target : std::string();
+}
+
 void write_shard_record(const std::string& dir, const DatasetJobOptions& o, const DatasetJobResult& r,
                         const DatasetManifest& m, const std::string& generator) {
     char host[256] = "";
@@ -388,12 +397,9 @@ bool holds_other_files(const std::string& dir) {
     if (!fs::is_directory(dir, ec) || fs::exists(manifest_path(dir), ec)) return false;
     // A dataset's own files and temporaries are not "other": a shard that
     // started a moment earlier may be writing the manifest.
-    constexpr std::size_t kSuffix = 1 + 16 + 4;  // ".<16 hex digits>.tmp" (atomic_file.h)
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
         const std::string name = entry.path().filename().string();
-        const bool temporary = name.size() > 1 + kSuffix && name[0] == '.' &&
-                               dataset_file(name.substr(1, name.size() - 1 - kSuffix));
-        if (!dataset_file(name) && !temporary) return true;
+        if (!dataset_file(name) && temporary_target(name).empty()) return true;
     }
     return false;
 }
@@ -403,12 +409,10 @@ std::uint64_t remove_dataset_files(const std::string& dir) {
     std::vector<std::string> files, temporary_targets;
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
         const std::string name = entry.path().filename().string();
-        // A temporary is ".NAME.<16 hex digits>.tmp" (atomic_file.h).
-        constexpr std::size_t kSuffix = 1 + 16 + 4;
         if (dataset_file(name))
             files.push_back(entry.path().string());
-        else if (name.size() > 1 + kSuffix && name[0] == '.' && dataset_file(name.substr(1, name.size() - 1 - kSuffix)))
-            temporary_targets.push_back((fs::path(dir) / name.substr(1, name.size() - 1 - kSuffix)).string());
+        else if (const std::string target = temporary_target(name); !target.empty())
+            temporary_targets.push_back((fs::path(dir) / target).string());
     }
     std::uint64_t removed = 0;
     for (const std::string& f : files)

@@ -16,6 +16,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_refine_job.cpp
   stream_refine_stream.cpp
   stream_dataset.cpp
+  stream_chunk_pipeline.cpp
   stream_mesh_chunker.cpp
   stream_import_export.cpp
   stream_atomic_file.cpp

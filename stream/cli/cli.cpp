@@ -30,6 +30,12 @@ CLI::Validator finite_number(double low, bool inclusive) {
         inclusive ? "NUMBER >= 0" : "NUMBER > 0");
 }
 
+CLI::Option* add_threads_option(CLI::App* cmd, unsigned& threads) {
+    return cmd->add_option("--threads", threads, "Worker threads (0: all cores; at most the cores there are)")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, 65536u));
+}
+
 std::pair<std::uint64_t, std::uint64_t> parse_chunks_option(const std::string& text) {
     try {
         const ChunkRange r = parse_chunk_range(text);

@@ -48,6 +48,8 @@ Subcommand add_selftest(CLI::App& app, Context& context);
 /// message as the user wrote it: CLI11's own range checks print the largest
 /// double in full and let NaN through to the job.
 CLI::Validator finite_number(double low, bool inclusive);
+/// --threads, the same for every command that runs a pipeline.
+CLI::Option* add_threads_option(CLI::App* cmd, unsigned& threads);
 
 /// --chunks A:B through the library's strict parser, as a usage error.
 std::pair<std::uint64_t, std::uint64_t> parse_chunks_option(const std::string& text);

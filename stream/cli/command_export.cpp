@@ -17,6 +17,7 @@ Subcommand add_export(CLI::App& app, Context& context) {
     cmd->add_option("--chunks-per-piece", exp->chunks_per_piece, ".pvtu: chunks per piece")
         ->capture_default_str()
         ->check(finite_number(0.0, false));
+    add_threads_option(cmd, exp->threads);
     context.add_common(cmd);
     return {cmd, [exp, &context] {
                 check_files({{exp->input}, {exp->output}}, context.report_path);

@@ -51,6 +51,7 @@ Subcommand add_verify(CLI::App& app, Context& context) {
         ->capture_default_str()
         ->check(finite_number(0.0, true));
     cmd->add_option("--chunks", o->chunks, "With --input: the input chunks A:B the leaves must cover (default: all of them)");
+    add_threads_option(cmd, ver.threads);
     context.add_common(cmd);
     return {cmd, [o, &context] {
                 VerifyOptions& options = o->options;

@@ -66,6 +66,7 @@ int run_demo(const DemoOptions& o) {
     VerifyOptions ver;
     ver.input = leaves_path;
     ver.reference = box_path;
+    ver.threads = o.threads;
     const VerifyReport v = verify_mesh(ver);
     report["verify"] = verify_report_json(ver, v);
     std::printf(
@@ -80,6 +81,7 @@ int run_demo(const DemoOptions& o) {
     ExportOptions exp;
     exp.input = leaves_path;
     exp.output = vtu_path;
+    exp.threads = o.threads;
     const ExportReport x = export_mesh(exp);
     report["export"] = export_report_json(exp, x);
     write_report(o.report, report, "demo");

@@ -98,9 +98,7 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
     cmd->add_option("--split", ref.split_rules,
                     "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
                     "error:TOL or error:P%, size, deform:TOL (docs/criteria.md)");
-    cmd->add_option("--threads", ref.threads, "Worker threads (0: all cores; at most the cores there are)")
-        ->capture_default_str()
-        ->check(CLI::Range(0u, 65536u));
+    add_threads_option(cmd, ref.threads);
     cmd->add_option("--chunks", o.chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
     cmd->add_option("--shard", o.shard,
                     "With -o DIR: refine shard I of N (I from 0) of the dataset's work units, or 'auto' in a Slurm "

@@ -118,7 +118,8 @@ json verify_report_json(const VerifyOptions& o, const VerifyReport& r) {
             {"input_chunks", {r.covered_first, r.covered_end}},
             {"input_tetrahedra_covered", r.covered_tets},
             {"input_boundary_area", r.reference_boundary_area},
-            {"peak_open_faces", r.peak_open_faces}};
+            {"peak_open_faces", r.peak_open_faces},
+            {"threads", r.threads}};
 }
 
 json export_report_json(const ExportOptions& o, const ExportReport& r) {
@@ -128,7 +129,8 @@ json export_report_json(const ExportOptions& o, const ExportReport& r) {
             {"tetrahedra", r.tetrahedra},
             {"pieces", r.pieces},
             {"shared_points", r.shared_points},
-            {"peak_boundary_map", r.peak_boundary_map}};
+            {"peak_boundary_map", r.peak_boundary_map},
+            {"threads", r.threads}};
 }
 
 void write_report(const std::string& path, json report, const std::string& command) {

@@ -12,12 +12,14 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <unordered_map>
 
 #include "tetstream/core/geometry.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/chunk_pipeline.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/vertex_numbering.h"
@@ -106,31 +108,85 @@ struct Spools {
     std::uint64_t point_count = 0, tet_count = 0;
 };
 
-/// Numbers and spools chunks [first, end) of the file.
-void spool_chunks(TetsReader& in, std::uint64_t first, std::uint64_t end, Spools& s, ExportReport& report,
-                  ProgressThrottle& progress) {
-    CrossChunkNumbering numbering(in.path());
-    ChunkData c;
-    std::vector<std::uint64_t> global;
-    const std::uint32_t attributes = in.header().attribute_count;
-    for (std::uint64_t k = first; k < end; ++k) {
-        in.read_chunk(k, c);
-        numbering.number(c, k, global, [&](std::size_t i) {
+/// A chunk in flight (a chunk_pipeline.h slot): its seam vertices.
+struct SeamOfChunk {
+    FaceMatchScratch scratch;
+    std::vector<std::uint8_t> on_seam;
+};
+
+/// One piece's points, point data and connectivity of a chunk, gathered in
+/// memory and written to the spools in one call each (a write a value
+/// would cost more than the numbering).
+class ChunkSpooler {
+public:
+    void spool(const ChunkData& c, const std::vector<std::uint8_t>& on_seam, std::uint64_t k,
+               CrossChunkNumbering& numbering, Spools& s) {
+        const std::size_t attributes = s.attribute.size();
+        points_.clear();
+        levels_.clear();
+        attributes_.assign(attributes, {});
+        numbering.number_with_seam(c, k, on_seam, global_, [&](std::size_t i) {
             const Vertex& v = c.vertices[i];
-            s.points.write(v.position.data(), 3 * sizeof(double));
-            s.levels.put(static_cast<std::int32_t>(v.level));
-            for (std::uint32_t a = 0; a < attributes; ++a)
-                s.attribute[a]->put(v.attributes[a]);
+            points_.insert(points_.end(), v.position.begin(), v.position.end());
+            levels_.push_back(static_cast<std::int32_t>(v.level));
+            for (std::size_t a = 0; a < attributes; ++a)
+                attributes_[a].push_back(v.attributes[a]);
         });
+        connectivity_.clear();
         for (const TetRecord& t : c.tets)
             for (int j = 0; j < 4; ++j)
-                s.connectivity.put(global[t.v[j]]);
+                connectivity_.push_back(global_[t.v[j]]);
+        s.points.write(points_.data(), points_.size() * sizeof(double));
+        s.levels.write(levels_.data(), levels_.size() * sizeof(std::int32_t));
+        for (std::size_t a = 0; a < attributes; ++a)
+            s.attribute[a]->write(attributes_[a].data(), attributes_[a].size() * sizeof(double));
+        s.connectivity.write(connectivity_.data(), connectivity_.size() * sizeof(std::uint64_t));
         s.tet_count += c.tets.size();
-        report.peak_boundary_map = std::max<std::uint64_t>(report.peak_boundary_map, numbering.seam_vertices());
-        progress.advance(1, 0);
     }
-    s.point_count = numbering.point_count();
-    report.shared_points += numbering.shared_points();
+
+private:
+    std::vector<std::uint64_t> global_, connectivity_;
+    std::vector<double> points_;
+    std::vector<std::int32_t> levels_;
+    std::vector<std::vector<double>> attributes_;
+};
+
+/// Numbers and spools the chunks of each range (consecutive, together the
+/// chunks [ranges.front().first, ranges.back().second)), every range its
+/// own numbering: open(p) gives range p's spools, close(p, spools) takes
+/// them after its last chunk. The seams are found on every core; the
+/// numbering and the spooling run in chunk order, beside them.
+void spool_ranges(TetsReader& in, const std::vector<std::pair<std::uint64_t, std::uint64_t>>& ranges,
+                  const std::function<std::unique_ptr<Spools>(std::size_t)>& open,
+                  const std::function<void(std::size_t, Spools&)>& close, ExportReport& report,
+                  ProgressThrottle& progress, unsigned threads) {
+    std::size_t p = 0;
+    std::unique_ptr<Spools> spools = open(0);
+    std::unique_ptr<CrossChunkNumbering> numbering = std::make_unique<CrossChunkNumbering>(in.path());
+    auto close_range = [&] {
+        spools->point_count = numbering->point_count();
+        report.shared_points += numbering->shared_points();
+        close(p, *spools);
+        spools.reset();
+        if (++p == ranges.size()) return;
+        spools = open(p);
+        numbering = std::make_unique<CrossChunkNumbering>(in.path());
+    };
+    ChunkSpooler spooler;
+    for_each_chunk<SeamOfChunk>(
+        in, ranges.front().first, ranges.back().second, ChunkPipelineSettings{threads},
+        [&](std::uint64_t k, const ChunkData& c, SeamOfChunk& seam) {
+            CrossChunkNumbering::find_seam(c, k, in.path(), seam.scratch, seam.on_seam);
+        },
+        [&](std::uint64_t k, const ChunkData& c, const SeamOfChunk& seam) {
+            while (k >= ranges[p].second)
+                close_range();
+            spooler.spool(c, seam.on_seam, k, *numbering, *spools);
+            report.peak_boundary_map = std::max<std::uint64_t>(report.peak_boundary_map, numbering->seam_vertices());
+            progress.advance(1, 0);
+        });
+    while (p < ranges.size())
+        close_range();
 }
 
 // --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------
@@ -366,15 +422,20 @@ ExportReport export_mesh(const ExportOptions& o) {
         throw SettingError(o.output + ": unknown output format '" + ext +
                                     "' (expected .vtu, .pvtu, .msh or .mesh)");
     ExportReport report;
+    report.threads = pipeline_threads(ChunkPipelineSettings{o.threads});
     ProgressThrottle progress(o.progress, "export", in.chunk_count());
     if (ext != ".pvtu") {
-        Spools s(directory_of(o.output), o.output, in.header().attribute_count);
-        spool_chunks(in, 0, in.chunk_count(), s, report, progress);
-        report.points = s.point_count;
-        report.tetrahedra = s.tet_count;
-        if (ext == ".vtu") write_vtu(o.output, in.header(), s);
-        if (ext == ".msh") write_msh(o.output, s);
-        if (ext == ".mesh") write_medit(o.output, s);
+        spool_ranges(
+            in, {{0, in.chunk_count()}},
+            [&](std::size_t) { return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count); },
+            [&](std::size_t, Spools& s) {
+                report.points = s.point_count;
+                report.tetrahedra = s.tet_count;
+                if (ext == ".vtu") write_vtu(o.output, in.header(), s);
+                if (ext == ".msh") write_msh(o.output, s);
+                if (ext == ".mesh") write_medit(o.output, s);
+            },
+            report, progress, o.threads);
         progress.finish(0);
         return report;
     }
@@ -388,21 +449,25 @@ ExportReport export_mesh(const ExportOptions& o) {
     // names, and the index last, so no reader ever sees an index whose
     // pieces are missing (a SIGKILL in the few milliseconds of renames can
     // leave complete pieces without their index, never the reverse).
-    std::vector<std::string> names;
-    std::vector<std::unique_ptr<AtomicOutputFile>> written;
-    for (std::uint64_t p = 0; p < pieces; ++p) {
+    std::vector<std::string> names(pieces);
+    std::vector<std::unique_ptr<AtomicOutputFile>> written(pieces);
+    auto piece_path = [&](std::size_t p) {
         char suffix[32];
         std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
-        const std::string name = stem + suffix;
-        const fs::path piece_path = index_path.parent_path() / name;
-        Spools s(directory_of(o.output), piece_path.string(), in.header().attribute_count);
-        spool_chunks(in, ranges[p].first, ranges[p].second, s, report, progress);
-        report.points += s.point_count;
-        report.tetrahedra += s.tet_count;
-        written.emplace_back();
-        write_vtu(piece_path.string(), in.header(), s, &written.back());
-        names.push_back(name);
-    }
+        names[p] = stem + suffix;
+        return (index_path.parent_path() / names[p]).string();
+    };
+    spool_ranges(
+        in, ranges,
+        [&](std::size_t p) {
+            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count);
+        },
+        [&](std::size_t p, Spools& s) {
+            report.points += s.point_count;
+            report.tetrahedra += s.tet_count;
+            write_vtu(piece_path(p), in.header(), s, &written[p]);
+        },
+        report, progress, o.threads);
     std::string xml =
         "<?xml version=\"1.0\"?>\n"
         "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"

@@ -461,41 +461,57 @@ void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const 
         throw IoError(file_path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
 }
 
-void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
+std::size_t TetsReader::part_of(std::uint64_t k) const {
     if (k >= index_.size())
         throw std::out_of_range(path_ + ": chunk " + std::to_string(k) + " of " + std::to_string(index_.size()));
+    const auto p = std::upper_bound(parts_.begin(), parts_.end(), k,
+                                    [](std::uint64_t c, const TetsPart& part) { return c < part.first_chunk; });
+    return static_cast<std::size_t>(p - parts_.begin()) - 1;
+}
+
+void TetsReader::read_chunk(std::uint64_t k, ChunkData& out) {
+    read_chunk_bytes(k, buffer_);
+    decode_chunk(k, buffer_, out);
+}
+
+void TetsReader::read_chunk_bytes(std::uint64_t k, std::vector<unsigned char>& bytes) {
+    const std::size_t p = part_of(k);
+    if (p != open_part_ || !file_) open_part(p);
     const ChunkEntry& e = index_[k];
-    if (k < parts_[open_part_].first_chunk || k - parts_[open_part_].first_chunk >= parts_[open_part_].chunk_count) {
-        const auto p = std::upper_bound(parts_.begin(), parts_.end(), k,
-                                        [](std::uint64_t c, const TetsPart& part) { return c < part.first_chunk; });
-        open_part(static_cast<std::size_t>(p - parts_.begin()) - 1);
-    }
-    const std::uint32_t major = parts_[open_part_].version_major;
-    const std::string where = "chunk " + std::to_string(k - parts_[open_part_].first_chunk);
-    buffer_.resize(e.bytes);  // bounded: the index entry was checked against the limits and the file size
-    read_at(e.offset, buffer_.data(), e.bytes, where);
-    const unsigned char* h = buffer_.data();
-    if (std::memcmp(h, kChunkMagic, 4) != 0) fail(where, e.offset, "bad chunk magic");
+    bytes.resize(e.bytes);  // bounded: the index entry was checked against the limits and the file size
+    read_at(e.offset, bytes.data(), e.bytes, "chunk " + std::to_string(k - parts_[p].first_chunk));
+}
+
+void TetsReader::decode_chunk(std::uint64_t k, const std::vector<unsigned char>& bytes, ChunkData& out) const {
+    const TetsPart& part = parts_[part_of(k)];
+    const ChunkEntry& e = index_[k];
+    const auto fail = [&](std::uint64_t offset, const std::string& what) {
+        throw FormatError(part.path + ": chunk " + std::to_string(k - part.first_chunk) + ", byte " +
+                          std::to_string(offset) + ": " + what);
+    };
+    if (bytes.size() != e.bytes) throw std::logic_error(path_ + ": decode_chunk given another chunk's bytes");
+    const unsigned char* h = bytes.data();
+    if (std::memcmp(h, kChunkMagic, 4) != 0) fail(e.offset, "bad chunk magic");
     if (get<std::uint32_t>(h + 4) != header_.attribute_count || get<std::uint64_t>(h + 8) != e.vertex_count ||
         get<std::uint64_t>(h + 16) != e.tet_count || get<std::uint64_t>(h + 24) != e.source_chunk ||
         get<std::uint64_t>(h + 32) != e.sequence || get<std::uint64_t>(h + 40) != e.bytes - kChunkHeaderBytes ||
         get<std::uint64_t>(h + 56) != e.checksum)
-        fail(where, e.offset, "chunk header does not match the index");
+        fail(e.offset, "chunk header does not match the index");
     XXH3_state_t state;
     XXH3_64bits_reset(&state);
     XXH3_64bits_update(&state, h, 56);
     XXH3_64bits_update(&state, h + kChunkHeaderBytes, e.bytes - kChunkHeaderBytes);
-    if (XXH3_64bits_digest(&state) != e.checksum) fail(where, e.offset, "checksum mismatch: the chunk is corrupt");
+    if (XXH3_64bits_digest(&state) != e.checksum) fail(e.offset, "checksum mismatch: the chunk is corrupt");
 
     out.source_chunk = e.source_chunk;
     out.sequence = e.sequence;
     out.vertices.resize(e.vertex_count);
     out.tets.resize(e.tet_count);
     try {
-        detail::decode_payload(major, header_.attribute_count, h + kChunkHeaderBytes,
+        detail::decode_payload(part.version_major, header_.attribute_count, h + kChunkHeaderBytes,
                                e.bytes - kChunkHeaderBytes, out);
     } catch (const detail::PayloadError& error) {
-        fail(where, e.offset + kChunkHeaderBytes + error.offset, error.what);
+        fail(e.offset + kChunkHeaderBytes + error.offset, error.what);
     }
 }
 

@@ -7,6 +7,7 @@
 // it waits for its twin from another chunk. What is left at the end is the
 // boundary of the leaf mesh.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -15,6 +16,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "tetstream/stream/chunk_pipeline.h"
 #include "tetstream/stream/face_matching.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/core/compensated_sum.h"
@@ -27,17 +29,28 @@ namespace {
 
 using detail::sort3;
 
-/// Radius ratios in bins of equal width in log scale (1 % apart, down to
-/// 1e-20): the worst exactly, percentiles to within a bin.
+/// Radius ratios in bins of equal width in log scale, 1/128 of an octave
+/// (0.8 %) apart, down to 1e-20: the worst exactly, percentiles to within a
+/// bin. A bin is the top bits of the ratio's IEEE representation, which
+/// orders positive doubles and spaces its exponent logarithmically: no
+/// log() a leaf.
 class RadiusRatioHistogram {
 public:
     void add(double q) {
         worst_ = std::min(worst_, q);
         ++count_;
-        // Bin b holds ratios in (e^-(b+1) step, e^-b step]; 1e-20, 0 and NaN
-        // (a flat leaf) go to the last bin.
-        const double bin = q > 1e-20 ? -std::log(q) / kLogStep : double(kBins - 1);
-        ++bins_[static_cast<std::size_t>(std::clamp(bin, 0.0, double(kBins - 1)))];
+        // 1e-20, 0 and NaN (a flat leaf) go to the last bin; a ratio a
+        // rounding above 1 to the first.
+        std::size_t bin = kBins - 1;
+        if (q > 1e-20) bin = q >= 1.0 ? 0 : std::min<std::size_t>(kBins - 1, (kOne - bits(q)) >> kShift);
+        ++bins_[bin];
+    }
+    /// Adds another histogram's leaves (a thread's, a chunk's).
+    void merge(const RadiusRatioHistogram& other) {
+        for (std::size_t b = 0; b < kBins; ++b)
+            bins_[b] += other.bins_[b];
+        worst_ = std::min(worst_, other.worst_);
+        count_ += other.count_;
     }
     double worst() const { return count_ ? worst_ : 0.0; }
     /// The ratio below which a fraction p of the leaves lie (upper edge of its bin).
@@ -46,14 +59,16 @@ public:
         std::uint64_t seen = 0;
         for (std::size_t b = kBins; b-- > 0;) {
             seen += bins_[b];
-            if (seen >= std::max<std::uint64_t>(want, 1)) return std::exp(-double(b) * kLogStep);
+            if (seen >= std::max<std::uint64_t>(want, 1)) return std::bit_cast<double>(kOne - (std::uint64_t(b) << kShift));
         }
         return 1.0;
     }
 
 private:
-    static constexpr double kLogStep = 0.01;
-    static constexpr std::size_t kBins = 4606;  // ln(1e-20) / -0.01
+    static std::uint64_t bits(double q) { return std::bit_cast<std::uint64_t>(q); }
+    static constexpr std::uint64_t kOne = 0x3FF0000000000000ULL;  // 1.0
+    static constexpr int kShift = 52 - 7;                          // 2^7 bins an octave
+    static constexpr std::size_t kBins = 67 * 128;                 // 2^-67 < 1e-20
     std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(kBins, 0);
     double worst_ = 1.0;
     std::uint64_t count_ = 0;
@@ -74,8 +89,8 @@ public:
           report_(report),
           seen_(input.chunk_count(), false) {}
 
-    /// A leaf of volume v from input chunk `source`, tetrahedron `origin`.
-    void add(std::uint64_t source, std::uint32_t origin, double v, std::uint64_t leaf_chunk) {
+    /// Leaves of total volume v from input chunk `source`, tetrahedron `origin`.
+    void add(std::uint64_t source, std::uint32_t origin, const CompensatedSum& v, std::uint64_t leaf_chunk) {
         if (source != current_) start(source, leaf_chunk);
         if (!valid_) return;
         if (origin >= want_.size()) {
@@ -217,11 +232,168 @@ FaceKey face_key(const ChunkData& c, const TetRecord& t, int f, bool* odd = null
     return key;
 }
 
+/// The leaves of one origin tetrahedron met in a row, and their volume.
+struct OriginVolume {
+    std::uint32_t origin;
+    CompensatedSum volume;
+};
+
+/// What the checks of one leaf chunk that need nothing but the chunk found:
+/// a pipeline slot (chunk_pipeline.h), its buffers reused from chunk to chunk.
+struct LeafChunkCheck {
+    FaceMatchScratch scratch;
+    std::vector<VertexKey> keys;
+    std::vector<std::string> errors;  ///< the first max_reported
+    std::uint64_t error_count = 0;
+    std::uint64_t inverted = 0, interior = 0;
+    CompensatedSum volume;
+    RadiusRatioHistogram quality;
+    std::vector<OriginVolume> origins;
+    std::vector<std::pair<FaceKey, OpenFace>> open;  ///< faces no leaf of the chunk shares
+
+    void reset() {
+        errors.clear();
+        error_count = inverted = interior = 0;
+        volume = {};
+        quality = {};
+        origins.clear();
+        open.clear();
+    }
+    void report(std::size_t max_reported, std::string message) {
+        if (errors.size() < max_reported) errors.push_back(std::move(message));
+        ++error_count;
+    }
+};
+
+void check_vertex_keys(const ChunkData& c, LeafChunkCheck& check, const std::string& where, std::size_t max) {
+    // Vertices must be unique per chunk for the in-chunk matching.
+    check.keys.clear();
+    for (const Vertex& v : c.vertices)
+        check.keys.push_back(v.key);
+    std::sort(check.keys.begin(), check.keys.end());
+    if (std::adjacent_find(check.keys.begin(), check.keys.end()) != check.keys.end())
+        check.report(max, where + " stores one vertex key twice");
+}
+
+/// Soundness, quality and volume of each leaf, and each origin's volume.
+void check_leaves(const ChunkData& c, LeafChunkCheck& check, const std::string& where, std::size_t max) {
+    for (std::uint32_t t = 0; t < c.tets.size(); ++t) {
+        const TetRecord& tet = c.tets[t];
+        const Vec3& p0 = c.vertices[tet.v[0]].position;
+        const Vec3& p1 = c.vertices[tet.v[1]].position;
+        const Vec3& p2 = c.vertices[tet.v[2]].position;
+        const Vec3& p3 = c.vertices[tet.v[3]].position;
+        const double v = signed_volume(p0, p1, p2, p3);
+        if (!is_sound_tetrahedron(p0, p1, p2, p3)) {
+            ++check.inverted;
+            const double rel = relative_volume(p0, p1, p2, p3);
+            char text[160];
+            std::snprintf(text, sizeof text, " is %s (volume %.6g, relative volume %.3g, the floor is %.0e)",
+                          rel < 0.0 ? "inverted" : "degenerate", v, rel, kDegenerateRelativeVolume);
+            check.report(max, where + ", leaf " + std::to_string(t) + text);
+        }
+        check.quality.add(radius_ratio(p0, p1, p2, p3));
+        check.volume.add(v);
+        if (check.origins.empty() || check.origins.back().origin != tet.origin)
+            check.origins.push_back({tet.origin, {}});
+        check.origins.back().volume.add(v);
+    }
+}
+
+/// The faces no other leaf of the chunk holds, keyed for the cross-chunk map.
+void collect_open_faces(std::uint64_t k, const ChunkData& c, LeafChunkCheck& check, const std::string& where,
+                        std::size_t max) {
+    match_chunk_faces(
+        c, check.scratch,
+        [&](std::uint32_t t, std::uint8_t f, bool) {
+            const TetRecord& tet = c.tets[t];
+            bool odd = false;
+            const FaceKey key = face_key(c, tet, f, &odd);
+            check.open.emplace_back(key, OpenFace{odd,
+                                                  k,
+                                                  t,
+                                                  f,
+                                                  c.source_chunk,
+                                                  tet.origin,
+                                                  static_cast<std::uint8_t>(tet.faces >> (4 * f) & 0xFu),
+                                                  face_area(c, tet, f),
+                                                  {c.vertices[tet.v[kTetFaceCorners[f][0]]].position,
+                                                   c.vertices[tet.v[kTetFaceCorners[f][1]]].position,
+                                                   c.vertices[tet.v[kTetFaceCorners[f][2]]].position}});
+        },
+        [&](const std::string& msg) { check.report(max, where + ": " + msg); }, check.interior);
+}
+
+/// The per-chunk half of verify: runs on any thread (chunk_pipeline.h).
+void check_leaf_chunk(std::uint64_t k, const ChunkData& c, LeafChunkCheck& check, const VerifyOptions& o) {
+    check.reset();
+    const std::string where = o.input + ": chunk " + std::to_string(k);
+    check_vertex_keys(c, check, where, o.max_reported);
+    check_leaves(c, check, where, o.max_reported);
+    collect_open_faces(k, c, check, where, o.max_reported);
+}
+
+/// The in-order half: the chunks' findings added up, their open faces
+/// matched across chunks in a map that holds only the faces still waiting
+/// for a twin, their leaves' volumes added to the coverage of the input.
+class LeafCollector {
+public:
+    LeafCollector(const VerifyOptions& o, VerifyReport& r, Coverage* coverage,
+                  const std::function<void(const std::string&)>& report)
+        : o_(o), r_(r), coverage_(coverage), report_(report) {}
+
+    void add(std::uint64_t k, std::uint64_t source_chunk, std::uint64_t tets, const LeafChunkCheck& check) {
+        for (const std::string& e : check.errors)
+            report_(e);
+        if (check.error_count > check.errors.size()) {
+            r_.ok = false;
+            r_.errors_total += check.error_count - check.errors.size();
+        }
+        r_.inverted += check.inverted;
+        r_.interior_faces += check.interior;
+        r_.leaves += tets;
+        volume_.add(check.volume);
+        quality_.merge(check.quality);
+        if (coverage_)
+            for (const OriginVolume& o : check.origins)
+                coverage_->add(source_chunk, o.origin, o.volume, k);
+        for (const auto& [key, face] : check.open)
+            match(key, face);
+        r_.peak_open_faces = std::max<std::uint64_t>(r_.peak_open_faces, open_.size());
+    }
+    std::unordered_map<FaceKey, OpenFace, FaceKeyHash>& open() { return open_; }
+    const CompensatedSum& volume() const { return volume_; }
+    const RadiusRatioHistogram& quality() const { return quality_; }
+
+private:
+    void match(const FaceKey& key, const OpenFace& face) {
+        auto [it, inserted] = open_.try_emplace(key, face);
+        if (inserted) return;
+        if (!same_corners(face.corner, it->second.corner))
+            report_(describe_face(o_.input, face) + " and " + describe_face(o_.input, it->second) +
+                    " name the same vertex keys at different points: two vertices share a key");
+        else if (it->second.odd == face.odd)
+            report_(describe_face(o_.input, face) + " meets " + describe_face(o_.input, it->second) +
+                    " on the same side");
+        else
+            ++r_.interior_faces;
+        open_.erase(it);
+    }
+
+    const VerifyOptions& o_;
+    VerifyReport& r_;
+    Coverage* coverage_;
+    const std::function<void(const std::string&)>& report_;
+    std::unordered_map<FaceKey, OpenFace, FaceKeyHash> open_;
+    CompensatedSum volume_;
+    RadiusRatioHistogram quality_;
+};
+
 }  // namespace
 
 VerifyReport verify_mesh(const VerifyOptions& o) {
     VerifyReport r;
-    auto report = [&](const std::string& msg) {
+    const std::function<void(const std::string&)> report = [&](const std::string& msg) {
         r.ok = false;
         ++r.errors_total;
         if (r.errors.size() < o.max_reported) r.errors.push_back(msg);
@@ -238,81 +410,21 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
                                         " chunks)");
         coverage = std::make_unique<Coverage>(*input, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
     }
-    std::unordered_map<FaceKey, OpenFace, FaceKeyHash> open;
-    ChunkData c;
-    CompensatedSum volume;
-    RadiusRatioHistogram quality;
+    LeafCollector collector(o, r, coverage.get(), report);
+    r.threads = pipeline_threads(ChunkPipelineSettings{o.threads});
     ProgressThrottle progress(o.progress, "verify", leaves.chunk_count());
-    for (std::uint64_t k = 0; k < leaves.chunk_count(); ++k) {
-        leaves.read_chunk(k, c);
-        // Vertices must be unique per chunk for the in-chunk matching.
-        {
-            std::vector<VertexKey> keys;
-            keys.reserve(c.vertices.size());
-            for (const Vertex& v : c.vertices)
-                keys.push_back(v.key);
-            std::sort(keys.begin(), keys.end());
-            if (std::adjacent_find(keys.begin(), keys.end()) != keys.end())
-                report(o.input + ": chunk " + std::to_string(k) + " stores one vertex key twice");
-        }
-        for (std::uint32_t t = 0; t < c.tets.size(); ++t) {
-            const TetRecord& tet = c.tets[t];
-            const Vec3& p0 = c.vertices[tet.v[0]].position;
-            const Vec3& p1 = c.vertices[tet.v[1]].position;
-            const Vec3& p2 = c.vertices[tet.v[2]].position;
-            const Vec3& p3 = c.vertices[tet.v[3]].position;
-            const double v = signed_volume(p0, p1, p2, p3);
-            if (!is_sound_tetrahedron(p0, p1, p2, p3)) {
-                ++r.inverted;
-                const double rel = relative_volume(p0, p1, p2, p3);
-                char text[160];
-                std::snprintf(text, sizeof text, " is %s (volume %.6g, relative volume %.3g, the floor is %.0e)",
-                              rel < 0.0 ? "inverted" : "degenerate", v, rel, kDegenerateRelativeVolume);
-                report(o.input + ": chunk " + std::to_string(k) + ", leaf " + std::to_string(t) + text);
-            }
-            quality.add(radius_ratio(p0, p1, p2, p3));
-            volume.add(v);
-            if (coverage) coverage->add(c.source_chunk, tet.origin, v, k);
-        }
-        r.leaves += c.tets.size();
-        match_chunk_faces(
-            c,
-            [&](std::uint32_t t, std::uint8_t f, bool) {
-                const TetRecord& tet = c.tets[t];
-                bool odd = false;
-                const FaceKey key = face_key(c, tet, f, &odd);
-                OpenFace face{odd,
-                              k,
-                              t,
-                              f,
-                              c.source_chunk,
-                              tet.origin,
-                              static_cast<std::uint8_t>(tet.faces >> (4 * f) & 0xFu),
-                              face_area(c, tet, f),
-                              {c.vertices[tet.v[kTetFaceCorners[f][0]]].position,
-                               c.vertices[tet.v[kTetFaceCorners[f][1]]].position,
-                               c.vertices[tet.v[kTetFaceCorners[f][2]]].position}};
-                auto [it, inserted] = open.try_emplace(key, face);
-                if (inserted) return;
-                if (!same_corners(face.corner, it->second.corner))
-                    report(describe_face(o.input, face) + " and " + describe_face(o.input, it->second) +
-                           " name the same vertex keys at different points: two vertices share a key");
-                else if (it->second.odd == odd)
-                    report(describe_face(o.input, face) + " meets " + describe_face(o.input, it->second) +
-                           " on the same side");
-                else
-                    ++r.interior_faces;
-                open.erase(it);
-            },
-            [&](const std::string& msg) { report(o.input + ": chunk " + std::to_string(k) + ": " + msg); },
-            r.interior_faces);
-        r.peak_open_faces = std::max<std::uint64_t>(r.peak_open_faces, open.size());
-        progress.advance(1, 0);
-    }
+    for_each_chunk<LeafChunkCheck>(
+        leaves, 0, leaves.chunk_count(), ChunkPipelineSettings{o.threads},
+        [&](std::uint64_t k, const ChunkData& c, LeafChunkCheck& check) { check_leaf_chunk(k, c, check, o); },
+        [&](std::uint64_t k, const ChunkData& c, const LeafChunkCheck& check) {
+            collector.add(k, c.source_chunk, c.tets.size(), check);
+            progress.advance(1, 0);
+        });
     progress.finish(0);
-    r.volume = volume.value();
-    r.worst_radius_ratio = quality.worst();
-    r.radius_ratio_p1 = quality.percentile(0.01);
+    const auto& open = collector.open();
+    r.volume = collector.volume().value();
+    r.worst_radius_ratio = collector.quality().worst();
+    r.radius_ratio_p1 = collector.quality().percentile(0.01);
     r.boundary_faces = open.size();
     CompensatedSum area;
     for (const auto& [key, face] : open) {
@@ -328,6 +440,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
         report(o.input + ": the leaves' volume or boundary area is not a finite number");
     if (o.reference.empty()) return r;
 
+    ChunkData c;
+    FaceMatchScratch scratch;
     // Against the input: its boundary (over the chunks the leaves came from),
     // each leaf boundary face on an input boundary face, areas and volume.
     r.checked_against_reference = true;
@@ -351,7 +465,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
             input_volume.add(signed_volume(c.vertices[t.v[0]].position, c.vertices[t.v[1]].position,
                                            c.vertices[t.v[2]].position, c.vertices[t.v[3]].position));
         match_chunk_faces(
-            c,
+            c, scratch,
             [&](std::uint32_t t, std::uint8_t f, bool) {
                 bool odd = false;
                 const FaceKey key = face_key(c, c.tets[t], f, &odd);

@@ -16,6 +16,11 @@ public:
         compensation_ += std::fabs(sum_) >= std::fabs(v) ? (sum_ - t) + v : (v - t) + sum_;
         sum_ = t;
     }
+    /// Adds another sum's terms (a chunk's, a thread's), keeping its compensation.
+    void add(const CompensatedSum& other) {
+        add(other.sum_);
+        compensation_ += other.compensation_;
+    }
     double value() const { return sum_ + compensation_; }
 
 private:

@@ -2,23 +2,24 @@
 //
 // Vertices are unique within a chunk (TetsWriter's pieces, PieceBuilder), so
 // two tetrahedra of a chunk share a face exactly when the face has the same
-// three local indices; a flat open-addressing table over 8x the tetrahedron
-// count finds the pairs without allocating per face. The first level of any
+// three local indices; a counting sort of the faces by their smallest
+// index finds the pairs without allocating per face. The first level of any
 // out-of-core face matching: verify sends the faces left open to its
 // cross-chunk map keyed by vertex keys, export numbers their vertices as the
 // only ones another chunk can share, and a later tool (boundary extraction,
 // shards' seams) starts from the same open faces.
 //
-// Contract: match_chunk_faces(chunk, open, error, interior) calls
+// Contract: match_chunk_faces(chunk, scratch, open, error, interior) calls
 // open(tet, face, odd) once for each face no other tetrahedron of the chunk
 // holds (odd: its corners, sorted by local index, are an odd permutation of
 // the face's own order; a twin in another chunk has the other parity),
 // error(message) for a face held on the same side twice or by three
 // tetrahedra, and adds the matched pairs to `interior`. Open faces come in
-// table order, a function of the chunk alone. Thread safety: none needed (no
-// shared state); one call per chunk, from any thread.
+// an order that is a function of the chunk alone. Thread safety: no shared
+// state; calls at once on different chunks need a scratch each.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -43,50 +44,94 @@ bool sort3(std::array<T, 3>& a, Less less) {
 
 }  // namespace detail
 
-/// The in-chunk level of face matching, shared by the leaf and the input
-/// passes: calls `open(tet, face, sorted_local, odd)` for each face left
-/// unmatched in the chunk and `error(msg)` for a face seen with the same
-/// orientation twice or more than twice.
-template <class Open, class Error>
-void match_chunk_faces(const ChunkData& c, Open&& open, Error&& error, std::uint64_t& interior) {
-    struct Slot {
-        std::array<std::uint32_t, 3> v;
-        std::uint32_t tet;  // 0xFFFFFFFF: empty
-        std::uint8_t face;
-        bool odd;
-        std::uint8_t count;
+/// Scratch memory of match_chunk_faces, kept from chunk to chunk so that a
+/// chunk's matching allocates nothing once the buffers have grown (one per
+/// thread: a caller-owned buffer, never shared).
+struct FaceMatchScratch {
+    struct Face {
+        std::uint64_t upper;  ///< the smallest and the largest local index, a << 30 | c
+        std::uint32_t id;     ///< tet << 3 | face << 1 | odd
     };
-    std::size_t size = 16;
-    while (size < 8 * c.tets.size())
-        size *= 2;
-    std::vector<Slot> table(size, Slot{{0, 0, 0}, 0xFFFFFFFFu, 0, false, 0});
-    const std::size_t mask = size - 1;
-    for (std::uint32_t t = 0; t < c.tets.size(); ++t)
-        for (std::uint8_t f = 0; f < 4; ++f) {
-            std::array<std::uint32_t, 3> v{c.tets[t].v[kTetFaceCorners[f][0]], c.tets[t].v[kTetFaceCorners[f][1]],
-                                           c.tets[t].v[kTetFaceCorners[f][2]]};
-            const bool odd = detail::sort3(v, std::less<>());
-            std::size_t i = (v[0] * 0x9e3779b1u ^ v[1] * 0x85ebca6bu ^ v[2] * 0xc2b2ae35u) & mask;
-            while (table[i].tet != 0xFFFFFFFFu && table[i].v != v)
-                i = (i + 1) & mask;
-            Slot& s = table[i];
-            if (s.tet == 0xFFFFFFFFu) {
-                s = {v, t, f, odd, 1};
-                continue;
-            }
-            if (s.count == 1 && s.odd != odd) {
-                s.count = 2;
+    std::vector<std::uint32_t> start;  ///< bucket bounds (eight buckets a vertex)
+    std::vector<Face> faces;           ///< every face of the chunk, grouped into the buckets
+};
+
+/// The in-chunk level of face matching, shared by the leaf and the input
+/// passes: calls `open(tet, face, odd)` for each face left unmatched in the
+/// chunk and `error(msg)` for a face seen with the same orientation twice
+/// or more than twice.
+///
+/// Why buckets and not a hash table: a face's twin has the same middle
+/// vertex, so a counting sort of the faces by that vertex (and 3 bits of the
+/// others) puts every pair in one bucket of a few faces, sorted in cache. The leaves of a chunk
+/// come depth-first and their vertices are numbered as they appear, so the
+/// counting sort's writes stay close together; a hash table's probes go all
+/// over a table of 8 slots a tetrahedron, a cache miss each.
+template <class Open, class Error>
+void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& open, Error&& error,
+                       std::uint64_t& interior) {
+    using Face = FaceMatchScratch::Face;
+    static_assert(kMaxChunkVertices <= std::uint64_t(1) << 30 && kMaxChunkTets <= std::uint64_t(1) << 29);
+    const auto tets = static_cast<std::uint32_t>(c.tets.size());
+    std::vector<std::uint32_t>& start = scratch.start;
+    std::vector<Face>& faces = scratch.faces;
+    // A face's bucket: its middle local index and 3 bits of the other two,
+    // the same for both twins; eight buckets a vertex keep them a few faces
+    // each. Counted at start[b + 2], so that after the prefix sum
+    // start[b + 1] is bucket b's first slot and filling advances it to
+    // bucket b's end.
+    const auto bucket = [](const std::array<std::uint32_t, 3>& v) {
+        return std::size_t(v[1]) << 3 | ((v[0] ^ v[2]) & 7u);
+    };
+    start.assign((c.vertices.size() << 3) + 2, 0);
+    auto sorted_face = [&](std::uint32_t t, int f, bool& odd) {
+        std::array<std::uint32_t, 3> v{c.tets[t].v[kTetFaceCorners[f][0]], c.tets[t].v[kTetFaceCorners[f][1]],
+                                       c.tets[t].v[kTetFaceCorners[f][2]]};
+        odd = detail::sort3(v, std::less<>());
+        return v;
+    };
+    bool odd = false;
+    for (std::uint32_t t = 0; t < tets; ++t)
+        for (int f = 0; f < 4; ++f)
+            ++start[bucket(sorted_face(t, f, odd)) + 2];
+    for (std::size_t a = 2; a < start.size(); ++a)
+        start[a] += start[a - 1];
+    faces.resize(std::size_t(4) * tets);
+    for (std::uint32_t t = 0; t < tets; ++t)
+        for (int f = 0; f < 4; ++f) {
+            const std::array<std::uint32_t, 3> v = sorted_face(t, f, odd);
+            faces[start[bucket(v) + 1]++] = Face{std::uint64_t(v[0]) << 30 | v[2], t << 3 | std::uint32_t(f) << 1 | odd};
+        }
+    const auto by_upper = [](const Face& x, const Face& y) { return x.upper < y.upper; };
+    for (std::size_t a = 0; a + 1 < start.size(); ++a) {
+        Face* first = faces.data() + start[a];
+        Face* const last = faces.data() + start[a + 1];
+        if (last - first > 16)
+            std::sort(first, last, by_upper);
+        else
+            for (Face* i = first + 1; i < last; ++i)  // insertion sort: a bucket is small
+                for (Face* j = i; j > first && j->upper < j[-1].upper; --j)
+                    std::swap(*j, j[-1]);
+        while (first != last) {
+            Face* run = first + 1;
+            while (run != last && run->upper == first->upper)
+                ++run;
+            if (run - first == 1) {
+                open(first->id >> 3, static_cast<std::uint8_t>(first->id >> 1 & 3u), (first->id & 1u) != 0);
+            } else if (run - first == 2 && ((first->id ^ first[1].id) & 1u)) {
                 ++interior;
             } else {
-                s.count = 3;
-                error("leaves " + std::to_string(s.tet) + " and " + std::to_string(t) + " share face " +
-                      std::to_string(f) + " of the latter " +
-                      (s.odd == odd ? "on the same side (one of them is inverted or the face is duplicated)"
-                                    : "with a third leaf (non-manifold)"));
+                const bool same_side = run - first == 2;
+                error("leaves " + std::to_string(first->id >> 3) + " and " + std::to_string(first[1].id >> 3) +
+                      " share face " + std::to_string(first[1].id >> 1 & 3u) + " of the latter " +
+                      (same_side ? "on the same side (one of them is inverted or the face is duplicated)"
+                                 : run - first == 3 ? "with a third leaf (non-manifold)"
+                                                    : "with " + std::to_string(run - first - 2) +
+                                                          " more leaves (non-manifold)"));
             }
+            first = run;
         }
-    for (const Slot& s : table)
-        if (s.tet != 0xFFFFFFFFu && s.count == 1) open(s.tet, s.face, s.odd);
+    }
 }
 
 }  // namespace tetstream

@@ -66,6 +66,7 @@ struct ExportOptions {
     std::string output;                   ///< .vtu, .pvtu, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
     std::uint64_t chunks_per_piece = 64;  ///< .pvtu: chunks per .vtu piece
     ProgressCallback progress;             ///< empty: silent (progress.h)
+    unsigned threads = 0;                  ///< 0: every core (chunk_pipeline.h)
 };
 
 struct ExportReport {
@@ -74,6 +75,7 @@ struct ExportReport {
     std::uint64_t shared_points = 0;  ///< points found again in a later chunk (deduplicated)
     std::uint64_t pieces = 1;
     std::uint64_t peak_boundary_map = 0;  ///< entries of the cross-chunk vertex map at its largest
+    unsigned threads = 0;                 ///< the pipeline ran on
 };
 
 /// A conforming indexed mesh with shared vertices, deduplicated by canonical
@@ -95,6 +97,7 @@ struct VerifyOptions {
     std::uint64_t end_chunk = ~std::uint64_t(0);
     std::size_t max_reported = 10;
     ProgressCallback progress;             ///< empty: silent (progress.h)
+    unsigned threads = 0;                  ///< 0: every core (chunk_pipeline.h)
 };
 
 struct VerifyReport {
@@ -115,6 +118,7 @@ struct VerifyReport {
     std::uint64_t covered_first = 0, covered_end = 0;  ///< input chunks checked for coverage
     std::uint64_t covered_tets = 0;                    ///< input tetrahedra found covered
     std::uint64_t peak_open_faces = 0;  ///< most faces waiting for their twin at once
+    unsigned threads = 0;               ///< the pipeline ran on
 };
 
 /// Out-of-core conformity check: every face shared by exactly two leaves on

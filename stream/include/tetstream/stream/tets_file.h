@@ -226,6 +226,14 @@ public:
 
     /// Reads and validates chunk k (index order) into `out`.
     void read_chunk(std::uint64_t k, ChunkData& out);
+    /// The two halves of read_chunk, for a pipeline (chunk_pipeline.h):
+    /// read_chunk_bytes reads chunk k's encoded bytes (header and payload)
+    /// as they are on disk; decode_chunk checks them against the index and
+    /// their checksum and decodes them. Thread safety: read_chunk and
+    /// read_chunk_bytes one thread at a time; decode_chunk is const and
+    /// may run on any number of threads at once, beside them.
+    void read_chunk_bytes(std::uint64_t k, std::vector<unsigned char>& bytes);
+    void decode_chunk(std::uint64_t k, const std::vector<unsigned char>& bytes, ChunkData& out) const;
     /// The encoded bytes (chunk header and payload) of the chunk read last,
     /// checksum verified: a merge copies them without encoding again.
     const std::vector<unsigned char>& chunk_bytes() const { return buffer_; }
@@ -234,6 +242,7 @@ private:
     void open_file();
     void open_dataset();
     void open_part(std::size_t p);
+    std::size_t part_of(std::uint64_t k) const;
     [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
     void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);
     std::string path_;

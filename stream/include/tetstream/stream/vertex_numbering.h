@@ -15,7 +15,7 @@
 // with another position (a key collision, or a crafted file) is a
 // FormatError naming the file, the chunk and the vertex: never a merge. So is
 // a chunk whose faces do not match (run verify). Thread safety: one object
-// per sequence, used by one thread.
+// per sequence, used by one thread (find_seam: any thread, a scratch each).
 #pragma once
 
 #include <cstdint>
@@ -40,6 +40,16 @@ public:
     template <class NewPoint>
     void number(const ChunkData& c, std::uint64_t chunk, std::vector<std::uint64_t>& global, NewPoint&& new_point);
 
+    /// The two halves of number, for a pipeline (chunk_pipeline.h): find
+    /// chunk k's seam vertices (on_seam[i] = 1 where vertex i lies on a face
+    /// the chunk leaves open) on any thread, with a scratch of that thread;
+    /// then number them with the seam in chunk order, on one thread.
+    static void find_seam(const ChunkData& c, std::uint64_t chunk, const std::string& file, FaceMatchScratch& scratch,
+                          std::vector<std::uint8_t>& on_seam);
+    template <class NewPoint>
+    void number_with_seam(const ChunkData& c, std::uint64_t chunk, const std::vector<std::uint8_t>& on_seam,
+                          std::vector<std::uint64_t>& global, NewPoint&& new_point);
+
     /// Numbers given so far: the next new vertex gets this one.
     std::uint64_t point_count() const { return points_; }
     /// Vertices found again in a later chunk (numbered once, held by both).
@@ -57,6 +67,7 @@ private:
     std::string file_;
     std::unordered_map<VertexKey, SeamPoint, VertexKeyHash> seam_;
     std::vector<std::uint8_t> on_seam_;
+    FaceMatchScratch scratch_;
     std::uint64_t points_ = 0, shared_points_ = 0;
 };
 
@@ -65,22 +76,34 @@ private:
 template <class NewPoint>
 void CrossChunkNumbering::number(const ChunkData& c, std::uint64_t chunk, std::vector<std::uint64_t>& global,
                                  NewPoint&& new_point) {
-    on_seam_.assign(c.vertices.size(), 0);
+    find_seam(c, chunk, file_, scratch_, on_seam_);
+    number_with_seam(c, chunk, on_seam_, global, new_point);
+}
+
+inline void CrossChunkNumbering::find_seam(const ChunkData& c, std::uint64_t chunk, const std::string& file,
+                                           FaceMatchScratch& scratch, std::vector<std::uint8_t>& on_seam) {
+    on_seam.assign(c.vertices.size(), 0);
     std::uint64_t interior = 0;
     match_chunk_faces(
-        c,
+        c, scratch,
         [&](std::uint32_t t, std::uint8_t f, bool) {
             for (int i = 0; i < 3; ++i)
-                on_seam_[c.tets[t].v[kTetFaceCorners[f][i]]] = 1;
+                on_seam[c.tets[t].v[kTetFaceCorners[f][i]]] = 1;
         },
         [&](const std::string& msg) {
-            throw FormatError(file_ + ": chunk " + std::to_string(chunk) + ": " + msg + " (run tetstream verify)");
+            throw FormatError(file + ": chunk " + std::to_string(chunk) + ": " + msg + " (run tetstream verify)");
         },
         interior);
+}
+
+template <class NewPoint>
+void CrossChunkNumbering::number_with_seam(const ChunkData& c, std::uint64_t chunk,
+                                           const std::vector<std::uint8_t>& on_seam,
+                                           std::vector<std::uint64_t>& global, NewPoint&& new_point) {
     global.resize(c.vertices.size());
     for (std::size_t i = 0; i < c.vertices.size(); ++i) {
         const Vertex& v = c.vertices[i];
-        if (on_seam_[i]) {
+        if (on_seam[i]) {
             auto [it, inserted] = seam_.try_emplace(v.key, SeamPoint{points_, v.position});
             if (!inserted) {
                 if (it->second.position != v.position) collision(chunk, i, v.position, it->second.position);

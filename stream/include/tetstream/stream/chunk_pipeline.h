@@ -1,0 +1,141 @@
+// tetstream — the chunks of a .tets file (or dataset) through a pipeline of
+// three stages, in the shape of oneTBB's parallel_pipeline text filter:
+//   1. serial in order: read chunk k's encoded bytes (TetsReader);
+//   2. parallel: check and decode them, then work(k, chunk, slot);
+//   3. serial in order: collect(k, chunk, slot).
+// The out-of-core passes over a file that are not a refinement (verify,
+// export) are a per-chunk part that needs nothing but the chunk, which runs
+// on every core, and a part that must see the chunks in file order (faces
+// matched across chunks, points numbered, output written), which runs in
+// stage 3 on one thread at a time.
+//
+// Contract: for_each_chunk(reader, first, end, settings, work, collect)
+// calls work then collect once for each chunk k of [first, end), collect in
+// increasing k. Slot is the caller's state of one chunk in flight (its
+// results), default-constructed once per token and reused from chunk to
+// chunk so that its buffers keep their capacity: work must reset what it
+// fills. At most threads x items_per_thread chunks are in flight, each with
+// its encoded bytes, its decoded chunk and its slot: that bounds memory.
+// The first exception any stage throws stops the pipeline and propagates.
+// Thread safety: work runs on several chunks at once, each with its own
+// slot; collect runs one call at a time; the reader is used by stage 1 and
+// decode_chunk only. Stage order is the only synchronisation the caller
+// needs: a slot written by work is read by collect after it.
+#pragma once
+
+#include <tbb/info.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "tetstream/stream/detail/tsan_handoff.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream {
+
+struct ChunkPipelineSettings {
+    unsigned threads = 0;             ///< 0: every core TBB sees; more are clipped to those
+    unsigned items_per_thread = 2;    ///< chunks in flight a thread
+};
+
+/// The threads a pipeline of these settings runs.
+inline unsigned pipeline_threads(const ChunkPipelineSettings& s) {
+    const auto available = static_cast<unsigned>(std::max(1, tbb::info::default_concurrency()));
+    return s.threads ? std::min(s.threads, available) : available;
+}
+
+template <class Slot, class Work, class Collect>
+void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, const ChunkPipelineSettings& s,
+                    Work&& work, Collect&& collect) {
+    struct Item {
+        std::uint64_t chunk = 0;
+        std::vector<unsigned char> bytes;
+        ChunkData data;
+        Slot slot;
+    };
+    const unsigned threads = pipeline_threads(s);
+    const std::size_t tokens = std::size_t(threads) * std::max(1u, s.items_per_thread);
+    std::vector<std::unique_ptr<Item>> storage;
+    std::vector<Item*> free_items;
+    for (std::size_t i = 0; i < tokens; ++i) {
+        storage.push_back(std::make_unique<Item>());
+        free_items.push_back(storage.back().get());
+    }
+    std::mutex pool_mutex;
+    std::uint64_t next = first;
+    // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
+    // first stage's state, &storage for the last's, each Item for itself.
+    static const char kStagesBuilt = 0;
+    TETSTREAM_HANDOFF_RELEASE(&next);
+    TETSTREAM_HANDOFF_RELEASE(&storage);
+    for (Item* item : free_items)
+        TETSTREAM_HANDOFF_RELEASE(item);
+    auto read_stage = [&](tbb::flow_control& fc) -> Item* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&next);
+        if (next >= end) {
+            fc.stop();
+            TETSTREAM_HANDOFF_RELEASE(&next);
+            return nullptr;
+        }
+        Item* item;
+        {
+            std::lock_guard lock(pool_mutex);
+            item = free_items.back();
+            free_items.pop_back();
+        }
+        TETSTREAM_HANDOFF_ACQUIRE(item);
+        item->chunk = next++;
+        reader.read_chunk_bytes(item->chunk, item->bytes);
+        TETSTREAM_HANDOFF_RELEASE(&next);
+        TETSTREAM_HANDOFF_RELEASE(item);
+        return item;
+    };
+    auto work_stage = [&](Item* item) -> Item* {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(item);
+        struct Release {  // on an error too: the item goes back to the thread that cleans up
+            Item* item;
+            ~Release() { TETSTREAM_HANDOFF_RELEASE(item); }
+        } release{item};
+        reader.decode_chunk(item->chunk, item->bytes, item->data);
+        work(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
+        return item;
+    };
+    auto collect_stage = [&](Item* item) {
+        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(item);
+        TETSTREAM_HANDOFF_ACQUIRE(&storage);
+        collect(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
+        TETSTREAM_HANDOFF_RELEASE(&storage);
+        TETSTREAM_HANDOFF_RELEASE(item);
+        std::lock_guard lock(pool_mutex);
+        free_items.push_back(item);
+    };
+    tbb::task_arena arena(static_cast<int>(threads));
+    try {
+        arena.execute([&] {
+            const tbb::filter<void, void> stages =
+                tbb::make_filter<void, Item*>(tbb::filter_mode::serial_in_order, read_stage) &
+                tbb::make_filter<Item*, Item*>(tbb::filter_mode::parallel, work_stage) &
+                tbb::make_filter<Item*, void>(tbb::filter_mode::serial_in_order, collect_stage);
+            TETSTREAM_HANDOFF_RELEASE(&kStagesBuilt);
+            tbb::parallel_pipeline(tokens, stages);
+        });
+    } catch (...) {
+        for (const auto& item : storage)
+            TETSTREAM_HANDOFF_ACQUIRE(item.get());
+        throw;
+    }
+    for (const auto& item : storage)
+        TETSTREAM_HANDOFF_ACQUIRE(item.get());
+    TETSTREAM_HANDOFF_ACQUIRE(&storage);
+    TETSTREAM_HANDOFF_ACQUIRE(&next);
+}
+
+}  // namespace tetstream

@@ -45,6 +45,12 @@ public:
         if (q > 1e-20) bin = q >= 1.0 ? 0 : std::min<std::size_t>(kBins - 1, (kOne - bits(q)) >> kShift);
         ++bins_[bin];
     }
+    /// Empty again, its bins kept (a pipeline slot's: no allocation a chunk).
+    void clear() {
+        std::fill(bins_.begin(), bins_.end(), 0);
+        worst_ = 1.0;
+        count_ = 0;
+    }
     /// Adds another histogram's leaves (a thread's, a chunk's).
     void merge(const RadiusRatioHistogram& other) {
         for (std::size_t b = 0; b < kBins; ++b)
@@ -255,7 +261,7 @@ struct LeafChunkCheck {
         errors.clear();
         error_count = inverted = interior = 0;
         volume = {};
-        quality = {};
+        quality.clear();
         origins.clear();
         open.clear();
     }

@@ -42,6 +42,43 @@ bool sort3(std::array<T, 3>& a, Less less) {
     return odd;
 }
 
+/// A tetrahedron's four local indices in increasing order, by a branchless
+/// sorting network (the order of a leaf's indices is random, so a branch a
+/// comparison would be mispredicted half the time). Each sorted slot keeps
+/// the corner it came from in its low two bits.
+struct SortedCorners {
+    std::array<std::uint32_t, 4> key;  ///< index << 2 | corner
+    std::uint32_t odd;                 ///< parity of the sorting permutation
+
+    /// The face opposite sorted slot i (the face of corner(i)), sorted.
+    std::array<std::uint32_t, 3> face(int i) const {
+        static constexpr std::uint8_t kOthers[4][3] = {{1, 2, 3}, {0, 2, 3}, {0, 1, 3}, {0, 1, 2}};
+        return {key[kOthers[i][0]] >> 2, key[kOthers[i][1]] >> 2, key[kOthers[i][2]] >> 2};
+    }
+    std::uint32_t corner(int i) const { return key[i] & 3u; }
+    /// The parity of sorting that face's own corners (kTetFaceCorners):
+    /// corner f followed by its face is an even permutation of the
+    /// tetrahedron's, so sorting it costs the tetrahedron's parity, of
+    /// which moving f to its slot i took i transpositions.
+    std::uint32_t face_odd(int i) const { return (odd ^ std::uint32_t(i)) & 1u; }
+};
+
+inline SortedCorners sort_corners(const std::array<std::uint32_t, 4>& v) {
+    SortedCorners s{{v[0] << 2, v[1] << 2 | 1u, v[2] << 2 | 2u, v[3] << 2 | 3u}, 0};
+    const auto exchange = [&s](int a, int b) {
+        const std::uint32_t x = s.key[a], y = s.key[b];
+        s.odd ^= std::uint32_t(x > y);
+        s.key[a] = std::min(x, y);
+        s.key[b] = std::max(x, y);
+    };
+    exchange(0, 1);
+    exchange(2, 3);
+    exchange(0, 2);
+    exchange(1, 3);
+    exchange(1, 2);
+    return s;
+}
+
 }  // namespace detail
 
 /// Scratch memory of match_chunk_faces, kept from chunk to chunk so that a
@@ -84,24 +121,22 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
         return std::size_t(v[1]) << 3 | ((v[0] ^ v[2]) & 7u);
     };
     start.assign((c.vertices.size() << 3) + 2, 0);
-    auto sorted_face = [&](std::uint32_t t, int f, bool& odd) {
-        std::array<std::uint32_t, 3> v{c.tets[t].v[kTetFaceCorners[f][0]], c.tets[t].v[kTetFaceCorners[f][1]],
-                                       c.tets[t].v[kTetFaceCorners[f][2]]};
-        odd = detail::sort3(v, std::less<>());
-        return v;
-    };
-    bool odd = false;
-    for (std::uint32_t t = 0; t < tets; ++t)
-        for (int f = 0; f < 4; ++f)
-            ++start[bucket(sorted_face(t, f, odd)) + 2];
+    for (std::uint32_t t = 0; t < tets; ++t) {
+        const detail::SortedCorners s = detail::sort_corners(c.tets[t].v);
+        for (int i = 0; i < 4; ++i)
+            ++start[bucket(s.face(i)) + 2];
+    }
     for (std::size_t a = 2; a < start.size(); ++a)
         start[a] += start[a - 1];
     faces.resize(std::size_t(4) * tets);
-    for (std::uint32_t t = 0; t < tets; ++t)
-        for (int f = 0; f < 4; ++f) {
-            const std::array<std::uint32_t, 3> v = sorted_face(t, f, odd);
-            faces[start[bucket(v) + 1]++] = Face{std::uint64_t(v[0]) << 30 | v[2], t << 3 | std::uint32_t(f) << 1 | odd};
+    for (std::uint32_t t = 0; t < tets; ++t) {
+        const detail::SortedCorners s = detail::sort_corners(c.tets[t].v);
+        for (int i = 0; i < 4; ++i) {
+            const std::array<std::uint32_t, 3> v = s.face(i);
+            faces[start[bucket(v) + 1]++] =
+                Face{std::uint64_t(v[0]) << 30 | v[2], t << 3 | s.corner(i) << 1 | s.face_odd(i)};
         }
+    }
     const auto by_upper = [](const Face& x, const Face& y) { return x.upper < y.upper; };
     for (std::size_t a = 0; a + 1 < start.size(); ++a) {
         Face* first = faces.data() + start[a];

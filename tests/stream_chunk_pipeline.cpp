@@ -208,6 +208,25 @@ TEST_CASE("chunk_pipeline: an error in any stage stops it and reaches the caller
     CHECK_THAT(cli.output, Catch::Contains(damaged) && Catch::Contains("chunk 4"));
 }
 
+TEST_CASE("face_matching: a tetrahedron sorted once gives each face sorted, with the parity of sorting it alone",
+          "[stream][face_matching]") {
+    std::array<std::uint32_t, 4> v{3, 17, 40, 1000};
+    int orders = 0;
+    do {
+        const detail::SortedCorners s = detail::sort_corners(v);
+        for (int i = 0; i < 4; ++i) {
+            const int f = static_cast<int>(s.corner(i));
+            std::array<std::uint32_t, 3> face{v[kTetFaceCorners[f][0]], v[kTetFaceCorners[f][1]],
+                                              v[kTetFaceCorners[f][2]]};
+            const bool odd = detail::sort3(face, std::less<>());
+            CHECK(s.face(i) == face);
+            CHECK(s.face_odd(i) == std::uint32_t(odd));
+        }
+        ++orders;
+    } while (std::next_permutation(v.begin(), v.end()));
+    CHECK(orders == 24);
+}
+
 TEST_CASE("face_matching: the buckets find exactly the faces and pairs an ordered map finds",
           "[stream][face_matching]") {
     const auto dir = test::work_dir("face_matching_oracle");

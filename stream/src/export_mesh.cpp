@@ -2,7 +2,8 @@
 // .mesh); see mesh_jobs.h.
 //
 // One pass over the chunks numbers the points (CrossChunkNumbering,
-// vertex_numbering.h). Points,
+// vertex_numbering.h): each chunk's seam is found on every core, the
+// numbering runs in file order (chunk_pipeline.h). Points,
 // their data and the connectivity are spooled to temporary files next to the
 // output, because each format wants each array (or section) contiguous and
 // prefixed by its size; the output is then assembled from the spools into an
@@ -124,7 +125,9 @@ public:
         const std::size_t attributes = s.attribute.size();
         points_.clear();
         levels_.clear();
-        attributes_.assign(attributes, {});
+        attributes_.resize(attributes);
+        for (std::vector<double>& values : attributes_)
+            values.clear();
         numbering.number_with_seam(c, k, on_seam, global_, [&](std::size_t i) {
             const Vertex& v = c.vertices[i];
             points_.insert(points_.end(), v.position.begin(), v.position.end());

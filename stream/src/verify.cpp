@@ -1,11 +1,15 @@
 // tetstream verify: out-of-core conformity of a leaf file; see mesh_jobs.h.
 //
 // Faces are matched in two levels. Inside a chunk, by chunk-local vertex
-// indices in a flat table (vertices are unique per chunk, checked here).
+// indices (face_matching.h; vertices are unique per chunk, checked here).
 // A face left unmatched in its chunk lies on the chunk's boundary; it goes,
 // keyed by its three canonical vertex keys, into a map of open faces where
 // it waits for its twin from another chunk. What is left at the end is the
-// boundary of the leaf mesh.
+// boundary of the leaf mesh. Everything that needs only its chunk runs on
+// every core (check_leaf_chunk, in chunk_pipeline.h's parallel stage); the
+// open-face map, the coverage of the input and the sums take the chunks'
+// findings in file order on one thread (LeafCollector), so the report is
+// the same, to the bit, on any number of threads.
 #include <algorithm>
 #include <bit>
 #include <cmath>

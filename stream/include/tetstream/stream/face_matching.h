@@ -2,7 +2,7 @@
 //
 // Vertices are unique within a chunk (TetsWriter's pieces, PieceBuilder), so
 // two tetrahedra of a chunk share a face exactly when the face has the same
-// three local indices; a counting sort of the faces by their smallest
+// three local indices; a counting sort of the faces by their middle
 // index finds the pairs without allocating per face. The first level of any
 // out-of-core face matching: verify sends the faces left open to its
 // cross-chunk map keyed by vertex keys, export numbers their vertices as the

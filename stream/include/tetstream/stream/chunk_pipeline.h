@@ -71,6 +71,16 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
     // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
     // first stage's state, &storage for the last's, each Item for itself.
     static const char kStagesBuilt = 0;
+    // A stage hands its item (and its own state) on when it returns, and
+    // back to the thread that cleans up when it throws.
+    struct HandBack {
+        const void* item;
+        const void* state;
+        ~HandBack() {
+            TETSTREAM_HANDOFF_RELEASE(item);
+            if (state) TETSTREAM_HANDOFF_RELEASE(state);
+        }
+    };
     TETSTREAM_HANDOFF_RELEASE(&next);
     TETSTREAM_HANDOFF_RELEASE(&storage);
     for (Item* item : free_items)
@@ -90,19 +100,15 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
             free_items.pop_back();
         }
         TETSTREAM_HANDOFF_ACQUIRE(item);
+        const HandBack hand_back{item, &next};
         item->chunk = next++;
         reader.read_chunk_bytes(item->chunk, item->bytes);
-        TETSTREAM_HANDOFF_RELEASE(&next);
-        TETSTREAM_HANDOFF_RELEASE(item);
         return item;
     };
     auto work_stage = [&](Item* item) -> Item* {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(item);
-        struct Release {  // on an error too: the item goes back to the thread that cleans up
-            Item* item;
-            ~Release() { TETSTREAM_HANDOFF_RELEASE(item); }
-        } release{item};
+        const HandBack hand_back{item, nullptr};
         reader.decode_chunk(item->chunk, item->bytes, item->data);
         work(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
         return item;
@@ -111,11 +117,21 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(item);
         TETSTREAM_HANDOFF_ACQUIRE(&storage);
-        collect(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
-        TETSTREAM_HANDOFF_RELEASE(&storage);
-        TETSTREAM_HANDOFF_RELEASE(item);
+        {
+            const HandBack hand_back{item, &storage};
+            collect(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
+        }
         std::lock_guard lock(pool_mutex);
         free_items.push_back(item);
+    };
+    // Back on the calling thread: taking the pool's lock orders the workers'
+    // last use of it (and of the free list) before both are destroyed here.
+    auto join = [&] {
+        std::lock_guard lock(pool_mutex);
+        for (const auto& item : storage)
+            TETSTREAM_HANDOFF_ACQUIRE(item.get());
+        TETSTREAM_HANDOFF_ACQUIRE(&storage);
+        TETSTREAM_HANDOFF_ACQUIRE(&next);
     };
     tbb::task_arena arena(static_cast<int>(threads));
     try {
@@ -128,14 +144,10 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
             tbb::parallel_pipeline(tokens, stages);
         });
     } catch (...) {
-        for (const auto& item : storage)
-            TETSTREAM_HANDOFF_ACQUIRE(item.get());
+        join();
         throw;
     }
-    for (const auto& item : storage)
-        TETSTREAM_HANDOFF_ACQUIRE(item.get());
-    TETSTREAM_HANDOFF_ACQUIRE(&storage);
-    TETSTREAM_HANDOFF_ACQUIRE(&next);
+    join();
 }
 
 }  // namespace tetstream

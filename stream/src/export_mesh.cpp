@@ -425,7 +425,7 @@ ExportReport export_mesh(const ExportOptions& o) {
         throw SettingError(o.output + ": unknown output format '" + ext +
                                     "' (expected .vtu, .pvtu, .msh or .mesh)");
     ExportReport report;
-    report.threads = pipeline_threads(ChunkPipelineSettings{o.threads});
+    report.threads = pipeline_threads(o.threads);
     ProgressThrottle progress(o.progress, "export", in.chunk_count());
     if (ext != ".pvtu") {
         spool_ranges(

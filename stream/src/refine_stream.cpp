@@ -1,11 +1,10 @@
 // tetstream — the non-template parts of refine_stream; see refine_stream.h.
 #include "tetstream/stream/refine_stream.h"
 
-#include <tbb/info.h>
-
 #include <algorithm>
 #include <cstdio>
 
+#include "tetstream/stream/chunk_pipeline.h"
 #include "tetstream/stream/detail/physical_memory.h"
 
 namespace tetstream::detail {
@@ -16,24 +15,25 @@ std::string range_text(const BlockRange& r) {
     return std::to_string(r.first) + ":" + std::to_string(r.end);
 }
 
+SettingError outside_the_file(const BlockRange& r, const WorkBlocks& blocks, const std::string& input) {
+    return SettingError(input + ": work block range " + range_text(r) + " is not within the file's " +
+                        std::to_string(blocks.count()) + " blocks");
+}
+
 /// The block ranges to refine, within the chunks' blocks [lo, hi): the
 /// settings' list, checked, or their single range (clipped).
 std::vector<BlockRange> block_ranges(const StreamSettings& s, const WorkBlocks& blocks, std::uint64_t lo,
                                      std::uint64_t hi, const std::string& input) {
-    const auto outside = [&](const BlockRange& r) {
-        return SettingError(input + ": work block range " + range_text(r) + " is not within the file's " +
-                            std::to_string(blocks.count()) + " blocks");
-    };
     std::vector<BlockRange> ranges;
     if (s.block_ranges.empty()) {
         if (s.blocks.first > s.blocks.end || (s.blocks.first > blocks.count() && s.blocks.first != s.blocks.end))
-            throw outside(s.blocks);
+            throw outside_the_file(s.blocks, blocks, input);
         const std::uint64_t first = std::clamp(s.blocks.first, lo, hi);
         ranges.push_back({first, std::clamp(s.blocks.end, first, hi)});
         return ranges;
     }
     for (const BlockRange& r : s.block_ranges) {
-        if (r.first >= r.end || r.end > blocks.count()) throw outside(r);
+        if (r.first >= r.end || r.end > blocks.count()) throw outside_the_file(r, blocks, input);
         if (!ranges.empty() && r.first < ranges.back().end)
             throw SettingError(input + ": work block ranges " + range_text(ranges.back()) + " and " + range_text(r) +
                                " overlap or are out of order");
@@ -74,9 +74,7 @@ std::vector<StreamItem> stream_items(const std::vector<BlockRange>& ranges, cons
 
 std::vector<StreamItem> items_of_range(const BlockRange& r, const WorkBlocks& blocks, std::uint64_t per_item,
                                        const std::string& input) {
-    if (r.first >= r.end || r.end > blocks.count())
-        throw SettingError(input + ": work block range " + range_text(r) + " is not within the file's " +
-                           std::to_string(blocks.count()) + " blocks");
+    if (r.first >= r.end || r.end > blocks.count()) throw outside_the_file(r, blocks, input);
     return stream_items({r}, blocks, std::max<std::uint64_t>(1, per_item), false, blocks.chunk_of(r.first),
                         blocks.chunk_of(r.end - 1) + 1);
 }
@@ -101,10 +99,7 @@ StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const 
             plan.chunks += item.last_of_chunk;
     }
     if (s.piece_bytes < (1u << 16)) throw SettingError("piece size must be at least 64 KiB");
-    // TBB runs no more workers than the machine has: more would be reported
-    // and sized for (a piece buffer per token) without running.
-    const unsigned available = static_cast<unsigned>(tbb::info::default_concurrency());
-    plan.threads = s.threads ? std::min(s.threads, available) : available;
+    plan.threads = pipeline_threads(s.threads);
     plan.tokens = std::max(1u, plan.threads * std::max(1u, s.tokens_per_thread));
     // Each chunk in flight holds a piece of up to piece_bytes, its hash
     // slots, and its encoded copy while it is written: about 2.5 times.

@@ -421,7 +421,7 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
         coverage = std::make_unique<Coverage>(*input, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
     }
     LeafCollector collector(o, r, coverage.get(), report);
-    r.threads = pipeline_threads(ChunkPipelineSettings{o.threads});
+    r.threads = pipeline_threads(o.threads);
     ProgressThrottle progress(o.progress, "verify", leaves.chunk_count());
     for_each_chunk<LeafChunkCheck>(
         leaves, 0, leaves.chunk_count(), ChunkPipelineSettings{o.threads},

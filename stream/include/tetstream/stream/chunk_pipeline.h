@@ -30,9 +30,9 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <vector>
 
+#include "tetstream/stream/detail/item_pool.h"
 #include "tetstream/stream/detail/tsan_handoff.h"
 #include "tetstream/stream/tets_file.h"
 
@@ -43,10 +43,12 @@ struct ChunkPipelineSettings {
     unsigned items_per_thread = 2;    ///< chunks in flight a thread
 };
 
-/// The threads a pipeline of these settings runs.
-inline unsigned pipeline_threads(const ChunkPipelineSettings& s) {
+/// The threads a pipeline (this one, refine's, the plan's probe) runs for
+/// `requested` threads: 0 is every core TBB sees, and more than those are
+/// clipped to them (TBB would not run them, only size buffers for them).
+inline unsigned pipeline_threads(unsigned requested) {
     const auto available = static_cast<unsigned>(std::max(1, tbb::info::default_concurrency()));
-    return s.threads ? std::min(s.threads, available) : available;
+    return requested ? std::min(requested, available) : available;
 }
 
 template <class Slot, class Work, class Collect>
@@ -58,18 +60,12 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         ChunkData data;
         Slot slot;
     };
-    const unsigned threads = pipeline_threads(s);
+    const unsigned threads = pipeline_threads(s.threads);
     const std::size_t tokens = std::size_t(threads) * std::max(1u, s.items_per_thread);
-    std::vector<std::unique_ptr<Item>> storage;
-    std::vector<Item*> free_items;
-    for (std::size_t i = 0; i < tokens; ++i) {
-        storage.push_back(std::make_unique<Item>());
-        free_items.push_back(storage.back().get());
-    }
-    std::mutex pool_mutex;
+    detail::ItemPool<Item> pool(tokens, [] { return std::make_unique<Item>(); });
     std::uint64_t next = first;
     // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
-    // first stage's state, &storage for the last's, each Item for itself.
+    // first stage's state, &collect for the last's, each Item for itself.
     static const char kStagesBuilt = 0;
     // A stage hands its item (and its own state) on when it returns, and
     // back to the thread that cleans up when it throws.
@@ -82,9 +78,7 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         }
     };
     TETSTREAM_HANDOFF_RELEASE(&next);
-    TETSTREAM_HANDOFF_RELEASE(&storage);
-    for (Item* item : free_items)
-        TETSTREAM_HANDOFF_RELEASE(item);
+    TETSTREAM_HANDOFF_RELEASE(&collect);
     auto read_stage = [&](tbb::flow_control& fc) -> Item* {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
@@ -93,13 +87,7 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
             TETSTREAM_HANDOFF_RELEASE(&next);
             return nullptr;
         }
-        Item* item;
-        {
-            std::lock_guard lock(pool_mutex);
-            item = free_items.back();
-            free_items.pop_back();
-        }
-        TETSTREAM_HANDOFF_ACQUIRE(item);
+        Item* const item = pool.take();
         const HandBack hand_back{item, &next};
         item->chunk = next++;
         reader.read_chunk_bytes(item->chunk, item->bytes);
@@ -116,21 +104,17 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
     auto collect_stage = [&](Item* item) {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(item);
-        TETSTREAM_HANDOFF_ACQUIRE(&storage);
+        TETSTREAM_HANDOFF_ACQUIRE(&collect);
         {
-            const HandBack hand_back{item, &storage};
+            const HandBack hand_back{item, &collect};
             collect(item->chunk, static_cast<const ChunkData&>(item->data), item->slot);
         }
-        std::lock_guard lock(pool_mutex);
-        free_items.push_back(item);
+        pool.give(item);
     };
-    // Back on the calling thread: taking the pool's lock orders the workers'
-    // last use of it (and of the free list) before both are destroyed here.
+    // Back on the calling thread, before the items are freed.
     auto join = [&] {
-        std::lock_guard lock(pool_mutex);
-        for (const auto& item : storage)
-            TETSTREAM_HANDOFF_ACQUIRE(item.get());
-        TETSTREAM_HANDOFF_ACQUIRE(&storage);
+        pool.join();
+        TETSTREAM_HANDOFF_ACQUIRE(&collect);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
     };
     tbb::task_arena arena(static_cast<int>(threads));

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <vector>
 
+#include "tetstream/stream/detail/item_pool.h"
 #include "tetstream/stream/detail/tsan_handoff.h"
 #include "tetstream/stream/piece_builder.h"
 
@@ -172,22 +173,18 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     result.threads = plan.threads;
     result.threads_requested = s.threads;
     result.tokens = plan.tokens;
-    // One StreamWork per token, owned here; the pipeline passes them around
-    // by pointer and returns each to the free list in its last stage.
-    std::mutex pool_mutex;
+    // One StreamWork per token (item_pool.h), taken in the first stage and
+    // given back in the last.
+    std::mutex chunk_pool_mutex;
     std::vector<std::unique_ptr<ChunkData>> free_chunks;  // declared first: the items' chunks return here
-    std::vector<std::unique_ptr<StreamWork>> storage;
-    std::vector<StreamWork*> free_work;
-    for (unsigned i = 0; i < plan.tokens; ++i) {
-        storage.push_back(std::make_unique<StreamWork>(s.attribute_count, s.piece_bytes));
-        free_work.push_back(storage.back().get());
-    }
+    ItemPool<StreamWork> work_pool(plan.tokens,
+                                   [&] { return std::make_unique<StreamWork>(s.attribute_count, s.piece_bytes); });
     // Chunks in flight, shared by their items; each goes back to the free
     // list (its buffers kept) when its last item lets it go.
     auto take_chunk = [&] {
         std::unique_ptr<ChunkData> c;
         {
-            std::lock_guard lock(pool_mutex);
+            std::lock_guard lock(chunk_pool_mutex);
             if (!free_chunks.empty()) {
                 c = std::move(free_chunks.back());
                 free_chunks.pop_back();
@@ -195,10 +192,13 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         }
         if (!c) c = std::make_unique<ChunkData>();
         return std::shared_ptr<ChunkData>(c.release(), [&](ChunkData* done) {
-            std::lock_guard lock(pool_mutex);
+            std::lock_guard lock(chunk_pool_mutex);
             free_chunks.emplace_back(done);
         });
     };
+    // After the pipeline: the workers' last returns of chunks ordered before
+    // the free list is destroyed here.
+    auto join_chunks = [&] { std::lock_guard lock(chunk_pool_mutex); };
     tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
         [&] { return StreamWorker<Criterion>(s.limits, prototype); });
     ProgressThrottle progress(s.progress, "refine", plan.chunks);
@@ -217,8 +217,6 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     // for the item it carries.
     TETSTREAM_HANDOFF_RELEASE(&next);
     TETSTREAM_HANDOFF_RELEASE(&result);
-    for (StreamWork* w : free_work)
-        TETSTREAM_HANDOFF_RELEASE(w);
     auto read_stage = [&](tbb::flow_control& fc) -> StreamWork* {
         TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
@@ -233,13 +231,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
             TETSTREAM_HANDOFF_RELEASE(&next);
             return nullptr;
         }
-        StreamWork* w;
-        {
-            std::lock_guard lock(pool_mutex);
-            w = free_work.back();
-            free_work.pop_back();
-        }
-        TETSTREAM_HANDOFF_ACQUIRE(w);
+        StreamWork* const w = work_pool.take();
         w->item = plan.items[next++];
         w->chunk_start = blocks.first_of_chunk(w->item.chunk);
         if (!current || current_chunk != w->item.chunk) {
@@ -284,9 +276,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         }
         w->input.reset();
         TETSTREAM_HANDOFF_RELEASE(&result);
-        TETSTREAM_HANDOFF_RELEASE(w);
-        std::lock_guard lock(pool_mutex);
-        free_work.push_back(w);
+        work_pool.give(w);
     };
 
     tbb::task_arena arena(static_cast<int>(plan.threads));
@@ -304,22 +294,19 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     } catch (...) {
         // A stage threw: the items and workers it let go of are destroyed
         // here, whichever stage they were in.
-        for (const auto& w : storage) {
-            TETSTREAM_HANDOFF_ACQUIRE(w.get());
+        work_pool.join();
+        for (const auto& w : work_pool.items())
             w->input.reset();
-        }
         current.reset();
+        join_chunks();
         for (const StreamWorker<Criterion>& w : workers)
             TETSTREAM_HANDOFF_ACQUIRE(&w);
         throw;
     }
     TETSTREAM_HANDOFF_ACQUIRE(&next);
     TETSTREAM_HANDOFF_ACQUIRE(&result);
-    {
-        std::lock_guard lock(pool_mutex);
-        for (StreamWork* w : free_work)
-            TETSTREAM_HANDOFF_ACQUIRE(w);
-    }
+    work_pool.join();
+    join_chunks();
     progress.finish(bytes_written());
     for (const StreamWorker<Criterion>& w : workers) {
         TETSTREAM_HANDOFF_ACQUIRE(&w);

@@ -56,10 +56,4 @@ void check_files(JobFiles files, const std::string& report) {
     check_job_files(files);
 }
 
-std::string hex(std::uint64_t v) {
-    char s[32];
-    std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(v));
-    return s;
-}
-
 }  // namespace tetstream::cli

@@ -60,7 +60,4 @@ void require_extension(const std::string& path, const std::string& ext, const st
 /// The job's files and the report: distinct, of the right kinds, writable.
 void check_files(JobFiles files, const std::string& report);
 
-/// "%016llx".
-std::string hex(std::uint64_t v);
-
 }  // namespace tetstream::cli

@@ -13,9 +13,9 @@ bool print_dataset_status(const std::string& dir) {
     const DatasetStatus s = dataset_status(dir);
     const DatasetManifest& m = s.manifest;
     std::printf("%s: tetstream dataset %s of %llu units over %s (%llu tetrahedra, %llu chunks, input digest %s)\n",
-                dir.c_str(), hex(m.id).c_str(), static_cast<unsigned long long>(m.units.size()), m.input.c_str(),
+                dir.c_str(), hex_digest(m.id).c_str(), static_cast<unsigned long long>(m.units.size()), m.input.c_str(),
                 static_cast<unsigned long long>(m.input_tets), static_cast<unsigned long long>(m.input_chunks),
-                hex(m.input_digest).c_str());
+                hex_digest(m.input_digest).c_str());
     std::printf("  job            %s\n", m.job_key.c_str());
     std::printf("  parts          %llu of %llu, %llu leaves, %.1f MB\n", static_cast<unsigned long long>(s.present),
                 static_cast<unsigned long long>(m.units.size()), static_cast<unsigned long long>(s.leaves),

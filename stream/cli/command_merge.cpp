@@ -22,7 +22,7 @@ Subcommand add_merge(CLI::App& app, Context& context) {
                 const TetsSummary s = merge_dataset(*o);
                 std::printf("%s: %llu leaves in %llu pieces from %s, digest %s\n", o->output.c_str(),
                             static_cast<unsigned long long>(s.tet_count),
-                            static_cast<unsigned long long>(s.chunk_count), o->input.c_str(), hex(s.digest).c_str());
+                            static_cast<unsigned long long>(s.chunk_count), o->input.c_str(), hex_digest(s.digest).c_str());
                 write_report(context.report_path,
                              {{"input", o->input}, {"output", o->output}, {"file", summary_json(s)}}, "merge");
                 return 0;

@@ -42,7 +42,7 @@ void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
                     double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)), r.prepare_seconds);
     std::printf("  %llu pieces, %.1f MB (%.1f bytes a leaf), digest %s\n",
                 static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
-                double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)), hex(r.output.digest).c_str());
+                double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)), hex_digest(r.output.digest).c_str());
 }
 
 void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r) {
@@ -60,7 +60,7 @@ void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r
                 static_cast<unsigned long long>(d.shard.count), static_cast<unsigned long long>(r.shard_units.first),
                 static_cast<unsigned long long>(r.shard_units.end), static_cast<unsigned long long>(r.units_total),
                 static_cast<unsigned long long>(r.units_kept), static_cast<unsigned long long>(r.units_refined),
-                static_cast<unsigned long long>(r.shard_leaves), hex(r.shard_digest).c_str());
+                static_cast<unsigned long long>(r.shard_leaves), hex_digest(r.shard_digest).c_str());
     if (r.planned)
         std::printf("  planned %llu units in %.2f s (a probe refinement %u levels deep estimates each block's cost)\n",
                     static_cast<unsigned long long>(r.units_total), r.plan_seconds, kProbeLevels);

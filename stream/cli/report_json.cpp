@@ -12,7 +12,7 @@ namespace tetstream::cli {
 json summary_json(const TetsSummary& s) {
     return {{"chunks", s.chunk_count}, {"tetrahedra", s.tet_count}, {"vertex_records", s.vertex_records},
             {"volume", s.volume},      {"bbox_min", s.bbox_min},    {"bbox_max", s.bbox_max},
-            {"digest", hex(s.digest)}};
+            {"digest", hex_digest(s.digest)}};
 }
 
 json gen_report_json(const GenBoxOptions& o, const TetsSummary& s) {
@@ -80,8 +80,6 @@ json dataset_report_json(const RefineJobOptions& o, const PreparedRefineJob::Des
                          std::uint64_t shards, const DatasetJobResult& r) {
     json report = refine_report_json(o, job, r.refined);
     report.erase("chunks");
-    char digest[24];
-    std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.shard_digest));
     report["dataset"] = {{"directory", o.output},
                          {"shard", {shard, shards}},
                          {"units", {r.shard_units.first, r.shard_units.end}},
@@ -91,7 +89,7 @@ json dataset_report_json(const RefineJobOptions& o, const PreparedRefineJob::Des
                          {"units_replaced", r.replaced},
                          {"units_missing_in_dataset", r.units_missing},
                          {"shard_leaves", r.shard_leaves},
-                         {"shard_digest", digest},
+                         {"shard_digest", hex_digest(r.shard_digest)},
                          {"shard_estimated_cost", r.shard_cost},
                          {"plan_estimated_cost", r.plan_cost},
                          {"planned", r.planned},

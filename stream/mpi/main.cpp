@@ -20,7 +20,6 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
-#include <filesystem>
 #include <thread>
 
 #include "cli.h"
@@ -50,25 +49,18 @@ DatasetManifest plan_and_check(const PreparedRefineJob& job, const cli::RefineCo
                                std::vector<std::uint64_t>& pending, std::uint64_t& replaced) {
     const std::string& dir = o.job.output;
     if (rank == 0) {
-        std::error_code ec;
-        if (holds_other_files(dir))
-            throw IoError(dir + ": exists, holds other files and no dataset.json: not a dataset; give a new or an "
-                                "empty directory");
-        std::filesystem::create_directories(dir, ec);
-        if (o.restart) remove_dataset_files(dir);
+        prepare_dataset_directory(job, dir, o.restart);
         plan_dataset(job, dir, o.units);
     }
     MPI_Barrier(MPI_COMM_WORLD);
     const DatasetManifest m = plan_dataset(job, dir, o.units);  // read and checked by every rank
     std::vector<unsigned char> todo(m.units.size(), 0);
     std::uint64_t faulty = 0;
-    for (std::uint64_t u = static_cast<std::uint64_t>(rank); u < m.units.size(); u += static_cast<std::uint64_t>(ranks))
-        if (!check_part(m, dir, u).empty()) {
-            todo[u] = 1;
-            std::error_code ec;
-            faulty += std::filesystem::exists(part_path(dir, u), ec);
-            remove_abandoned_temporaries(part_path(dir, u));
-        }
+    for (std::uint64_t u = static_cast<std::uint64_t>(rank); u < m.units.size(); u += static_cast<std::uint64_t>(ranks)) {
+        const PartOnDisk part = take_stock_of_part(m, dir, u);
+        todo[u] = part.sound ? 0 : 1;
+        faulty += part.replaced;
+    }
     MPI_Allreduce(MPI_IN_PLACE, todo.data(), static_cast<int>(todo.size()), MPI_UNSIGNED_CHAR, MPI_MAX, MPI_COMM_WORLD);
     MPI_Allreduce(&faulty, &replaced, 1, MPI_UINT64_T, MPI_SUM, MPI_COMM_WORLD);
     for (std::uint64_t u = 0; u < m.units.size(); ++u)
@@ -102,7 +94,7 @@ void print_report(const cli::RefineCommand& o, const std::vector<RankStats>& sta
     const TetsSummary& s = dataset.summary();
     std::printf("%s: %llu leaves in %zu parts, digest %s; %llu units refined on %zu ranks in %.3f s (%llu kept",
                 dir.c_str(), static_cast<unsigned long long>(s.tet_count), dataset.parts().size(),
-                cli::hex(s.digest).c_str(), static_cast<unsigned long long>(pending), stats.size(), seconds,
+                hex_digest(s.digest).c_str(), static_cast<unsigned long long>(pending), stats.size(), seconds,
                 static_cast<unsigned long long>(dataset.parts().size() - pending));
     if (replaced) std::printf(", %llu found damaged or foreign and refined again", static_cast<unsigned long long>(replaced));
     std::printf(")\n");

@@ -1,6 +1,7 @@
 // tetstream — atomic outputs, scratch files, the signal clean-up and the
 // job's file checks; see atomic_file.h.
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/dataset.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -197,19 +198,25 @@ void AtomicOutputFile::commit() {
     slot_ = -1;
 }
 
+std::string temporary_target_name(const std::string& file_name) {
+    // ".NAME." then 16 hexadecimal digits then ".tmp": temporary_name's pattern.
+    constexpr std::size_t kSuffix = 1 + 16 + 4;
+    const std::size_t n = file_name.size();
+    if (n <= 1 + kSuffix || file_name[0] != '.' || file_name[n - kSuffix] != '.' ||
+        file_name.compare(n - 4, 4, ".tmp") != 0 ||
+        file_name.find_first_not_of("0123456789abcdef", n - kSuffix + 1) != n - 4)
+        return {};
+    return file_name.substr(1, n - 1 - kSuffix);
+}
+
 std::uint64_t remove_abandoned_temporaries(const std::string& target) {
     const std::string dir = directory_of(target);
     const std::string name = target.substr(target.find_last_of('/') == std::string::npos ? 0 : target.find_last_of('/') + 1);
-    const std::string prefix = "." + name + ".";
     std::uint64_t removed = 0;
     std::error_code ec;
     for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
         const std::string file = entry.path().filename().string();
-        // ".NAME." then 16 hexadecimal digits then ".tmp": temporary_name's pattern.
-        if (file.size() != prefix.size() + 20 || file.compare(0, prefix.size(), prefix) != 0 ||
-            file.compare(file.size() - 4, 4, ".tmp") != 0 ||
-            file.find_first_not_of("0123456789abcdef", prefix.size()) != file.size() - 4)
-            continue;
+        if (temporary_target_name(file) != name) continue;
         const std::string path = entry.path().string();
         const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
         if (fd < 0) continue;
@@ -269,7 +276,7 @@ void check_job_files(const JobFiles& files) {
         const struct stat st = stat_or_throw(in, "input");
         // A directory is a dataset's (dataset.h) if it has a manifest.
         struct stat manifest {};
-        if (S_ISDIR(st.st_mode) && ::stat((in + "/dataset.json").c_str(), &manifest) == 0) {
+        if (S_ISDIR(st.st_mode) && ::stat(manifest_path(in).c_str(), &manifest) == 0) {
             dataset_inputs.push_back({in, st.st_dev, st.st_ino, "input"});
         } else if (S_ISDIR(st.st_mode)) {
             throw IoError(in + ": the input is a directory without a dataset.json: not a dataset");

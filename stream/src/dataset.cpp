@@ -19,13 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::string hex16(std::uint64_t v) {
-    char s[24];
-    std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(v));
-    return s;
-}
-
-std::uint64_t parse_hex16(const json& j) {
+std::uint64_t parse_hex_digest(const json& j) {
     const std::string s = j.get<std::string>();
     if (s.size() != 16 || s.find_first_not_of("0123456789abcdef") != std::string::npos)
         throw std::invalid_argument("'" + s + "' is not 16 hexadecimal digits");
@@ -41,7 +35,7 @@ json content_of(const DatasetManifest& m) {
             {"version", 1},
             {"input",
              {{"path", m.input},
-              {"digest", hex16(m.input_digest)},
+              {"digest", hex_digest(m.input_digest)},
               {"tets", m.input_tets},
               {"chunks", m.input_chunks},
               {"blocks", m.input_blocks}}},
@@ -120,7 +114,7 @@ bool names_dataset(const std::string& path) {
 
 void write_manifest(const std::string& dir, const DatasetManifest& m) {
     json j = content_of(m);
-    j["id"] = hex16(m.id);
+    j["id"] = hex_digest(m.id);
     const std::string text = j.dump(1) + "\n";
     AtomicOutputFile out(manifest_path(dir));
     out.write(text.data(), text.size());
@@ -140,7 +134,7 @@ DatasetManifest read_manifest(const std::string& dir) {
         if (j.at("version") != 1) throw std::invalid_argument("dataset version " + j.at("version").dump() + " is not supported");
         const json& input = j.at("input");
         m.input = input.at("path").get<std::string>();
-        m.input_digest = parse_hex16(input.at("digest"));
+        m.input_digest = parse_hex_digest(input.at("digest"));
         m.input_tets = input.at("tets").get<std::uint64_t>();
         m.input_chunks = input.at("chunks").get<std::uint64_t>();
         m.input_blocks = input.at("blocks").get<std::uint64_t>();
@@ -150,7 +144,7 @@ DatasetManifest read_manifest(const std::string& dir) {
             if (!u.is_array() || u.size() != 3) throw std::invalid_argument("a unit is not [first, end, cost]");
             m.units.push_back({u[0].get<std::uint64_t>(), u[1].get<std::uint64_t>(), u[2].get<std::uint64_t>()});
         }
-        m.id = parse_hex16(j.at("id"));
+        m.id = parse_hex_digest(j.at("id"));
     } catch (const std::exception& e) {
         throw FormatError(path + ": malformed manifest: " + e.what());
     }
@@ -206,17 +200,17 @@ UnitRange shard_units(const std::vector<DatasetUnit>& units, std::uint64_t shard
 }
 
 std::string part_generator(const DatasetManifest& m, std::uint64_t unit, const std::string& generator) {
-    std::string text = "tetstream dataset " + hex16(m.id) + " unit " + std::to_string(unit);
+    std::string text = "tetstream dataset " + hex_digest(m.id) + " unit " + std::to_string(unit);
     if (!generator.empty()) text += " | " + generator;
     return text.substr(0, 191);
 }
 
 std::string part_fault(const DatasetManifest& m, std::uint64_t unit, const TetsReader& part) {
     if (part.header().kind != TetsKind::leaves) return "not a file of leaves";
-    const std::string expected = "tetstream dataset " + hex16(m.id) + " unit " + std::to_string(unit);
+    const std::string expected = "tetstream dataset " + hex_digest(m.id) + " unit " + std::to_string(unit);
     const std::string& g = part.header().generator;
     if (g.compare(0, expected.size(), expected) != 0 || (g.size() > expected.size() && g[expected.size()] != ' '))
-        return "not unit " + std::to_string(unit) + " of this dataset (" + hex16(m.id) + "): its header says '" +
+        return "not unit " + std::to_string(unit) + " of this dataset (" + hex_digest(m.id) + "): its header says '" +
                g.substr(0, 60) + "'";
     if (part.summary().source_chunk_count != m.input_chunks)
         return "refined from a file of " + std::to_string(part.summary().source_chunk_count) + " chunks, the input has " +

@@ -24,7 +24,10 @@
 #include "tetstream/criteria/field_criterion.h"
 #include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/chunk_pipeline.h"
 #include "tetstream/stream/detail/tsan_handoff.h"
+
+#include "decimal.h"
 
 namespace tetstream {
 namespace {
@@ -36,12 +39,13 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }
 
 std::uint64_t parse_count(const std::string& text, const std::string& what, const std::string& whole) {
-    if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos)
-        throw SettingError("expected " + what + ", got '" + whole + "'");
-    return std::stoull(text);
+    const std::optional<std::uint64_t> n = detail::parse_decimal(text);
+    if (!n) throw SettingError("expected " + what + ", got '" + whole + "'");
+    return *n;
 }
 
-std::string hexfloat(double v) {
+/// A double in the job key: 17 significant digits, so it reads back to the same bits.
+std::string exact_decimal(double v) {
     char s[40];
     std::snprintf(s, sizeof s, "%.17g", v);
     return s;
@@ -137,8 +141,7 @@ std::vector<std::uint64_t> estimate_with(const Criterion& prototype, const Prepa
     const WorkBlocks blocks(input.index());
     std::vector<std::uint64_t> costs(blocks.count(), 0);
     tbb::enumerable_thread_specific<Probe<Criterion>> probes([&] { return Probe<Criterion>(limits, prototype); });
-    const unsigned available = static_cast<unsigned>(tbb::info::default_concurrency());
-    const unsigned threads = job.options().threads ? std::min(job.options().threads, available) : available;
+    const unsigned threads = pipeline_threads(job.options().threads);
     tbb::task_arena arena(static_cast<int>(threads));
     ChunkData chunk;
     for (std::uint64_t c = 0; c < input.chunk_count(); ++c) {
@@ -266,12 +269,10 @@ bool dataset_file(const std::string& name) {
     return name == kManifestName || (starts("unit-") && ends(".tets")) || (starts("shard-") && ends(".json"));
 }
 
-/// The dataset file a temporary ".NAME.<16 hex digits>.tmp" (atomic_file.h)
-/// is being written for, or empty if `name` is not one of a dataset file.
+/// The dataset file a temporary (atomic_file.h) is being written for, or
+/// empty if `name` is not a temporary of a dataset file.
 std::string temporary_target(const std::string& name) {
-    constexpr std::size_t kSuffix = 1 + 16 + 4;
-    if (name.size() <= 1 + kSuffix || name[0] != '.') return {};
-    std::string target = name.substr(1, name.size() - 1 - kSuffix);
+    std::string target = temporary_target_name(name);
     return dataset_file(target) ? target : std::string();
 }
 
@@ -279,17 +280,13 @@ void write_shard_record(const std::string& dir, const DatasetJobOptions& o, cons
                         const DatasetManifest& m, const std::string& generator) {
     char host[256] = "";
     if (const char* h = std::getenv("HOSTNAME")) std::snprintf(host, sizeof host, "%s", h);
-    char digest[24];
-    std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(r.shard_digest));
-    char id[24];
-    std::snprintf(id, sizeof id, "%016llx", static_cast<unsigned long long>(m.id));
-    const nlohmann::json j = {{"dataset", id},
+    const nlohmann::json j = {{"dataset", hex_digest(m.id)},
                               {"shard", {o.shard.index, o.shard.count}},
                               {"units", {r.shard_units.first, r.shard_units.end}},
                               {"units_refined", r.units_refined},
                               {"units_kept", r.units_kept},
                               {"leaves", r.shard_leaves},
-                              {"digest", digest},
+                              {"digest", hex_digest(r.shard_digest)},
                               {"estimated_cost", r.shard_cost},
                               {"seconds", r.refined.seconds},
                               {"threads", r.refined.threads},
@@ -336,13 +333,13 @@ ShardSpec shard_from_slurm_environment() {
 std::string refine_job_key(const PreparedRefineJob& job) {
     const RefineJobOptions& o = job.options();
     const RefineLimits& l = o.limits;
-    std::string key = "limits max_level=" + std::to_string(l.max_level) + " min_length=" + hexfloat(l.min_length) +
-                      " max_length=" + hexfloat(l.max_length) +
+    std::string key = "limits max_level=" + std::to_string(l.max_level) + " min_length=" + exact_decimal(l.min_length) +
+                      " max_length=" + exact_decimal(l.max_length) +
                       " diagonal=" + std::to_string(static_cast<int>(l.octahedron_diagonal)) +
                       " shape_slack=" + std::to_string(l.shape_slack) + "; piece_bytes=" + std::to_string(o.piece_bytes);
     if (o.split_rules.empty()) {
-        key += "; sphere center=" + hexfloat(o.sphere.center[0]) + "," + hexfloat(o.sphere.center[1]) + "," +
-               hexfloat(o.sphere.center[2]) + " radius=" + hexfloat(o.sphere.radius);
+        key += "; sphere center=" + exact_decimal(o.sphere.center[0]) + "," + exact_decimal(o.sphere.center[1]) + "," +
+               exact_decimal(o.sphere.center[2]) + " radius=" + exact_decimal(o.sphere.radius);
         return key;
     }
     key += "; rules";
@@ -350,11 +347,8 @@ std::string refine_job_key(const PreparedRefineJob& job) {
         key += " " + r;
     key += "; grids";
     for (const std::string& g : o.grid_files) {
-        char digest[24];
-        std::snprintf(digest, sizeof digest, "%016llx",
-                      static_cast<unsigned long long>(file_digest(GridSet::file_of(g))));
         const auto colon = g.find(".vdb:");
-        key += std::string(" ") + digest + (colon == std::string::npos ? "" : g.substr(colon + 4));
+        key += " " + hex_digest(file_digest(GridSet::file_of(g))) + (colon == std::string::npos ? "" : g.substr(colon + 4));
     }
     if (o.grids) key += "; grids in memory (not identified)";
     return key;
@@ -458,13 +452,19 @@ RefineJobResult refine_units(const PreparedRefineJob& job, const DatasetManifest
     });
 }
 
-namespace {
+PartOnDisk take_stock_of_part(const DatasetManifest& m, const std::string& dir, std::uint64_t unit) {
+    PartOnDisk part;
+    part.fault = check_part(m, dir, unit);
+    part.sound = part.fault.empty();
+    if (part.sound) return part;
+    const std::string path = part_path(dir, unit);
+    std::error_code ec;
+    part.replaced = fs::exists(path, ec);
+    part.temporaries_removed = remove_abandoned_temporaries(path);
+    return part;
+}
 
-/// The dataset's directory made ready: created if missing; never a
-/// directory of the user's other files, nor the input itself; emptied of
-/// the dataset's files on a restart.
-void prepare_directory(const PreparedRefineJob& job, const DatasetJobOptions& o, DatasetJobResult& r) {
-    const std::string& dir = o.directory;
+std::uint64_t prepare_dataset_directory(const PreparedRefineJob& job, const std::string& dir, bool restart) {
     std::error_code ec;
     if (holds_other_files(dir))
         throw IoError(dir + ": exists, holds other files and no " + kManifestName +
@@ -475,24 +475,24 @@ void prepare_directory(const PreparedRefineJob& job, const DatasetJobOptions& o,
     fs::create_directories(dir, made);
     if (!fs::is_directory(dir, ec))
         throw IoError(dir + ": cannot create the dataset's directory" + (made ? ": " + made.message() : std::string()));
-    if (o.restart) r.temporaries_removed += remove_dataset_files(dir);
+    return restart ? remove_dataset_files(dir) : 0;
 }
+
+namespace {
 
 /// The shard's units without a sound part; the kept and the replaced
 /// counted in `r`, the killed writers' temporaries removed.
 std::vector<std::uint64_t> units_to_refine(const DatasetManifest& m, const std::string& dir, DatasetJobResult& r) {
     std::vector<std::uint64_t> pending;
-    std::error_code ec;
     for (std::uint64_t u = r.shard_units.first; u < r.shard_units.end; ++u) {
         r.shard_cost += m.units[u].cost;
-        const std::string fault = check_part(m, dir, u);
-        if (fault.empty()) {
+        const PartOnDisk part = take_stock_of_part(m, dir, u);
+        if (part.sound) {
             ++r.units_kept;
             continue;
         }
-        const std::string path = part_path(dir, u);
-        if (fs::exists(path, ec)) r.replaced.push_back(fault);
-        r.temporaries_removed += remove_abandoned_temporaries(path);
+        if (part.replaced) r.replaced.push_back(part.fault);
+        r.temporaries_removed += part.temporaries_removed;
         pending.push_back(u);
     }
     return pending;
@@ -511,7 +511,7 @@ std::uint64_t units_missing(const DatasetManifest& m, const std::string& dir) {
 DatasetJobResult run_dataset_job(const PreparedRefineJob& job, const DatasetJobOptions& o) {
     DatasetJobResult r;
     const std::string& dir = o.directory;
-    prepare_directory(job, o, r);
+    r.temporaries_removed += prepare_dataset_directory(job, dir, o.restart);
     const auto plan_start = std::chrono::steady_clock::now();
     const DatasetManifest m = plan_dataset(job, dir, o.units, &r.planned);
     r.plan_seconds = seconds_since(plan_start);

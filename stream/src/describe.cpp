@@ -42,9 +42,7 @@ std::string describe(const std::string& path, bool check_chunks) {
     for (std::uint32_t a = 0; a < h.attribute_count; ++a)
         out << (a ? ", " : " (") << h.attribute_names[a] << (a + 1 == h.attribute_count ? ")" : "");
     out << " + level\n";
-    char digest[32];
-    std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(s.digest));
-    out << "  content digest " << digest << "\n";
+    out << "  content digest " << hex_digest(s.digest) << "\n";
     if (s.chunk_count) {
         std::uint64_t lo = ~std::uint64_t(0), hi = 0, bytes = 0;
         for (const ChunkEntry& e : r.index()) {

@@ -5,9 +5,12 @@
 
 #include <chrono>
 #include <filesystem>
+#include <optional>
 
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
+
+#include "decimal.h"
 
 namespace tetstream {
 namespace {
@@ -116,9 +119,9 @@ ChunkRange parse_chunk_range(const std::string& text) {
     const std::string expected = "expected A:B, a half-open range of chunk numbers (decimal, B above A), got '";
     const auto colon = text.find(':');
     auto number = [&](const std::string& part) {
-        if (part.empty() || part.size() > 19 || part.find_first_not_of("0123456789") != std::string::npos)
-            throw SettingError(expected + text + "'");
-        return std::stoull(part);
+        const std::optional<std::uint64_t> n = detail::parse_decimal(part);
+        if (!n) throw SettingError(expected + text + "'");
+        return *n;
     };
     if (colon == std::string::npos) throw SettingError(expected + text + "'");
     const ChunkRange r{number(text.substr(0, colon)), number(text.substr(colon + 1))};

@@ -36,6 +36,22 @@ std::string errno_text() {
     return std::strerror(errno);
 }
 
+/// A chunk's checksum (docs/format.md): XXH3 of its header before the
+/// checksum field and of its payload.
+std::uint64_t chunk_checksum(const unsigned char* chunk, std::uint64_t payload_bytes) {
+    XXH3_state_t state;
+    XXH3_64bits_reset(&state);
+    XXH3_64bits_update(&state, chunk, 56);
+    XXH3_64bits_update(&state, chunk + kChunkHeaderBytes, payload_bytes);
+    return XXH3_64bits_digest(&state);
+}
+
+/// The reader's errors: the file (a dataset's part, where it is one), the place, the fault.
+[[noreturn]] void format_fault(const std::string& file, const std::string& where, std::uint64_t offset,
+                               const std::string& what) {
+    throw FormatError(file + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
+}
+
 void encode_header(const TetsHeader& h, unsigned char* out) {
     std::memset(out, 0, kFileHeaderBytes);
     std::memcpy(out, kFileMagic, 8);
@@ -183,11 +199,7 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
     put<std::uint64_t>(h + 32, chunk.sequence);
     put<std::uint64_t>(h + 40, payload);
     put<std::uint64_t>(h + 48, 0);
-    XXH3_state_t state;
-    XXH3_64bits_reset(&state);
-    XXH3_64bits_update(&state, h, 56);
-    XXH3_64bits_update(&state, h + kChunkHeaderBytes, payload);
-    const std::uint64_t checksum = XXH3_64bits_digest(&state);
+    const std::uint64_t checksum = chunk_checksum(h, payload);
     put<std::uint64_t>(h + 56, checksum);
     const ChunkEntry e = write_chunk(chunk, h, bytes, checksum);
     std::lock_guard lock(mutex_);
@@ -268,6 +280,12 @@ TetsSummary TetsWriter::finish(std::uint64_t source_chunk_count) {
 }
 
 // ---------------------------------------------------------------------------
+
+std::string hex_digest(std::uint64_t v) {
+    char s[24];
+    std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(v));
+    return s;
+}
 
 TetsReader::TetsReader(std::string path) : path_(std::move(path)), file_path_(path_) {
     // A FIFO would block the open and a device has no size: only regular
@@ -449,7 +467,7 @@ void TetsReader::open_file() {
 TetsReader::~TetsReader() = default;
 
 void TetsReader::fail(const std::string& where, std::uint64_t offset, const std::string& what) const {
-    throw FormatError(file_path_ + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
+    format_fault(file_path_, where, offset, what);
 }
 
 void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where) {
@@ -485,10 +503,8 @@ void TetsReader::read_chunk_bytes(std::uint64_t k, std::vector<unsigned char>& b
 void TetsReader::decode_chunk(std::uint64_t k, const std::vector<unsigned char>& bytes, ChunkData& out) const {
     const TetsPart& part = parts_[part_of(k)];
     const ChunkEntry& e = index_[k];
-    const auto fail = [&](std::uint64_t offset, const std::string& what) {
-        throw FormatError(part.path + ": chunk " + std::to_string(k - part.first_chunk) + ", byte " +
-                          std::to_string(offset) + ": " + what);
-    };
+    const std::string where = "chunk " + std::to_string(k - part.first_chunk);
+    const auto fail = [&](std::uint64_t offset, const std::string& what) { format_fault(part.path, where, offset, what); };
     if (bytes.size() != e.bytes) throw std::logic_error(path_ + ": decode_chunk given another chunk's bytes");
     const unsigned char* h = bytes.data();
     if (std::memcmp(h, kChunkMagic, 4) != 0) fail(e.offset, "bad chunk magic");
@@ -497,11 +513,8 @@ void TetsReader::decode_chunk(std::uint64_t k, const std::vector<unsigned char>&
         get<std::uint64_t>(h + 32) != e.sequence || get<std::uint64_t>(h + 40) != e.bytes - kChunkHeaderBytes ||
         get<std::uint64_t>(h + 56) != e.checksum)
         fail(e.offset, "chunk header does not match the index");
-    XXH3_state_t state;
-    XXH3_64bits_reset(&state);
-    XXH3_64bits_update(&state, h, 56);
-    XXH3_64bits_update(&state, h + kChunkHeaderBytes, e.bytes - kChunkHeaderBytes);
-    if (XXH3_64bits_digest(&state) != e.checksum) fail(e.offset, "checksum mismatch: the chunk is corrupt");
+    if (chunk_checksum(h, e.bytes - kChunkHeaderBytes) != e.checksum)
+        fail(e.offset, "checksum mismatch: the chunk is corrupt");
 
     out.source_chunk = e.source_chunk;
     out.sequence = e.sequence;

@@ -107,6 +107,11 @@ void check_job_files(const JobFiles& files);
 /// writing a target again, so that killed runs do not fill the disk.
 std::uint64_t remove_abandoned_temporaries(const std::string& target);
 
+/// The file name an AtomicOutputFile temporary named `file_name` (a name
+/// without its directory: ".NAME.<16 hexadecimal digits>.tmp") is written
+/// for, NAME; empty if `file_name` is not such a temporary.
+std::string temporary_target_name(const std::string& file_name);
+
 /// The directory part of `path` ("." for a bare name).
 std::string directory_of(const std::string& path);
 

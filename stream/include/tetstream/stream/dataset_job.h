@@ -112,9 +112,26 @@ bool holds_other_files(const std::string& dir);
 /// abandoned temporaries), and nothing else. Returns how many.
 std::uint64_t remove_dataset_files(const std::string& dir);
 
+/// The directory a job writes its dataset into, made ready: refused if it
+/// holds other files or is the job's input, created if missing, emptied of
+/// the dataset's files with `restart`. Returns the files removed. Throws
+/// IoError.
+std::uint64_t prepare_dataset_directory(const PreparedRefineJob& job, const std::string& dir, bool restart);
+
 /// Whether unit u's part is there, belongs, and every chunk's checksum
 /// holds. Empty: sound; else what is wrong (a missing part says so).
 std::string check_part(const DatasetManifest& m, const std::string& dir, std::uint64_t unit);
+
+/// Unit u's part as a run finds it: sound (kept), or to be refined, after
+/// its killed writers' temporaries are removed; `replaced` when a part was
+/// there but damaged or another job's (`fault` says how).
+struct PartOnDisk {
+    bool sound = false;
+    bool replaced = false;
+    std::string fault;
+    std::uint64_t temporaries_removed = 0;
+};
+PartOnDisk take_stock_of_part(const DatasetManifest& m, const std::string& dir, std::uint64_t unit);
 
 /// Refines units `units` (any order, no repeats) of the manifest into their
 /// parts in `dir`, through one pipeline. Throws as run_refine_job; parts

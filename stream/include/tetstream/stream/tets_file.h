@@ -202,6 +202,10 @@ struct TetsPart {
     std::uint32_t version_major = kTetsVersionMajor;
 };
 
+/// A digest, a checksum or an id as reports, manifests and `info` write
+/// it: 16 lowercase hexadecimal digits.
+std::string hex_digest(std::uint64_t v);
+
 class TetsReader {
 public:
     /// Opens and validates header, trailer and index. Throws FormatError (or

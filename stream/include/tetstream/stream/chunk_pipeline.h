@@ -25,7 +25,6 @@
 
 #include <tbb/info.h>
 #include <tbb/parallel_pipeline.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -33,6 +32,7 @@
 #include <vector>
 
 #include "tetstream/stream/detail/item_pool.h"
+#include "tetstream/stream/detail/run_pipeline.h"
 #include "tetstream/stream/detail/tsan_handoff.h"
 #include "tetstream/stream/tets_file.h"
 
@@ -66,7 +66,6 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
     std::uint64_t next = first;
     // Hand-off tokens for ThreadSanitizer (tsan_handoff.h): &next for the
     // first stage's state, &collect for the last's, each Item for itself.
-    static const char kStagesBuilt = 0;
     // A stage hands its item (and its own state) on when it returns, and
     // back to the thread that cleans up when it throws.
     struct HandBack {
@@ -80,7 +79,7 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
     TETSTREAM_HANDOFF_RELEASE(&next);
     TETSTREAM_HANDOFF_RELEASE(&collect);
     auto read_stage = [&](tbb::flow_control& fc) -> Item* {
-        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&detail::kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
         if (next >= end) {
             fc.stop();
@@ -94,7 +93,7 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         return item;
     };
     auto work_stage = [&](Item* item) -> Item* {
-        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&detail::kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(item);
         const HandBack hand_back{item, nullptr};
         reader.decode_chunk(item->chunk, item->bytes, item->data);
@@ -102,7 +101,7 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         return item;
     };
     auto collect_stage = [&](Item* item) {
-        TETSTREAM_HANDOFF_ACQUIRE(&kStagesBuilt);
+        TETSTREAM_HANDOFF_ACQUIRE(&detail::kStagesBuilt);
         TETSTREAM_HANDOFF_ACQUIRE(item);
         TETSTREAM_HANDOFF_ACQUIRE(&collect);
         {
@@ -117,16 +116,8 @@ void for_each_chunk(TetsReader& reader, std::uint64_t first, std::uint64_t end, 
         TETSTREAM_HANDOFF_ACQUIRE(&collect);
         TETSTREAM_HANDOFF_ACQUIRE(&next);
     };
-    tbb::task_arena arena(static_cast<int>(threads));
     try {
-        arena.execute([&] {
-            const tbb::filter<void, void> stages =
-                tbb::make_filter<void, Item*>(tbb::filter_mode::serial_in_order, read_stage) &
-                tbb::make_filter<Item*, Item*>(tbb::filter_mode::parallel, work_stage) &
-                tbb::make_filter<Item*, void>(tbb::filter_mode::serial_in_order, collect_stage);
-            TETSTREAM_HANDOFF_RELEASE(&kStagesBuilt);
-            tbb::parallel_pipeline(tokens, stages);
-        });
+        detail::run_serial_parallel_serial<Item>(threads, tokens, read_stage, work_stage, collect_stage);
     } catch (...) {
         join();
         throw;

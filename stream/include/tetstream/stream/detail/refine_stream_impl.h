@@ -3,7 +3,6 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_pipeline.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -12,6 +11,7 @@
 #include <vector>
 
 #include "tetstream/stream/detail/item_pool.h"
+#include "tetstream/stream/detail/run_pipeline.h"
 #include "tetstream/stream/detail/tsan_handoff.h"
 #include "tetstream/stream/piece_builder.h"
 
@@ -95,10 +95,6 @@ struct FlushingSink {
         }
     }
 };
-
-/// ThreadSanitizer hand-off token for the pipeline's stage objects
-/// (tsan_handoff.h); its address is all that is used.
-inline constexpr char kStagesBuilt = 0;
 
 /// The corners of the item's tetrahedra [first, end), copied from its chunk
 /// and sampled (a sampling criterion), once each.
@@ -279,18 +275,8 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         work_pool.give(w);
     };
 
-    tbb::task_arena arena(static_cast<int>(plan.threads));
     try {
-        arena.execute([&] {
-            const tbb::filter<void, void> stages =
-                tbb::make_filter<void, StreamWork*>(tbb::filter_mode::serial_in_order, read_stage) &
-                tbb::make_filter<StreamWork*, StreamWork*>(tbb::filter_mode::parallel, refine_stage) &
-                tbb::make_filter<StreamWork*, void>(tbb::filter_mode::serial_in_order, write_stage);
-            // The stage objects (TBB's copies of them) are written here and
-            // read by the workers.
-            TETSTREAM_HANDOFF_RELEASE(&kStagesBuilt);
-            tbb::parallel_pipeline(plan.tokens, stages);
-        });
+        run_serial_parallel_serial<StreamWork>(plan.threads, plan.tokens, read_stage, refine_stage, write_stage);
     } catch (...) {
         // A stage threw: the items and workers it let go of are destroyed
         // here, whichever stage they were in.

@@ -278,6 +278,59 @@ TEST_CASE("face_matching: the buckets find exactly the faces and pairs an ordere
     CHECK(again.bad == 0);
 }
 
+TEST_CASE("verify: a large chunk's three checks, run at once, report in one thread's order",
+          "[stream][chunk_pipeline]") {
+    // Chunks of refine's output past a few thousand leaves have their key,
+    // leaf and face checks run as three tasks; each keeps its own errors and
+    // the chunk's are reported keys first, then leaves, then faces.
+    const auto dir = test::work_dir("chunk_pipeline_large_chunk");
+    const Leaves files = refined_box(dir, 0.015);
+    const std::string damaged = (dir / "damaged.tets").string();
+    std::uint64_t large = ~std::uint64_t(0);
+    {
+        TetsReader in(files.leaves);
+        TetsWriter w(damaged, in.header());
+        ChunkData c;
+        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
+            in.read_chunk(k, c);
+            if (large == ~std::uint64_t(0) && c.tets.size() > 20000) {
+                large = k;
+                c.vertices[1].key = c.vertices[0].key;               // a key twice
+                std::swap(c.tets[5].v[0], c.tets[5].v[1]);            // inverted, faces on the wrong side
+            }
+            w.append_chunk(c);
+        }
+        w.finish();
+    }
+    REQUIRE(large != ~std::uint64_t(0));
+    VerifyOptions v;
+    v.input = damaged;
+    v.max_reported = 1000;
+    v.threads = 1;
+    const VerifyReport one = verify_mesh(v);
+    REQUIRE_FALSE(one.ok);
+    const std::string chunk = damaged + ": chunk " + std::to_string(large);
+    const auto first_of = [&](const std::string& text) {
+        return std::find_if(one.errors.begin(), one.errors.end(),
+                            [&](const std::string& e) { return e.find(text) != std::string::npos; }) -
+               one.errors.begin();
+    };
+    const auto keys = first_of(chunk + " stores one vertex key twice");
+    const auto leaf = first_of(chunk + ", leaf 5 is inverted");
+    const auto faces = first_of(chunk + ": leaves ");
+    for (const std::string& e : one.errors)
+        UNSCOPED_INFO(e);
+    REQUIRE(faces < static_cast<std::ptrdiff_t>(one.errors.size()));
+    CHECK(keys < leaf);
+    CHECK(leaf < faces);
+    CHECK(one.inverted == 1);
+    for (unsigned threads : {2u, 4u}) {
+        INFO(threads << " threads");
+        v.threads = threads;
+        check_same(verify_mesh(v), one);
+    }
+}
+
 TEST_CASE("chunk_pipeline: verify and export give the same report and the same bytes on any thread count",
           "[stream][chunk_pipeline]") {
     const auto dir = test::work_dir("chunk_pipeline_threads");

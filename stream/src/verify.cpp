@@ -20,7 +20,10 @@
 #include <sstream>
 #include <unordered_map>
 
+#include <tbb/parallel_invoke.h>
+
 #include "tetstream/stream/chunk_pipeline.h"
+#include "tetstream/stream/detail/tsan_handoff.h"
 #include "tetstream/stream/face_matching.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/core/compensated_sum.h"
@@ -248,30 +251,49 @@ struct OriginVolume {
     CompensatedSum volume;
 };
 
+/// The errors one check of a chunk found: the first max_reported, and how many.
+struct ChunkErrors {
+    std::vector<std::string> first;
+    std::uint64_t count = 0;
+
+    void clear() {
+        first.clear();
+        count = 0;
+    }
+    void report(std::size_t max_reported, std::string message) {
+        if (first.size() < max_reported) first.push_back(std::move(message));
+        ++count;
+    }
+};
+
 /// What the checks of one leaf chunk that need nothing but the chunk found:
-/// a pipeline slot (chunk_pipeline.h), its buffers reused from chunk to chunk.
+/// a pipeline slot (chunk_pipeline.h), its buffers reused from chunk to
+/// chunk. The three checks (vertex keys, leaves, faces) each write their
+/// own members, so that they can run at once on a large chunk.
 struct LeafChunkCheck {
-    FaceMatchScratch scratch;
     std::vector<VertexKey> keys;
-    std::vector<std::string> errors;  ///< the first max_reported
-    std::uint64_t error_count = 0;
-    std::uint64_t inverted = 0, interior = 0;
+    ChunkErrors key_errors;
+
+    ChunkErrors leaf_errors;
+    std::uint64_t inverted = 0;
     CompensatedSum volume;
     RadiusRatioHistogram quality;
     std::vector<OriginVolume> origins;
+
+    FaceMatchScratch scratch;
+    ChunkErrors face_errors;
+    std::uint64_t interior = 0;
     std::vector<std::pair<FaceKey, OpenFace>> open;  ///< faces no leaf of the chunk shares
 
     void reset() {
-        errors.clear();
-        error_count = inverted = interior = 0;
+        key_errors.clear();
+        leaf_errors.clear();
+        face_errors.clear();
+        inverted = interior = 0;
         volume = {};
         quality.clear();
         origins.clear();
         open.clear();
-    }
-    void report(std::size_t max_reported, std::string message) {
-        if (errors.size() < max_reported) errors.push_back(std::move(message));
-        ++error_count;
     }
 };
 
@@ -282,7 +304,29 @@ void check_vertex_keys(const ChunkData& c, LeafChunkCheck& check, const std::str
         check.keys.push_back(v.key);
     std::sort(check.keys.begin(), check.keys.end());
     if (std::adjacent_find(check.keys.begin(), check.keys.end()) != check.keys.end())
-        check.report(max, where + " stores one vertex key twice");
+        check.key_errors.report(max, where + " stores one vertex key twice");
+}
+
+/// The radius ratio 3 r_in / r_circ of radius_ratio (geometry.h), from the
+/// six-volume the caller has: 12 V6^2 / (S sqrt(P)), S the sum of the face
+/// normals' lengths (twice the area), P Heron's product of the opposite
+/// edges' length products. Nine square roots where radius_ratio takes
+/// eleven and its own determinant, which on the cheapest refinements is a
+/// fifth of verify's work; equal to it within roundings (only the histogram
+/// reads it). P is taken as two factors under two roots, each the fourth
+/// power of a length, so that no product leaves the doubles' range for any
+/// coordinates kLargestCoordinate allows.
+double leaf_radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, double six_volume) {
+    six_volume = std::fabs(six_volume);
+    if (six_volume == 0.0) return 0.0;
+    const Vec3 u = sub(b, a), v = sub(c, a), w = sub(d, a), x = sub(c, b), y = sub(d, b), z = sub(d, c);
+    const double normals = norm(cross(u, v)) + norm(cross(u, w)) + norm(cross(v, w)) + norm(cross(x, y));
+    const double p = std::sqrt(dot(u, u) * dot(z, z));
+    const double q = std::sqrt(dot(v, v) * dot(y, y));
+    const double r = std::sqrt(dot(w, w) * dot(x, x));
+    const double heron = std::sqrt(std::fmax(0.0, (p + q + r) * (p + q - r))) *
+                         std::sqrt(std::fmax(0.0, (p - q + r) * (-p + q + r)));
+    return 12.0 * (six_volume / normals) * (six_volume / heron);
 }
 
 /// Soundness, quality and volume of each leaf, and each origin's volume.
@@ -293,16 +337,17 @@ void check_leaves(const ChunkData& c, LeafChunkCheck& check, const std::string& 
         const Vec3& p1 = c.vertices[tet.v[1]].position;
         const Vec3& p2 = c.vertices[tet.v[2]].position;
         const Vec3& p3 = c.vertices[tet.v[3]].position;
-        const double v = signed_volume(p0, p1, p2, p3);
+        const double six_volume = orient3d(p0, p1, p2, p3);
+        const double v = six_volume / 6.0;
         if (!is_sound_tetrahedron(p0, p1, p2, p3)) {
             ++check.inverted;
             const double rel = relative_volume(p0, p1, p2, p3);
             char text[160];
             std::snprintf(text, sizeof text, " is %s (volume %.6g, relative volume %.3g, the floor is %.0e)",
                           rel < 0.0 ? "inverted" : "degenerate", v, rel, kDegenerateRelativeVolume);
-            check.report(max, where + ", leaf " + std::to_string(t) + text);
+            check.leaf_errors.report(max, where + ", leaf " + std::to_string(t) + text);
         }
-        check.quality.add(radius_ratio(p0, p1, p2, p3));
+        check.quality.add(leaf_radius_ratio(p0, p1, p2, p3, six_volume));
         check.volume.add(v);
         if (check.origins.empty() || check.origins.back().origin != tet.origin)
             check.origins.push_back({tet.origin, {}});
@@ -331,16 +376,40 @@ void collect_open_faces(std::uint64_t k, const ChunkData& c, LeafChunkCheck& che
                                                    c.vertices[tet.v[kTetFaceCorners[f][1]]].position,
                                                    c.vertices[tet.v[kTetFaceCorners[f][2]]].position}});
         },
-        [&](const std::string& msg) { check.report(max, where + ": " + msg); }, check.interior);
+        [&](const std::string& msg) { check.face_errors.report(max, where + ": " + msg); }, check.interior);
 }
+
+/// Leaves from which a chunk's three checks run at once. Chunks of refine's
+/// output range from a few hundred leaves to a few hundred thousand; one of
+/// the largest, checked on one thread, holds the in-order stage while the
+/// other threads finish the chunks behind it and wait, their tokens spent.
+constexpr std::size_t kConcurrentCheckLeaves = 8192;
 
 /// The per-chunk half of verify: runs on any thread (chunk_pipeline.h).
 void check_leaf_chunk(std::uint64_t k, const ChunkData& c, LeafChunkCheck& check, const VerifyOptions& o) {
     check.reset();
     const std::string where = o.input + ": chunk " + std::to_string(k);
-    check_vertex_keys(c, check, where, o.max_reported);
-    check_leaves(c, check, where, o.max_reported);
-    collect_open_faces(k, c, check, where, o.max_reported);
+    const std::size_t max = o.max_reported;
+    if (c.tets.size() < kConcurrentCheckLeaves) {
+        check_vertex_keys(c, check, where, max);
+        check_leaves(c, check, where, max);
+        collect_open_faces(k, c, check, where, max);
+        return;
+    }
+    // Each task reads the chunk and writes its own members of the slot;
+    // TBB's hand-offs are invisible to ThreadSanitizer (tsan_handoff.h).
+    const auto task = [&](auto&& run) {
+        return [&, run] {
+            TETSTREAM_HANDOFF_ACQUIRE(&check);
+            run();
+            TETSTREAM_HANDOFF_RELEASE(&check);
+        };
+    };
+    TETSTREAM_HANDOFF_RELEASE(&check);
+    tbb::parallel_invoke(task([&] { collect_open_faces(k, c, check, where, max); }),
+                         task([&] { check_leaves(c, check, where, max); }),
+                         task([&] { check_vertex_keys(c, check, where, max); }));
+    TETSTREAM_HANDOFF_ACQUIRE(&check);
 }
 
 /// The in-order half: the chunks' findings added up, their open faces
@@ -353,11 +422,13 @@ public:
         : o_(o), r_(r), coverage_(coverage), report_(report) {}
 
     void add(std::uint64_t k, std::uint64_t source_chunk, std::uint64_t tets, const LeafChunkCheck& check) {
-        for (const std::string& e : check.errors)
-            report_(e);
-        if (check.error_count > check.errors.size()) {
-            r_.ok = false;
-            r_.errors_total += check.error_count - check.errors.size();
+        for (const ChunkErrors* errors : {&check.key_errors, &check.leaf_errors, &check.face_errors}) {
+            for (const std::string& e : errors->first)
+                report_(e);
+            if (errors->count > errors->first.size()) {
+                r_.ok = false;
+                r_.errors_total += errors->count - errors->first.size();
+            }
         }
         r_.inverted += check.inverted;
         r_.interior_faces += check.interior;

@@ -89,8 +89,9 @@ struct FaceMatchScratch {
         std::uint64_t upper;  ///< the smallest and the largest local index, a << 30 | c
         std::uint32_t id;     ///< tet << 3 | face << 1 | odd
     };
-    std::vector<std::uint32_t> start;  ///< bucket bounds (eight buckets a vertex)
-    std::vector<Face> faces;           ///< every face of the chunk, grouped into the buckets
+    std::vector<std::uint32_t> start;             ///< bucket bounds (eight buckets a vertex)
+    std::vector<Face> faces;                      ///< every face of the chunk, grouped into the buckets
+    std::vector<detail::SortedCorners> sorted;    ///< each tetrahedron's, from the counting pass to the filling
 };
 
 /// The in-chunk level of face matching, shared by the leaf and the input
@@ -121,8 +122,9 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
         return std::size_t(v[1]) << 3 | ((v[0] ^ v[2]) & 7u);
     };
     start.assign((c.vertices.size() << 3) + 2, 0);
+    scratch.sorted.resize(tets);
     for (std::uint32_t t = 0; t < tets; ++t) {
-        const detail::SortedCorners s = detail::sort_corners(c.tets[t].v);
+        const detail::SortedCorners s = scratch.sorted[t] = detail::sort_corners(c.tets[t].v);
         for (int i = 0; i < 4; ++i)
             ++start[bucket(s.face(i)) + 2];
     }
@@ -130,7 +132,7 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
         start[a] += start[a - 1];
     faces.resize(std::size_t(4) * tets);
     for (std::uint32_t t = 0; t < tets; ++t) {
-        const detail::SortedCorners s = detail::sort_corners(c.tets[t].v);
+        const detail::SortedCorners& s = scratch.sorted[t];
         for (int i = 0; i < 4; ++i) {
             const std::array<std::uint32_t, 3> v = s.face(i);
             faces[start[bucket(v) + 1]++] =

@@ -278,7 +278,7 @@ TEST_CASE("face_matching: the buckets find exactly the faces and pairs an ordere
     CHECK(again.bad == 0);
 }
 
-TEST_CASE("verify: a large chunk's three checks, run at once, report in one thread's order",
+TEST_CASE("chunk_pipeline: verify checks a large chunk in three tasks and reports in one thread's order",
           "[stream][chunk_pipeline]") {
     // Chunks of refine's output past a few thousand leaves have their key,
     // leaf and face checks run as three tasks; each keeps its own errors and

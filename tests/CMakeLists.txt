@@ -17,6 +17,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_refine_stream.cpp
   stream_dataset.cpp
   stream_chunk_pipeline.cpp
+  stream_verify_shares.cpp
   stream_mesh_chunker.cpp
   stream_import_export.cpp
   stream_atomic_file.cpp

@@ -1,5 +1,6 @@
 // Tests of the MPI driver (stream/mpi/): `mpirun -np K tetstream-mpi refine`
-// gives the single run's leaves and digest for K = 1, 2, 3, and a job that
+// gives the single run's leaves and digest for K = 1, 2, 3, `verify` on K
+// ranks the single process's report and verdict, and a job that
 // loses a rank (SIGKILL) or is stopped (SIGTERM to mpirun) resumes to the
 // same digest with the same command.
 #include <signal.h>
@@ -10,10 +11,12 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "stream_check.h"
 #include "tetstream/stream/dataset.h"
+#include "tetstream/stream/tets_file.h"
 
 using namespace tetstream;
 namespace fs = std::filesystem;
@@ -98,6 +101,53 @@ TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and th
     const test::Run file = test::run(cli + mpirun(2) + " refine box.tets -o f.tets --quiet");
     CHECK(file.status != 0);
     CHECK_THAT(file.output, Catch::Contains("tetstream-mpi writes a dataset"));
+}
+
+TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and fails as it fails",
+          "[stream][mpi][dataset][cli]") {
+    const auto dir = test::work_dir("mpi_verify");
+    const std::string cli = "cd " + dir.string() + " && ";
+    REQUIRE(test::run(cli + test::cli() + " gen box --cells 8 --chunk-tets 200 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + test::cli() + " refine box.tets -o ds --shard 0/1 --min-length 0.015 --quiet").status == 0);
+    REQUIRE(test::run(cli + test::cli() + " merge ds -o one.tets --quiet").status == 0);
+    // A leaf inverted in one chunk (its checksum sound): a failure to report.
+    {
+        TetsReader in((dir / "one.tets").string());
+        TetsWriter w((dir / "bad.tets").string(), in.header());
+        ChunkData c;
+        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
+            in.read_chunk(k, c);
+            if (k == in.chunk_count() / 2) std::swap(c.tets[0].v[0], c.tets[0].v[1]);
+            w.append_chunk(c);
+        }
+        w.finish();
+    }
+    for (const std::string leaves : {"ds", "bad.tets"}) {
+        const std::string verify = " verify " + leaves + " --input box.tets --quiet";
+        const test::Run single = test::run(cli + test::cli() + verify);
+        CHECK(single.status == (leaves == "ds" ? 0 : 1));
+        const std::string summary = single.output.substr(0, single.output.find('\n'));
+        for (const int ranks : {1, 2, 3}) {
+            INFO(leaves << ", " << ranks << " ranks");
+            const test::Run r = test::run(cli + mpirun(ranks) + verify);
+            CHECK(r.status == single.status);
+            CHECK_THAT(r.output, Catch::Contains(summary) && Catch::Contains("checked on " + std::to_string(ranks) +
+                                                                             " ranks"));
+            if (leaves == "ds") CHECK_THAT(r.output, Catch::Contains(single.output));
+            else CHECK_THAT(r.output, Catch::Contains("is inverted") && Catch::Contains("verify: FAILED"));
+        }
+    }
+    // A part damaged on disk: the rank that reads it names the part and the chunk.
+    const fs::path part = dir / "ds" / "unit-000000.tets";
+    REQUIRE(fs::exists(part));
+    {
+        std::fstream f(part, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(static_cast<std::streamoff>(fs::file_size(part) / 2));  // inside a chunk
+        f.put('\x5a');
+    }
+    const test::Run damaged = test::run(cli + mpirun(2) + " verify ds --quiet");
+    CHECK(damaged.status != 0);
+    CHECK_THAT(damaged.output, Catch::Contains("unit-000000.tets") && Catch::Contains("chunk"));
 }
 
 TEST_CASE("mpi: a job that loses a rank or is stopped, run again, gives the uninterrupted digest",

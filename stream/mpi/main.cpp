@@ -1,5 +1,7 @@
 // tetstream-mpi — the MPI driver: `mpirun -np K tetstream-mpi refine IN -o DIR
-// [options]` refines a job into a dataset (stream/dataset_job.h) on K ranks.
+// [options]` refines a job into a dataset (stream/dataset_job.h) on K ranks;
+// `mpirun -np K tetstream-mpi verify DIR [--input IN]` checks it, each rank
+// a share of its chunks, merged on rank 0 (run_verify, verify_shares.h).
 //
 //   1. rank 0 plans the dataset (or reads and checks the plan already in
 //      DIR); every rank then reads the manifest from the shared file system;
@@ -17,6 +19,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -25,8 +28,10 @@
 #include "cli.h"
 #include "report_json.h"
 #include "refine_options.h"
+#include "verify_options.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/dataset_job.h"
+#include "tetstream/stream/verify_shares.h"
 #include "unit_handout.h"
 
 namespace {
@@ -36,6 +41,9 @@ using namespace tetstream;
 struct RankStats {
     double units = 0, leaves = 0, seconds = 0, bytes = 0;
 };
+
+constexpr int kShareTag = 7;
+constexpr std::uint64_t kMessageBytes = std::uint64_t(1) << 30;
 
 [[noreturn]] void abort_job(int rank, const std::string& what) {
     std::fprintf(stderr, "tetstream-mpi: rank %d: error: %s\n", rank, what.c_str());
@@ -140,6 +148,77 @@ int run_refine(CLI::App* cmd, cli::RefineCommand& o, cli::Context& context, int 
     return 0;
 }
 
+/// Bytes from this rank to rank 0, in messages of at most 1 GiB (MPI counts are ints).
+void send_bytes(const std::vector<unsigned char>& bytes) {
+    std::uint64_t size = bytes.size();
+    MPI_Send(&size, 1, MPI_UINT64_T, 0, kShareTag, MPI_COMM_WORLD);
+    for (std::uint64_t at = 0; at < size; at += kMessageBytes)
+        MPI_Send(bytes.data() + at, static_cast<int>(std::min(kMessageBytes, size - at)), MPI_BYTE, 0, kShareTag,
+                 MPI_COMM_WORLD);
+}
+
+std::vector<unsigned char> receive_bytes(int from) {
+    std::uint64_t size = 0;
+    MPI_Recv(&size, 1, MPI_UINT64_T, from, kShareTag, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    std::vector<unsigned char> bytes(size);
+    for (std::uint64_t at = 0; at < size; at += kMessageBytes)
+        MPI_Recv(bytes.data() + at, static_cast<int>(std::min(kMessageBytes, size - at)), MPI_BYTE, from, kShareTag,
+                 MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    return bytes;
+}
+
+/// tetstream-mpi verify: rank r checks share r of the leaf chunks (about
+/// 1/K of the leaves, verify_shares.h) on all its cores; the shares go to
+/// rank 0, which merges them and reports. The report is a single process's
+/// for any K, but for the order of the errors and the peak of open faces.
+int run_verify(cli::VerifyCommand& o, cli::Context& context, int rank, int ranks) {
+    if (rank != 0) context.quiet = true;
+    cli::finish_verify_options(o, context);
+    const VerifyOptions& options = o.options;
+    const auto start = std::chrono::steady_clock::now();
+    std::pair<std::uint64_t, std::uint64_t> chunks;
+    {
+        const TetsReader leaves(options.input);
+        chunks = verify_share_chunks(leaves, static_cast<std::uint64_t>(rank), static_cast<std::uint64_t>(ranks));
+    }
+    VerifyShare share = verify_share(options, chunks.first, chunks.second);
+    const RankStats mine{double(chunks.second - chunks.first), double(share.leaves()),
+                         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 0.0};
+    std::vector<RankStats> stats(static_cast<std::size_t>(ranks));
+    MPI_Gather(&mine, 4, MPI_DOUBLE, stats.data(), 4, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    if (rank != 0) {
+        send_bytes(share.bytes());
+        int ok = 0;
+        MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
+        return ok ? 0 : 1;
+    }
+    std::vector<VerifyShare> shares;
+    shares.push_back(std::move(share));
+    for (int r = 1; r < ranks; ++r) {
+        const std::vector<unsigned char> bytes = receive_bytes(r);
+        shares.push_back(VerifyShare::from_bytes(bytes.data(), bytes.size(), "the share of rank " + std::to_string(r)));
+    }
+    const VerifyReport report = merge_verify_shares(options, shares);
+    int ok = report.ok ? 1 : 0;
+    MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cli::print_verify_report(options, report);
+    std::printf("  checked on %d ranks in %.3f s\n", ranks, seconds);
+    for (std::size_t r = 0; r < stats.size(); ++r)
+        std::printf("  rank %zu: chunks %.0f, %.0f leaves in %.3f s (%.2f million leaves/s)\n", r, stats[r].units,
+                    stats[r].leaves, stats[r].seconds,
+                    stats[r].seconds > 0 ? stats[r].leaves / stats[r].seconds * 1e-6 : 0.0);
+    if (!context.report_path.empty()) {
+        cli::json json = cli::verify_report_json(options, report);
+        cli::json per_rank = cli::json::array();
+        for (const RankStats& s : stats)
+            per_rank.push_back({{"chunks", s.units}, {"leaves", s.leaves}, {"seconds", s.seconds}});
+        json["mpi"] = {{"ranks", ranks}, {"seconds", seconds}, {"per_rank", per_rank}};
+        cli::write_report(context.report_path, json, "mpi verify");
+    }
+    return ok ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -151,7 +230,7 @@ int main(int argc, char** argv) {
     if (provided < MPI_THREAD_SERIALIZED) abort_job(rank, "this MPI library does not allow calls from a worker thread");
     if (rank != 0 && !std::freopen("/dev/null", "w", stdout)) abort_job(rank, "cannot silence stdout");
 
-    CLI::App app{"tetstream-mpi: a refinement into a dataset on the ranks of an MPI job (docs/cluster.md)"};
+    CLI::App app{"tetstream-mpi: refine into a dataset, or verify one, on the ranks of an MPI job (docs/cluster.md)"};
     app.set_version_flag("--version", std::string("tetstream-mpi ") + TETSTREAM_VERSION);
     app.require_subcommand(1);
     cli::Context context;
@@ -164,6 +243,11 @@ int main(int argc, char** argv) {
     cli::RefineCommand o;
     cli::add_refine_options(cmd, o);
     context.add_common(cmd);
+    CLI::App* verify = app.add_subcommand("verify", "Check, out of core, that a dataset (or .tets file) is a "
+                                                    "conforming mesh: each rank a share of its chunks");
+    cli::VerifyCommand v;
+    cli::add_verify_options(verify, v);
+    context.add_common(verify);
     int status = 0;
     try {
         app.parse(argc, argv);
@@ -174,7 +258,7 @@ int main(int argc, char** argv) {
     }
     remove_temporaries_on_signals();
     try {
-        status = run_refine(cmd, o, context, rank, ranks);
+        status = verify->parsed() ? run_verify(v, context, rank, ranks) : run_refine(cmd, o, context, rank, ranks);
     } catch (const CLI::Error& e) {
         if (rank == 0) app.exit(e);
         MPI_Finalize();

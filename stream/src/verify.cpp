@@ -14,10 +14,13 @@
 #include <bit>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <map>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <type_traits>
 #include <unordered_map>
 
 #include <tbb/parallel_invoke.h>
@@ -30,9 +33,82 @@
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/topology.h"
 #include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/verify_shares.h"
 
 namespace tetstream {
 namespace {
+
+/// A share's bytes (verify_shares.h): fields copied as the host lays them
+/// out, for another process of the same build.
+class ByteSink {
+public:
+    explicit ByteSink(std::vector<unsigned char>& out) : out_(out) {}
+    template <class T>
+    void put(const T& v) {
+        static_assert(std::is_trivially_copyable_v<T>);
+        const auto* p = reinterpret_cast<const unsigned char*>(&v);
+        out_.insert(out_.end(), p, p + sizeof v);
+    }
+    template <class T>
+    void put_all(const std::vector<T>& v) {
+        put(std::uint64_t(v.size()));
+        for (const T& x : v)
+            put(x);
+    }
+    void put_text(const std::string& s) {
+        put(std::uint64_t(s.size()));
+        out_.insert(out_.end(), s.begin(), s.end());
+    }
+
+private:
+    std::vector<unsigned char>& out_;
+};
+
+class ByteSource {
+public:
+    ByteSource(const unsigned char* data, std::size_t size, const std::string& origin)
+        : p_(data), end_(data + size), origin_(origin) {}
+    template <class T>
+    T get() {
+        static_assert(std::is_trivially_copyable_v<T>);
+        T v;
+        std::memcpy(&v, take(sizeof v), sizeof v);
+        return v;
+    }
+    template <class T>
+    void get_all(std::vector<T>& v) {
+        const auto n = count(sizeof(T));
+        v.resize(n);
+        for (T& x : v)
+            x = get<T>();
+    }
+    std::string get_text() {
+        const auto n = count(1);
+        const auto* p = reinterpret_cast<const char*>(take(n));
+        return {p, p + n};
+    }
+    /// A count of items of `bytes` each, no more than the bytes left hold.
+    std::uint64_t count(std::size_t bytes) {
+        const auto n = get<std::uint64_t>();
+        if (n > std::uint64_t(end_ - p_) / std::max<std::size_t>(bytes, 1)) fail();
+        return n;
+    }
+    bool done() const { return p_ == end_; }
+    [[noreturn]] void fail() const {
+        throw FormatError(origin_ + ": not the bytes of a verify share of this build (cut short or damaged)");
+    }
+
+private:
+    const unsigned char* take(std::size_t n) {
+        if (n > std::size_t(end_ - p_)) fail();
+        const unsigned char* p = p_;
+        p_ += n;
+        return p;
+    }
+    const unsigned char* p_;
+    const unsigned char* end_;
+    const std::string& origin_;
+};
 
 using detail::sort3;
 
@@ -66,6 +142,17 @@ public:
         count_ += other.count_;
     }
     double worst() const { return count_ ? worst_ : 0.0; }
+    void write(ByteSink& out) const {
+        out.put_all(bins_);
+        out.put(worst_);
+        out.put(count_);
+    }
+    void read(ByteSource& in) {
+        in.get_all(bins_);
+        if (bins_.size() != kBins) in.fail();
+        worst_ = in.get<double>();
+        count_ = in.get<std::uint64_t>();
+    }
     /// The ratio below which a fraction p of the leaves lie (upper edge of its bin).
     double percentile(double p) const {
         const auto want = static_cast<std::uint64_t>(std::ceil(p * double(count_)));
@@ -100,7 +187,7 @@ public:
           end_(std::min(end, input.chunk_count())),
           tolerance_(tolerance),
           report_(report),
-          seen_(input.chunk_count(), false) {}
+          seen_(input.chunk_count(), 0) {}
 
     /// Leaves of total volume v from input chunk `source`, tetrahedron `origin`.
     void add(std::uint64_t source, std::uint32_t origin, const CompensatedSum& v, std::uint64_t leaf_chunk) {
@@ -116,9 +203,32 @@ public:
         got_[origin].add(v);
     }
 
-    /// Closes the last chunk and reports the chunks of the range no leaf covers.
-    void finish() {
+    /// Checks the input chunk begun last (a share's last chunk it holds whole).
+    void close() {
+        if (!valid_) return;
+        valid_ = false;
+        int bad = 0;
+        for (std::size_t t = 0; t < want_.size(); ++t) {
+            const double got = got_[t].value();
+            if (std::fabs(got - want_[t]) <= tolerance_ * std::fabs(want_[t])) {
+                ++covered_;
+                continue;
+            }
+            if (++bad > 3) continue;
+            char text[200];
+            std::snprintf(text, sizeof text, ": input chunk %llu, tetrahedron %zu: its leaves have volume %.17g, "
+                          "it has %.17g",
+                          static_cast<unsigned long long>(current_), t, got, want_[t]);
+            report_(input_.path() + text);
+        }
+    }
+    /// Closes the last chunk and reports the chunks of the range no leaf
+    /// covers, here or in `seen` (other shares': a flag an input chunk).
+    void finish(const std::vector<std::vector<std::uint8_t>>& seen) {
         close();
+        for (const std::vector<std::uint8_t>& other : seen)
+            for (std::size_t k = 0; k < other.size() && k < seen_.size(); ++k)
+                seen_[k] |= other[k];
         for (std::uint64_t k = first_; k < end_; ++k)
             if (!seen_[k]) {
                 if (++missing_ <= 3)
@@ -130,6 +240,7 @@ public:
             report_(input_.path() + ": ... " + std::to_string(missing_ - 3) + " more input chunks have no leaves");
     }
     std::uint64_t covered() const { return covered_; }
+    const std::vector<std::uint8_t>& seen() const { return seen_; }
     std::uint64_t first() const { return first_; }
     std::uint64_t end() const { return end_; }
 
@@ -155,33 +266,15 @@ private:
                                      chunk_.vertices[r.v[2]].position, chunk_.vertices[r.v[3]].position);
         }
         got_.assign(want_.size(), CompensatedSum{});
-        seen_[source] = true;
+        seen_[source] = 1;
         valid_ = true;
-    }
-    void close() {
-        if (!valid_) return;
-        valid_ = false;
-        int bad = 0;
-        for (std::size_t t = 0; t < want_.size(); ++t) {
-            const double got = got_[t].value();
-            if (std::fabs(got - want_[t]) <= tolerance_ * std::fabs(want_[t])) {
-                ++covered_;
-                continue;
-            }
-            if (++bad > 3) continue;
-            char text[200];
-            std::snprintf(text, sizeof text, ": input chunk %llu, tetrahedron %zu: its leaves have volume %.17g, "
-                          "it has %.17g",
-                          static_cast<unsigned long long>(current_), t, got, want_[t]);
-            report_(input_.path() + text);
-        }
     }
 
     TetsReader& input_;
     std::uint64_t first_, end_;
     double tolerance_;
     std::function<void(const std::string&)> report_;
-    std::vector<bool> seen_;
+    std::vector<std::uint8_t> seen_;
     std::uint64_t current_ = ~std::uint64_t(0);
     bool valid_ = false;
     ChunkData chunk_;
@@ -251,8 +344,8 @@ struct OriginVolume {
     CompensatedSum volume;
 };
 
-/// The errors one check of a chunk found: the first max_reported, and how many.
-struct ChunkErrors {
+/// The errors a check found (a chunk's, a share's): the first max_reported, and how many.
+struct ErrorList {
     std::vector<std::string> first;
     std::uint64_t count = 0;
 
@@ -272,16 +365,16 @@ struct ChunkErrors {
 /// own members, so that they can run at once on a large chunk.
 struct LeafChunkCheck {
     std::vector<VertexKey> keys;
-    ChunkErrors key_errors;
+    ErrorList key_errors;
 
-    ChunkErrors leaf_errors;
+    ErrorList leaf_errors;
     std::uint64_t inverted = 0;
     CompensatedSum volume;
     RadiusRatioHistogram quality;
     std::vector<OriginVolume> origins;
 
     FaceMatchScratch scratch;
-    ChunkErrors face_errors;
+    ErrorList face_errors;
     std::uint64_t interior = 0;
     std::vector<std::pair<FaceKey, OpenFace>> open;  ///< faces no leaf of the chunk shares
 
@@ -412,106 +505,346 @@ void check_leaf_chunk(std::uint64_t k, const ChunkData& c, LeafChunkCheck& check
     TETSTREAM_HANDOFF_ACQUIRE(&check);
 }
 
-/// The in-order half: the chunks' findings added up, their open faces
-/// matched across chunks in a map that holds only the faces still waiting
-/// for a twin, their leaves' volumes added to the coverage of the input.
-class LeafCollector {
-public:
-    LeafCollector(const VerifyOptions& o, VerifyReport& r, Coverage* coverage,
-                  const std::function<void(const std::string&)>& report)
-        : o_(o), r_(r), coverage_(coverage), report_(report) {}
+/// The faces waiting for a twin from another chunk, by their vertex keys.
+using OpenFaces = std::unordered_map<FaceKey, OpenFace, FaceKeyHash>;
 
-    void add(std::uint64_t k, std::uint64_t source_chunk, std::uint64_t tets, const LeafChunkCheck& check) {
-        for (const ChunkErrors* errors : {&check.key_errors, &check.leaf_errors, &check.face_errors}) {
-            for (const std::string& e : errors->first)
-                report_(e);
-            if (errors->count > errors->first.size()) {
-                r_.ok = false;
-                r_.errors_total += errors->count - errors->first.size();
-            }
+/// Meets `face` with its twin in `open` (and takes both out) or leaves it
+/// there to wait; a twin with other corners or on the same side is an error.
+void match_open_face(OpenFaces& open, const FaceKey& key, const OpenFace& face, const std::string& file,
+                     ErrorList& errors, std::size_t max, std::uint64_t& interior) {
+    auto [it, inserted] = open.try_emplace(key, face);
+    if (inserted) return;
+    if (!same_corners(face.corner, it->second.corner))
+        errors.report(max, describe_face(file, face) + " and " + describe_face(file, it->second) +
+                               " name the same vertex keys at different points: two vertices share a key");
+    else if (it->second.odd == face.odd)
+        errors.report(max, describe_face(file, face) + " meets " + describe_face(file, it->second) +
+                               " on the same side");
+    else
+        ++interior;
+    open.erase(it);
+}
+
+/// The leaves of one origin tetrahedron in one leaf chunk, as the coverage
+/// takes them.
+struct CoverageRun {
+    std::uint64_t source;
+    std::uint32_t origin;
+    CompensatedSum volume;
+    std::uint64_t leaf_chunk;
+};
+
+void add_run(Coverage& coverage, const CoverageRun& run) {
+    coverage.add(run.source, run.origin, run.volume, run.leaf_chunk);
+}
+
+/// A share's coverage: the input chunks whose leaves all lie in the share
+/// are checked here; the leaves of its first input chunk and of its last,
+/// which the shares before and after it may hold too, are kept as runs for
+/// the merge (one input chunk's runs at most, besides the first's).
+class ShareCoverage {
+public:
+    explicit ShareCoverage(Coverage& coverage) : coverage_(coverage) {}
+
+    void add(const CoverageRun& run) {
+        if (in_head_ && (head_.empty() || head_.front().source == run.source)) {
+            head_.push_back(run);
+            return;
         }
-        r_.inverted += check.inverted;
-        r_.interior_faces += check.interior;
-        r_.leaves += tets;
-        volume_.add(check.volume);
-        quality_.merge(check.quality);
-        if (coverage_)
-            for (const OriginVolume& o : check.origins)
-                coverage_->add(source_chunk, o.origin, o.volume, k);
-        for (const auto& [key, face] : check.open)
-            match(key, face);
-        r_.peak_open_faces = std::max<std::uint64_t>(r_.peak_open_faces, open_.size());
+        in_head_ = false;
+        if (!tail_.empty() && tail_.front().source != run.source) {
+            for (const CoverageRun& r : tail_)
+                add_run(coverage_, r);  // its leaves end before the share's
+            tail_.clear();
+        }
+        tail_.push_back(run);
     }
-    std::unordered_map<FaceKey, OpenFace, FaceKeyHash>& open() { return open_; }
-    const CompensatedSum& volume() const { return volume_; }
-    const RadiusRatioHistogram& quality() const { return quality_; }
+    /// Closes the last input chunk checked here.
+    void finish() { coverage_.close(); }
+    std::vector<CoverageRun>& head() { return head_; }
+    std::vector<CoverageRun>& tail() { return tail_; }
 
 private:
-    void match(const FaceKey& key, const OpenFace& face) {
-        auto [it, inserted] = open_.try_emplace(key, face);
-        if (inserted) return;
-        if (!same_corners(face.corner, it->second.corner))
-            report_(describe_face(o_.input, face) + " and " + describe_face(o_.input, it->second) +
-                    " name the same vertex keys at different points: two vertices share a key");
-        else if (it->second.odd == face.odd)
-            report_(describe_face(o_.input, face) + " meets " + describe_face(o_.input, it->second) +
-                    " on the same side");
-        else
-            ++r_.interior_faces;
-        open_.erase(it);
-    }
-
-    const VerifyOptions& o_;
-    VerifyReport& r_;
-    Coverage* coverage_;
-    const std::function<void(const std::string&)>& report_;
-    std::unordered_map<FaceKey, OpenFace, FaceKeyHash> open_;
-    CompensatedSum volume_;
-    RadiusRatioHistogram quality_;
+    Coverage& coverage_;
+    bool in_head_ = true;
+    std::vector<CoverageRun> head_, tail_;
 };
 
 }  // namespace
 
-VerifyReport verify_mesh(const VerifyOptions& o) {
-    VerifyReport r;
-    const std::function<void(const std::string&)> report = [&](const std::string& msg) {
-        r.ok = false;
-        ++r.errors_total;
-        if (r.errors.size() < o.max_reported) r.errors.push_back(msg);
+struct VerifyShare::State {
+    std::uint64_t first = 0, end = 0;  ///< leaf chunks
+    ErrorList errors;
+    std::uint64_t leaves = 0, inverted = 0, interior = 0, peak_open = 0, covered = 0;
+    std::vector<CompensatedSum> volumes;  ///< each chunk's, in order: added up as one run adds them
+    RadiusRatioHistogram quality;
+    std::vector<std::pair<FaceKey, OpenFace>> open;  ///< still waiting, by chunk, leaf and face
+    std::vector<CoverageRun> head, tail;             ///< the runs of the first and last input chunk
+    std::vector<std::uint8_t> seen;                  ///< the input chunks checked in the share
+
+    void write(ByteSink& out) const;
+    void read(ByteSource& in);
+};
+
+namespace {
+
+/// The in-order half of a share: the chunks' findings added up, their open
+/// faces matched across chunks in a map that holds only the faces still
+/// waiting for a twin, their leaves' volumes given to the coverage.
+class LeafCollector {
+public:
+    LeafCollector(const VerifyOptions& o, VerifyShare::State& share, ShareCoverage* coverage)
+        : o_(o), share_(share), coverage_(coverage) {}
+
+    void add(std::uint64_t k, std::uint64_t source_chunk, std::uint64_t tets, const LeafChunkCheck& check) {
+        for (const ErrorList* errors : {&check.key_errors, &check.leaf_errors, &check.face_errors}) {
+            for (const std::string& e : errors->first)
+                share_.errors.report(o_.max_reported, e);
+            share_.errors.count += errors->count - errors->first.size();
+        }
+        share_.inverted += check.inverted;
+        share_.interior += check.interior;
+        share_.leaves += tets;
+        share_.volumes.push_back(check.volume);
+        share_.quality.merge(check.quality);
+        if (coverage_)
+            for (const OriginVolume& o : check.origins)
+                coverage_->add({source_chunk, o.origin, o.volume, k});
+        for (const auto& [key, face] : check.open)
+            match_open_face(open_, key, face, o_.input, share_.errors, o_.max_reported, share_.interior);
+        share_.peak_open = std::max<std::uint64_t>(share_.peak_open, open_.size());
+    }
+    /// The faces left waiting, in an order that is a function of them alone.
+    void finish() {
+        share_.open.assign(open_.begin(), open_.end());
+        std::sort(share_.open.begin(), share_.open.end(),
+                  [](const auto& a, const auto& b) { return before(a.second, b.second); });
+    }
+    static bool before(const OpenFace& a, const OpenFace& b) {
+        return std::tie(a.chunk, a.tet, a.face) < std::tie(b.chunk, b.tet, b.face);
+    }
+
+private:
+    const VerifyOptions& o_;
+    VerifyShare::State& share_;
+    ShareCoverage* coverage_;
+    OpenFaces open_;
+};
+
+/// The reference (--input) of a verify, its chunk range checked.
+std::unique_ptr<TetsReader> open_reference(const VerifyOptions& o) {
+    auto input = std::make_unique<TetsReader>(o.reference);
+    if (o.first_chunk >= input->chunk_count() || o.end_chunk <= o.first_chunk)
+        throw SettingError(o.reference + ": chunk range " + std::to_string(o.first_chunk) + ":" +
+                           std::to_string(std::min(o.end_chunk, input->chunk_count())) + " is empty (the input has " +
+                           std::to_string(input->chunk_count()) + " chunks)");
+    return input;
+}
+
+using Report = std::function<void(const std::string&)>;
+
+/// Against the input: its boundary over the chunks checked, each leaf
+/// boundary face on an input boundary face, areas and volume.
+void check_against_reference(const VerifyOptions& o, TetsReader& in, const std::vector<const OpenFace*>& boundary,
+                             VerifyReport& r, const Report& report);
+
+/// The coverage of the input: the runs the shares left replayed in order,
+/// beside what each checked itself.
+void merge_coverage(const VerifyOptions& o, TetsReader& in, const std::vector<VerifyShare::State*>& shares,
+                    VerifyReport& r, const Report& report) {
+    Coverage coverage(in, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
+    std::vector<std::vector<std::uint8_t>> seen;
+    std::uint64_t covered = 0;
+    for (const VerifyShare::State* s : shares) {
+        for (const std::vector<CoverageRun>* runs : {&s->head, &s->tail})
+            for (const CoverageRun& run : *runs)
+                add_run(coverage, run);
+        seen.push_back(s->seen);
+        covered += s->covered;
+    }
+    coverage.finish(seen);
+    r.checked_against_reference = true;
+    r.covered_first = coverage.first();
+    r.covered_end = coverage.end();
+    r.covered_tets = covered + coverage.covered();
+}
+
+}  // namespace
+
+VerifyShare::VerifyShare() : state_(std::make_unique<State>()) {}
+VerifyShare::VerifyShare(std::unique_ptr<State> state) : state_(std::move(state)) {}
+VerifyShare::VerifyShare(VerifyShare&&) noexcept = default;
+VerifyShare& VerifyShare::operator=(VerifyShare&&) noexcept = default;
+VerifyShare::~VerifyShare() = default;
+std::uint64_t VerifyShare::first_chunk() const { return state_->first; }
+std::uint64_t VerifyShare::end_chunk() const { return state_->end; }
+std::uint64_t VerifyShare::leaves() const { return state_->leaves; }
+
+/// Identifies a share's bytes and the layout of this build's fields.
+constexpr std::uint64_t kShareMagic = 0x31726873'76737474ULL ^ (sizeof(OpenFace) << 8 | sizeof(FaceKey));
+
+void VerifyShare::State::write(ByteSink& out) const {
+    out.put(kShareMagic);
+    out.put(first);
+    out.put(end);
+    out.put(std::uint64_t(errors.first.size()));
+    for (const std::string& e : errors.first)
+        out.put_text(e);
+    for (std::uint64_t n : {errors.count, leaves, inverted, interior, peak_open, covered})
+        out.put(n);
+    out.put_all(volumes);
+    quality.write(out);
+    out.put(std::uint64_t(open.size()));
+    for (const auto& [key, face] : open) {
+        out.put(key);
+        out.put(face);
+    }
+    out.put_all(head);
+    out.put_all(tail);
+    out.put_all(seen);
+}
+
+void VerifyShare::State::read(ByteSource& in) {
+    if (in.get<std::uint64_t>() != kShareMagic) in.fail();
+    first = in.get<std::uint64_t>();
+    end = in.get<std::uint64_t>();
+    errors.first.resize(in.count(8));
+    for (std::string& e : errors.first)
+        e = in.get_text();
+    for (std::uint64_t* n : {&errors.count, &leaves, &inverted, &interior, &peak_open, &covered})
+        *n = in.get<std::uint64_t>();
+    in.get_all(volumes);
+    quality.read(in);
+    open.resize(in.count(sizeof(FaceKey) + sizeof(OpenFace)));
+    for (auto& [key, face] : open) {
+        key = in.get<FaceKey>();
+        face = in.get<OpenFace>();
+    }
+    in.get_all(head);
+    in.get_all(tail);
+    in.get_all(seen);
+    if (!in.done() || first > end) in.fail();
+}
+
+std::vector<unsigned char> VerifyShare::bytes() const {
+    std::vector<unsigned char> out;
+    ByteSink sink(out);
+    state_->write(sink);
+    return out;
+}
+
+VerifyShare VerifyShare::from_bytes(const unsigned char* data, std::size_t size, const std::string& origin) {
+    auto state = std::make_unique<State>();
+    ByteSource source(data, size, origin);
+    state->read(source);
+    return VerifyShare(std::move(state));
+}
+
+std::pair<std::uint64_t, std::uint64_t> verify_share_chunks(const TetsReader& leaves, std::uint64_t i,
+                                                            std::uint64_t n) {
+    if (n == 0 || i >= n)
+        throw SettingError("share " + std::to_string(i) + " of " + std::to_string(n) + " does not exist");
+    const std::vector<ChunkEntry>& index = leaves.index();
+    const unsigned __int128 total = leaves.summary().tet_count;
+    // Share j starts at the first chunk with at least j/n of the leaves before it.
+    const auto start = [&](std::uint64_t j) {
+        unsigned __int128 before = 0;
+        std::uint64_t k = 0;
+        while (k < index.size() && before * n < total * j)
+            before += index[k++].tet_count;
+        return j == 0 ? 0 : k;
     };
+    return {start(i), i + 1 == n ? index.size() : start(i + 1)};
+}
+
+VerifyShare verify_share(const VerifyOptions& o, std::uint64_t first, std::uint64_t end) {
+    auto share = std::make_unique<VerifyShare::State>();
     TetsReader leaves(o.input);
+    share->end = std::min(end, leaves.chunk_count());
+    share->first = std::min(first, share->end);
+    const Report report = [&](const std::string& msg) { share->errors.report(o.max_reported, msg); };
     std::unique_ptr<TetsReader> input;
     std::unique_ptr<Coverage> coverage;
+    std::unique_ptr<ShareCoverage> share_coverage;
     if (!o.reference.empty()) {
-        input = std::make_unique<TetsReader>(o.reference);
-        if (o.first_chunk >= input->chunk_count() || o.end_chunk <= o.first_chunk)
-            throw SettingError(o.reference + ": chunk range " + std::to_string(o.first_chunk) + ":" +
-                                        std::to_string(std::min(o.end_chunk, input->chunk_count())) +
-                                        " is empty (the input has " + std::to_string(input->chunk_count()) +
-                                        " chunks)");
+        input = open_reference(o);
         coverage = std::make_unique<Coverage>(*input, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
+        share_coverage = std::make_unique<ShareCoverage>(*coverage);
     }
-    LeafCollector collector(o, r, coverage.get(), report);
-    r.threads = pipeline_threads(o.threads);
-    ProgressThrottle progress(o.progress, "verify", leaves.chunk_count());
+    LeafCollector collector(o, *share, share_coverage.get());
+    ProgressThrottle progress(o.progress, "verify", share->end - share->first);
     for_each_chunk<LeafChunkCheck>(
-        leaves, 0, leaves.chunk_count(), ChunkPipelineSettings{o.threads},
+        leaves, share->first, share->end, ChunkPipelineSettings{o.threads},
         [&](std::uint64_t k, const ChunkData& c, LeafChunkCheck& check) { check_leaf_chunk(k, c, check, o); },
         [&](std::uint64_t k, const ChunkData& c, const LeafChunkCheck& check) {
             collector.add(k, c.source_chunk, c.tets.size(), check);
             progress.advance(1, 0);
         });
     progress.finish(0);
-    const auto& open = collector.open();
-    r.volume = collector.volume().value();
-    r.worst_radius_ratio = collector.quality().worst();
-    r.radius_ratio_p1 = collector.quality().percentile(0.01);
-    r.boundary_faces = open.size();
+    collector.finish();
+    if (share_coverage) {
+        share_coverage->finish();
+        share->head = std::move(share_coverage->head());
+        share->tail = std::move(share_coverage->tail());
+        share->seen = coverage->seen();
+        share->covered = coverage->covered();
+    }
+    return VerifyShare(std::move(share));
+}
+
+VerifyReport merge_verify_shares(const VerifyOptions& o, const std::vector<VerifyShare>& shares) {
+    VerifyReport r;
+    r.threads = pipeline_threads(o.threads);
+    ErrorList errors;
+    const Report report = [&](const std::string& msg) { errors.report(o.max_reported, msg); };
+    const TetsReader leaves(o.input);
+    std::vector<VerifyShare::State*> states;
+    std::uint64_t next = 0;
+    for (const VerifyShare& share : shares) {
+        if (share.first_chunk() != next)
+            throw SettingError(o.input + ": a share of chunks " + std::to_string(share.first_chunk()) + ":" +
+                               std::to_string(share.end_chunk()) + " where chunk " + std::to_string(next) +
+                               " was due: the shares do not follow one another");
+        next = share.end_chunk();
+        states.push_back(share.state_.get());
+    }
+    if (next != leaves.chunk_count())
+        throw SettingError(o.input + ": the shares end at chunk " + std::to_string(next) + " of " +
+                           std::to_string(leaves.chunk_count()));
+    CompensatedSum volume;
+    RadiusRatioHistogram quality;
+    OpenFaces open;
+    for (const VerifyShare::State* s : states) {
+        for (const std::string& e : s->errors.first)
+            errors.report(o.max_reported, e);
+        errors.count += s->errors.count - s->errors.first.size();
+        r.leaves += s->leaves;
+        r.inverted += s->inverted;
+        r.interior_faces += s->interior;
+        for (const CompensatedSum& v : s->volumes)
+            volume.add(v);
+        quality.merge(s->quality);
+        for (const auto& [key, face] : s->open)
+            match_open_face(open, key, face, o.input, errors, o.max_reported, r.interior_faces);
+        r.peak_open_faces = std::max<std::uint64_t>({r.peak_open_faces, s->peak_open, open.size()});
+    }
+    r.volume = volume.value();
+    r.worst_radius_ratio = quality.worst();
+    r.radius_ratio_p1 = quality.percentile(0.01);
+    // The boundary in an order of its own (not the map's), so that its sums
+    // are the same bits for any split into shares.
+    std::vector<const OpenFace*> boundary;
+    boundary.reserve(open.size());
+    for (const auto& [key, face] : open)
+        boundary.push_back(&face);
+    std::sort(boundary.begin(), boundary.end(),
+              [](const OpenFace* a, const OpenFace* b) { return LeafCollector::before(*a, *b); });
+    r.boundary_faces = boundary.size();
     CompensatedSum area;
-    for (const auto& [key, face] : open) {
-        area.add(face.area);
-        if (face.origin_face == kInteriorFace)
-            report(describe_face(o.input, face) +
+    for (const OpenFace* face : boundary) {
+        area.add(face->area);
+        if (face->origin_face == kInteriorFace)
+            report(describe_face(o.input, *face) +
                    " has no twin but lies inside its origin tetrahedron: a crack (non-conforming leaves)");
     }
     r.boundary_area = area.value();
@@ -519,18 +852,29 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
     // that is not is an error, never a figure printed beside "OK".
     if (!std::isfinite(r.volume) || !std::isfinite(r.boundary_area))
         report(o.input + ": the leaves' volume or boundary area is not a finite number");
-    if (o.reference.empty()) return r;
+    if (!o.reference.empty()) {
+        const std::unique_ptr<TetsReader> input = open_reference(o);
+        merge_coverage(o, *input, states, r, report);
+        check_against_reference(o, *input, boundary, r, report);
+    }
+    r.errors = std::move(errors.first);
+    r.errors_total = errors.count;
+    r.ok = errors.count == 0;
+    return r;
+}
 
+VerifyReport verify_mesh(const VerifyOptions& o) {
+    std::vector<VerifyShare> one;
+    one.push_back(verify_share(o, 0, ~std::uint64_t(0)));
+    return merge_verify_shares(o, one);
+}
+
+namespace {
+
+void check_against_reference(const VerifyOptions& o, TetsReader& in, const std::vector<const OpenFace*>& boundary,
+                             VerifyReport& r, const Report& report) {
     ChunkData c;
     FaceMatchScratch scratch;
-    // Against the input: its boundary (over the chunks the leaves came from),
-    // each leaf boundary face on an input boundary face, areas and volume.
-    r.checked_against_reference = true;
-    coverage->finish();
-    r.covered_first = coverage->first();
-    r.covered_end = coverage->end();
-    r.covered_tets = coverage->covered();
-    TetsReader& in = *input;
     struct InputFace {
         double area;
         CompensatedSum covered;
@@ -566,8 +910,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
 
     // Leaf boundary faces grouped by source chunk, so each input chunk is read once.
     std::map<std::uint64_t, std::vector<const OpenFace*>> by_source;
-    for (const auto& [key, face] : open)
-        if (face.origin_face != kInteriorFace) by_source[face.source_chunk].push_back(&face);
+    for (const OpenFace* face : boundary)
+        if (face->origin_face != kInteriorFace) by_source[face->source_chunk].push_back(face);
     for (const auto& [source, faces] : by_source) {
         if (source >= in.chunk_count()) {
             report(o.input + ": leaves name source chunk " + std::to_string(source) + " but " + o.reference + " has " +
@@ -609,7 +953,8 @@ VerifyReport verify_mesh(const VerifyOptions& o) {
           << " (relative " << std::fabs(r.volume - r.reference_volume) / std::fabs(r.reference_volume) << ")";
         report(s.str());
     }
-    return r;
 }
+
+}  // namespace
 
 }  // namespace tetstream

@@ -498,10 +498,11 @@ void check_leaf_chunk(std::uint64_t k, const ChunkData& c, LeafChunkCheck& check
             TETSTREAM_HANDOFF_RELEASE(&check);
         };
     };
-    TETSTREAM_HANDOFF_RELEASE(&check);
-    tbb::parallel_invoke(task([&] { collect_open_faces(k, c, check, where, max); }),
-                         task([&] { check_leaves(c, check, where, max); }),
-                         task([&] { check_vertex_keys(c, check, where, max); }));
+    const auto faces = task([&] { collect_open_faces(k, c, check, where, max); });
+    const auto leaves = task([&] { check_leaves(c, check, where, max); });
+    const auto keys = task([&] { check_vertex_keys(c, check, where, max); });
+    TETSTREAM_HANDOFF_RELEASE(&check);  // after the tasks are built: they are handed over too
+    tbb::parallel_invoke(faces, leaves, keys);
     TETSTREAM_HANDOFF_ACQUIRE(&check);
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <sys/wait.h>
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +15,7 @@
 
 #include "mesh_check.h"
 #include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/refine_job.h"
 #include "tetstream/stream/tets_file.h"
 
 namespace tetstream::test {
@@ -149,6 +151,71 @@ inline std::string gmsh_tutorial(const std::filesystem::path& dir, const std::st
     INFO(g.output);
     REQUIRE(g.status == 0);
     return msh;
+}
+
+/// A jittered 6^3 box in chunks of 60 tetrahedra, refined around the
+/// default sphere to `h` on two threads in pieces of `piece_bytes`: leaves
+/// in many chunks, an input chunk's leaves in several of them.
+struct RefinedBox {
+    std::string box, leaves;
+};
+inline RefinedBox refined_box(const std::filesystem::path& dir, double h, std::uint64_t seed = 3,
+                              std::uint64_t piece_bytes = RefineJobOptions{}.piece_bytes) {
+    GenBoxOptions g;
+    g.cells = {6, 6, 6};
+    g.jitter = 0.1;
+    g.seed = seed;
+    g.chunk_tets = 60;
+    g.output = (dir / "box.tets").string();
+    gen_box(g);
+    RefineJobOptions o;
+    o.input = g.output;
+    o.output = (dir / "leaves.tets").string();
+    o.limits.min_length = h;
+    o.piece_bytes = piece_bytes;
+    o.threads = 2;
+    run_refine_job(o);
+    return {g.output, o.output};
+}
+
+/// The file `in` written again to `out`, each chunk k through edit(k, chunk)
+/// first (a damage the checksums do not see).
+template <class Edit>
+void rewrite_chunks(const std::string& in, const std::string& out, Edit&& edit) {
+    TetsReader reader(in);
+    TetsWriter writer(out, reader.header());
+    ChunkData c;
+    for (std::uint64_t k = 0; k < reader.chunk_count(); ++k) {
+        reader.read_chunk(k, c);
+        edit(k, c);
+        writer.append_chunk(c);
+    }
+    writer.finish();
+}
+
+/// Two verify reports agree: the verdict, the errors (in order, or as
+/// sets), every count and, to the bit, every sum.
+inline void check_same_report(const VerifyReport& a, const VerifyReport& b, bool errors_in_order = true) {
+    CHECK(a.ok == b.ok);
+    if (errors_in_order) {
+        CHECK(a.errors == b.errors);
+    } else {
+        std::vector<std::string> x = a.errors, y = b.errors;
+        std::sort(x.begin(), x.end());
+        std::sort(y.begin(), y.end());
+        CHECK(x == y);
+    }
+    CHECK(a.errors_total == b.errors_total);
+    CHECK(a.leaves == b.leaves);
+    CHECK(a.interior_faces == b.interior_faces);
+    CHECK(a.boundary_faces == b.boundary_faces);
+    CHECK(a.inverted == b.inverted);
+    CHECK(a.worst_radius_ratio == b.worst_radius_ratio);
+    CHECK(a.radius_ratio_p1 == b.radius_ratio_p1);
+    CHECK(a.volume == b.volume);                // each chunk's sum added in chunk order
+    CHECK(a.boundary_area == b.boundary_area);  // the boundary summed in its own order
+    CHECK(a.reference_volume == b.reference_volume);
+    CHECK(a.covered_tets == b.covered_tets);
 }
 
 }  // namespace tetstream::test

@@ -22,25 +22,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// A jittered box refined around the default sphere: leaves in many chunks.
-struct Leaves {
-    std::string box, leaves;
-};
+using Leaves = test::RefinedBox;
 Leaves refined_box(const fs::path& dir, double h = 0.03) {
-    GenBoxOptions g;
-    g.cells = {6, 6, 6};
-    g.jitter = 0.1;
-    g.seed = 3;
-    g.chunk_tets = 60;
-    g.output = (dir / "box.tets").string();
-    gen_box(g);
-    RefineJobOptions o;
-    o.input = g.output;
-    o.output = (dir / "leaves.tets").string();
-    o.limits.min_length = h;
-    o.threads = 2;
-    run_refine_job(o);
-    return {g.output, o.output};
+    return test::refined_box(dir, h);
 }
 
 std::string file_bytes(const std::string& path) {
@@ -100,18 +84,7 @@ FaceCount match(const ChunkData& c, FaceMatchScratch& scratch, std::vector<std::
 }
 
 void check_same(const VerifyReport& a, const VerifyReport& b) {
-    CHECK(a.ok == b.ok);
-    CHECK(a.errors == b.errors);
-    CHECK(a.errors_total == b.errors_total);
-    CHECK(a.leaves == b.leaves);
-    CHECK(a.interior_faces == b.interior_faces);
-    CHECK(a.boundary_faces == b.boundary_faces);
-    CHECK(a.inverted == b.inverted);
-    CHECK(a.worst_radius_ratio == b.worst_radius_ratio);
-    CHECK(a.radius_ratio_p1 == b.radius_ratio_p1);
-    CHECK(a.volume == b.volume);  // to the bit: partial sums added in chunk order
-    CHECK(a.boundary_area == b.boundary_area);
-    CHECK(a.covered_tets == b.covered_tets);
+    test::check_same_report(a, b);
 }
 
 }  // namespace
@@ -287,21 +260,13 @@ TEST_CASE("chunk_pipeline: verify checks a large chunk in three tasks and report
     const Leaves files = refined_box(dir, 0.015);
     const std::string damaged = (dir / "damaged.tets").string();
     std::uint64_t large = ~std::uint64_t(0);
-    {
-        TetsReader in(files.leaves);
-        TetsWriter w(damaged, in.header());
-        ChunkData c;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (large == ~std::uint64_t(0) && c.tets.size() > 20000) {
-                large = k;
-                c.vertices[1].key = c.vertices[0].key;               // a key twice
-                std::swap(c.tets[5].v[0], c.tets[5].v[1]);            // inverted, faces on the wrong side
-            }
-            w.append_chunk(c);
+    test::rewrite_chunks(files.leaves, damaged, [&](std::uint64_t k, ChunkData& c) {
+        if (large == ~std::uint64_t(0) && c.tets.size() > 20000) {
+            large = k;
+            c.vertices[1].key = c.vertices[0].key;               // a key twice
+            std::swap(c.tets[5].v[0], c.tets[5].v[1]);            // inverted, faces on the wrong side
         }
-        w.finish();
-    }
+    });
     REQUIRE(large != ~std::uint64_t(0));
     VerifyOptions v;
     v.input = damaged;
@@ -349,18 +314,10 @@ TEST_CASE("chunk_pipeline: verify and export give the same report and the same b
     }
     // A damaged file: the same errors, in the same order, on any thread count.
     const std::string damaged = (dir / "damaged.tets").string();
-    {
-        TetsReader in(files.leaves);
-        TetsWriter w(damaged, in.header());
-        ChunkData c;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (k % 3 == 1) std::swap(c.tets[1].v[0], c.tets[1].v[1]);  // inverted, faces on the wrong side
-            if (k % 5 == 2) c.tets.pop_back();                            // a hole
-            w.append_chunk(c);
-        }
-        w.finish();
-    }
+    test::rewrite_chunks(files.leaves, damaged, [&](std::uint64_t k, ChunkData& c) {
+        if (k % 3 == 1) std::swap(c.tets[1].v[0], c.tets[1].v[1]);  // inverted, faces on the wrong side
+        if (k % 5 == 2) c.tets.pop_back();                            // a hole
+    });
     v.input = damaged;
     v.threads = 1;
     const VerifyReport bad_one = verify_mesh(v);

@@ -111,17 +111,10 @@ TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and
     REQUIRE(test::run(cli + test::cli() + " refine box.tets -o ds --shard 0/1 --min-length 0.015 --quiet").status == 0);
     REQUIRE(test::run(cli + test::cli() + " merge ds -o one.tets --quiet").status == 0);
     // A leaf inverted in one chunk (its checksum sound): a failure to report.
-    {
-        TetsReader in((dir / "one.tets").string());
-        TetsWriter w((dir / "bad.tets").string(), in.header());
-        ChunkData c;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (k == in.chunk_count() / 2) std::swap(c.tets[0].v[0], c.tets[0].v[1]);
-            w.append_chunk(c);
-        }
-        w.finish();
-    }
+    const std::uint64_t middle = TetsReader((dir / "one.tets").string()).chunk_count() / 2;
+    test::rewrite_chunks((dir / "one.tets").string(), (dir / "bad.tets").string(), [&](std::uint64_t k, ChunkData& c) {
+        if (k == middle) std::swap(c.tets[0].v[0], c.tets[0].v[1]);
+    });
     for (const std::string leaves : {"ds", "bad.tets"}) {
         const std::string verify = " verify " + leaves + " --input box.tets --quiet";
         const test::Run single = test::run(cli + test::cli() + verify);

@@ -14,29 +14,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Files {
-    std::string box, leaves;
-};
+using Files = test::RefinedBox;
 
-/// A jittered box in chunks of 60, refined around the default sphere so
-/// that an input chunk's leaves span several leaf chunks and shares split
-/// input chunks between them.
+/// Leaves in pieces of 64 KiB, so that an input chunk's leaves span several
+/// leaf chunks and shares split input chunks between them.
 Files refined_box(const fs::path& dir) {
-    GenBoxOptions g;
-    g.cells = {6, 6, 6};
-    g.jitter = 0.1;
-    g.seed = 5;
-    g.chunk_tets = 60;
-    g.output = (dir / "box.tets").string();
-    gen_box(g);
-    RefineJobOptions o;
-    o.input = g.output;
-    o.output = (dir / "leaves.tets").string();
-    o.limits.min_length = 0.02;
-    o.piece_bytes = 64 << 10;
-    o.threads = 2;
-    run_refine_job(o);
-    return {g.output, o.output};
+    return test::refined_box(dir, 0.02, 5, 64 << 10);
 }
 
 VerifyReport in_shares(const VerifyOptions& o, std::uint64_t n, bool through_bytes) {
@@ -54,25 +37,8 @@ VerifyReport in_shares(const VerifyOptions& o, std::uint64_t n, bool through_byt
     return merge_verify_shares(o, shares);
 }
 
-std::vector<std::string> sorted(std::vector<std::string> v) {
-    std::sort(v.begin(), v.end());
-    return v;
-}
-
 void check_same(const VerifyReport& a, const VerifyReport& b) {
-    CHECK(a.ok == b.ok);
-    CHECK(sorted(a.errors) == sorted(b.errors));
-    CHECK(a.errors_total == b.errors_total);
-    CHECK(a.leaves == b.leaves);
-    CHECK(a.interior_faces == b.interior_faces);
-    CHECK(a.boundary_faces == b.boundary_faces);
-    CHECK(a.inverted == b.inverted);
-    CHECK(a.worst_radius_ratio == b.worst_radius_ratio);
-    CHECK(a.radius_ratio_p1 == b.radius_ratio_p1);
-    CHECK(a.volume == b.volume);  // to the bit: each chunk's sum added in chunk order
-    CHECK(a.boundary_area == b.boundary_area);  // to the bit: the boundary summed in its own order
-    CHECK(a.reference_volume == b.reference_volume);
-    CHECK(a.covered_tets == b.covered_tets);
+    test::check_same_report(a, b, false);  // errors come share by share
 }
 
 }  // namespace
@@ -119,18 +85,10 @@ TEST_CASE("verify_shares: a damaged file fails with the same errors for any spli
     const auto dir = test::work_dir("verify_shares_damaged");
     const Files files = refined_box(dir);
     const std::string damaged = (dir / "damaged.tets").string();
-    {
-        TetsReader in(files.leaves);
-        TetsWriter w(damaged, in.header());
-        ChunkData c;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (k % 4 == 1) std::swap(c.tets[1].v[0], c.tets[1].v[1]);  // inverted, faces on the wrong side
-            if (k % 5 == 2) c.tets.pop_back();                            // a hole, a volume short
-            w.append_chunk(c);
-        }
-        w.finish();
-    }
+    test::rewrite_chunks(files.leaves, damaged, [&](std::uint64_t k, ChunkData& c) {
+        if (k % 4 == 1) std::swap(c.tets[1].v[0], c.tets[1].v[1]);  // inverted, faces on the wrong side
+        if (k % 5 == 2) c.tets.pop_back();                            // a hole, a volume short
+    });
     VerifyOptions o;
     o.input = damaged;
     o.reference = files.box;

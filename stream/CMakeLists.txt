@@ -32,7 +32,7 @@ target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteri
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
-  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/refine_options.cpp cli/verify_options.cpp cli/command_verify.cpp
+  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/refine_options.cpp cli/verify_options.cpp cli/command_verify.cpp cli/export_options.cpp
   cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_merge.cpp cli/command_demo.cpp
   cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
@@ -54,7 +54,7 @@ if(TETSTREAM_MPI)
 endif()
 if(TETSTREAM_MPI AND MPI_CXX_FOUND)
   add_executable(tetstream-mpi mpi/main.cpp mpi/unit_handout.cpp cli/cli.cpp cli/report_json.cpp cli/refine_options.cpp
-  cli/verify_options.cpp)
+  cli/verify_options.cpp cli/export_options.cpp)
   target_include_directories(tetstream-mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
   target_link_libraries(tetstream-mpi PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json MPI::MPI_CXX
                                               tetstream_warnings)

@@ -1,6 +1,7 @@
 // Tests of the MPI driver (stream/mpi/): `mpirun -np K tetstream-mpi refine`
 // gives the single run's leaves and digest for K = 1, 2, 3, `verify` on K
-// ranks the single process's report and verdict, and a job that
+// ranks the single process's report and verdict, `export` of a .pvtu on K
+// ranks the single process's bytes, and a job that
 // loses a rank (SIGKILL) or is stopped (SIGTERM to mpirun) resumes to the
 // same digest with the same command.
 #include <signal.h>
@@ -12,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <thread>
 
 #include "stream_check.h"
@@ -103,7 +105,7 @@ TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and th
     CHECK_THAT(file.output, Catch::Contains("tetstream-mpi writes a dataset"));
 }
 
-TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and fails as it fails",
+TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and fails as it fails; export writes its bytes",
           "[stream][mpi][dataset][cli]") {
     const auto dir = test::work_dir("mpi_verify");
     const std::string cli = "cd " + dir.string() + " && ";
@@ -130,6 +132,29 @@ TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and
             else CHECK_THAT(r.output, Catch::Contains("is inverted") && Catch::Contains("verify: FAILED"));
         }
     }
+    // Export: a .pvtu's pieces written by the ranks, the bytes of one process's.
+    REQUIRE(test::run(cli + "mkdir -p single && " + test::cli() + " export ds -o single/ds.pvtu --quiet").status == 0);
+    for (const int ranks : {2, 3}) {
+        INFO(ranks << " ranks, export");
+        const std::string out = "ranks" + std::to_string(ranks);
+        fs::create_directories(dir / out);
+        const test::Run r = test::run(cli + mpirun(ranks) + " export ds -o " + out + "/ds.pvtu --quiet");
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("written on " + std::to_string(ranks) + " ranks"));
+        std::size_t files = 0;
+        for (const auto& entry : fs::directory_iterator(dir / "single")) {
+            ++files;
+            CHECK(test::run("cmp " + entry.path().string() + " " + (dir / out / entry.path().filename()).string())
+                      .status == 0);
+        }
+        CHECK(files == read_manifest((dir / "ds").string()).units.size() + 1);  // a piece a part, and the index
+        CHECK(static_cast<std::size_t>(std::distance(fs::directory_iterator(dir / out), fs::directory_iterator())) ==
+              files);  // and nothing else: no temporary left
+    }
+    const test::Run vtu = test::run(cli + mpirun(2) + " export ds -o ds.vtu --quiet");
+    CHECK(vtu.status != 0);
+    CHECK_THAT(vtu.output, Catch::Contains("tetstream-mpi export writes a .pvtu"));
+
     // A part damaged on disk: the rank that reads it names the part and the chunk.
     const fs::path part = dir / "ds" / "unit-000000.tets";
     REQUIRE(fs::exists(part));

@@ -1,7 +1,9 @@
 // tetstream-mpi — the MPI driver: `mpirun -np K tetstream-mpi refine IN -o DIR
 // [options]` refines a job into a dataset (stream/dataset_job.h) on K ranks;
 // `mpirun -np K tetstream-mpi verify DIR [--input IN]` checks it, each rank
-// a share of its chunks, merged on rank 0 (run_verify, verify_shares.h).
+// a share of its chunks, merged on rank 0 (run_verify, verify_shares.h);
+// `mpirun -np K tetstream-mpi export DIR -o OUT.pvtu` writes its pieces, each
+// rank a share (run_export).
 //
 //   1. rank 0 plans the dataset (or reads and checks the plan already in
 //      DIR); every rank then reads the manifest from the shared file system;
@@ -20,7 +22,9 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
 #include <exception>
 #include <thread>
@@ -28,10 +32,12 @@
 #include "cli.h"
 #include "report_json.h"
 #include "refine_options.h"
+#include "export_options.h"
 #include "verify_options.h"
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/dataset_job.h"
 #include "tetstream/stream/verify_shares.h"
+#include "tetstream/stream/work_blocks.h"
 #include "unit_handout.h"
 
 namespace {
@@ -219,6 +225,69 @@ int run_verify(cli::VerifyCommand& o, cli::Context& context, int rank, int ranks
     return ok ? 0 : 1;
 }
 
+/// tetstream-mpi export IN -o OUT.pvtu: rank r writes share r of the
+/// pieces (a dataset's parts, about 1/K of the leaves), each a temporary,
+/// and rank 0 the index; once every rank has written, the pieces take their
+/// names, then the index: no reader sees an index whose pieces are missing.
+int run_export(ExportOptions& o, cli::Context& context, int rank, int ranks) {
+    std::string ext = std::filesystem::path(o.output).extension().string();
+    for (char& ch : ext)
+        ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (ext != ".pvtu")
+        throw CLI::ValidationError("-o", "tetstream-mpi export writes a .pvtu, a piece a part written by the ranks; "
+                                         "tetstream export writes .vtu, .msh and .mesh");
+    if (rank != 0) context.quiet = true;
+    cli::finish_export_options(o, context);
+    const auto start = std::chrono::steady_clock::now();
+    const PvtuPlan plan = plan_pvtu(o);
+    std::vector<std::uint64_t> leaves(plan.chunks.size(), 0);
+    {
+        const TetsReader in(o.input);
+        for (std::size_t p = 0; p < plan.chunks.size(); ++p)
+            for (std::uint64_t k = plan.chunks[p].first; k < plan.chunks[p].second; ++k)
+                leaves[p] += in.index()[k].tet_count;
+    }
+    const auto [first, end] = contiguous_share(leaves, static_cast<std::uint64_t>(rank), static_cast<std::uint64_t>(ranks));
+    PvtuShare mine = write_pvtu_pieces(o, plan, first, end);
+    std::unique_ptr<AtomicOutputFile> index;
+    if (rank == 0) index = write_pvtu_index(o, plan);
+    MPI_Barrier(MPI_COMM_WORLD);  // every piece and the index written
+    for (const auto& piece : mine.pieces)
+        piece->commit();
+    MPI_Barrier(MPI_COMM_WORLD);  // every piece under its name
+    if (index) index->commit();
+    const ExportReport& r = mine.report;
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double stats[5] = {double(r.pieces), double(r.points), double(r.tetrahedra), double(r.shared_points), seconds};
+    std::vector<double> all(5 * static_cast<std::size_t>(ranks));
+    MPI_Gather(stats, 5, MPI_DOUBLE, all.data(), 5, MPI_DOUBLE, 0, MPI_COMM_WORLD);
+    if (rank != 0) return 0;
+    ExportReport total;
+    total.threads = r.threads;
+    total.pieces = plan.names.size();
+    total.points = total.tetrahedra = total.shared_points = 0;
+    for (int q = 0; q < ranks; ++q) {
+        total.points += static_cast<std::uint64_t>(all[5 * q + 1]);
+        total.tetrahedra += static_cast<std::uint64_t>(all[5 * q + 2]);
+        total.shared_points += static_cast<std::uint64_t>(all[5 * q + 3]);
+    }
+    cli::print_export_report(o, total);
+    std::printf("  written on %d ranks in %.3f s\n", ranks, seconds);
+    cli::json per_rank = cli::json::array();
+    for (int q = 0; q < ranks; ++q) {
+        const double* s = &all[5 * static_cast<std::size_t>(q)];
+        std::printf("  rank %d: %.0f pieces, %.0f tetrahedra in %.3f s (%.2f million a second)\n", q, s[0], s[2], s[4],
+                    s[4] > 0 ? s[2] / s[4] * 1e-6 : 0.0);
+        per_rank.push_back({{"pieces", s[0]}, {"points", s[1]}, {"tetrahedra", s[2]}, {"seconds", s[4]}});
+    }
+    if (!context.report_path.empty()) {
+        cli::json json = cli::export_report_json(o, total);
+        json["mpi"] = {{"ranks", ranks}, {"seconds", seconds}, {"per_rank", per_rank}};
+        cli::write_report(context.report_path, json, "mpi export");
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -230,7 +299,7 @@ int main(int argc, char** argv) {
     if (provided < MPI_THREAD_SERIALIZED) abort_job(rank, "this MPI library does not allow calls from a worker thread");
     if (rank != 0 && !std::freopen("/dev/null", "w", stdout)) abort_job(rank, "cannot silence stdout");
 
-    CLI::App app{"tetstream-mpi: refine into a dataset, or verify one, on the ranks of an MPI job (docs/cluster.md)"};
+    CLI::App app{"tetstream-mpi: refine into a dataset, verify or export one, on the ranks of an MPI job (docs/cluster.md)"};
     app.set_version_flag("--version", std::string("tetstream-mpi ") + TETSTREAM_VERSION);
     app.require_subcommand(1);
     cli::Context context;
@@ -248,6 +317,11 @@ int main(int argc, char** argv) {
     cli::VerifyCommand v;
     cli::add_verify_options(verify, v);
     context.add_common(verify);
+    CLI::App* exporting = app.add_subcommand("export", "Write a dataset (or .tets file) as a .pvtu: each rank a "
+                                                       "share of its pieces");
+    ExportOptions x;
+    cli::add_export_options(exporting, x);
+    context.add_common(exporting);
     int status = 0;
     try {
         app.parse(argc, argv);
@@ -258,7 +332,9 @@ int main(int argc, char** argv) {
     }
     remove_temporaries_on_signals();
     try {
-        status = verify->parsed() ? run_verify(v, context, rank, ranks) : run_refine(cmd, o, context, rank, ranks);
+        status = verify->parsed()      ? run_verify(v, context, rank, ranks)
+                 : exporting->parsed() ? run_export(x, context, rank, ranks)
+                                       : run_refine(cmd, o, context, rank, ranks);
     } catch (const CLI::Error& e) {
         if (rank == 0) app.exit(e);
         MPI_Finalize();

@@ -424,10 +424,10 @@ ExportReport export_mesh(const ExportOptions& o) {
     if (ext != ".vtu" && ext != ".pvtu" && ext != ".msh" && ext != ".mesh")
         throw SettingError(o.output + ": unknown output format '" + ext +
                                     "' (expected .vtu, .pvtu, .msh or .mesh)");
-    ExportReport report;
-    report.threads = pipeline_threads(o.threads);
-    ProgressThrottle progress(o.progress, "export", in.chunk_count());
     if (ext != ".pvtu") {
+        ExportReport report;
+        report.threads = pipeline_threads(o.threads);
+        ProgressThrottle progress(o.progress, "export", in.chunk_count());
         spool_ranges(
             in, {{0, in.chunk_count()}},
             [&](std::size_t) { return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count); },
@@ -442,35 +442,66 @@ ExportReport export_mesh(const ExportOptions& o) {
         progress.finish(0);
         return report;
     }
-    // .pvtu: one .vtu per group of chunks, each numbering its points itself.
-    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges = piece_ranges(in, o.chunks_per_piece);
-    const fs::path index_path(o.output);
-    const std::string stem = index_path.stem().string();
-    const std::uint64_t pieces = ranges.size();
     // The pieces and the index appear together or not at all: every piece
     // stays a temporary until all are written, then the pieces get their
     // names, and the index last, so no reader ever sees an index whose
     // pieces are missing (a SIGKILL in the few milliseconds of renames can
     // leave complete pieces without their index, never the reverse).
-    std::vector<std::string> names(pieces);
-    std::vector<std::unique_ptr<AtomicOutputFile>> written(pieces);
-    auto piece_path = [&](std::size_t p) {
+    const PvtuPlan plan = plan_pvtu(o);
+    PvtuShare all = write_pvtu_pieces(o, plan, 0, plan.names.size());
+    const std::unique_ptr<AtomicOutputFile> index = write_pvtu_index(o, plan);
+    for (const auto& piece : all.pieces)
+        piece->commit();
+    index->commit();
+    return all.report;
+}
+
+PvtuPlan plan_pvtu(const ExportOptions& o) {
+    const TetsReader in(o.input);
+    for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
+        attribute_array_name(o.input, in.header(), a);  // the index's names, refused before any piece is written
+    PvtuPlan plan;
+    plan.chunks = piece_ranges(in, o.chunks_per_piece);
+    const std::string stem = fs::path(o.output).stem().string();
+    for (std::size_t p = 0; p < plan.chunks.size(); ++p) {
         char suffix[32];
         std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
-        names[p] = stem + suffix;
-        return (index_path.parent_path() / names[p]).string();
-    };
+        plan.names.push_back(stem + suffix);
+    }
+    return plan;
+}
+
+PvtuShare write_pvtu_pieces(const ExportOptions& o, const PvtuPlan& plan, std::size_t first, std::size_t end) {
+    TetsReader in(o.input);
+    end = std::min(end, plan.chunks.size());
+    first = std::min(first, end);
+    PvtuShare share;
+    share.report.threads = pipeline_threads(o.threads);
+    share.report.pieces = end - first;
+    share.pieces.resize(end - first);
+    if (first == end) return share;
+    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges(plan.chunks.begin() + first,
+                                                                      plan.chunks.begin() + end);
+    const fs::path directory = fs::path(o.output).parent_path();
+    const auto piece_path = [&](std::size_t p) { return (directory / plan.names[first + p]).string(); };
+    ProgressThrottle progress(o.progress, "export", ranges.back().second - ranges.front().first);
     spool_ranges(
         in, ranges,
         [&](std::size_t p) {
             return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count);
         },
         [&](std::size_t p, Spools& s) {
-            report.points += s.point_count;
-            report.tetrahedra += s.tet_count;
-            write_vtu(piece_path(p), in.header(), s, &written[p]);
+            share.report.points += s.point_count;
+            share.report.tetrahedra += s.tet_count;
+            write_vtu(piece_path(p), in.header(), s, &share.pieces[p]);
         },
-        report, progress, o.threads);
+        share.report, progress, o.threads);
+    progress.finish(0);
+    return share;
+}
+
+std::unique_ptr<AtomicOutputFile> write_pvtu_index(const ExportOptions& o, const PvtuPlan& plan) {
+    const TetsReader in(o.input);
     std::string xml =
         "<?xml version=\"1.0\"?>\n"
         "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
@@ -478,18 +509,12 @@ ExportReport export_mesh(const ExportOptions& o) {
     for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
         xml += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
     xml += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
-    for (const std::string& name : names)
+    for (const std::string& name : plan.names)
         xml += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
     xml += "</PUnstructuredGrid>\n</VTKFile>\n";
     Output out(o.output);
     out.text(xml);
-    std::unique_ptr<AtomicOutputFile> index = out.release_uncommitted();
-    for (const auto& piece : written)
-        piece->commit();
-    index->commit();
-    report.pieces = pieces;
-    progress.finish(0);
-    return report;
+    return out.release_uncommitted();
 }
 
 }  // namespace tetstream

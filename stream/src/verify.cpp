@@ -34,6 +34,7 @@
 #include "tetstream/core/topology.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/verify_shares.h"
+#include "tetstream/stream/work_blocks.h"
 
 namespace tetstream {
 namespace {
@@ -743,19 +744,11 @@ VerifyShare VerifyShare::from_bytes(const unsigned char* data, std::size_t size,
 
 std::pair<std::uint64_t, std::uint64_t> verify_share_chunks(const TetsReader& leaves, std::uint64_t i,
                                                             std::uint64_t n) {
-    if (n == 0 || i >= n)
-        throw SettingError("share " + std::to_string(i) + " of " + std::to_string(n) + " does not exist");
-    const std::vector<ChunkEntry>& index = leaves.index();
-    const unsigned __int128 total = leaves.summary().tet_count;
-    // Share j starts at the first chunk with at least j/n of the leaves before it.
-    const auto start = [&](std::uint64_t j) {
-        unsigned __int128 before = 0;
-        std::uint64_t k = 0;
-        while (k < index.size() && before * n < total * j)
-            before += index[k++].tet_count;
-        return j == 0 ? 0 : k;
-    };
-    return {start(i), i + 1 == n ? index.size() : start(i + 1)};
+    std::vector<std::uint64_t> tets;
+    tets.reserve(leaves.index().size());
+    for (const ChunkEntry& e : leaves.index())
+        tets.push_back(e.tet_count);
+    return contiguous_share(tets, i, n);
 }
 
 VerifyShare verify_share(const VerifyOptions& o, std::uint64_t first, std::uint64_t end) {

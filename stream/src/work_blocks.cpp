@@ -3,8 +3,28 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 
 namespace tetstream {
+
+std::pair<std::size_t, std::size_t> contiguous_share(const std::vector<std::uint64_t>& weights, std::uint64_t i,
+                                                     std::uint64_t n) {
+    if (n == 0 || i >= n)
+        throw SettingError("share " + std::to_string(i) + " of " + std::to_string(n) + " does not exist");
+    unsigned __int128 total = 0;
+    for (std::uint64_t w : weights)
+        total += w;
+    const auto start = [&](std::uint64_t j) -> std::size_t {
+        if (j == 0) return 0;
+        if (j == n) return weights.size();
+        unsigned __int128 before = 0;
+        std::size_t k = 0;
+        while (k < weights.size() && before * n < total * j)
+            before += weights[k++];
+        return k;
+    };
+    return {start(i), start(i + 1)};
+}
 
 WorkBlocks::WorkBlocks(const std::vector<ChunkEntry>& index) {
     starts_.reserve(index.size() + 1);

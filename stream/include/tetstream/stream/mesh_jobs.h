@@ -7,9 +7,12 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
 
@@ -83,6 +86,30 @@ struct ExportReport {
 /// shared with another chunk, so only those enter the cross-chunk map:
 /// memory grows with the chunk-boundary surface, never with the volume.
 ExportReport export_mesh(const ExportOptions& options);
+
+/// A .pvtu export in shares of its pieces (the MPI driver's: a share a
+/// rank). The plan: each piece's chunks (a dataset's parts, or
+/// chunks_per_piece chunks of a file) and its file name beside the index.
+struct PvtuPlan {
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> chunks;
+    std::vector<std::string> names;  ///< "STEM_00000.vtu", in the index's directory
+};
+PvtuPlan plan_pvtu(const ExportOptions& options);
+
+/// Pieces written but not yet under their names, and their counts.
+struct PvtuShare {
+    std::vector<std::unique_ptr<AtomicOutputFile>> pieces;
+    ExportReport report;
+};
+
+/// Writes pieces [first, end) of the plan, on every core, each numbering
+/// its points itself.
+PvtuShare write_pvtu_pieces(const ExportOptions& options, const PvtuPlan& plan, std::size_t first, std::size_t end);
+
+/// The .pvtu index of the plan's pieces, written but not yet under its
+/// name. Once every share is written: the pieces committed, then the index,
+/// so that no reader ever sees an index whose pieces are missing.
+std::unique_ptr<AtomicOutputFile> write_pvtu_index(const ExportOptions& options, const PvtuPlan& plan);
 
 // --- verify ----------------------------------------------------------------
 

@@ -9,7 +9,10 @@
 // every core (check_leaf_chunk, in chunk_pipeline.h's parallel stage); the
 // open-face map, the coverage of the input and the sums take the chunks'
 // findings in file order on one thread (LeafCollector), so the report is
-// the same, to the bit, on any number of threads.
+// the same, to the bit, on any number of threads. A run is one share of
+// the chunks and its merge (verify_shares.h): what a share leaves open (its
+// waiting faces, chunk volumes, histogram, the leaves of its end input
+// chunks) is what the shares of an MPI job send to rank 0.
 #include <algorithm>
 #include <bit>
 #include <cmath>

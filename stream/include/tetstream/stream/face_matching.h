@@ -143,6 +143,11 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
     for (std::size_t a = 0; a + 1 < start.size(); ++a) {
         Face* first = faces.data() + start[a];
         Face* const last = faces.data() + start[a + 1];
+        // Most buckets hold one pair of twins: settled without the sort.
+        if (last - first == 2 && first->upper == first[1].upper && ((first->id ^ first[1].id) & 1u)) {
+            ++interior;
+            continue;
+        }
         if (last - first > 16)
             std::sort(first, last, by_upper);
         else

@@ -225,6 +225,34 @@ int run_verify(cli::VerifyCommand& o, cli::Context& context, int rank, int ranks
     return ok ? 0 : 1;
 }
 
+/// Rank 0's report of an export: the totals, then each rank's pieces
+/// (`per_rank`: pieces, points, tetrahedra, shared points, seconds a rank).
+void report_export(const ExportOptions& o, const cli::Context& context, const PvtuPlan& plan, unsigned threads,
+                   const std::vector<double>& per_rank, double seconds) {
+    const std::size_t ranks = per_rank.size() / 5;
+    ExportReport total;
+    total.threads = threads;
+    total.pieces = plan.names.size();
+    for (std::size_t q = 0; q < ranks; ++q) {
+        total.points += static_cast<std::uint64_t>(per_rank[5 * q + 1]);
+        total.tetrahedra += static_cast<std::uint64_t>(per_rank[5 * q + 2]);
+        total.shared_points += static_cast<std::uint64_t>(per_rank[5 * q + 3]);
+    }
+    cli::print_export_report(o, total);
+    std::printf("  written on %zu ranks in %.3f s\n", ranks, seconds);
+    cli::json json_ranks = cli::json::array();
+    for (std::size_t q = 0; q < ranks; ++q) {
+        const double* s = &per_rank[5 * q];
+        std::printf("  rank %zu: %.0f pieces, %.0f tetrahedra in %.3f s (%.2f million a second)\n", q, s[0], s[2], s[4],
+                    s[4] > 0 ? s[2] / s[4] * 1e-6 : 0.0);
+        json_ranks.push_back({{"pieces", s[0]}, {"points", s[1]}, {"tetrahedra", s[2]}, {"seconds", s[4]}});
+    }
+    if (context.report_path.empty()) return;
+    cli::json json = cli::export_report_json(o, total);
+    json["mpi"] = {{"ranks", ranks}, {"seconds", seconds}, {"per_rank", json_ranks}};
+    cli::write_report(context.report_path, json, "mpi export");
+}
+
 /// tetstream-mpi export IN -o OUT.pvtu: rank r writes share r of the
 /// pieces (a dataset's parts, about 1/K of the leaves), each a temporary,
 /// and rank 0 the index; once every rank has written, the pieces take their
@@ -261,30 +289,7 @@ int run_export(ExportOptions& o, cli::Context& context, int rank, int ranks) {
     const double stats[5] = {double(r.pieces), double(r.points), double(r.tetrahedra), double(r.shared_points), seconds};
     std::vector<double> all(5 * static_cast<std::size_t>(ranks));
     MPI_Gather(stats, 5, MPI_DOUBLE, all.data(), 5, MPI_DOUBLE, 0, MPI_COMM_WORLD);
-    if (rank != 0) return 0;
-    ExportReport total;
-    total.threads = r.threads;
-    total.pieces = plan.names.size();
-    total.points = total.tetrahedra = total.shared_points = 0;
-    for (int q = 0; q < ranks; ++q) {
-        total.points += static_cast<std::uint64_t>(all[5 * q + 1]);
-        total.tetrahedra += static_cast<std::uint64_t>(all[5 * q + 2]);
-        total.shared_points += static_cast<std::uint64_t>(all[5 * q + 3]);
-    }
-    cli::print_export_report(o, total);
-    std::printf("  written on %d ranks in %.3f s\n", ranks, seconds);
-    cli::json per_rank = cli::json::array();
-    for (int q = 0; q < ranks; ++q) {
-        const double* s = &all[5 * static_cast<std::size_t>(q)];
-        std::printf("  rank %d: %.0f pieces, %.0f tetrahedra in %.3f s (%.2f million a second)\n", q, s[0], s[2], s[4],
-                    s[4] > 0 ? s[2] / s[4] * 1e-6 : 0.0);
-        per_rank.push_back({{"pieces", s[0]}, {"points", s[1]}, {"tetrahedra", s[2]}, {"seconds", s[4]}});
-    }
-    if (!context.report_path.empty()) {
-        cli::json json = cli::export_report_json(o, total);
-        json["mpi"] = {{"ranks", ranks}, {"seconds", seconds}, {"per_rank", per_rank}};
-        cli::write_report(context.report_path, json, "mpi export");
-    }
+    if (rank == 0) report_export(o, context, plan, r.threads, all, seconds);
     return 0;
 }
 

@@ -1,5 +1,6 @@
 // tetstream — datasets of parts; see dataset.h and docs/format.md.
 #include "tetstream/stream/dataset.h"
+#include "tetstream/stream/work_blocks.h"
 
 #include <nlohmann/json.hpp>
 #include <xxhash.h>
@@ -182,21 +183,12 @@ UnitRange shard_units(const std::vector<DatasetUnit>& units, std::uint64_t shard
     if (shards == 0 || shard >= shards)
         throw SettingError("shard " + std::to_string(shard) + " of " + std::to_string(shards) +
                            ": expected 0 <= I < N");
-    std::vector<long double> before(units.size() + 1, 0);  // cost of units [0, u)
-    for (std::size_t u = 0; u < units.size(); ++u)
-        before[u + 1] = before[u] + static_cast<long double>(units[u].cost);
-    // Shard s starts at the unit boundary nearest to s / N of the cost.
-    auto start = [&](std::uint64_t s) -> std::uint64_t {
-        if (s == 0) return 0;
-        if (s == shards) return units.size();
-        const long double target = before.back() * static_cast<long double>(s) / static_cast<long double>(shards);
-        const auto at = std::lower_bound(before.begin(), before.end(), target);
-        std::uint64_t u = static_cast<std::uint64_t>(at - before.begin());
-        if (u > 0 && (u == before.size() || target - before[u - 1] < before[u] - target)) --u;
-        return u;
-    };
-    const std::uint64_t first = start(shard);
-    return {first, std::max(first, start(shard + 1))};
+    std::vector<std::uint64_t> costs;
+    costs.reserve(units.size());
+    for (const DatasetUnit& u : units)
+        costs.push_back(u.cost);
+    const auto [first, end] = contiguous_share(costs, shard, shards);
+    return {first, end};
 }
 
 std::string part_generator(const DatasetManifest& m, std::uint64_t unit, const std::string& generator) {

@@ -11,19 +11,21 @@ std::pair<std::size_t, std::size_t> contiguous_share(const std::vector<std::uint
                                                      std::uint64_t n) {
     if (n == 0 || i >= n)
         throw SettingError("share " + std::to_string(i) + " of " + std::to_string(n) + " does not exist");
-    unsigned __int128 total = 0;
-    for (std::uint64_t w : weights)
-        total += w;
+    std::vector<long double> before(weights.size() + 1, 0);  // weight of items [0, k)
+    for (std::size_t k = 0; k < weights.size(); ++k)
+        before[k + 1] = before[k] + static_cast<long double>(weights[k]);
+    // Share j starts at the item boundary nearest to j / n of the weight.
     const auto start = [&](std::uint64_t j) -> std::size_t {
         if (j == 0) return 0;
         if (j == n) return weights.size();
-        unsigned __int128 before = 0;
-        std::size_t k = 0;
-        while (k < weights.size() && before * n < total * j)
-            before += weights[k++];
+        const long double target = before.back() * static_cast<long double>(j) / static_cast<long double>(n);
+        const auto at = std::lower_bound(before.begin(), before.end(), target);
+        auto k = static_cast<std::size_t>(at - before.begin());
+        if (k > 0 && (k == before.size() || target - before[k - 1] < before[k] - target)) --k;
         return k;
     };
-    return {start(i), start(i + 1)};
+    const std::size_t first = start(i);
+    return {first, std::max(first, start(i + 1))};
 }
 
 WorkBlocks::WorkBlocks(const std::vector<ChunkEntry>& index) {

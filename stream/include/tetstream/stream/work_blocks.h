@@ -28,10 +28,11 @@ namespace tetstream {
 inline constexpr std::uint64_t kWorkBlockTets = 256;
 
 /// Items [first, end) of share i of n of a sequence with these weights
-/// (a file's chunks by their leaves, a .pvtu's pieces): contiguous, share j
-/// starting at the first item with at least j/n of the total weight before
-/// it, so that every share is about 1/n of it (items are never split; a
-/// share may be empty). Throws SettingError unless i < n.
+/// (a dataset's units by their cost, a file's chunks by their leaves, a
+/// .pvtu's pieces): contiguous, share j starting at the item boundary
+/// nearest to j/n of the total weight, so that the shares are equal up to
+/// one item (items are never split; a share may be empty). Throws
+/// SettingError unless i < n.
 std::pair<std::size_t, std::size_t> contiguous_share(const std::vector<std::uint64_t>& weights, std::uint64_t i,
                                                      std::uint64_t n);
 

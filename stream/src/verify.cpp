@@ -226,13 +226,14 @@ public:
             report_(input_.path() + text);
         }
     }
-    /// Closes the last chunk and reports the chunks of the range no leaf
-    /// covers, here or in `seen` (other shares': a flag an input chunk).
-    void finish(const std::vector<std::vector<std::uint8_t>>& seen) {
+    /// The input chunks another share's leaves covered (a flag a chunk).
+    void mark_seen(const std::vector<std::uint8_t>& seen) {
+        for (std::size_t k = 0; k < seen.size() && k < seen_.size(); ++k)
+            seen_[k] |= seen[k];
+    }
+    /// Closes the last chunk and reports the chunks of the range no leaf covers.
+    void finish() {
         close();
-        for (const std::vector<std::uint8_t>& other : seen)
-            for (std::size_t k = 0; k < other.size() && k < seen_.size(); ++k)
-                seen_[k] |= other[k];
         for (std::uint64_t k = first_; k < end_; ++k)
             if (!seen_[k]) {
                 if (++missing_ <= 3)
@@ -360,6 +361,12 @@ struct ErrorList {
     void report(std::size_t max_reported, std::string message) {
         if (first.size() < max_reported) first.push_back(std::move(message));
         ++count;
+    }
+    /// Another list's errors after these (a chunk's check's in its share, a share's in the report).
+    void append(std::size_t max_reported, const ErrorList& other) {
+        for (const std::string& e : other.first)
+            report(max_reported, e);
+        count += other.count - other.first.size();
     }
 };
 
@@ -579,6 +586,7 @@ private:
 
 struct VerifyShare::State {
     std::uint64_t first = 0, end = 0;  ///< leaf chunks
+    std::uint64_t file_chunks = 0;     ///< the leaf file's, for the merge's check that the shares cover it
     ErrorList errors;
     std::uint64_t leaves = 0, inverted = 0, interior = 0, peak_open = 0, covered = 0;
     std::vector<CompensatedSum> volumes;  ///< each chunk's, in order: added up as one run adds them
@@ -602,11 +610,8 @@ public:
         : o_(o), share_(share), coverage_(coverage) {}
 
     void add(std::uint64_t k, std::uint64_t source_chunk, std::uint64_t tets, const LeafChunkCheck& check) {
-        for (const ErrorList* errors : {&check.key_errors, &check.leaf_errors, &check.face_errors}) {
-            for (const std::string& e : errors->first)
-                share_.errors.report(o_.max_reported, e);
-            share_.errors.count += errors->count - errors->first.size();
-        }
+        for (const ErrorList* errors : {&check.key_errors, &check.leaf_errors, &check.face_errors})
+            share_.errors.append(o_.max_reported, *errors);
         share_.inverted += check.inverted;
         share_.interior += check.interior;
         share_.leaves += tets;
@@ -658,16 +663,15 @@ void check_against_reference(const VerifyOptions& o, TetsReader& in, const std::
 void merge_coverage(const VerifyOptions& o, TetsReader& in, const std::vector<VerifyShare::State*>& shares,
                     VerifyReport& r, const Report& report) {
     Coverage coverage(in, o.first_chunk, o.end_chunk, o.volume_tolerance, report);
-    std::vector<std::vector<std::uint8_t>> seen;
     std::uint64_t covered = 0;
     for (const VerifyShare::State* s : shares) {
         for (const std::vector<CoverageRun>* runs : {&s->head, &s->tail})
             for (const CoverageRun& run : *runs)
                 add_run(coverage, run);
-        seen.push_back(s->seen);
+        coverage.mark_seen(s->seen);
         covered += s->covered;
     }
-    coverage.finish(seen);
+    coverage.finish();
     r.checked_against_reference = true;
     r.covered_first = coverage.first();
     r.covered_end = coverage.end();
@@ -692,6 +696,7 @@ void VerifyShare::State::write(ByteSink& out) const {
     out.put(kShareMagic);
     out.put(first);
     out.put(end);
+    out.put(file_chunks);
     out.put(std::uint64_t(errors.first.size()));
     for (const std::string& e : errors.first)
         out.put_text(e);
@@ -713,6 +718,7 @@ void VerifyShare::State::read(ByteSource& in) {
     if (in.get<std::uint64_t>() != kShareMagic) in.fail();
     first = in.get<std::uint64_t>();
     end = in.get<std::uint64_t>();
+    file_chunks = in.get<std::uint64_t>();
     errors.first.resize(in.count(8));
     for (std::string& e : errors.first)
         e = in.get_text();
@@ -728,7 +734,7 @@ void VerifyShare::State::read(ByteSource& in) {
     in.get_all(head);
     in.get_all(tail);
     in.get_all(seen);
-    if (!in.done() || first > end) in.fail();
+    if (!in.done() || first > end || end > file_chunks) in.fail();
 }
 
 std::vector<unsigned char> VerifyShare::bytes() const {
@@ -757,6 +763,7 @@ std::pair<std::uint64_t, std::uint64_t> verify_share_chunks(const TetsReader& le
 VerifyShare verify_share(const VerifyOptions& o, std::uint64_t first, std::uint64_t end) {
     auto share = std::make_unique<VerifyShare::State>();
     TetsReader leaves(o.input);
+    share->file_chunks = leaves.chunk_count();
     share->end = std::min(end, leaves.chunk_count());
     share->first = std::min(first, share->end);
     const Report report = [&](const std::string& msg) { share->errors.report(o.max_reported, msg); };
@@ -794,10 +801,13 @@ VerifyReport merge_verify_shares(const VerifyOptions& o, const std::vector<Verif
     r.threads = pipeline_threads(o.threads);
     ErrorList errors;
     const Report report = [&](const std::string& msg) { errors.report(o.max_reported, msg); };
-    const TetsReader leaves(o.input);
     std::vector<VerifyShare::State*> states;
     std::uint64_t next = 0;
+    const std::uint64_t file_chunks = shares.empty() ? 0 : shares.front().state_->file_chunks;
     for (const VerifyShare& share : shares) {
+        if (share.state_->file_chunks != file_chunks)
+            throw SettingError(o.input + ": shares of files of " + std::to_string(file_chunks) + " and " +
+                               std::to_string(share.state_->file_chunks) + " chunks: not one file's shares");
         if (share.first_chunk() != next)
             throw SettingError(o.input + ": a share of chunks " + std::to_string(share.first_chunk()) + ":" +
                                std::to_string(share.end_chunk()) + " where chunk " + std::to_string(next) +
@@ -805,16 +815,14 @@ VerifyReport merge_verify_shares(const VerifyOptions& o, const std::vector<Verif
         next = share.end_chunk();
         states.push_back(share.state_.get());
     }
-    if (next != leaves.chunk_count())
+    if (shares.empty() || next != file_chunks)
         throw SettingError(o.input + ": the shares end at chunk " + std::to_string(next) + " of " +
-                           std::to_string(leaves.chunk_count()));
+                           std::to_string(file_chunks));
     CompensatedSum volume;
     RadiusRatioHistogram quality;
     OpenFaces open;
     for (const VerifyShare::State* s : states) {
-        for (const std::string& e : s->errors.first)
-            errors.report(o.max_reported, e);
-        errors.count += s->errors.count - s->errors.first.size();
+        errors.append(o.max_reported, s->errors);
         r.leaves += s->leaves;
         r.inverted += s->inverted;
         r.interior_faces += s->interior;

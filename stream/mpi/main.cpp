@@ -268,14 +268,8 @@ int run_export(ExportOptions& o, cli::Context& context, int rank, int ranks) {
     cli::finish_export_options(o, context);
     const auto start = std::chrono::steady_clock::now();
     const PvtuPlan plan = plan_pvtu(o);
-    std::vector<std::uint64_t> leaves(plan.chunks.size(), 0);
-    {
-        const TetsReader in(o.input);
-        for (std::size_t p = 0; p < plan.chunks.size(); ++p)
-            for (std::uint64_t k = plan.chunks[p].first; k < plan.chunks[p].second; ++k)
-                leaves[p] += in.index()[k].tet_count;
-    }
-    const auto [first, end] = contiguous_share(leaves, static_cast<std::uint64_t>(rank), static_cast<std::uint64_t>(ranks));
+    const auto [first, end] =
+        contiguous_share(plan.tetrahedra, static_cast<std::uint64_t>(rank), static_cast<std::uint64_t>(ranks));
     PvtuShare mine = write_pvtu_pieces(o, plan, first, end);
     std::unique_ptr<AtomicOutputFile> index;
     if (rank == 0) index = write_pvtu_index(o, plan);

@@ -416,6 +416,64 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> piece_ranges(const TetsRead
     return ranges;
 }
 
+/// plan_pvtu over an open reader (mesh_jobs.h).
+PvtuPlan plan_pieces(const TetsReader& in, const ExportOptions& o) {
+    PvtuPlan plan;
+    plan.chunks = piece_ranges(in, o.chunks_per_piece);
+    const std::string stem = fs::path(o.output).stem().string();
+    for (std::size_t p = 0; p < plan.chunks.size(); ++p) {
+        char suffix[32];
+        std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
+        plan.names.push_back(stem + suffix);
+        std::uint64_t tets = 0;
+        for (std::uint64_t k = plan.chunks[p].first; k < plan.chunks[p].second; ++k)
+            tets += in.index()[k].tet_count;
+        plan.tetrahedra.push_back(tets);
+    }
+    // The index's names are checked here, before any piece is written.
+    plan.index =
+        "<?xml version=\"1.0\"?>\n"
+        "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+        "<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n<PDataArray type=\"Int32\" Name=\"level\"/>\n";
+    for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
+        plan.index += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
+    plan.index += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+    for (const std::string& name : plan.names)
+        plan.index += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
+    plan.index += "</PUnstructuredGrid>\n</VTKFile>\n";
+    return plan;
+}
+
+/// write_pvtu_pieces over an open reader (mesh_jobs.h).
+PvtuShare write_pieces(TetsReader& in, const ExportOptions& o, const PvtuPlan& plan, std::size_t first,
+                            std::size_t end) {
+    end = std::min(end, plan.chunks.size());
+    first = std::min(first, end);
+    PvtuShare share;
+    share.report.threads = pipeline_threads(o.threads);
+    share.report.pieces = end - first;
+    share.pieces.resize(end - first);
+    if (first == end) return share;
+    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges(plan.chunks.begin() + first,
+                                                                      plan.chunks.begin() + end);
+    const fs::path directory = fs::path(o.output).parent_path();
+    const auto piece_path = [&](std::size_t p) { return (directory / plan.names[first + p]).string(); };
+    ProgressThrottle progress(o.progress, "export", ranges.back().second - ranges.front().first);
+    spool_ranges(
+        in, ranges,
+        [&](std::size_t p) {
+            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count);
+        },
+        [&](std::size_t p, Spools& sp) {
+            share.report.points += sp.point_count;
+            share.report.tetrahedra += sp.tet_count;
+            write_vtu(piece_path(p), in.header(), sp, &share.pieces[p]);
+        },
+        share.report, progress, o.threads);
+    progress.finish(0);
+    return share;
+}
+
 }  // namespace
 
 ExportReport export_mesh(const ExportOptions& o) {
@@ -447,8 +505,8 @@ ExportReport export_mesh(const ExportOptions& o) {
     // names, and the index last, so no reader ever sees an index whose
     // pieces are missing (a SIGKILL in the few milliseconds of renames can
     // leave complete pieces without their index, never the reverse).
-    const PvtuPlan plan = plan_pvtu(o);
-    PvtuShare all = write_pvtu_pieces(o, plan, 0, plan.names.size());
+    const PvtuPlan plan = plan_pieces(in, o);
+    PvtuShare all = write_pieces(in, o, plan, 0, plan.names.size());
     const std::unique_ptr<AtomicOutputFile> index = write_pvtu_index(o, plan);
     for (const auto& piece : all.pieces)
         piece->commit();
@@ -457,63 +515,17 @@ ExportReport export_mesh(const ExportOptions& o) {
 }
 
 PvtuPlan plan_pvtu(const ExportOptions& o) {
-    const TetsReader in(o.input);
-    for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
-        attribute_array_name(o.input, in.header(), a);  // the index's names, refused before any piece is written
-    PvtuPlan plan;
-    plan.chunks = piece_ranges(in, o.chunks_per_piece);
-    const std::string stem = fs::path(o.output).stem().string();
-    for (std::size_t p = 0; p < plan.chunks.size(); ++p) {
-        char suffix[32];
-        std::snprintf(suffix, sizeof suffix, "_%05llu.vtu", static_cast<unsigned long long>(p));
-        plan.names.push_back(stem + suffix);
-    }
-    return plan;
+    return plan_pieces(TetsReader(o.input), o);
 }
 
 PvtuShare write_pvtu_pieces(const ExportOptions& o, const PvtuPlan& plan, std::size_t first, std::size_t end) {
     TetsReader in(o.input);
-    end = std::min(end, plan.chunks.size());
-    first = std::min(first, end);
-    PvtuShare share;
-    share.report.threads = pipeline_threads(o.threads);
-    share.report.pieces = end - first;
-    share.pieces.resize(end - first);
-    if (first == end) return share;
-    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges(plan.chunks.begin() + first,
-                                                                      plan.chunks.begin() + end);
-    const fs::path directory = fs::path(o.output).parent_path();
-    const auto piece_path = [&](std::size_t p) { return (directory / plan.names[first + p]).string(); };
-    ProgressThrottle progress(o.progress, "export", ranges.back().second - ranges.front().first);
-    spool_ranges(
-        in, ranges,
-        [&](std::size_t p) {
-            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count);
-        },
-        [&](std::size_t p, Spools& s) {
-            share.report.points += s.point_count;
-            share.report.tetrahedra += s.tet_count;
-            write_vtu(piece_path(p), in.header(), s, &share.pieces[p]);
-        },
-        share.report, progress, o.threads);
-    progress.finish(0);
-    return share;
+    return write_pieces(in, o, plan, first, end);
 }
 
 std::unique_ptr<AtomicOutputFile> write_pvtu_index(const ExportOptions& o, const PvtuPlan& plan) {
-    const TetsReader in(o.input);
-    std::string xml =
-        "<?xml version=\"1.0\"?>\n"
-        "<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
-        "<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n<PDataArray type=\"Int32\" Name=\"level\"/>\n";
-    for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
-        xml += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
-    xml += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
-    for (const std::string& name : plan.names)
-        xml += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
-    xml += "</PUnstructuredGrid>\n</VTKFile>\n";
     Output out(o.output);
-    out.text(xml);
+    out.text(plan.index);
     return out.release_uncommitted();
 }
 

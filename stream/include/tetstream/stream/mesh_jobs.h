@@ -92,7 +92,9 @@ ExportReport export_mesh(const ExportOptions& options);
 /// chunks_per_piece chunks of a file) and its file name beside the index.
 struct PvtuPlan {
     std::vector<std::pair<std::uint64_t, std::uint64_t>> chunks;
-    std::vector<std::string> names;  ///< "STEM_00000.vtu", in the index's directory
+    std::vector<std::string> names;         ///< "STEM_00000.vtu", in the index's directory
+    std::vector<std::uint64_t> tetrahedra;  ///< each piece's, from the chunk table (for balancing shares)
+    std::string index;                      ///< the .pvtu's text
 };
 PvtuPlan plan_pvtu(const ExportOptions& options);
 

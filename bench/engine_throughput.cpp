@@ -7,10 +7,14 @@
 // Reports leaves per second, edge decisions and criterion calls per leaf, best of
 // --repeat runs, and the same for VTK's vtkStreamingTessellator in the same
 // process when built with the peer (bench/CMakeLists.txt), its runs
-// alternating with ours.
+// alternating with ours; then the breadth-first traversal of the paper's §2
+// (BreadthFirstRefiner, over work blocks of 256 tetrahedra as the stream
+// refines them), with a hash of its leaves in order against the
+// depth-first engine's: the same leaves, or exit status 1.
 //
 //   tetstream-bench-engine [--cells N] [--h H] [--repeat R] [--edge-cache-bits B]
 //                          [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer]
+//                          [--breadth-first-elements E]
 // --subset times only the input tetrahedra that stay whole (whole) or only
 // those that split (split), chosen by an untimed pass, for profiling where the
 // time goes; VTK, if run, gets the same subset.
@@ -21,11 +25,67 @@
 #include <string>
 #include <vector>
 
+#include "tetstream/core/breadth_first.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/criteria/analytic_sphere.h"
 #include "workload.h"
 
 using namespace tetstream;
+
+namespace {
+
+/// An order-sensitive hash of the leaves' corner keys: equal for the same
+/// leaves in the same order.
+struct HashingSink {
+    std::uint64_t leaves = 0, hash = 0x9e3779b97f4a7c15ULL;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        ++leaves;
+        for (const Vertex* v : {&a, &b, &c, &d})
+            hash = detail::fmix64(hash ^ v->key.lo) + v->key.hi;
+    }
+};
+
+/// The breadth-first row: best of `repeat` over blocks of 256 tetrahedra,
+/// and the two traversals' leaf hashes (untimed runs). 1 if they differ.
+int compare_breadth_first(const bench::SphereWorkload& workload, const std::vector<Vertex>& vertices,
+                          AnalyticSphereCriterion& criterion, const RefineLimits& limits,
+                          const BreadthFirstSettings& settings, int repeat) {
+    constexpr std::size_t kBlock = 256;
+    BreadthFirstRefiner breadth(limits, settings);
+    double best = 1e300;
+    const auto run = [&](auto& sink) {
+        breadth.reset_counters();
+        const auto start = std::chrono::steady_clock::now();
+        for (std::size_t first = 0; first < workload.tets.size(); first += kBlock)
+            breadth.refine(
+                vertices.data(), std::min(kBlock, workload.tets.size() - first),
+                [&](std::size_t i) -> const std::array<std::uint32_t, 4>& { return workload.tets[first + i]; },
+                criterion, sink, [](std::size_t) {}, corners_sampled);
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    for (int r = 0; r < repeat; ++r) {
+        CountingTetSink sink;
+        best = std::min(best, run(sink));
+    }
+    const RefineCounters c = breadth.counters();
+    HashingSink bf, df;
+    run(bf);
+    TetRefiner depth(limits);
+    for (const auto& t : workload.tets)
+        depth.refine(vertices.data(), t, criterion, df, corners_sampled);
+    std::printf("%-30s %12llu %10.4f %11.2f %15.3f %11.3f\n", "tetstream BreadthFirstRefiner",
+                static_cast<unsigned long long>(c.leaves), best, double(c.leaves) / best * 1e-6,
+                double(c.decisions) / double(c.leaves), double(c.evaluations) / double(c.leaves));
+    std::printf(
+        "breadth-first: blocks of %zu, budget %u elements (most held %u, %llu refined depth-first); leaves %s "
+        "the depth-first engine's (hash %016llx)\n",
+        kBlock, settings.max_elements, c.max_elements, static_cast<unsigned long long>(c.depth_first_elements),
+        bf.hash == df.hash && bf.leaves == df.leaves ? "are, in order," : "DIFFER from",
+        static_cast<unsigned long long>(bf.hash));
+    return bf.hash == df.hash && bf.leaves == df.leaves ? 0 : 1;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     std::uint32_t cells = 40;
@@ -35,6 +95,7 @@ int main(int argc, char** argv) {
     bool run_peer = true;
     std::string subset = "all";
     RefineLimits limits;
+    BreadthFirstSettings breadth;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         auto value = [&]() -> const char* {
@@ -58,10 +119,13 @@ int main(int argc, char** argv) {
             subset = value();
         else if (a == "--edge-cache-bits")
             limits.edge_cache_bits = static_cast<std::uint32_t>(std::atoi(value()));
+        else if (a == "--breadth-first-elements")
+            breadth.max_elements = static_cast<std::uint32_t>(std::atoi(value()));
         else {
             std::fprintf(stderr,
                          "usage: tetstream-bench-engine [--cells N] [--h H] [--repeat R] "
-                         "[--edge-cache-bits B] [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer]\n");
+                         "[--edge-cache-bits B] [--vtk-max-subdivisions D] [--subset all|whole|split] [--no-peer] "
+                         "[--breadth-first-elements E]\n");
             return 2;
         }
     }
@@ -154,5 +218,5 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(counters.splits), static_cast<unsigned long long>(counters.midpoints),
                 static_cast<unsigned long long>(counters.cache_hits), counters.max_depth, counters.max_stack,
                 counters.max_pool);
-    return 0;
+    return compare_breadth_first(workload, vertices, criterion, limits, breadth, repeat);
 }

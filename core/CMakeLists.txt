@@ -1,6 +1,7 @@
 # core: geometry, edge order, subdivision templates, depth-first engine.
 # Depends on the C++ standard library only.
 add_library(tetstream_core STATIC
+  src/breadth_first.cpp
   src/geometry.cpp
   src/kuhn_box.cpp
   src/tet_template_generator.cpp)

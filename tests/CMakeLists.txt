@@ -10,6 +10,7 @@ set(TETSTREAM_TEST_SOURCES
   core_tet_templates.cpp
   core_configurations.cpp
   core_refine.cpp
+  core_breadth_first.cpp
   core_conformity.cpp
   core_quality.cpp
   stream_tets_file.cpp

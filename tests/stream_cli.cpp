@@ -123,6 +123,36 @@ TEST_CASE("cli: grid names are checked where they are made and escaped or refuse
     }
 }
 
+TEST_CASE("cli: --traversal breadth-first writes the depth-first digest with grid criteria and counts fewer calls",
+          "[stream][cli][breadth_first]") {
+    const auto dir = test::work_dir("cli_breadth_first");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 4 --jitter 0.1 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + " grid sphere --voxel 0.01 -o s.vdb").status == 0);
+    const std::string job = " refine box.tets --grid s.vdb --split surface --split error:0.002 --min-length 0.02";
+    const test::Run depth = test::run(cli + job + " -o d.tets");
+    INFO(depth.output);
+    REQUIRE(depth.status == 0);
+    CHECK_THAT(depth.output, Catch::Contains("depth-first: ") && Catch::Contains("criterion calls"));
+    for (const std::string budget : {" --breadth-first-elements 4194304", " --breadth-first-elements 64"}) {
+        const test::Run breadth = test::run(cli + job + " -o b.tets --traversal breadth-first" + budget);
+        INFO(breadth.output);
+        REQUIRE(breadth.status == 0);
+        CHECK_THAT(breadth.output, Catch::Contains("breadth-first: ") && Catch::Contains("criterion calls"));
+        CHECK((breadth.output.find("refined depth-first") != std::string::npos) == (budget.ends_with(" 64")));
+        CHECK(TetsReader((dir / "b.tets").string()).summary().digest ==
+              TetsReader((dir / "d.tets").string()).summary().digest);
+        fs::remove(dir / "b.tets");
+    }
+    for (const std::string bad : {" --traversal sideways", " --breadth-first-elements 63 --traversal breadth-first",
+                                  " --breadth-first-elements 1000"}) {
+        const test::Run r = test::run(cli + job + " -o x.tets" + bad);
+        CHECK(r.status != 0);
+        CHECK_THAT(r.output, Catch::Contains(bad.substr(1, bad.find(' ', 1) - 1)));
+        CHECK_FALSE(fs::exists(dir / "x.tets"));
+    }
+}
+
 TEST_CASE("cli: refine's and grid's defaults are in proportion to the input, so a mesh in other units refines alike",
           "[stream][cli][reliability]") {
     const auto dir = test::work_dir("cli_relative_defaults");

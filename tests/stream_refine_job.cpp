@@ -170,6 +170,46 @@ TEST_CASE("refine_job: verify proves coverage and refuses two points under one k
     CHECK_FALSE(std::filesystem::exists(e.output));
 }
 
+TEST_CASE("refine_job: breadth-first writes the depth-first file, byte for byte, on any budget, threads and range",
+          "[stream][refine_job][breadth_first]") {
+    const auto dir = test::work_dir("refine_job_breadth_first");
+    const std::string box = make_box(dir, 7, 0.1, 300);
+    const std::string depth_file = (dir / "depth.tets").string();
+    const auto depth = refine(box, depth_file, 2, 0.03);
+    const std::uint64_t chunks = TetsReader(box).chunk_count();
+    for (const std::uint32_t budget : {64u, 1u << 18})
+        for (const unsigned threads : {1u, 2u}) {
+            INFO("budget " << budget << ", threads " << threads);
+            RefineJobOptions o;
+            o.input = box;
+            o.output = (dir / ("breadth" + std::to_string(budget) + "_" + std::to_string(threads) + ".tets")).string();
+            o.threads = threads;
+            o.limits.min_length = 0.03;
+            o.traversal = Traversal::breadth_first;
+            o.breadth_first.max_elements = budget;
+            const RefineJobResult r = run_refine_job(o);
+            CHECK(r.output.digest == depth.output.digest);
+            CHECK(r.counters.leaves == depth.counters.leaves);
+            CHECK(r.counters.splits == depth.counters.splits);
+            // The sphere is cheaper than a cache: depth-first asks it
+            // about every edge it decides, breadth-first once an edge (on a
+            // budget of 64 most of the work is depth-first again).
+            if (budget > 64) CHECK(r.counters.evaluations < depth.counters.evaluations / 2);
+            CHECK((r.counters.depth_first_elements > 0) == (budget == 64));
+            CHECK(r.counters.max_elements <= budget);
+            TetsReader a(depth_file), b(o.output);
+            REQUIRE(a.chunk_count() == b.chunk_count());
+            for (std::uint64_t k = 0; k < a.chunk_count(); ++k)
+                CHECK(a.index()[k].checksum == b.index()[k].checksum);
+            // And a range of chunks: its pieces of the same file.
+            o.first_chunk = chunks / 2;
+            o.output = (dir / "half.tets").string();
+            const RefineJobResult half = run_refine_job(o);
+            const auto high = refine(box, (dir / "high.tets").string(), 1, 0.03, chunks / 2);
+            CHECK(half.output.digest == high.output.digest);
+        }
+}
+
 TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces", "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_job_explosion");
     const std::string box = make_box(dir, 1, 0.0, 6);  // six tetrahedra, one per chunk
@@ -216,6 +256,13 @@ TEST_CASE("refine_job: bad input stops the job with a clear error and no output"
     const std::string out = (dir / "out.tets").string();
     CHECK_THROWS_WITH(refine(mesh, out, 2, 0.1), Catch::Contains(mesh) && Catch::Contains("chunk 1") &&
                                                      Catch::Contains("tetrahedron 1") && Catch::Contains("inverted"));
+    RefineJobOptions breadth;
+    breadth.input = mesh;
+    breadth.output = out;
+    breadth.limits.min_length = 0.1;
+    breadth.traversal = Traversal::breadth_first;
+    CHECK_THROWS_WITH(run_refine_job(breadth), Catch::Contains(mesh) && Catch::Contains("chunk 1") &&
+                                                   Catch::Contains("tetrahedron 1") && Catch::Contains("inverted"));
     CHECK_FALSE(fs::exists(out));
     CHECK_FALSE(fs::exists(out + ".partial"));
     CHECK_THROWS_AS(refine((dir / "missing.tets").string(), out, 1, 0.1), IoError);

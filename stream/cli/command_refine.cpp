@@ -6,8 +6,8 @@
 
 #include "cli.h"
 #include "cli_progress.h"
-#include "report_json.h"
 #include "refine_options.h"
+#include "report_json.h"
 
 namespace tetstream::cli {
 namespace {
@@ -20,12 +20,12 @@ void warn_if_nothing_split(const RefineJobOptions& ref, const RefineJobResult& r
     const auto& s = r.output;
     const double extent =
         std::max({s.bbox_max[0] - s.bbox_min[0], s.bbox_max[1] - s.bbox_min[1], s.bbox_max[2] - s.bbox_min[2]});
-    std::fprintf(stderr,
-                 "tetstream refine: warning: no edge was split, the leaves are the input tetrahedra; the mesh spans "
-                 "%.6g, --min-length is %.6g%s: check the criterion and the limits against the mesh\n",
-                 extent, ref.limits.min_length,
-                 ref.split_rules.empty() ? " and the built-in sphere is centred at --sphere-center with --sphere-radius"
-                                         : "");
+    std::fprintf(
+        stderr,
+        "tetstream refine: warning: no edge was split, the leaves are the input tetrahedra; the mesh spans "
+        "%.6g, --min-length is %.6g%s: check the criterion and the limits against the mesh\n",
+        extent, ref.limits.min_length,
+        ref.split_rules.empty() ? " and the built-in sphere is centred at --sphere-center with --sphere-radius" : "");
 }
 
 void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
@@ -37,12 +37,20 @@ void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
     warn_if_nothing_split(ref, r);
     if (r.threads_requested > r.threads)
         std::printf("  %u threads requested; this machine runs %u\n", r.threads_requested, r.threads);
+    const double leaves = double(std::max<std::uint64_t>(1, c.leaves));
+    std::printf("  %s: %.3f criterion calls and %.3f edge decisions a leaf", traversal_name(ref.traversal),
+                double(c.evaluations) / leaves, double(c.decisions) / leaves);
+    if (c.depth_first_elements)
+        std::printf("; %llu elements past --breadth-first-elements refined depth-first",
+                    static_cast<unsigned long long>(c.depth_first_elements));
+    std::printf("\n");
     if (!ref.split_rules.empty())
         std::printf("  %.3f grid samples a leaf; grids loaded and laid out in %.2f s before the pipeline\n",
                     double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)), r.prepare_seconds);
     std::printf("  %llu pieces, %.1f MB (%.1f bytes a leaf), digest %s\n",
                 static_cast<unsigned long long>(r.output.chunk_count), double(r.output_bytes) * 1e-6,
-                double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)), hex_digest(r.output.digest).c_str());
+                double(r.output_bytes) / double(std::max<std::uint64_t>(1, c.leaves)),
+                hex_digest(r.output.digest).c_str());
 }
 
 void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r) {
@@ -64,12 +72,14 @@ void print_dataset_summary(const DatasetJobOptions& d, const DatasetJobResult& r
     if (r.planned)
         std::printf("  planned %llu units in %.2f s (a probe refinement %u levels deep estimates each block's cost)\n",
                     static_cast<unsigned long long>(r.units_total), r.plan_seconds, kProbeLevels);
-    if (r.units_kept) std::printf("  %llu parts already there checked in %.2f s and kept\n",
-                                  static_cast<unsigned long long>(r.units_kept), r.check_seconds);
+    if (r.units_kept)
+        std::printf("  %llu parts already there checked in %.2f s and kept\n",
+                    static_cast<unsigned long long>(r.units_kept), r.check_seconds);
     for (const std::string& why : r.replaced)
         std::printf("  refined again: %s\n", why.c_str());
     if (r.temporaries_removed)
-        std::printf("  removed %llu temporaries of killed runs\n", static_cast<unsigned long long>(r.temporaries_removed));
+        std::printf("  removed %llu temporaries of killed runs\n",
+                    static_cast<unsigned long long>(r.temporaries_removed));
     if (r.units_refined)
         std::printf("  %llu leaves refined in %.3f s, %.2f million leaves/s on %u threads, %.1f MB\n",
                     static_cast<unsigned long long>(run.counters.leaves), run.seconds,
@@ -105,8 +115,9 @@ int run(CLI::App* cmd, RefineCommand& o, const Context& context) {
     RefineJobOptions& ref = o.job;
     if (names_dataset(ref.output)) return run_dataset(cmd, o, context);
     if (!o.shard.empty() || o.restart || o.plan_only || cmd->count("--units"))
-        throw CLI::ValidationError("--shard", "--shard, --restart, --plan-only and --units write a dataset: give -o a "
-                                              "directory (a name without an extension), not a file");
+        throw CLI::ValidationError("--shard",
+                                   "--shard, --restart, --plan-only and --units write a dataset: give -o a "
+                                   "directory (a name without an extension), not a file");
     if (!o.chunk_range.empty()) {
         const auto [first, end] = parse_chunks_option(o.chunk_range);
         ref.first_chunk = first;
@@ -124,7 +135,8 @@ int run(CLI::App* cmd, RefineCommand& o, const Context& context) {
 }  // namespace
 
 Subcommand add_refine(CLI::App& app, Context& context) {
-    CLI::App* cmd = app.add_subcommand("refine", "Refine every tetrahedron of a .tets file, streaming the leaves to disk");
+    CLI::App* cmd =
+        app.add_subcommand("refine", "Refine every tetrahedron of a .tets file, streaming the leaves to disk");
     auto o = std::make_shared<RefineCommand>();
     add_refine_options(cmd, *o);
     context.add_common(cmd);

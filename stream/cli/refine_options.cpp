@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 
 #include "cli_progress.h"
 #include "tetstream/criteria/grid_set.h"
@@ -19,8 +20,8 @@ namespace {
 void scale_defaults_to_input(RefineJobOptions& ref, bool min_length_given, bool center_given, bool radius_given) {
     if (min_length_given && center_given && radius_given) return;
     const TetsSummary h = TetsReader(ref.input).summary();
-    const double size = std::max({h.bbox_max[0] - h.bbox_min[0], h.bbox_max[1] - h.bbox_min[1],
-                                  h.bbox_max[2] - h.bbox_min[2]});
+    const double size =
+        std::max({h.bbox_max[0] - h.bbox_min[0], h.bbox_max[1] - h.bbox_min[1], h.bbox_max[2] - h.bbox_min[2]});
     if (!(size > 0) || !std::isfinite(size)) return;
     if (!min_length_given) ref.limits.min_length = 0.005 * size;
     const bool sphere = ref.split_rules.empty();
@@ -51,6 +52,8 @@ ShardSpec shard_option(const std::string& text) {
 
 void finish_refine_options(CLI::App* cmd, RefineCommand& o, const Context& context) {
     RefineJobOptions& ref = o.job;
+    if (cmd->count("--breadth-first-elements") && ref.traversal != Traversal::breadth_first)
+        throw CLI::ValidationError("--breadth-first-elements", "applies to --traversal breadth-first only");
     JobFiles files{{ref.input}, {}};
     if (!names_dataset(ref.output)) files.outputs.push_back(ref.output);
     for (const std::string& g : ref.grid_files)
@@ -65,7 +68,9 @@ void finish_refine_options(CLI::App* cmd, RefineCommand& o, const Context& conte
 
 void add_refine_options(CLI::App* cmd, RefineCommand& o) {
     RefineJobOptions& ref = o.job;
-    cmd->add_option("input", ref.input, "Input .tets file, or a dataset directory")->required()->check(CLI::ExistingPath);
+    cmd->add_option("input", ref.input, "Input .tets file, or a dataset directory")
+        ->required()
+        ->check(CLI::ExistingPath);
     cmd->add_option("-o,--output", ref.output,
                     "Output .tets file (appears when complete), or a dataset directory DIR (a name without an "
                     "extension: resumable, shards)")
@@ -116,6 +121,18 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
     cmd->add_option("--tokens-per-thread", ref.tokens_per_thread, "Chunks in flight per thread")
         ->capture_default_str()
         ->check(CLI::Range(1u, 64u));
+    const std::map<std::string, Traversal> traversals{{"depth-first", Traversal::depth_first},
+                                                      {"breadth-first", Traversal::breadth_first}};
+    cmd->add_option("--traversal", ref.traversal,
+                    "depth-first (one input tetrahedron at a time) or breadth-first (a work block level by level, "
+                    "each distinct edge decided once): the same leaves and digest (docs/algorithm.md)")
+        ->transform(CLI::CheckedTransformer(traversals))
+        ->default_str("depth-first");
+    cmd->add_option("--breadth-first-elements", ref.breadth_first.max_elements,
+                    "Breadth-first: elements a work block's tree may hold on each thread (52 bytes each, plus "
+                    "vertices and edges); past it, the rest of the block is refined depth-first")
+        ->capture_default_str()
+        ->check(CLI::Range(64u, 1u << 26));
     cmd->add_option("--edge-cache-bits", ref.limits.edge_cache_bits,
                     "log2 entries of each thread's edge decision cache (0: off)")
         ->capture_default_str()

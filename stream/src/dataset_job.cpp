@@ -348,7 +348,9 @@ std::string refine_job_key(const PreparedRefineJob& job) {
     key += "; grids";
     for (const std::string& g : o.grid_files) {
         const auto colon = g.find(".vdb:");
-        key += " " + hex_digest(file_digest(GridSet::file_of(g))) + (colon == std::string::npos ? "" : g.substr(colon + 4));
+        key += ' ';
+        key += hex_digest(file_digest(GridSet::file_of(g)));
+        if (colon != std::string::npos) key.append(g, colon + 4);
     }
     if (o.grids) key += "; grids in memory (not identified)";
     return key;

@@ -88,6 +88,8 @@ StreamSettings stream_settings(const PreparedRefineJob& job) {
     StreamSettings settings;
     settings.threads = o.threads;
     settings.limits = o.limits;
+    settings.traversal = o.traversal;
+    settings.breadth_first = o.breadth_first;
     settings.attribute_count = job.header().attribute_count;
     settings.piece_bytes = o.piece_bytes;
     settings.tokens_per_thread = o.tokens_per_thread;

@@ -101,8 +101,18 @@ public:
                            criterion, sink);
     }
 
+    /// Refines an element of a refinement already under way below some
+    /// input (one that the breadth-first traversal left unsplit past its
+    /// memory budget, breadth_first.h), to the leaves and in the order the
+    /// depth-first traversal of its input gives it: the corners keep their
+    /// input_faces and samples, and no input is counted.
+    template <EdgeCriterion Criterion, TetLeafSink Sink>
+    void refine_element(const std::array<const Vertex*, 4>& corners, Criterion& criterion, Sink& sink) {
+        refine_from<false, false>(corners, criterion, sink);
+    }
+
 private:
-    template <bool kSampleCorners, class Criterion, class Sink>
+    template <bool kSampleCorners, bool kInput = true, class Criterion, class Sink>
     void refine_from(const std::array<const Vertex*, 4>& corners, Criterion& criterion, Sink& sink);
 };
 

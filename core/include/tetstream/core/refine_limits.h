@@ -107,6 +107,11 @@ struct RefineCounters {
     std::uint32_t max_depth = 0;    ///< longest chain of splits below an input
     std::uint32_t max_stack = 0;    ///< most frames on the stack at once
     std::uint32_t max_pool = 0;     ///< most vertices in the pool at once
+    /// Breadth-first (breadth_first.h): elements left unsplit at the memory
+    /// budget and refined depth-first, and the most elements a unit's tree
+    /// held.
+    std::uint64_t depth_first_elements = 0;
+    std::uint32_t max_elements = 0;
 
     void merge(const RefineCounters& o) {
         inputs += o.inputs;
@@ -120,6 +125,8 @@ struct RefineCounters {
         max_depth = std::max(max_depth, o.max_depth);
         max_stack = std::max(max_stack, o.max_stack);
         max_pool = std::max(max_pool, o.max_pool);
+        depth_first_elements += o.depth_first_elements;
+        max_elements = std::max(max_elements, o.max_elements);
     }
 };
 

@@ -48,6 +48,10 @@ struct RefineJobOptions {
     std::uint64_t first_chunk = 0;
     std::uint64_t end_chunk = ~std::uint64_t(0);  ///< clipped to the input's chunk count
     RefineLimits limits;
+    /// The same leaves either way (breadth_first.h); not part of a
+    /// dataset's job, so shards may differ in it.
+    Traversal traversal = Traversal::depth_first;
+    BreadthFirstSettings breadth_first;
     SphereCriterionOptions sphere;
     /// Grid criteria: "FILE.vdb[:NAME]" files to load, "NAME[:VALUE][@GRID]"
     /// rules (field_criterion.h), OR-combined. With rules, the sphere is not used.

@@ -56,6 +56,7 @@
 #include <string>
 #include <vector>
 
+#include "tetstream/core/breadth_first.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
@@ -88,6 +89,12 @@ struct StreamSettings {
     /// keeps every thread busy. Pieces do not depend on it.
     std::uint64_t blocks_per_item = 16;
     RefineLimits limits;
+    /// How each work block's tetrahedra are refined (breadth_first.h): the
+    /// same leaves and pieces either way; breadth-first decides each
+    /// distinct edge of a block once, in a tree of at most
+    /// breadth_first.max_elements elements a thread.
+    Traversal traversal = Traversal::depth_first;
+    BreadthFirstSettings breadth_first;
     /// Vertex attributes in the leaves: as many as the criterion samples
     /// (its sample() writes attributes[0..n)); the sink's header must agree.
     std::uint32_t attribute_count = 0;

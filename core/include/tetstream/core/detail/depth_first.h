@@ -14,12 +14,12 @@
 
 namespace tetstream {
 
-template <bool kSampleCorners, class Criterion, class Sink>
+template <bool kSampleCorners, bool kInput, class Criterion, class Sink>
 void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criterion& criterion, Sink& sink) {
     Vertex* const pool = pool_.get();
     for (int i = 0; i < 4; ++i) {
         pool[i] = *corners[i];
-        pool[i].input_faces = 0xFu & ~(1u << i);
+        if constexpr (kInput) pool[i].input_faces = 0xFu & ~(1u << i);
         if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
@@ -51,12 +51,12 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         sink(pool[0], pool[1], pool[2], pool[3]);
         // A root leaf (most inputs far from a surface): only the counters
         // it moves.
-        ++counters_.inputs;
+        counters_.inputs += kInput;
         ++counters_.leaves;
         counters_.decisions += decide.decisions;
         counters_.evaluations += decide.evaluations;
         counters_.cache_hits += decide.cache_hits;
-        counters_.settled += settled;
+        counters_.settled += kInput ? settled : 0;
         counters_.max_stack = std::max<std::uint32_t>(counters_.max_stack, 1);
         counters_.max_pool = std::max<std::uint32_t>(counters_.max_pool, 4);
         return;
@@ -75,8 +75,8 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         ++splits;
         detail::dispatch_split(frame, limits_.octahedron_diagonal, step);
     }
-    counters_.merge({1, step.leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, settled,
-                     step.midpoints, step.max_depth, step.max_stack, step.max_pool});
+    counters_.merge({kInput, step.leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits,
+                     kInput ? settled : 0, step.midpoints, step.max_depth, step.max_stack, step.max_pool, 0, 0});
 }
 
 template <bool kSampleCorners, class Criterion, class Sink>
@@ -107,7 +107,7 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
     }
     if (root.mask == 0) {
         sink(pool[0], pool[1], pool[2]);
-        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 0, 1, 3});
+        counters_.merge({1, 1, 0, decide.decisions, decide.evaluations, decide.cache_hits, 0, 0, 0, 1, 3, 0, 0});
         return;
     }
     root.pool_mark = static_cast<std::uint16_t>(top);
@@ -178,7 +178,7 @@ void TriRefiner::refine_from(const std::array<Vertex, 3>& corners, Criterion& cr
         max_depth = std::max<std::uint32_t>(max_depth, depth);
     }
     counters_.merge({1, leaves, splits, decide.decisions, decide.evaluations, decide.cache_hits, 0, midpoints,
-                     max_depth, max_stack, max_pool});
+                     max_depth, max_stack, max_pool, 0, 0});
 }
 
 }  // namespace tetstream

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include "tetstream/stream/detail/item_pool.h"
@@ -71,8 +72,11 @@ struct StreamWork {
 /// each, to the same values).
 template <class Criterion>
 struct StreamWorker {
-    StreamWorker(const RefineLimits& limits, const Criterion& prototype) : refiner(limits), criterion(prototype) {}
+    StreamWorker(const StreamSettings& s, const Criterion& prototype) : refiner(s.limits), criterion(prototype) {
+        if (s.traversal == Traversal::breadth_first) breadth_first.emplace(s.limits, s.breadth_first);
+    }
     TetRefiner refiner;
+    std::optional<BreadthFirstRefiner> breadth_first;  ///< with Traversal::breadth_first
     Criterion criterion;
     std::vector<Vertex> corners;
     std::vector<std::uint64_t> stamp;
@@ -114,6 +118,34 @@ void sample_corners(const ChunkData& chunk, std::size_t first, std::size_t end, 
         }
 }
 
+inline RefineError tetrahedron_error(const std::string& input, std::uint64_t chunk, std::size_t t,
+                                     const RefineError& e) {
+    return RefineError(input + ": chunk " + std::to_string(chunk) + ", tetrahedron " + std::to_string(t) + ": " +
+                       e.what());
+}
+
+/// Tetrahedra [first, end) of a chunk (one work block), breadth-first:
+/// the same leaves, in the same order, as refining each in turn.
+template <class Criterion, class Leaves>
+void refine_block_breadth_first(StreamWork& w, StreamWorker<Criterion>& worker, const ChunkData& chunk,
+                                std::size_t first, std::size_t end, Leaves& leaves, const std::string& input) {
+    try {
+        worker.breadth_first->refine(
+            worker.corners.data(), end - first,
+            [&](std::size_t i) -> const std::array<std::uint32_t, 4>& { return chunk.tets[first + i].v; },
+            worker.criterion, leaves,
+            [&](std::size_t i) { w.builder.set_origin(static_cast<std::uint32_t>(first + i)); }, corners_sampled);
+    } catch (const LeafRejected&) {
+        throw;
+    } catch (const BatchInputError& e) {
+        throw tetrahedron_error(input, w.item.chunk, first + e.input(), e);
+    } catch (const RefineError& e) {
+        // Past the budget, from the depth-first engine below an element.
+        throw RefineError(input + ": chunk " + std::to_string(w.item.chunk) + ", tetrahedra " + std::to_string(first) +
+                          " to " + std::to_string(end - 1) + ": " + e.what());
+    }
+}
+
 /// Stage 2 for one item: sample its corners, refine each tetrahedron of
 /// its blocks, a new piece at each block.
 template <class Criterion, class Sink>
@@ -128,18 +160,20 @@ void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, con
         w.sequence = piece_sequence(block, 0);
         w.builder.reset(w.item.chunk, w.sequence);
         const std::size_t end = std::min<std::size_t>(tets, (block + 1) * kWorkBlockTets);
-        for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
-            w.builder.set_origin(static_cast<std::uint32_t>(t));
-            try {
-                worker.refiner.refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, leaves,
-                                      corners_sampled);
-            } catch (const LeafRejected&) {
-                throw;  // named already; its tetrahedron may be an earlier one of the piece
-            } catch (const RefineError& e) {
-                throw RefineError(input + ": chunk " + std::to_string(w.item.chunk) + ", tetrahedron " +
-                                  std::to_string(t) + ": " + e.what());
+        if (worker.breadth_first)
+            refine_block_breadth_first(w, worker, chunk, block * kWorkBlockTets, end, leaves, input);
+        else
+            for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
+                w.builder.set_origin(static_cast<std::uint32_t>(t));
+                try {
+                    worker.refiner.refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, leaves,
+                                          corners_sampled);
+                } catch (const LeafRejected&) {
+                    throw;  // named already; its tetrahedron may be an earlier one of the piece
+                } catch (const RefineError& e) {
+                    throw tetrahedron_error(input, w.item.chunk, t, e);
+                }
             }
-        }
         // The block's last piece, handed over here too: encoding and
         // checksums run on every worker, and the sink's index restores the
         // order.
@@ -159,8 +193,8 @@ inline std::uint64_t tets_in_blocks(std::uint64_t tets, std::uint64_t first, std
 namespace tetstream {
 
 template <EdgeCriterion Criterion, PieceSink Sink>
-    requires std::copy_constructible<Criterion>
-StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& sink, const StreamSettings& s) {
+requires std::copy_constructible<Criterion> StreamResult refine_stream(TetsReader& input, const Criterion& prototype,
+                                                                       Sink& sink, const StreamSettings& s) {
     using namespace detail;
     const auto start = std::chrono::steady_clock::now();
     const WorkBlocks blocks(input.index());
@@ -196,7 +230,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     // the free list is destroyed here.
     auto join_chunks = [&] { std::lock_guard lock(chunk_pool_mutex); };
     tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
-        [&] { return StreamWorker<Criterion>(s.limits, prototype); });
+        [&] { return StreamWorker<Criterion>(s, prototype); });
     ProgressThrottle progress(s.progress, "refine", plan.chunks);
     auto bytes_written = [&]() -> std::uint64_t {
         if constexpr (requires { sink.bytes_written(); })
@@ -297,6 +331,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     for (const StreamWorker<Criterion>& w : workers) {
         TETSTREAM_HANDOFF_ACQUIRE(&w);
         result.counters.merge(w.refiner.counters());
+        if (w.breadth_first) result.counters.merge(w.breadth_first->counters());
         if constexpr (requires { w.criterion.samples(); }) result.criterion_samples += w.criterion.samples();
     }
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

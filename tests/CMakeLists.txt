@@ -27,6 +27,7 @@ set(TETSTREAM_TEST_SOURCES
   criteria_band_exterior.cpp
   criteria_vdb_file_check.cpp
   stream_surface_mesh.cpp
+  stream_surface_refine.cpp
   docs_commands.cpp)
 # The MPI driver's tests, where it is built (stream/CMakeLists.txt).
 if(TARGET tetstream-mpi)

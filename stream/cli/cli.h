@@ -36,6 +36,7 @@ struct Subcommand {
 Subcommand add_gen(CLI::App& app, Context& context);
 Subcommand add_import(CLI::App& app, Context& context);
 Subcommand add_refine(CLI::App& app, Context& context);
+Subcommand add_refine_surface(CLI::App& app, Context& context);
 Subcommand add_verify(CLI::App& app, Context& context);
 Subcommand add_export(CLI::App& app, Context& context);
 Subcommand add_grid(CLI::App& app, Context& context);

@@ -17,19 +17,18 @@ namespace {
 /// are the unit box's, and a mesh in other units (millimetres, a part of
 /// size 200) gets them in proportion: the same refinement, not none or one
 /// that fills the disk.
-void scale_defaults_to_input(RefineJobOptions& ref, bool min_length_given, bool center_given, bool radius_given) {
+void scale_defaults(RefineJobOptions& ref, const Vec3& lo, const Vec3& hi, bool min_length_given, bool center_given,
+                    bool radius_given) {
     if (min_length_given && center_given && radius_given) return;
-    const TetsSummary h = TetsReader(ref.input).summary();
-    const double size =
-        std::max({h.bbox_max[0] - h.bbox_min[0], h.bbox_max[1] - h.bbox_min[1], h.bbox_max[2] - h.bbox_min[2]});
+    const double size = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
     if (!(size > 0) || !std::isfinite(size)) return;
     if (!min_length_given) ref.limits.min_length = 0.005 * size;
     const bool sphere = ref.split_rules.empty();
     if (sphere && !center_given)
         for (int a = 0; a < 3; ++a)
-            ref.sphere.center[a] = 0.5 * (h.bbox_min[a] + h.bbox_max[a]);
+            ref.sphere.center[a] = 0.5 * (lo[a] + hi[a]);
     if (sphere && !radius_given) ref.sphere.radius = 0.3 * size;
-    const bool unit_box = size == 1.0 && h.bbox_min == std::array<double, 3>{0, 0, 0};
+    const bool unit_box = size == 1.0 && lo == Vec3{0, 0, 0};
     if (unit_box) return;
     std::printf("  defaults for a mesh of size %g: --min-length %g", size, ref.limits.min_length);
     if (sphere)
@@ -39,6 +38,11 @@ void scale_defaults_to_input(RefineJobOptions& ref, bool min_length_given, bool 
 }
 
 }  // namespace
+
+void scale_criterion_defaults(CLI::App* cmd, RefineJobOptions& ref, const Vec3& lo, const Vec3& hi) {
+    scale_defaults(ref, lo, hi, cmd->count("--min-length") > 0, cmd->count("--sphere-center") > 0,
+                   cmd->count("--sphere-radius") > 0);
+}
 
 ShardSpec shard_option(const std::string& text) {
     try {
@@ -59,22 +63,14 @@ void finish_refine_options(CLI::App* cmd, RefineCommand& o, const Context& conte
     for (const std::string& g : ref.grid_files)
         files.inputs.push_back(GridSet::file_of(g));
     check_files(files, context.report_path);
-    scale_defaults_to_input(ref, cmd->count("--min-length") > 0, cmd->count("--sphere-center") > 0,
-                            cmd->count("--sphere-radius") > 0);
+    const TetsSummary h = TetsReader(ref.input).summary();
+    scale_criterion_defaults(cmd, ref, h.bbox_min, h.bbox_max);
     ref.piece_bytes = o.piece_mib << 20;
     ref.progress = progress_unless(context.quiet);
     ref.generator = context.generator;
 }
 
-void add_refine_options(CLI::App* cmd, RefineCommand& o) {
-    RefineJobOptions& ref = o.job;
-    cmd->add_option("input", ref.input, "Input .tets file, or a dataset directory")
-        ->required()
-        ->check(CLI::ExistingPath);
-    cmd->add_option("-o,--output", ref.output,
-                    "Output .tets file (appears when complete), or a dataset directory DIR (a name without an "
-                    "extension: resumable, shards)")
-        ->required();
+void add_criterion_options(CLI::App* cmd, RefineJobOptions& ref) {
     cmd->add_option("--min-length", ref.limits.min_length, "Never split edges no longer than this")
         ->capture_default_str()
         ->check(finite_number(0.0, true));
@@ -104,6 +100,22 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
                     "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
                     "error:TOL or error:P%, size, deform:TOL (docs/criteria.md)");
     add_threads_option(cmd, ref.threads);
+    cmd->add_option("--edge-cache-bits", ref.limits.edge_cache_bits,
+                    "log2 entries of each thread's edge decision cache (0: off)")
+        ->capture_default_str()
+        ->check(CLI::Range(0u, 24u));
+}
+
+void add_refine_options(CLI::App* cmd, RefineCommand& o) {
+    RefineJobOptions& ref = o.job;
+    cmd->add_option("input", ref.input, "Input .tets file, or a dataset directory")
+        ->required()
+        ->check(CLI::ExistingPath);
+    cmd->add_option("-o,--output", ref.output,
+                    "Output .tets file (appears when complete), or a dataset directory DIR (a name without an "
+                    "extension: resumable, shards)")
+        ->required();
+    add_criterion_options(cmd, ref);
     cmd->add_option("--chunks", o.chunk_range, "Refine only input chunks A:B (half-open), e.g. for a cluster job");
     cmd->add_option("--shard", o.shard,
                     "With -o DIR: refine shard I of N (I from 0) of the dataset's work units, or 'auto' in a Slurm "
@@ -133,10 +145,6 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
                     "vertices and edges); past it, the rest of the block is refined depth-first")
         ->capture_default_str()
         ->check(CLI::Range(64u, 1u << 26));
-    cmd->add_option("--edge-cache-bits", ref.limits.edge_cache_bits,
-                    "log2 entries of each thread's edge decision cache (0: off)")
-        ->capture_default_str()
-        ->check(CLI::Range(0u, 24u));
 }
 
 }  // namespace tetstream::cli

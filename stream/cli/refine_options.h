@@ -25,6 +25,17 @@ struct RefineCommand {
     std::uint64_t units = DatasetJobOptions{}.units;
 };
 
+/// Adds the criterion and limit options that refine and refine-surface
+/// share: --min-length, --max-length, --max-level, --shape-slack, the
+/// built-in sphere's, --grid, --split, --threads, --edge-cache-bits.
+void add_criterion_options(CLI::App* cmd, RefineJobOptions& ref);
+
+/// The criterion's defaults in proportion to the input's bounding box
+/// [lo, hi] where the options did not set them (--min-length 0.005 and
+/// the built-in sphere, centre 0.5 and radius 0.3, are the unit box's);
+/// prints them when they are not the unit box's.
+void scale_criterion_defaults(CLI::App* cmd, RefineJobOptions& ref, const Vec3& lo, const Vec3& hi);
+
 /// Adds the refine options (input, -o, criterion, limits, threads, shards) to `cmd`.
 void add_refine_options(CLI::App* cmd, RefineCommand& o);
 

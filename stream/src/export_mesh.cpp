@@ -24,11 +24,13 @@
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/vertex_numbering.h"
+#include "xml_text.h"
 
 namespace tetstream {
 namespace {
 
 namespace fs = std::filesystem;
+using detail::xml_attribute;
 
 /// A binary scratch file beside the output (ScratchFile: unlinked at once,
 /// so nothing is left behind however the process ends).
@@ -196,23 +198,6 @@ void spool_ranges(TetsReader& in, const std::vector<std::pair<std::uint64_t, std
 
 /// Writes a .vtu file; commits it unless `uncommitted` is given, which then
 /// receives it written but not yet under its name (a .pvtu's piece).
-/// Text as an XML attribute value: a name from a user's file (a grid's,
-/// an output's) may hold any byte. Markup is escaped; control and
-/// non-ASCII bytes, which XML 1.0 or its UTF-8 may not take, become '_'.
-std::string xml_attribute(const std::string& text) {
-    std::string out;
-    for (const char ch : text) {
-        const auto u = static_cast<unsigned char>(ch);
-        if (ch == '&') out += "&amp;";
-        else if (ch == '<') out += "&lt;";
-        else if (ch == '>') out += "&gt;";
-        else if (ch == '"') out += "&quot;";
-        else if (ch == '\'') out += "&apos;";
-        else out += u >= 0x20 && u < 0x7F ? ch : '_';
-    }
-    return out;
-}
-
 /// The point-data array name of attribute `a`, escaped for XML. "level" is
 /// export's own array; two arrays of one name would hide one of them.
 std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {

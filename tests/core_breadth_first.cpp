@@ -114,20 +114,7 @@ struct KeepingSphere {
 };
 static_assert(EdgeValueCriterion<KeepingSphere>);
 
-/// The hash criterion, settling an input whose six edges it splits none of.
-struct SettlingHash {
-    test::HashCriterion hash{5, 3};
-    bool operator()(const Vertex& a, const Vertex& b) const { return hash(a, b); }
-    bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
-        const Vertex* c[4] = {&c0, &c1, &c2, &c3};
-        for (const auto& e : kTetEdgeCorners) {
-            const Vertex& a = *c[e[0]];
-            const Vertex& b = *c[e[1]];
-            if (a.key < b.key ? hash(a, b) : hash(b, a)) return false;
-        }
-        return true;
-    }
-};
+using SettlingHash = test::SettlingHashCriterion;
 static_assert(TetrahedronSettlingCriterion<SettlingHash>);
 
 /// Records every edge it is asked about, by its endpoints' keys.
@@ -170,8 +157,8 @@ TEST_CASE("breadth-first: the depth-first leaves, in their order, bit for bit, f
             limits.max_level = 4;
             for (const auto diagonal : {OctahedronDiagonal::shortest, OctahedronDiagonal::first}) {
                 limits.octahedron_diagonal = diagonal;
-                const Run d = depth_first(mesh, limits, SettlingHash{}),
-                          b = breadth_first(mesh, limits, SettlingHash{});
+                const Run d = depth_first(mesh, limits, SettlingHash{{5, 3}}),
+                          b = breadth_first(mesh, limits, SettlingHash{{5, 3}});
                 require_identical(d.leaves, b.leaves);
                 CHECK(b.counters.settled == d.counters.settled);
                 CHECK(b.counters.settled > 0);

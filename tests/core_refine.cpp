@@ -493,13 +493,7 @@ TEST_CASE("refine: an input the criterion settles whole gets the edge rules alon
         bool operator()(const Vertex& a, const Vertex& b) const { return hash(a, b); }
         bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) {
             ++asked;
-            const Vertex* c[4] = {&c0, &c1, &c2, &c3};
-            for (const auto& e : kTetEdgeCorners) {
-                const Vertex& a = *c[e[0]];
-                const Vertex& b = *c[e[1]];
-                if (a.key < b.key ? hash(a, b) : hash(b, a)) return false;
-            }
-            return true;
+            return hash.splits_none(c0, c1, c2, c3);
         }
     };
     static_assert(TetrahedronSettlingCriterion<Settling> && !TetrahedronSettlingCriterion<test::HashCriterion>);

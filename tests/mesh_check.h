@@ -18,6 +18,7 @@
 #include "tetstream/core/compensated_sum.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/kuhn_box.h"
+#include "tetstream/core/topology.h"
 #include "tetstream/core/vertex.h"
 
 namespace tetstream::test {
@@ -371,6 +372,28 @@ struct HashCriterion {
     bool operator()(const Vertex& a, const Vertex& b) const {
         const VertexKey m = midpoint_key(a.key, b.key);  // a < b: canonical order
         return (tetstream::detail::fmix64(m.lo ^ salt) % one_in) == 0;
+    }
+    /// True iff it splits none of the six edges of (c0, c1, c2, c3): what a
+    /// settling criterion built on it may claim (splits_no_edge,
+    /// core/criterion.h). Not that member itself: the plain hash settles
+    /// nothing.
+    bool splits_none(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
+        const Vertex* c[4] = {&c0, &c1, &c2, &c3};
+        for (const auto& e : kTetEdgeCorners) {
+            const Vertex& a = *c[e[0]];
+            const Vertex& b = *c[e[1]];
+            if (a.key < b.key ? (*this)(a, b) : (*this)(b, a)) return false;
+        }
+        return true;
+    }
+};
+
+/// HashCriterion settling the inputs whose six edges it splits none of.
+struct SettlingHashCriterion {
+    HashCriterion hash;
+    bool operator()(const Vertex& a, const Vertex& b) const { return hash(a, b); }
+    bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
+        return hash.splits_none(c0, c1, c2, c3);
     }
 };
 

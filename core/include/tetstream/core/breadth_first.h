@@ -31,7 +31,7 @@
 // Memory: the unit's tree is kept until its leaves are emitted, so it is
 // bounded by the settings, not by the refinement: at most
 // `max_elements` elements (52 bytes each) and as many vertices (80 bytes),
-// and an edge table that grows to at most 4 max_elements slots (32 bytes)
+// and an edge table that grows to at most 4 max_elements slots (24 bytes)
 // as edges enter it. When the next split would pass a bound, the elements
 // still to split are left as they are and refined depth-first
 // (TetRefiner::refine_element) when the walk reaches them: the same leaves
@@ -125,12 +125,12 @@ public:
         std::uint8_t children;  ///< 0: not split here (a leaf, or left to the depth-first engine)
     };
     /// An edge table slot: the edge's symmetric tag (EdgeDecisionCache's,
-    /// decision in t1's low bit), the value kept for its midpoint, the
-    /// midpoint's vertex and the input it was made for (its input_faces are
-    /// that input's). `input` 0 marks an empty slot.
+    /// decision in t1's low bit), the midpoint's vertex (made and sampled
+    /// when the edge entered, so no value kept for it is needed later) and
+    /// the input it was made for (its input_faces are that input's).
+    /// `input` 0 marks an empty slot.
     struct EdgeSlot {
         std::uint64_t t0, t1;
-        double kept;
         std::uint32_t vertex;
         std::uint32_t input;  ///< batch input + 1
     };

@@ -97,11 +97,11 @@ bool BreadthFirstRefiner::edge(const Vertex& a, const Vertex& b, std::uint32_t i
             split = decide(ends, kOneEdge, 1, false) & 1u;
             if constexpr (detail::EdgeDecider<Criterion>::kKeepsValues) kept = decide.kept[0];
         }
-        s = {t0, t1 | std::uint64_t(split), kept, 0, input + 1};
+        s = {t0, t1 | std::uint64_t(split), 0, input + 1};
         note_slot_used(s);
         if (!split) return false;
         Vertex m;
-        detail::emit_midpoint(a, b, m, criterion, s.kept);
+        detail::emit_midpoint(a, b, m, criterion, kept);
         s.vertex = add_vertex(m);
         midpoint = s.vertex;
         return true;

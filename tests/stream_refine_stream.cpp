@@ -284,6 +284,13 @@ TEST_CASE("refine_stream: settings out of range are SettingErrors before any wor
     settings.piece_bytes = 1 << 20;
     settings.chunks = {input.chunk_count() + 1, input.chunk_count() + 2};
     CHECK_THROWS_WITH(refine_stream(input, CrossesPlane{}, sink, settings), Catch::Contains("chunk range starts at"));
+    settings.chunks = {};
+    settings.traversal = Traversal::breadth_first;
+    settings.breadth_first.max_elements = kMinBreadthFirstElements - 1;
+    CHECK_THROWS_WITH(refine_stream(input, CrossesPlane{}, sink, settings), Catch::Contains("breadth-first elements"));
+    settings.breadth_first.max_elements = kMaxBreadthFirstElements + 1;
+    CHECK_THROWS_AS(refine_stream(input, CrossesPlane{}, sink, settings), SettingError);
+    settings.chunks = {input.chunk_count() + 1, input.chunk_count() + 2};
     CHECK(sink.pieces == 0);
     // Every kind the library throws is a tetstream::Error.
     CHECK_THROWS_AS(refine_stream(input, CrossesPlane{}, sink, settings), Error);

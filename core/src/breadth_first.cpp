@@ -8,8 +8,6 @@
 namespace tetstream {
 namespace {
 
-constexpr std::uint32_t kMinElements = 64;
-constexpr std::uint32_t kMaxElements = 1u << 26;
 /// A split adds at most this many vertices, children and table slots.
 constexpr std::uint32_t kSplitVertices = kMaxNewEdges, kSplitChildren = 8, kSplitSlots = kMaxNewEdges;
 /// The table starts at this many slots and doubles, kept at most half full.
@@ -23,9 +21,10 @@ const char* traversal_name(Traversal t) {
 
 BreadthFirstRefiner::BreadthFirstRefiner(RefineLimits limits, BreadthFirstSettings settings)
     : limits_(limits), settings_(settings), depth_first_(limits) {
-    if (settings.max_elements < kMinElements || settings.max_elements > kMaxElements)
+    if (settings.max_elements < kMinBreadthFirstElements || settings.max_elements > kMaxBreadthFirstElements)
         throw RefineError("breadth-first max_elements " + std::to_string(settings.max_elements) + " is outside [" +
-                          std::to_string(kMinElements) + ", " + std::to_string(kMaxElements) + "]");
+                          std::to_string(kMinBreadthFirstElements) + ", " + std::to_string(kMaxBreadthFirstElements) +
+                          "]");
     // Reserved once, touched only as used: the tree's addresses stay put
     // while a unit is split.
     vertices_.reserve(settings.max_elements);

@@ -1,7 +1,6 @@
 // tetstream refine-surface: a triangle surface refined by the triangle rule
 // (surface_refine.h), with refine's criteria and limits.
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -24,11 +23,7 @@ struct RefineSurfaceCommand {
 
 /// The output's extension is one write_surface takes, as a usage error.
 void require_surface_extension(const std::string& path) {
-    const auto dot = path.find_last_of('.');
-    std::string ext = dot == std::string::npos ? "" : path.substr(dot);
-    for (char& c : ext)
-        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".vtp")
+    if (!is_surface_format(path))
         throw CLI::ValidationError("-o", printable(path) + ": refine-surface writes " + surface_formats());
 }
 

@@ -144,7 +144,7 @@ void add_refine_options(CLI::App* cmd, RefineCommand& o) {
                     "Breadth-first: elements a work block's tree may hold on each thread (52 bytes each, plus "
                     "vertices and edges); past it, the rest of the block is refined depth-first")
         ->capture_default_str()
-        ->check(CLI::Range(64u, 1u << 26));
+        ->check(CLI::Range(kMinBreadthFirstElements, kMaxBreadthFirstElements));
 }
 
 }  // namespace tetstream::cli

@@ -87,6 +87,11 @@ StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const 
         throw SettingError(input + ": chunk range starts at " + std::to_string(first_chunk) + " but the file has " +
                            std::to_string(input_chunks) + " chunks");
     if (s.blocks_per_item == 0) throw SettingError("blocks per item must be at least 1");
+    if (s.traversal == Traversal::breadth_first && (s.breadth_first.max_elements < kMinBreadthFirstElements ||
+                                                    s.breadth_first.max_elements > kMaxBreadthFirstElements))
+        throw SettingError("breadth-first elements " + std::to_string(s.breadth_first.max_elements) + " outside [" +
+                           std::to_string(kMinBreadthFirstElements) + ", " + std::to_string(kMaxBreadthFirstElements) +
+                           "]");
     // The blocks of the chunks in range, and of them those in the block
     // ranges; for block ranges given, only the chunks that hold some of
     // those are read.
@@ -126,7 +131,8 @@ namespace {
     const double relative = relative_volume(a, b, c, d);
     char text[400];
     std::snprintf(text, sizeof text,
-                  "%s: chunk %llu, tetrahedron %u: a leaf is %s (relative volume %.3g, the floor is %.0e; its corners have levels "
+                  "%s: chunk %llu, tetrahedron %u: a leaf is %s (relative volume %.3g, the floor is %.0e; its corners "
+                  "have levels "
                   "%u %u %u %u): the output is not written",
                   input.c_str(), static_cast<unsigned long long>(piece.source_chunk), t.origin,
                   relative < 0.0 ? "inverted" : "degenerate", relative, kDegenerateRelativeVolume,

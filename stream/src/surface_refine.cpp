@@ -87,7 +87,6 @@ std::string ply_name(const std::string& name, std::uint32_t a) {
 class ValueWriter {
 public:
     explicit ValueWriter(AtomicOutputFile& out) : out_(out) {}
-    ~ValueWriter() = default;
     template <class T>
     void operator()(T v) {
         if (used_ + sizeof(T) > sizeof buffer_) flush();
@@ -219,15 +218,20 @@ const char* surface_formats() {
     return ".stl, .obj, .ply or .vtp";
 }
 
+bool is_surface_format(const std::string& path) {
+    const std::string ext = lower_extension(path);
+    return ext == ".stl" || ext == ".obj" || ext == ".ply" || ext == ".vtp";
+}
+
 void write_surface(const std::string& path, const RefinedSurface& surface,
                    const std::vector<std::string>& attribute_names, const std::string& generator) {
     const std::string ext = lower_extension(path);
-    if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".vtp")
+    if (!is_surface_format(path))
         throw SettingError(printable(path) + ": a surface is written as " + surface_formats() + ", not '" +
                            printable(ext) + "'");
-    if (attribute_names.size() < surface.attribute_count)
-        throw SettingError(printable(path) + ": " + std::to_string(surface.attribute_count) + " attributes but " +
-                           std::to_string(attribute_names.size()) + " names");
+    if (ext == ".stl" && surface.triangles.size() > 0xFFFFFFFFu)
+        throw SettingError(printable(path) + ": " + std::to_string(surface.triangles.size()) +
+                           " triangles, more than a binary STL file counts: write .ply or .vtp");
     AtomicOutputFile out(path);
     auto values = std::make_unique<ValueWriter>(out);
     if (ext == ".stl")

@@ -67,9 +67,14 @@ enum class Traversal : std::uint8_t {
 /// "depth-first" or "breadth-first".
 const char* traversal_name(Traversal t);
 
+/// The range of BreadthFirstSettings::max_elements.
+inline constexpr std::uint32_t kMinBreadthFirstElements = 64;
+inline constexpr std::uint32_t kMaxBreadthFirstElements = 1u << 26;
+
 struct BreadthFirstSettings {
     /// Most elements (and vertices) of a unit's tree; past it the rest is
-    /// refined depth-first. At least 64, at most 2^26.
+    /// refined depth-first. In [kMinBreadthFirstElements,
+    /// kMaxBreadthFirstElements].
     std::uint32_t max_elements = 1u << 18;
 };
 

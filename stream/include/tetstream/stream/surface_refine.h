@@ -75,6 +75,8 @@ void write_surface(const std::string& path, const RefinedSurface& surface,
 
 /// The surface formats write_surface takes, for messages: ".stl, .obj, .ply or .vtp".
 const char* surface_formats();
+/// Whether write_surface takes `path`'s extension.
+bool is_surface_format(const std::string& path);
 
 /// A prepared job's criterion, limits and threads (refine_job.h) applied to
 /// `surface` (read_surface), named `name` in errors. The job's input and

@@ -1,7 +1,6 @@
 // tetstream refine-surface: a triangle surface refined by the triangle rule
 // (surface_refine.h), with refine's criteria and limits.
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
@@ -54,10 +53,7 @@ json surface_report_json(const RefineJobOptions& o, const SurfaceRefineResult& r
         {"criterion_calls", c.evaluations},
         {"edge_cache_hits", c.cache_hits},
         {"deepest_chain", c.max_depth},
-        {"limits",
-         {{"min_length", o.limits.min_length},
-          {"max_level", o.limits.max_level},
-          {"max_length", std::isinf(o.limits.max_length) ? json(nullptr) : json(o.limits.max_length)}}},
+        {"limits", limits_json(o.limits)},
         {"criterion", o.split_rules.empty()
                           ? json{{"name", "analytic sphere"}, {"center", o.sphere.center}, {"radius", o.sphere.radius}}
                           : json{{"name", "grid"}, {"split", o.split_rules}, {"grids", o.grid_files}}}};

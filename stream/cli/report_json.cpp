@@ -31,6 +31,12 @@ json import_report_json(const ImportOptions& o, const ImportReport& r) {
             {"file", summary_json(r.summary)}};
 }
 
+json limits_json(const RefineLimits& l) {
+    return {{"min_length", l.min_length},
+            {"max_level", l.max_level},
+            {"max_length", std::isinf(l.max_length) ? json(nullptr) : json(l.max_length)}};
+}
+
 json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Description& job,
                         const RefineJobResult& r) {
     const RefineCounters& c = r.counters;
@@ -48,7 +54,6 @@ json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Desc
                               {"center", job.sphere.center},
                               {"radius", job.sphere.radius},
                               {"prepare_seconds", r.prepare_seconds}};
-    const RefineLimits& l = job.limits;
     return {{"input", o.input},
             {"output", o.output},
             {"chunks", {o.first_chunk, o.first_chunk + r.input_chunks}},
@@ -71,10 +76,7 @@ json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Desc
             {"breadth_first_elements_refined_depth_first", c.depth_first_elements},
             {"pieces_flushed_early", r.flushed_pieces},
             {"output_bytes", r.output_bytes},
-            {"limits",
-             {{"min_length", l.min_length},
-              {"max_level", l.max_level},
-              {"max_length", std::isinf(l.max_length) ? json(nullptr) : json(l.max_length)}}},
+            {"limits", limits_json(job.limits)},
             {"criterion", criterion},
             {"file", summary_json(r.output)}};
 }

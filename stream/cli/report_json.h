@@ -16,6 +16,8 @@ using nlohmann::json;
 
 /// A file's trailer: counts, box, volume, digest.
 json summary_json(const TetsSummary& s);
+/// A job's length and level limits ("max_length" null for none).
+json limits_json(const RefineLimits& limits);
 
 json gen_report_json(const GenBoxOptions& options, const TetsSummary& s);
 json import_report_json(const ImportOptions& options, const ImportReport& r);

@@ -24,6 +24,7 @@
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/vertex_numbering.h"
+#include "file_extension.h"
 #include "xml_text.h"
 
 namespace tetstream {
@@ -370,14 +371,6 @@ void write_medit(const std::string& path, Spools& s) {
     out.commit();
 }
 
-std::string extension_of(const std::string& path) {
-    const std::string ext = fs::path(path).extension().string();
-    std::string lower;
-    for (char ch : ext)
-        lower += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    return lower;
-}
-
 /// The chunk ranges of a .pvtu's pieces: a dataset's parts (so ParaView
 /// reads each part in parallel), consecutive parts grouped past
 /// kMaxPieces; a file's chunks `per_piece` at a time.
@@ -463,7 +456,7 @@ PvtuShare write_pieces(TetsReader& in, const ExportOptions& o, const PvtuPlan& p
 
 ExportReport export_mesh(const ExportOptions& o) {
     TetsReader in(o.input);
-    const std::string ext = extension_of(o.output);
+    const std::string ext = detail::lowercase_extension(o.output);
     if (ext != ".vtu" && ext != ".pvtu" && ext != ".msh" && ext != ".mesh")
         throw SettingError(o.output + ": unknown output format '" + ext +
                                     "' (expected .vtu, .pvtu, .msh or .mesh)");

@@ -15,6 +15,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "file_extension.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
@@ -583,19 +584,12 @@ void read_vtu(Source& src, RawMesh& mesh) {
     }
 }
 
-std::string lower_extension(const std::string& path) {
-    std::string e = fs::path(path).extension().string();
-    for (char& ch : e)
-        ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-    return e;
-}
-
 }  // namespace
 
 ImportReport import_mesh(const ImportOptions& o) {
     if (o.chunk_tets == 0 || o.chunk_tets > kMaxChunkTets)
         throw SettingError("tetrahedra a chunk must be between 1 and " + std::to_string(kMaxChunkTets));
-    const std::string ext = lower_extension(o.input);
+    const std::string ext = detail::lowercase_extension(o.input);
     if (ext != ".msh" && ext != ".mesh" && ext != ".vtu")
         throw SettingError(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
     const auto start = std::chrono::steady_clock::now();

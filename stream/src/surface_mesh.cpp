@@ -11,6 +11,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "file_extension.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/stream/tets_file.h"
 
@@ -363,9 +364,7 @@ SurfaceMesh read_ply(const std::string& path) {
 }  // namespace
 
 SurfaceMesh read_surface(const std::string& path) {
-    std::string ext = std::filesystem::path(path).extension().string();
-    for (char& c : ext)
-        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const std::string ext = detail::lowercase_extension(path);
     if (ext == ".stl") return read_stl(path);
     if (ext == ".obj") return read_obj(path);
     if (ext == ".ply") return read_ply(path);

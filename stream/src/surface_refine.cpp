@@ -9,6 +9,7 @@
 #include <cstring>
 #include <memory>
 
+#include "file_extension.h"
 #include "little_endian.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
@@ -61,16 +62,6 @@ RefinedSurface merge_surface_blocks(std::vector<SurfaceBlock>& blocks, std::uint
 }  // namespace detail
 
 namespace {
-
-std::string lower_extension(const std::string& path) {
-    const auto slash = path.find_last_of('/');
-    const auto dot = path.find_last_of('.');
-    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
-    std::string ext = path.substr(dot);
-    for (char& c : ext)
-        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return ext;
-}
 
 /// An attribute's name in a PLY header, which a space would end: letters,
 /// digits, '_' and '.', others as '_'.
@@ -219,13 +210,13 @@ const char* surface_formats() {
 }
 
 bool is_surface_format(const std::string& path) {
-    const std::string ext = lower_extension(path);
+    const std::string ext = detail::lowercase_extension(path);
     return ext == ".stl" || ext == ".obj" || ext == ".ply" || ext == ".vtp";
 }
 
 void write_surface(const std::string& path, const RefinedSurface& surface,
                    const std::vector<std::string>& attribute_names, const std::string& generator) {
-    const std::string ext = lower_extension(path);
+    const std::string ext = detail::lowercase_extension(path);
     if (!is_surface_format(path))
         throw SettingError(printable(path) + ": a surface is written as " + surface_formats() + ", not '" +
                            printable(ext) + "'");

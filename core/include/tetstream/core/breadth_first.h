@@ -154,10 +154,10 @@ private:
 
     /// The decision on edge (a, b) of the group's input `input` and, if it
     /// splits, in `midpoint` the index of its midpoint's vertex for that
-    /// input. `known`: -1, ask the table, else the rules and the criterion;
-    /// 1, the edge is known to split (by the rules alone, unasked).
+    /// input: the table's, else the rules' and the criterion's, unless
+    /// `split_by_rules` says the rules alone split it (a settled input's).
     template <class Criterion>
-    bool edge(const Vertex& a, const Vertex& b, std::uint32_t input, int known, Criterion& criterion,
+    bool edge(const Vertex& a, const Vertex& b, std::uint32_t input, bool split_by_rules, Criterion& criterion,
               detail::EdgeDecider<Criterion>& decide, std::uint32_t& midpoint);
     /// The slot of the edge tagged (t0, t1), or the empty slot where it goes.
     EdgeSlot& slot_of(std::uint64_t t0, std::uint64_t t1);

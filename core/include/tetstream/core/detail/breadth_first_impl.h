@@ -46,7 +46,7 @@ struct BreadthFirstSplit {
         for (int i = 0; i < new_edge_count; ++i)
             r.prefetch_slot(*frame.at[new_edges[i][0]], *frame.at[new_edges[i][1]]);
         for (int i = 0; i < new_edge_count; ++i)
-            if (r.edge(*frame.at[new_edges[i][0]], *frame.at[new_edges[i][1]], input, -1, criterion, decide,
+            if (r.edge(*frame.at[new_edges[i][0]], *frame.at[new_edges[i][1]], input, false, criterion, decide,
                        new_mid[i]))
                 child_masks |= mask_bits[i];
         const auto first = static_cast<std::uint32_t>(r.elements_.size());
@@ -82,16 +82,16 @@ inline BreadthFirstRefiner::EdgeSlot& BreadthFirstRefiner::slot_of(std::uint64_t
 }
 
 template <class Criterion>
-bool BreadthFirstRefiner::edge(const Vertex& a, const Vertex& b, std::uint32_t input, int known, Criterion& criterion,
-                               detail::EdgeDecider<Criterion>& decide, std::uint32_t& midpoint) {
+bool BreadthFirstRefiner::edge(const Vertex& a, const Vertex& b, std::uint32_t input, bool split_by_rules,
+                               Criterion& criterion, detail::EdgeDecider<Criterion>& decide, std::uint32_t& midpoint) {
     const std::uint64_t t0 = a.key.lo ^ b.key.lo;
     const std::uint64_t t1 = (a.key.hi + b.key.hi) & ~std::uint64_t(1);
     EdgeSlot& s = slot_of(t0, t1);
     if (s.input == 0) {
         // A new edge: decided here once for the whole unit.
-        bool split = known == 1;
+        bool split = split_by_rules;
         double kept = std::numeric_limits<double>::quiet_NaN();  // a split the rules forced keeps no value
-        if (known < 0) {
+        if (!split_by_rules) {
             static constexpr std::array<std::array<std::uint8_t, 2>, 1> kOneEdge{{{0, 1}}};
             const Vertex* const ends[2] = {&a, &b};
             split = decide(ends, kOneEdge, 1, false) & 1u;
@@ -149,7 +149,7 @@ void BreadthFirstRefiner::make_roots(const Vertex* vertices, std::size_t first, 
             const Vertex& a = *at[kTetEdgeCorners[e][0]];
             const Vertex& b = *at[kTetEdgeCorners[e][1]];
             if (settled && !(by_rules >> e & 1u)) continue;
-            if (edge(a, b, input, settled ? 1 : -1, criterion, decide, root.at[4 + e]))
+            if (edge(a, b, input, settled, criterion, decide, root.at[4 + e]))
                 root.mask = static_cast<std::uint8_t>(root.mask | 1u << e);
         }
         root.input = input;
@@ -220,7 +220,7 @@ void BreadthFirstRefiner::refine(const Vertex* vertices, std::size_t count, Corn
         const std::array<std::uint32_t, 4>& c = corners(i);
         if (!(orient3d(vertices[c[0]].position, vertices[c[1]].position, vertices[c[2]].position,
                        vertices[c[3]].position) > 0.0))
-            throw BatchInputError(i, "tetrahedron is inverted or degenerate (orientation <= 0)");
+            throw BatchInputError(i, detail::kNotPositiveTetrahedron);
     }
     // Inputs in groups whose roots fill at most a sixteenth of the budget
     // (a root holds up to ten vertices and six table slots).

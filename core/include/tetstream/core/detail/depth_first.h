@@ -23,7 +23,7 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
         if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))
-        throw RefineError("tetrahedron is inverted or degenerate (orientation <= 0)");
+        throw RefineError(detail::kNotPositiveTetrahedron);
     detail::EdgeDecider<Criterion> decide(criterion, limits_, cache_);
 
     detail::TetFrame root{{pool, pool + 1, pool + 2, pool + 3}, 4, 0, 0};

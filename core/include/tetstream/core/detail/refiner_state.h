@@ -56,6 +56,9 @@ struct alignas(16) TriFrame {
     std::uint8_t mask;
 };
 
+/// What either traversal says of an input it refuses (orient3d <= 0).
+inline constexpr const char* kNotPositiveTetrahedron = "tetrahedron is inverted or degenerate (orientation <= 0)";
+
 [[noreturn]] inline void throw_capacity(const char* what, std::uint32_t capacity) {
     throw RefineError(std::string("refinement ") + what + " capacity " + std::to_string(capacity) + " exceeded");
 }

@@ -193,8 +193,8 @@ inline std::uint64_t tets_in_blocks(std::uint64_t tets, std::uint64_t first, std
 namespace tetstream {
 
 template <EdgeCriterion Criterion, PieceSink Sink>
-requires std::copy_constructible<Criterion> StreamResult refine_stream(TetsReader& input, const Criterion& prototype,
-                                                                       Sink& sink, const StreamSettings& s) {
+    requires std::copy_constructible<Criterion>
+StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& sink, const StreamSettings& s) {
     using namespace detail;
     const auto start = std::chrono::steady_clock::now();
     const WorkBlocks blocks(input.index());

@@ -23,3 +23,7 @@ if(TETSTREAM_PEER_VTK)
     message(STATUS "tetstream: VTK not found, the engine benchmark runs without its peer")
   endif()
 endif()
+
+# The surface cut from the leaves beside OpenVDB's volumeToMesh on the same grid.
+add_executable(tetstream-bench-surface surface_compare.cpp)
+target_link_libraries(tetstream-bench-surface PRIVATE tetstream::stream tetstream::grid_criteria tetstream_warnings)

@@ -13,6 +13,7 @@ set(TETSTREAM_TEST_SOURCES
   core_breadth_first.cpp
   core_conformity.cpp
   core_quality.cpp
+  core_marching_tetrahedra.cpp
   stream_tets_file.cpp
   stream_refine_job.cpp
   stream_refine_stream.cpp
@@ -28,6 +29,7 @@ set(TETSTREAM_TEST_SOURCES
   criteria_vdb_file_check.cpp
   stream_surface_mesh.cpp
   stream_surface_refine.cpp
+  stream_iso_surface.cpp
   docs_commands.cpp)
 # The MPI driver's tests, where it is built (stream/CMakeLists.txt).
 if(TARGET tetstream-mpi)

@@ -30,6 +30,18 @@ CLI::Validator finite_number(double low, bool inclusive) {
         inclusive ? "NUMBER >= 0" : "NUMBER > 0");
 }
 
+CLI::Validator any_finite_number() {
+    return CLI::Validator(
+        [](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(text.c_str(), &end);
+            if (text.empty() || end != text.c_str() + text.size()) return "'" + text + "' is not a number";
+            if (!std::isfinite(v)) return "'" + text + "' is not a finite number";
+            return std::string();
+        },
+        "NUMBER");
+}
+
 CLI::Option* add_threads_option(CLI::App* cmd, unsigned& threads) {
     return cmd->add_option("--threads", threads, "Worker threads (0: all cores; at most the cores there are)")
         ->capture_default_str()

@@ -37,6 +37,7 @@ Subcommand add_gen(CLI::App& app, Context& context);
 Subcommand add_import(CLI::App& app, Context& context);
 Subcommand add_refine(CLI::App& app, Context& context);
 Subcommand add_refine_surface(CLI::App& app, Context& context);
+Subcommand add_surface(CLI::App& app, Context& context);
 Subcommand add_verify(CLI::App& app, Context& context);
 Subcommand add_export(CLI::App& app, Context& context);
 Subcommand add_grid(CLI::App& app, Context& context);
@@ -49,6 +50,8 @@ Subcommand add_selftest(CLI::App& app, Context& context);
 /// message as the user wrote it: CLI11's own range checks print the largest
 /// double in full and let NaN through to the job.
 CLI::Validator finite_number(double low, bool inclusive);
+/// Any finite number (CLI11 would take "nan" and "inf").
+CLI::Validator any_finite_number();
 /// --threads, the same for every command that runs a pipeline.
 CLI::Option* add_threads_option(CLI::App* cmd, unsigned& threads);
 

@@ -25,54 +25,15 @@
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/vertex_numbering.h"
 #include "file_extension.h"
+#include "spool.h"
 #include "xml_text.h"
 
 namespace tetstream {
 namespace {
 
 namespace fs = std::filesystem;
+using detail::Spool;
 using detail::xml_attribute;
-
-/// A binary scratch file beside the output (ScratchFile: unlinked at once,
-/// so nothing is left behind however the process ends).
-class Spool {
-public:
-    Spool(const std::string& directory, std::string label) : scratch_(directory, std::move(label)) {}
-    void write(const void* data, std::size_t n) {
-        if (n && std::fwrite(data, 1, n, scratch_.stream()) != n)
-            throw IoError(scratch_.label() + ": write failed (disk full?): " + std::strerror(errno));
-        bytes_ += n;
-    }
-    template <class T>
-    void put(const T& v) {
-        write(&v, sizeof v);
-    }
-    std::uint64_t bytes() const { return bytes_; }
-    void rewind() {
-        if (std::fflush(scratch_.stream()) != 0 || std::fseek(scratch_.stream(), 0, SEEK_SET) != 0)
-            throw IoError(scratch_.label() + ": cannot rewind: " + std::strerror(errno));
-    }
-    void read(void* data, std::size_t n) {
-        if (n && std::fread(data, 1, n, scratch_.stream()) != n) throw IoError(scratch_.label() + ": read failed");
-    }
-    /// Copies the whole spool to `out`, through `transform(buffer, n)` if given.
-    template <class Out>
-    void copy_to(Out&& out) {
-        rewind();
-        std::vector<unsigned char> buf(1 << 20);
-        std::uint64_t left = bytes_;
-        while (left) {
-            const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, buf.size()));
-            read(buf.data(), n);
-            out(buf.data(), n);
-            left -= n;
-        }
-    }
-
-private:
-    ScratchFile scratch_;
-    std::uint64_t bytes_ = 0;
-};
 
 /// The output file (AtomicOutputFile: under its name only when committed).
 class Output {

@@ -3,14 +3,10 @@
 #include "tetstream/stream/surface_refine.h"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <memory>
 
-#include "file_extension.h"
-#include "little_endian.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/criteria/analytic_sphere.h"
@@ -18,7 +14,6 @@
 #include "tetstream/stream/atomic_file.h"
 #include "tetstream/stream/refine_job.h"
 #include "tetstream/stream/tets_file.h"
-#include "xml_text.h"
 
 namespace tetstream {
 namespace detail {
@@ -61,180 +56,35 @@ RefinedSurface merge_surface_blocks(std::vector<SurfaceBlock>& blocks, std::uint
 
 }  // namespace detail
 
-namespace {
-
-/// An attribute's name in a PLY header, which a space would end: letters,
-/// digits, '_' and '.', others as '_'.
-std::string ply_name(const std::string& name, std::uint32_t a) {
-    if (name.empty()) return "attribute" + std::to_string(a);
-    std::string out = name;
-    for (char& c : out)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '.') c = '_';
-    return out;
-}
-
-/// Values gathered into 1 MiB writes: a call to the file a value costs
-/// more than the value.
-class ValueWriter {
-public:
-    explicit ValueWriter(AtomicOutputFile& out) : out_(out) {}
-    template <class T>
-    void operator()(T v) {
-        if (used_ + sizeof(T) > sizeof buffer_) flush();
-        detail::put(buffer_ + used_, v);
-        used_ += sizeof(T);
-    }
-    void text(const std::string& s) {
-        flush();
-        out_.write(s.data(), s.size());
-    }
-    /// Call before the file is committed.
-    void flush() {
-        out_.write(buffer_, used_);
-        used_ = 0;
-    }
-
-private:
-    AtomicOutputFile& out_;
-    unsigned char buffer_[1 << 20];
-    std::size_t used_ = 0;
-};
-
-void write_stl(ValueWriter& put_value, const RefinedSurface& s) {
-    char header[80] = {};
-    std::snprintf(header, sizeof header, "tetstream refine-surface, %zu triangles", s.triangles.size());
-    put_value.text(std::string(header, sizeof header));
-    put_value(static_cast<std::uint32_t>(s.triangles.size()));
-    for (const auto& t : s.triangles) {
-        const Vec3& a = s.points[t[0]];
-        const Vec3& b = s.points[t[1]];
-        const Vec3& c = s.points[t[2]];
-        Vec3 n = cross(sub(b, a), sub(c, a));
-        const double length = norm(n);
-        for (double& x : n)
-            x = length > 0 ? x / length : 0.0;
-        for (const Vec3* p : {static_cast<const Vec3*>(&n), &a, &b, &c})
-            for (int k = 0; k < 3; ++k)
-                put_value(static_cast<float>((*p)[k]));
-        put_value(std::uint16_t(0));
-    }
-}
-
-void write_obj(AtomicOutputFile& out, const RefinedSurface& s, const std::string& generator) {
-    std::FILE* f = out.stream();
-    std::fprintf(f, "# %s\n# %zu points, %zu triangles\n", printable(generator).c_str(), s.points.size(),
-                 s.triangles.size());
-    for (const Vec3& p : s.points)
-        std::fprintf(f, "v %.17g %.17g %.17g\n", p[0], p[1], p[2]);
-    for (const auto& t : s.triangles)
-        std::fprintf(f, "f %u %u %u\n", t[0] + 1, t[1] + 1, t[2] + 1);
-}
-
-void write_ply(ValueWriter& put_value, const RefinedSurface& s, const std::vector<std::string>& names,
-               const std::string& generator) {
-    std::string header = "ply\nformat binary_little_endian 1.0\ncomment " + printable(generator) + "\nelement vertex " +
-                         std::to_string(s.points.size()) +
-                         "\nproperty double x\nproperty double y\nproperty double z\nproperty uint level\n";
-    for (std::uint32_t a = 0; a < s.attribute_count; ++a)
-        header += "property double " + ply_name(names[a], a) + "\n";
-    header += "element face " + std::to_string(s.triangles.size()) +
-              "\nproperty list uchar uint vertex_indices\nend_header\n";
-    put_value.text(header);
-    for (std::size_t i = 0; i < s.points.size(); ++i) {
-        for (int k = 0; k < 3; ++k)
-            put_value(s.points[i][k]);
-        put_value(s.levels[i]);
-        for (std::uint32_t a = 0; a < s.attribute_count; ++a)
-            put_value(s.attributes[i * s.attribute_count + a]);
-    }
-    for (const auto& t : s.triangles) {
-        put_value(std::uint8_t(3));
-        for (const std::uint32_t v : t)
-            put_value(v);
-    }
-}
-
-/// VTK XML PolyData, one piece, every array raw in the appended block
-/// (UInt64 sizes): points, the triangles' connectivity and offsets, the
-/// levels and the attributes.
-void write_vtp(ValueWriter& put_value, const RefinedSurface& s, const std::vector<std::string>& names) {
-    const std::uint64_t np = s.points.size(), nt = s.triangles.size();
-    std::uint64_t offset = 0;
-    std::string xml =
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-        "header_type=\"UInt64\">\n<PolyData>\n<Piece NumberOfPoints=\"" +
-        std::to_string(np) + "\" NumberOfPolys=\"" + std::to_string(nt) + "\">\n";
-    const auto array = [&](const std::string& type, const std::string& name, int components, std::uint64_t bytes) {
-        xml += "<DataArray type=\"" + type + "\" Name=\"" + name + "\" NumberOfComponents=\"" +
-               std::to_string(components) + "\" format=\"appended\" offset=\"" + std::to_string(offset) + "\"/>\n";
-        offset += 8 + bytes;
-    };
-    xml += "<PointData>\n";
-    array("UInt32", "level", 1, 4 * np);
-    for (std::uint32_t a = 0; a < s.attribute_count; ++a)
-        array("Float64", names[a].empty() ? "attribute" + std::to_string(a) : detail::xml_attribute(names[a]), 1,
-              8 * np);
-    xml += "</PointData>\n<Points>\n";
-    array("Float64", "Points", 3, 24 * np);
-    xml += "</Points>\n<Polys>\n";
-    array("Int64", "connectivity", 1, 24 * nt);
-    array("Int64", "offsets", 1, 8 * nt);
-    xml += "</Polys>\n</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
-    put_value.text(xml);
-    put_value(4 * np);
-    for (const std::uint32_t l : s.levels)
-        put_value(l);
-    for (std::uint32_t a = 0; a < s.attribute_count; ++a) {
-        put_value(8 * np);
-        for (std::uint64_t i = 0; i < np; ++i)
-            put_value(s.attributes[i * s.attribute_count + a]);
-    }
-    put_value(24 * np);
-    for (const Vec3& p : s.points)
-        for (const double x : p)
-            put_value(x);
-    put_value(24 * nt);
-    for (const auto& t : s.triangles)
-        for (const std::uint32_t v : t)
-            put_value(static_cast<std::int64_t>(v));
-    put_value(8 * nt);
-    for (std::uint64_t t = 1; t <= nt; ++t)
-        put_value(static_cast<std::int64_t>(3 * t));
-    put_value.text("\n</AppendedData>\n</VTKFile>\n");
-}
-
-}  // namespace
-
-const char* surface_formats() {
-    return ".stl, .obj, .ply or .vtp";
-}
-
-bool is_surface_format(const std::string& path) {
-    const std::string ext = detail::lowercase_extension(path);
-    return ext == ".stl" || ext == ".obj" || ext == ".ply" || ext == ".vtp";
-}
-
 void write_surface(const std::string& path, const RefinedSurface& surface,
                    const std::vector<std::string>& attribute_names, const std::string& generator) {
-    const std::string ext = detail::lowercase_extension(path);
-    if (!is_surface_format(path))
-        throw SettingError(printable(path) + ": a surface is written as " + surface_formats() + ", not '" +
-                           printable(ext) + "'");
-    if (ext == ".stl" && surface.triangles.size() > 0xFFFFFFFFu)
-        throw SettingError(printable(path) + ": " + std::to_string(surface.triangles.size()) +
-                           " triangles, more than a binary STL file counts: write .ply or .vtp");
-    AtomicOutputFile out(path);
-    auto values = std::make_unique<ValueWriter>(out);
-    if (ext == ".stl")
-        write_stl(*values, surface);
-    else if (ext == ".obj")
-        write_obj(out, surface, generator);
-    else if (ext == ".ply")
-        write_ply(*values, surface, attribute_names, generator);
-    else
-        write_vtp(*values, surface, attribute_names);
-    values->flush();
-    out.commit();
+    SurfaceWriter writer(path, attribute_names, generator);
+    constexpr std::size_t kBlock = 1 << 14;
+    std::vector<SurfacePoint> points;
+    for (std::size_t first = 0; first < surface.points.size(); first += kBlock) {
+        points.clear();
+        for (std::size_t i = first; i < std::min(first + kBlock, surface.points.size()); ++i) {
+            SurfacePoint& p = points.emplace_back();
+            p.position = surface.points[i];
+            p.level = surface.levels[i];
+            for (std::uint32_t a = 0; a < surface.attribute_count; ++a)
+                p.attributes[a] = surface.attributes[i * surface.attribute_count + a];
+        }
+        writer.add_points(points.data(), points.size());
+    }
+    std::vector<SurfaceTriangle> triangles;
+    std::vector<std::array<Vec3, 3>> corners;
+    for (std::size_t first = 0; first < surface.triangles.size(); first += kBlock) {
+        triangles.clear();
+        corners.clear();
+        for (std::size_t t = first; t < std::min(first + kBlock, surface.triangles.size()); ++t) {
+            const auto& tri = surface.triangles[t];
+            triangles.push_back({tri[0], tri[1], tri[2]});
+            corners.push_back({surface.points[tri[0]], surface.points[tri[1]], surface.points[tri[2]]});
+        }
+        writer.add_triangles(triangles.data(), corners.data(), triangles.size());
+    }
+    writer.finish();
 }
 
 SurfaceRefineResult refine_surface_job(const PreparedRefineJob& job, const SurfaceMesh& surface,

@@ -29,6 +29,7 @@
 
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/surface_mesh.h"
+#include "tetstream/stream/surface_writer.h"
 
 namespace tetstream {
 
@@ -64,19 +65,12 @@ template <EdgeCriterion Criterion>
 SurfaceRefineResult refine_surface(const SurfaceMesh& surface, const Criterion& criterion, const RefineLimits& limits,
                                    std::uint32_t attribute_count, unsigned threads, const std::string& name);
 
-/// Writes a surface by the extension of `path`, case-insensitive: .stl
-/// (binary, float), .obj (text), .ply (binary little-endian: double
-/// coordinates, the level and the attributes as vertex properties), .vtp
-/// (VTK XML PolyData, raw appended: the level and the attributes as point
-/// data). The file appears under its name only when complete
-/// (atomic_file.h). Throws SettingError for another extension, IoError.
+/// Writes a refined surface by the extension of `path` (SurfaceWriter,
+/// surface_writer.h: .stl, .obj, .ply or .vtp, with the level and the
+/// attributes where the format has room). The file appears under its name
+/// only when complete. Throws SettingError for another extension, IoError.
 void write_surface(const std::string& path, const RefinedSurface& surface,
                    const std::vector<std::string>& attribute_names, const std::string& generator);
-
-/// The surface formats write_surface takes, for messages: ".stl, .obj, .ply or .vtp".
-const char* surface_formats();
-/// Whether write_surface takes `path`'s extension.
-bool is_surface_format(const std::string& path);
 
 /// A prepared job's criterion, limits and threads (refine_job.h) applied to
 /// `surface` (read_surface), named `name` in errors. The job's input and

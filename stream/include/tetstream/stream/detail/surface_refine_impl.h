@@ -14,6 +14,7 @@
 #include <chrono>
 
 #include "tetstream/stream/chunk_pipeline.h"
+#include "tetstream/stream/detail/key_index.h"
 
 namespace tetstream::detail {
 
@@ -21,50 +22,6 @@ namespace tetstream::detail {
 struct SurfaceBlock {
     std::vector<Vertex> points;
     std::vector<std::array<std::uint32_t, 3>> triangles;
-};
-
-/// Indices by vertex key, first seen first: a flat table, linear probes,
-/// at most half full (a node-based map costs an allocation and a cache
-/// miss a point).
-class KeyIndex {
-public:
-    /// The index of `key`, or `next` if it is new (then `fresh`).
-    std::uint32_t find_or_add(const VertexKey& key, std::uint32_t next, bool& fresh) {
-        if (2 * (used_ + 1) > slots_.size()) grow();
-        Slot& s = probe(key);
-        fresh = s.index == kEmpty;
-        if (fresh) {
-            s = {key, next};
-            ++used_;
-        }
-        return s.index;
-    }
-    /// Empties it, sized for as many keys as it held: the cost of a clear
-    /// stays that of the last use, however large an earlier one was.
-    void clear() {
-        slots_.assign(std::max<std::size_t>(1024, std::bit_ceil(2 * used_ + 2)), Slot{});
-        used_ = 0;
-    }
-
-private:
-    static constexpr std::uint32_t kEmpty = ~std::uint32_t(0);
-    struct Slot {
-        VertexKey key;
-        std::uint32_t index = kEmpty;
-    };
-    Slot& probe(const VertexKey& key) {
-        const std::size_t mask = slots_.size() - 1;
-        for (std::size_t i = key_hash(key) & mask;; i = (i + 1) & mask)
-            if (slots_[i].index == kEmpty || slots_[i].key == key) return slots_[i];
-    }
-    void grow() {
-        std::vector<Slot> old(2 * slots_.size());
-        old.swap(slots_);
-        for (const Slot& s : old)
-            if (s.index != kEmpty) probe(s.key) = s;
-    }
-    std::vector<Slot> slots_ = std::vector<Slot>(1024);
-    std::size_t used_ = 0;
 };
 
 /// A leaf sink into a block, interning points by key.

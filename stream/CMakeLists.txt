@@ -23,6 +23,7 @@ add_library(tetstream_stream STATIC
   src/surface_refine.cpp
   src/surface_writer.cpp
   src/iso_surface.cpp
+  src/smooth_mesh.cpp
   src/export_mesh.cpp
   src/verify.cpp
   src/describe.cpp)
@@ -35,7 +36,7 @@ target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteri
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
-  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_refine_surface.cpp cli/command_surface.cpp cli/refine_options.cpp cli/verify_options.cpp cli/command_verify.cpp cli/export_options.cpp
+  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_refine_surface.cpp cli/command_surface.cpp cli/command_smooth.cpp cli/refine_options.cpp cli/verify_options.cpp cli/command_verify.cpp cli/export_options.cpp
   cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_merge.cpp cli/command_demo.cpp
   cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -30,6 +30,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_surface_mesh.cpp
   stream_surface_refine.cpp
   stream_iso_surface.cpp
+  stream_smooth_mesh.cpp
   docs_commands.cpp)
 # The MPI driver's tests, where it is built (stream/CMakeLists.txt).
 if(TARGET tetstream-mpi)

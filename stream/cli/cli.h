@@ -38,6 +38,7 @@ Subcommand add_import(CLI::App& app, Context& context);
 Subcommand add_refine(CLI::App& app, Context& context);
 Subcommand add_refine_surface(CLI::App& app, Context& context);
 Subcommand add_surface(CLI::App& app, Context& context);
+Subcommand add_smooth(CLI::App& app, Context& context);
 Subcommand add_verify(CLI::App& app, Context& context);
 Subcommand add_export(CLI::App& app, Context& context);
 Subcommand add_grid(CLI::App& app, Context& context);

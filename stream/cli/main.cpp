@@ -25,7 +25,7 @@ using AddSubcommand = tetstream::cli::Subcommand (*)(CLI::App&, tetstream::cli::
 
 constexpr AddSubcommand kSubcommands[] = {
     tetstream::cli::add_gen,  tetstream::cli::add_import, tetstream::cli::add_refine,
-    tetstream::cli::add_refine_surface, tetstream::cli::add_surface,
+    tetstream::cli::add_refine_surface, tetstream::cli::add_surface, tetstream::cli::add_smooth,
     tetstream::cli::add_verify, tetstream::cli::add_export, tetstream::cli::add_grid,
     tetstream::cli::add_merge, tetstream::cli::add_info, tetstream::cli::add_demo,
     tetstream::cli::add_selftest,

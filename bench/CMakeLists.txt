@@ -9,6 +9,11 @@ target_link_libraries(tetstream-bench-grid PRIVATE tetstream::grid_criteria TBB:
 add_executable(tetstream-bench-quality uniform_quality.cpp)
 target_link_libraries(tetstream-bench-quality PRIVATE tetstream::core tetstream_warnings)
 
+# The quality study's radius ratios by level (bench/quality.sh), of a leaves
+# file or of VTK's tessellator on the same input and rule.
+add_executable(tetstream-bench-quality-levels quality_levels.cpp)
+target_link_libraries(tetstream-bench-quality-levels PRIVATE tetstream::stream tetstream_warnings)
+
 if(TETSTREAM_PEER_VTK)
   find_package(VTK 9 QUIET COMPONENTS CommonCore FiltersCore)
   if(VTK_FOUND)
@@ -19,6 +24,8 @@ if(TETSTREAM_PEER_VTK)
     target_sources(tetstream-bench-grid PRIVATE peer_vtk_grid.cpp peer_vtk_streaming_tessellator.cpp)
     target_compile_definitions(tetstream-bench-grid PRIVATE TETSTREAM_PEER_VTK=1)
     target_link_libraries(tetstream-bench-grid PRIVATE VTK::CommonCore VTK::FiltersCore)
+    target_compile_definitions(tetstream-bench-quality-levels PRIVATE TETSTREAM_PEER_VTK=1)
+    target_link_libraries(tetstream-bench-quality-levels PRIVATE VTK::CommonCore VTK::FiltersCore)
   else()
     message(STATUS "tetstream: VTK not found, the engine benchmark runs without its peer")
   endif()

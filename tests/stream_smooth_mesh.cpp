@@ -78,8 +78,8 @@ TEST_CASE("smooth_mesh: input vertices and edges stay, the boundary stays, the l
     CHECK(r.moved.size() == 3);
     CHECK(r.moved.back() > 0);
     CHECK(r.passes == 1 + 2 * 3);
-    // Better where it matters; never worse at the bottom (the worst leaf is
-    // below keep_quality, so it may only gain).
+    // Better where it matters; the worst leaf never worse (no leaf drops
+    // below the worst of the stars it is in).
     CHECK(r.after.p1 > r.before.p1);
     CHECK(r.after.worst >= r.before.worst);
     const VerifyReport v = test::require_verified((dir / "smooth.tets").string(), box.box);
@@ -148,11 +148,6 @@ TEST_CASE("smooth_mesh: settings that make no sense, an input mesh, a damaged fi
     o.iterations = 0;
     fails(o, "at least one iteration");
     o.iterations = 2;
-    for (const double q : {0.0, -1.0, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
-        o.keep_quality = q;
-        fails(o, "radius ratio in (0, 1]");
-    }
-    o.keep_quality = 0.3;
     o.input = box.box;
     fails(o, "an input mesh, not leaves");
     fs::copy_file(box.leaves, dir / "cut.tets");
@@ -182,7 +177,7 @@ TEST_CASE("cli: smooth reports the quality before and after, as the guide shows;
          {std::pair<std::string, std::string>{" leaves.tets -o leaves.tets", "leaves.tets"},
           {" leaves.tets -o s.vtu", ".tets"},
           {" leaves.tets -o s.tets --iterations 0", "--iterations"},
-          {" leaves.tets -o s.tets --keep-quality 2", "--keep-quality"},
+          {" leaves.tets -o s.tets --iterations nan", "--iterations"},
           {" box.tets -o s.tets", "an input mesh"},
           {" missing.tets -o s.tets", "missing.tets"}}) {
         const test::Run bad = test::run(cli + " smooth" + args);

@@ -20,7 +20,6 @@ json smooth_json(const SmoothOptions& o, const SmoothReport& r, double seconds) 
     return {{"input", o.input},
             {"output", o.output},
             {"iterations", o.iterations},
-            {"keep_quality", o.keep_quality},
             {"threads", r.threads},
             {"seconds", seconds},
             {"leaves", r.leaves},
@@ -62,10 +61,6 @@ Subcommand add_smooth(CLI::App& app, Context& context) {
     cmd->add_option("--iterations", o->iterations, "Smoothing iterations")
         ->capture_default_str()
         ->check(CLI::Range(1u, 1000u));
-    cmd->add_option("--keep-quality", o->keep_quality,
-                    "A leaf may lose radius ratio down to this, never below it (nor below its own)")
-        ->capture_default_str()
-        ->check(CLI::Range(1e-6, 1.0));
     add_threads_option(cmd, o->threads);
     context.add_common(cmd);
     return {cmd, [o, &context] {

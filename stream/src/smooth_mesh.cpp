@@ -53,16 +53,18 @@ Rule rule_of(std::uint32_t level, const OriginFaces* faces, std::size_t n) {
 }
 
 /// A vertex's star as one chunk sees it: the sum of its leaves' centroids
-/// and their count, and the on-face triangle (of the leaves' faces on an
+/// and their count, their least radius ratio, and the on-face triangle (of the leaves' faces on an
 /// input face) with the least key hash, whose normal is the plane's.
 struct Star {
     Vec3 sum{0, 0, 0};
     std::uint32_t count = 0;
+    double worst = 1.0;  ///< the least radius ratio of the star's leaves
     std::uint64_t triangle = kNoTriangle;
     Vec3 normal{0, 0, 0};
     void merge(const Star& o) {
         sum = add(sum, o.sum);
         count += o.count;
+        worst = std::min(worst, o.worst);
         if (o.triangle < triangle || (o.triangle == triangle && o.normal < normal)) {
             triangle = o.triangle;
             normal = o.normal;
@@ -146,7 +148,6 @@ struct PassSettings {
     Stage stage;
     const SeamTable* seams;  ///< the last application's merge (null in the survey), with the proposal's verdicts
     const SeamRules* rules;  ///< the seam vertices' rules, from the survey
-    double keep_quality;
 };
 
 /// A chunk in flight (a chunk_pipeline.h slot).
@@ -159,7 +160,7 @@ struct ChunkSmooth {
     std::vector<Rule> rule;
     std::vector<std::uint8_t> moving, reverted;
     std::vector<std::uint8_t> decided;  ///< the proposal's moves (kept between its pass and the application's)
-    std::vector<double> old_quality;
+    std::vector<double> old_quality, new_quality;
     std::vector<std::pair<std::uint32_t, OriginFaces>> vertex_faces;  ///< (vertex, origin's faces), sorted
     std::vector<OriginFaces> faces;          ///< vertex_faces' second halves
     std::vector<std::uint32_t> faces_begin;  ///< vertex v's: faces[faces_begin[v], faces_begin[v + 1])
@@ -218,10 +219,13 @@ std::pair<std::uint64_t, Vec3> canonical_triangle(const ChunkData& c, const std:
     return {h, cross(sub(pos[v[1]], pos[v[0]]), sub(pos[v[2]], pos[v[0]]))};
 }
 
-/// Each vertex's star at positions `pos`, from this chunk's leaves.
-void gather_stars(const ChunkData& c, const std::vector<Vec3>& pos, ChunkSmooth& s) {
+/// Each vertex's star at positions `pos` (where the leaves' radius ratios
+/// are `quality`), from this chunk's leaves.
+void gather_stars(const ChunkData& c, const std::vector<Vec3>& pos, const std::vector<double>& quality,
+                  ChunkSmooth& s) {
     s.star.assign(c.vertices.size(), Star{});
-    for (const TetRecord& t : c.tets) {
+    for (std::size_t i = 0; i < c.tets.size(); ++i) {
+        const TetRecord& t = c.tets[i];
         Vec3 centroid{0, 0, 0};
         for (const std::uint32_t v : t.v)
             centroid = add(centroid, pos[v]);
@@ -229,6 +233,7 @@ void gather_stars(const ChunkData& c, const std::vector<Vec3>& pos, ChunkSmooth&
         for (const std::uint32_t v : t.v) {
             s.star[v].sum = add(s.star[v].sum, centroid);
             ++s.star[v].count;
+            s.star[v].worst = std::min(s.star[v].worst, quality[i]);
         }
         for (int f = 0; f < 4; ++f) {
             if ((t.faces >> (4 * f) & 0xFu) == kInteriorFace) continue;
@@ -299,26 +304,33 @@ void candidates(const ChunkData& c, const PassSettings& p, ChunkSmooth& s) {
         s.candidate[v] = candidate_of(s.old_pos[v], s.star[v], s.rule[v]);
         s.moving[v] = s.candidate[v] != s.old_pos[v];
     }
-    s.old_quality.resize(c.tets.size());
+}
+
+/// The leaves' radius ratios at positions `pos`.
+void qualities(const ChunkData& c, const std::vector<Vec3>& pos, std::vector<double>& out) {
+    out.resize(c.tets.size());
     for (std::size_t t = 0; t < c.tets.size(); ++t) {
         const auto& v = c.tets[t].v;
-        s.old_quality[t] = quality_of({s.old_pos[v[0]], s.old_pos[v[1]], s.old_pos[v[2]], s.old_pos[v[3]]});
+        out[t] = quality_of({pos[v[0]], pos[v[1]], pos[v[2]], pos[v[3]]});
     }
 }
 
 /// Whether leaf t passes with the moving corners flagged in `at` (bit i:
-/// corner i at its candidate): sound, and not below min(its quality,
-/// keep_quality).
-bool leaf_passes(const ChunkData& c, std::size_t t, unsigned at, const PassSettings& p, ChunkSmooth& s,
-                 double* quality = nullptr) {
+/// corner i at its candidate): sound, and not below the worst leaf that was
+/// around any corner it moves (so no star's worst leaf gets worse, and the
+/// mesh's worst leaf never does).
+bool leaf_passes(const ChunkData& c, std::size_t t, unsigned at, const ChunkSmooth& s, double* quality = nullptr) {
     std::array<Vec3, 4> q;
     for (int i = 0; i < 4; ++i) {
         const std::uint32_t v = c.tets[t].v[i];
         q[i] = at >> i & 1u ? s.candidate[v] : s.old_pos[v];
     }
+    double floor = s.old_quality[t];
+    for (int i = 0; i < 4; ++i)
+        if (at >> i & 1u) floor = std::min(floor, s.star[c.tets[t].v[i]].worst);
     const double r = quality_of(q);
     if (quality) *quality = r;
-    return is_sound_tetrahedron(q[0], q[1], q[2], q[3]) && r >= std::min(s.old_quality[t], p.keep_quality);
+    return is_sound_tetrahedron(q[0], q[1], q[2], q[3]) && r >= floor;
 }
 
 /// Whether leaf t passes with its moving corners off the seam at their
@@ -326,7 +338,7 @@ bool leaf_passes(const ChunkData& c, std::size_t t, unsigned at, const PassSetti
 /// combination: whatever other chunks say of a seam vertex, this leaf
 /// stays good. Returns the corners to send back if it fails: those off the
 /// seam first, the seam's once none is left.
-unsigned robust_failure(const ChunkData& c, std::size_t t, const PassSettings& p, ChunkSmooth& s) {
+unsigned robust_failure(const ChunkData& c, std::size_t t, const ChunkSmooth& s) {
     unsigned local = 0, seam = 0;
     for (int i = 0; i < 4; ++i) {
         const std::uint32_t v = c.tets[t].v[i];
@@ -335,7 +347,7 @@ unsigned robust_failure(const ChunkData& c, std::size_t t, const PassSettings& p
     if (!(local | seam)) return 0;
     // Every subset of the seam corners, by the usual subset walk.
     for (unsigned sub = seam;; sub = (sub - 1) & seam) {
-        if (!leaf_passes(c, t, local | sub, p, s)) return local ? local : seam;
+        if (!leaf_passes(c, t, local | sub, s)) return local ? local : seam;
         if (sub == 0) break;
     }
     return 0;
@@ -345,7 +357,7 @@ unsigned robust_failure(const ChunkData& c, std::size_t t, const PassSettings& p
 /// corners back (robust_failure), then the leaves around a vertex sent
 /// back are tried again, until every leaf passes. The seam vertices sent
 /// back go to the merge, which fixes them everywhere.
-void propose_moves(const ChunkData& c, const PassSettings& p, ChunkSmooth& s) {
+void propose_moves(const ChunkData& c, ChunkSmooth& s) {
     const std::size_t n = c.vertices.size();
     s.reverted.assign(n, 1);  // the first round tries every leaf that moves
     std::vector<std::uint8_t> now(n);
@@ -355,7 +367,7 @@ void propose_moves(const ChunkData& c, const PassSettings& p, ChunkSmooth& s) {
         for (std::size_t t = 0; t < c.tets.size(); ++t) {
             const auto& v = c.tets[t].v;
             if (!(s.reverted[v[0]] | s.reverted[v[1]] | s.reverted[v[2]] | s.reverted[v[3]])) continue;
-            const unsigned back = robust_failure(c, t, p, s);
+            const unsigned back = robust_failure(c, t, s);
             for (int i = 0; i < 4; ++i) {
                 if (!(back >> i & 1u)) continue;
                 const std::uint32_t u = v[i];
@@ -377,12 +389,13 @@ void propose_moves(const ChunkData& c, const PassSettings& p, ChunkSmooth& s) {
 void apply_moves(const ChunkData& c, std::uint64_t k, const PassSettings& p, ChunkSmooth& s) {
     for (std::size_t v = 0; v < c.vertices.size(); ++v)
         s.moving[v] = s.moving[v] && s.decided[v];
+    s.new_quality.resize(c.tets.size());
     for (std::size_t t = 0; t < c.tets.size(); ++t) {
         unsigned at = 0;
         for (int i = 0; i < 4; ++i)
             at |= unsigned(s.moving[c.tets[t].v[i]]) << i;
-        double quality = s.old_quality[t];
-        if (at && !leaf_passes(c, t, at, p, s, &quality))
+        double& quality = s.new_quality[t] = s.old_quality[t];
+        if (at && !leaf_passes(c, t, at, s, &quality))
             throw Error(*p.file + ": chunk " + std::to_string(k) + ", leaf " + std::to_string(t) +
                         " fails the smoothing's check after it passed the proposal (a fault of tetstream smooth)");
         s.quality.add(quality);
@@ -397,23 +410,24 @@ void smooth_chunk(const ChunkData& c, std::uint64_t k, const PassSettings& p, Ch
     s.rules = {};
     s.new_pos = s.old_pos;
     s.quality.clear();
+    qualities(c, s.old_pos, s.old_quality);
     if (p.stage == Stage::survey) {
         survey_chunk(c, k, p, s);
-        gather_stars(c, s.new_pos, s);
-        for (const TetRecord& t : c.tets)
-            s.quality.add(quality_of({s.old_pos[t.v[0]], s.old_pos[t.v[1]], s.old_pos[t.v[2]], s.old_pos[t.v[3]]}));
+        gather_stars(c, s.new_pos, s.old_quality, s);
+        for (const double q : s.old_quality)
+            s.quality.add(q);
         return;
     }
-    gather_stars(c, s.old_pos, s);
+    gather_stars(c, s.old_pos, s.old_quality, s);
     settle_rules(c, p, s);
     candidates(c, p, s);
     if (p.stage == Stage::propose) {
-        propose_moves(c, p, s);
+        propose_moves(c, s);
         s.decided = s.moving;
         return;
     }
     apply_moves(c, k, p, s);
-    gather_stars(c, s.new_pos, s);  // the next proposal's stars
+    gather_stars(c, s.new_pos, s.new_quality, s);  // the next proposal's stars
 }
 
 /// The seam vertices of one chunk into the pass's merge, in chunk order:
@@ -480,8 +494,7 @@ private:
         std::vector<VertexKey> sent_back;
         std::uint64_t moved = 0, sent = 0;
         quality_.clear();
-        const PassSettings settings{&in_.path(), stage, stage == Stage::survey ? nullptr : &seams_, &seam_rules_,
-                                    o_.keep_quality};
+        const PassSettings settings{&in_.path(), stage, stage == Stage::survey ? nullptr : &seams_, &seam_rules_};
         for_each_chunk<ChunkSmooth>(
             in_, 0, in_.chunk_count(), ChunkPipelineSettings{o_.threads},
             [&](std::uint64_t k, const ChunkData& c, ChunkSmooth& s) {
@@ -584,8 +597,6 @@ private:
 
 SmoothReport smooth_mesh(const SmoothOptions& o) {
     if (o.iterations == 0) throw SettingError("smoothing needs at least one iteration");
-    if (!(o.keep_quality > 0.0 && o.keep_quality <= 1.0))
-        throw SettingError("the kept quality must be a radius ratio in (0, 1]");
     TetsReader in(o.input);
     if (in.header().kind != TetsKind::leaves)
         throw SettingError(printable(o.input) + ": an input mesh, not leaves: its vertices are all input vertices, "

@@ -12,9 +12,9 @@
 //   face's plane, so each input tetrahedron's leaves still fill it exactly
 //   (verify --input checks every one) and the boundary stays the input's;
 // - a move is kept only if no leaf it touches becomes unsound (inverted or
-//   flat, is_sound_tetrahedron) or drops below min(its radius ratio,
-//   keep_quality): "smart" Laplacian smoothing, which never makes a bad
-//   leaf worse.
+//   flat, is_sound_tetrahedron) or drops below the worst leaf that was
+//   around any vertex it moves: "smart" Laplacian smoothing. No star's
+//   worst leaf gets worse, so neither does the mesh's.
 //
 // All moves of an iteration are tried at once (Jacobi), so no order or
 // thread count changes the result. Which rule holds for a vertex, its
@@ -56,9 +56,6 @@ struct SmoothOptions {
     std::string input;   ///< leaves (.tets) or a dataset directory
     std::string output;  ///< .tets
     unsigned iterations = 5;
-    /// A leaf may lose quality down to this radius ratio, never below it
-    /// (or below its own ratio, if that is lower). In (0, 1].
-    double keep_quality = 0.3;
     std::string generator;
     ProgressCallback progress;  ///< empty: silent (progress.h)
     unsigned threads = 0;       ///< 0: every core (chunk_pipeline.h)

@@ -169,8 +169,16 @@ void add_vtk(const std::string& mesh, LevelCriterion* criterion, int max_subdivi
                 const Vertex& v = c.vertices[t.v[i]];
                 const Vec3& x = v.position;
                 const double level = v.level;
-                const double r[10] = {x[0], x[1], x[2], kParametric[i][0], kParametric[i][1], kParametric[i][2],
-                                      criterion->phi(x.data()) < 0.0 ? -1.0 : 1.0, dot(x, x), level, level * level};
+                const double r[10] = {x[0],
+                                      x[1],
+                                      x[2],
+                                      kParametric[i][0],
+                                      kParametric[i][1],
+                                      kParametric[i][2],
+                                      criterion->phi(x.data()) < 0.0 ? -1.0 : 1.0,
+                                      dot(x, x),
+                                      level,
+                                      level * level};
                 std::copy(r, r + 10, record[i]);
             }
             tessellator->AdaptivelySample3Facet(record[0], record[1], record[2], record[3]);

@@ -150,8 +150,9 @@ int main(int argc, char** argv) {
         std::printf("surfaces beside volumeToMesh on %s (voxel %g); sphere centre (%g %g %g), radius %g\n\n",
                     field.label().c_str(), field.voxel, sphere.center[0], sphere.center[1], sphere.center[2],
                     sphere.radius);
-        std::printf("| surface | triangles | points | open / non-manifold edges | mean distance | max distance | "
-                    "least angle | 1st pct. angle | seconds |\n|---|---|---|---|---|---|---|---|---|\n");
+        std::printf(
+            "| surface | triangles | points | open / non-manifold edges | mean distance | max distance | "
+            "least angle | 1st pct. angle | seconds |\n|---|---|---|---|---|---|---|---|---|\n");
         char text[32];
         std::snprintf(text, sizeof text, "%.3f (best of %d)", seconds, repeat);
         row("volumeToMesh", measure(vdb, sphere), text);

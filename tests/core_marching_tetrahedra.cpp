@@ -3,8 +3,8 @@
 // of that sign pattern: exactly the edges whose corners differ are cut,
 // each once, in a cycle whose consecutive edges share a face, and the cut
 // faces the side where the linear interpolant grows.
-#include <catch2/catch.hpp>
 #include <bit>
+#include <catch2/catch.hpp>
 #include <random>
 
 #include "tetstream/core/geometry.h"

@@ -131,7 +131,7 @@ TEST_CASE("chunk_pipeline: every chunk once, decoded as read_chunk decodes it, c
     }
 }
 
-TEST_CASE("chunk_pipeline: an error in any stage stops it and reaches the caller; a corrupt chunk names its file",
+TEST_CASE("chunk_pipeline: an error in any stage stops it and reaches the caller, a corrupt chunk names its file",
           "[stream][chunk_pipeline]") {
     const auto dir = test::work_dir("chunk_pipeline_errors");
     const Leaves files = refined_box(dir);

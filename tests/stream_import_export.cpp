@@ -324,7 +324,7 @@ TEST_CASE("import_export: a damaged file's bytes are quoted escaped, and a .vtu'
     }
 }
 
-TEST_CASE("import: a mesh in any units within +-1e75 imports alike; beyond, or too small, it is refused",
+TEST_CASE("import: a mesh in any units within +-1e75 imports alike, beyond, or too small, it is refused",
           "[stream][import][reliability]") {
     const auto dir = test::work_dir("import_scales");
     // Two tetrahedra, one of each orientation, scaled by s.

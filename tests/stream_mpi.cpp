@@ -105,7 +105,7 @@ TEST_CASE("mpi: 1, 2 and 3 ranks give the single run's leaves and digest, and th
     CHECK_THAT(file.output, Catch::Contains("tetstream-mpi writes a dataset"));
 }
 
-TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and fails as it fails; export writes its bytes",
+TEST_CASE("mpi: verify on 1, 2 and 3 ranks reports what one process reports, and fails as it fails, export writes its bytes",
           "[stream][mpi][dataset][cli]") {
     const auto dir = test::work_dir("mpi_verify");
     const std::string cli = "cd " + dir.string() + " && ";

@@ -272,7 +272,7 @@ TEST_CASE("refine_stream: runs over any partition of the work blocks write the w
     CHECK(sink.pieces == 0);
 }
 
-TEST_CASE("refine_stream: settings out of range are SettingErrors before any work; errors share one root",
+TEST_CASE("refine_stream: settings out of range are SettingErrors before any work, errors share one root",
           "[stream][refine_stream]") {
     const auto dir = test::work_dir("refine_stream_settings");
     const std::string box = make_box(dir, 2);

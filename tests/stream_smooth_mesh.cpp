@@ -158,7 +158,7 @@ TEST_CASE("smooth_mesh: settings that make no sense, an input mesh, a damaged fi
         CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
 }
 
-TEST_CASE("cli: smooth reports the quality before and after, as the guide shows; misuse is refused",
+TEST_CASE("cli: smooth reports the quality before and after, as the guide shows, misuse is refused",
           "[stream][cli][smooth_mesh]") {
     const auto dir = test::work_dir("cli_smooth");
     test::refined_box(dir, 0.03);

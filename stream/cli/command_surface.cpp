@@ -38,12 +38,12 @@ json iso_surface_json(const IsoSurfaceOptions& o, const IsoSurfaceReport& r, dou
 }
 
 void print_iso_surface(const IsoSurfaceOptions& o, const IsoSurfaceReport& r, double seconds) {
-    std::printf("%s: %llu triangles over %llu points, the level %g of '%s' cut from %llu of %llu leaves in %.3f s on "
-                "%u threads\n",
-                o.output.c_str(), static_cast<unsigned long long>(r.triangles),
-                static_cast<unsigned long long>(r.points), o.iso, printable(r.attribute_name).c_str(),
-                static_cast<unsigned long long>(r.cut_leaves), static_cast<unsigned long long>(r.leaves), seconds,
-                r.threads);
+    std::printf(
+        "%s: %llu triangles over %llu points, the level %g of '%s' cut from %llu of %llu leaves in %.3f s on "
+        "%u threads\n",
+        o.output.c_str(), static_cast<unsigned long long>(r.triangles), static_cast<unsigned long long>(r.points),
+        o.iso, printable(r.attribute_name).c_str(), static_cast<unsigned long long>(r.cut_leaves),
+        static_cast<unsigned long long>(r.leaves), seconds, r.threads);
     std::printf("  %llu points shared between chunks; values from %g to %g\n",
                 static_cast<unsigned long long>(r.shared_points), r.value_min, r.value_max);
     if (r.edges_counted)

@@ -336,8 +336,8 @@ std::uint32_t find_attribute(const TetsReader& in, const IsoSurfaceOptions& o) {
         if (h.attribute_names[a] == o.attribute) return a;
         names += (a ? ", '" : "'") + printable(h.attribute_names[a]) + "'";
     }
-    throw SettingError(printable(o.input) + ": no vertex attribute named '" + printable(o.attribute) +
-                       "' (it has " + names + ")");
+    throw SettingError(printable(o.input) + ": no vertex attribute named '" + printable(o.attribute) + "' (it has " +
+                       names + ")");
 }
 
 }  // namespace

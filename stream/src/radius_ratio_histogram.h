@@ -31,8 +31,8 @@ inline double leaf_radius_ratio(const Vec3& a, const Vec3& b, const Vec3& c, con
     const double p = std::sqrt(dot(u, u) * dot(z, z));
     const double q = std::sqrt(dot(v, v) * dot(y, y));
     const double r = std::sqrt(dot(w, w) * dot(x, x));
-    const double heron = std::sqrt(std::fmax(0.0, (p + q + r) * (p + q - r))) *
-                         std::sqrt(std::fmax(0.0, (p - q + r) * (-p + q + r)));
+    const double heron =
+        std::sqrt(std::fmax(0.0, (p + q + r) * (p + q - r))) * std::sqrt(std::fmax(0.0, (p - q + r) * (-p + q + r)));
     return 12.0 * (six_volume / normals) * (six_volume / heron);
 }
 
@@ -85,7 +85,8 @@ public:
         std::uint64_t seen = 0;
         for (std::size_t b = kBins; b-- > 0;) {
             seen += bins_[b];
-            if (seen >= std::max<std::uint64_t>(want, 1)) return std::bit_cast<double>(kOne - (std::uint64_t(b) << kShift));
+            if (seen >= std::max<std::uint64_t>(want, 1))
+                return std::bit_cast<double>(kOne - (std::uint64_t(b) << kShift));
         }
         return 1.0;
     }
@@ -94,8 +95,8 @@ public:
 private:
     static std::uint64_t bits(double q) { return std::bit_cast<std::uint64_t>(q); }
     static constexpr std::uint64_t kOne = 0x3FF0000000000000ULL;  // 1.0
-    static constexpr int kShift = 52 - 7;                          // 2^7 bins an octave
-    static constexpr std::size_t kBins = 67 * 128;                 // 2^-67 < 1e-20
+    static constexpr int kShift = 52 - 7;                         // 2^7 bins an octave
+    static constexpr std::size_t kBins = 67 * 128;                // 2^-67 < 1e-20
     std::vector<std::uint64_t> bins_ = std::vector<std::uint64_t>(kBins, 0);
     double worst_ = 1.0;
     std::uint64_t count_ = 0;

@@ -53,8 +53,9 @@ Rule rule_of(std::uint32_t level, const OriginFaces* faces, std::size_t n) {
 }
 
 /// A vertex's star as one chunk sees it: the sum of its leaves' centroids
-/// and their count, their least radius ratio, and the on-face triangle (of the leaves' faces on an
-/// input face) with the least key hash, whose normal is the plane's.
+/// and their count, their least radius ratio, and the on-face triangle (of
+/// the leaves' faces on an input face) with the least key hash, whose
+/// normal is the plane's.
 struct Star {
     Vec3 sum{0, 0, 0};
     std::uint32_t count = 0;
@@ -82,7 +83,8 @@ struct SeamVertex {
     Rule rule() const { return rule_of(level, faces.data(), faces.size()); }
     void merge_faces(const OriginFaces* f, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i) {
-            auto it = std::find_if(faces.begin(), faces.end(), [&](const OriginFaces& x) { return x.first == f[i].first; });
+            auto it =
+                std::find_if(faces.begin(), faces.end(), [&](const OriginFaces& x) { return x.first == f[i].first; });
             if (it == faces.end())
                 faces.push_back(f[i]);
             else
@@ -162,13 +164,13 @@ struct ChunkSmooth {
     std::vector<std::uint8_t> decided;  ///< the proposal's moves (kept between its pass and the application's)
     std::vector<double> old_quality, new_quality;
     std::vector<std::pair<std::uint32_t, OriginFaces>> vertex_faces;  ///< (vertex, origin's faces), sorted
-    std::vector<OriginFaces> faces;          ///< vertex_faces' second halves
+    std::vector<OriginFaces> faces;                                   ///< vertex_faces' second halves
     std::vector<std::uint32_t> faces_begin;  ///< vertex v's: faces[faces_begin[v], faces_begin[v + 1])
     std::vector<VertexKey> sent_back_keys;
     std::uint64_t moved = 0, sent_back = 0;
     std::array<std::uint64_t, 3> rules{};  ///< vertices off the seam, by rule (first pass)
-    RadiusRatioHistogram quality;           ///< of the leaves at their new positions
-    ChunkData out;                          ///< the chunk at its new positions, for the output
+    RadiusRatioHistogram quality;          ///< of the leaves at their new positions
+    ChunkData out;                         ///< the chunk at its new positions, for the output
 };
 
 /// The faces of their input tetrahedra each vertex of the chunk lies on,
@@ -212,7 +214,8 @@ void local_faces(const ChunkData& c, ChunkSmooth& s) {
 /// the corners taken in key order: the same in every chunk that has it.
 std::pair<std::uint64_t, Vec3> canonical_triangle(const ChunkData& c, const std::vector<Vec3>& pos,
                                                   std::array<std::uint32_t, 3> v) {
-    std::sort(v.begin(), v.end(), [&](std::uint32_t a, std::uint32_t b) { return c.vertices[a].key < c.vertices[b].key; });
+    std::sort(v.begin(), v.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return c.vertices[a].key < c.vertices[b].key; });
     std::uint64_t h = 0x9e3779b97f4a7c15ULL;
     for (const std::uint32_t i : v)
         h = detail::fmix64(h ^ key_hash(c.vertices[i].key));
@@ -453,8 +456,9 @@ public:
     Smoother(const SmoothOptions& o, TetsReader& in)
         : o_(o),
           in_(in),
-          positions_{std::make_unique<RecordFile<Vec3>>(directory_of(o.output), printable(o.output) + " (positions spool)"),
-                     std::make_unique<RecordFile<Vec3>>(directory_of(o.output), printable(o.output) + " (positions spool)")},
+          positions_{
+              std::make_unique<RecordFile<Vec3>>(directory_of(o.output), printable(o.output) + " (positions spool)"),
+              std::make_unique<RecordFile<Vec3>>(directory_of(o.output), printable(o.output) + " (positions spool)")},
           flags_(directory_of(o.output), printable(o.output) + " (flags spool)"),
           decisions_(directory_of(o.output), printable(o.output) + " (decisions spool)"),
           progress_(o.progress, "smooth", in.chunk_count() * (2 * o.iterations + 1)) {
@@ -599,8 +603,9 @@ SmoothReport smooth_mesh(const SmoothOptions& o) {
     if (o.iterations == 0) throw SettingError("smoothing needs at least one iteration");
     TetsReader in(o.input);
     if (in.header().kind != TetsKind::leaves)
-        throw SettingError(printable(o.input) + ": an input mesh, not leaves: its vertices are all input vertices, "
-                                                "which smoothing keeps");
+        throw SettingError(printable(o.input) +
+                           ": an input mesh, not leaves: its vertices are all input vertices, "
+                           "which smoothing keeps");
     return Smoother(o, in).run();
 }
 

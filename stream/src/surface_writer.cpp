@@ -102,22 +102,23 @@ SurfaceWriter::~SurfaceWriter() = default;
 
 void SurfaceWriter::add_points(const SurfacePoint* points, std::size_t n) {
     if (extension_ == ".ply" && points_ + n > 0xFFFFFFFFu)
-        throw SettingError(printable(path_) + ": more than 2^32 - 1 points, past a .ply file's 32-bit numbers: "
-                                              "write .vtp");
+        throw SettingError(printable(path_) +
+                           ": more than 2^32 - 1 points, past a .ply file's 32-bit numbers: "
+                           "write .vtp");
     spools_->points.write(points, n * sizeof(SurfacePoint));
     points_ += n;
 }
 
-void SurfaceWriter::add_triangles(const SurfaceTriangle* triangles, const std::array<Vec3, 3>* corners,
-                                  std::size_t n) {
+void SurfaceWriter::add_triangles(const SurfaceTriangle* triangles, const std::array<Vec3, 3>* corners, std::size_t n) {
     for (std::size_t t = 0; t < n; ++t)
         for (const std::uint64_t v : triangles[t])
             if (v >= points_)
                 throw Error(printable(path_) + ": triangle " + std::to_string(triangles_ + t) + " names point " +
                             std::to_string(v) + " of " + std::to_string(points_));
     if (extension_ == ".stl" && triangles_ + n > 0xFFFFFFFFu)
-        throw SettingError(printable(path_) + ": more than 2^32 - 1 triangles, more than a binary STL file counts: "
-                                              "write .ply or .vtp");
+        throw SettingError(printable(path_) +
+                           ": more than 2^32 - 1 triangles, more than a binary STL file counts: "
+                           "write .ply or .vtp");
     spools_->triangles.write(triangles, n * sizeof(SurfaceTriangle));
     triangles_ += n;
     if (!spools_->facets) return;
@@ -164,9 +165,8 @@ void write_obj(AtomicOutputFile& out, detail::Spool& points, detail::Spool& tria
     });
 }
 
-void write_ply(ValueWriter& out, detail::Spool& points, detail::Spool& triangles,
-               const std::vector<std::string>& names, const std::string& generator, std::uint64_t point_count,
-               std::uint64_t triangle_count) {
+void write_ply(ValueWriter& out, detail::Spool& points, detail::Spool& triangles, const std::vector<std::string>& names,
+               const std::string& generator, std::uint64_t point_count, std::uint64_t triangle_count) {
     const auto attributes = static_cast<std::uint32_t>(names.size());
     std::string header = "ply\nformat binary_little_endian 1.0\ncomment " + printable(generator) + "\nelement vertex ";
     header += std::to_string(point_count);
@@ -197,8 +197,8 @@ void write_ply(ValueWriter& out, detail::Spool& points, detail::Spool& triangles
 /// VTK XML PolyData, one piece, every array raw in the appended block
 /// (UInt64 sizes): the levels, the attributes, the points, the triangles'
 /// connectivity and offsets. Each point array is one pass over the spool.
-void write_vtp(ValueWriter& out, detail::Spool& points, detail::Spool& triangles,
-               const std::vector<std::string>& names, std::uint64_t np, std::uint64_t nt) {
+void write_vtp(ValueWriter& out, detail::Spool& points, detail::Spool& triangles, const std::vector<std::string>& names,
+               std::uint64_t np, std::uint64_t nt) {
     const auto attributes = static_cast<std::uint32_t>(names.size());
     std::uint64_t offset = 0;
     std::string xml =

@@ -75,10 +75,9 @@ constexpr IsoPolygon make_iso_polygon(unsigned mask) {
     int ni = 0, no = 0;
     for (int c = 0; c < 4; ++c)
         (mask >> c & 1u ? in[ni++] : outs[no++]) = c;
-    std::array<std::uint8_t, 4> e{static_cast<std::uint8_t>(tet_edge_of(in[0], outs[0])),
-                                  static_cast<std::uint8_t>(tet_edge_of(in[0], outs[1])),
-                                  static_cast<std::uint8_t>(tet_edge_of(in[1], outs[1])),
-                                  static_cast<std::uint8_t>(tet_edge_of(in[1], outs[0]))};
+    std::array<std::uint8_t, 4> e{
+        static_cast<std::uint8_t>(tet_edge_of(in[0], outs[0])), static_cast<std::uint8_t>(tet_edge_of(in[0], outs[1])),
+        static_cast<std::uint8_t>(tet_edge_of(in[1], outs[1])), static_cast<std::uint8_t>(tet_edge_of(in[1], outs[0]))};
     if (odd_permutation({in[0], in[1], outs[0], outs[1]})) e = {e[3], e[2], e[1], e[0]};
     out.count = 4;
     out.edges = e;

@@ -55,7 +55,7 @@ struct IsoSurfaceOptions {
 
 struct IsoSurfaceReport {
     std::uint64_t leaves = 0;
-    std::uint64_t cut_leaves = 0;     ///< leaves the level set passes through
+    std::uint64_t cut_leaves = 0;  ///< leaves the level set passes through
     std::uint64_t points = 0;
     std::uint64_t triangles = 0;
     std::uint64_t shared_points = 0;  ///< points found again in a later chunk (numbered once)

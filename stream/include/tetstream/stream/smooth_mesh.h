@@ -71,9 +71,9 @@ struct SmoothReport {
     std::uint64_t leaves = 0;
     /// Distinct vertices by rule, counted on the first pass.
     std::uint64_t free_vertices = 0, face_vertices = 0, fixed_vertices = 0;
-    std::vector<std::uint64_t> moved;     ///< vertices moved, each iteration
-    std::vector<std::uint64_t> sent_back; ///< moves sent back by the leaves' check, each iteration
-    std::uint64_t passes = 0;  ///< over the leaves: 1 + 2 an iteration
+    std::vector<std::uint64_t> moved;      ///< vertices moved, each iteration
+    std::vector<std::uint64_t> sent_back;  ///< moves sent back by the leaves' check, each iteration
+    std::uint64_t passes = 0;              ///< over the leaves: 1 + 2 an iteration
     QualitySummary before, after;
     unsigned threads = 0;
 };

@@ -71,7 +71,8 @@ Subcommand add_surface(CLI::App& app, Context& context) {
         ->check(any_finite_number());
     cmd->add_option("--smooth", o->smooth_iterations,
                     "Taubin smoothing iterations over the triangles (holds the surface in memory)")
-        ->capture_default_str();
+        ->capture_default_str()
+        ->check(CLI::Range(0u, 10000u));
     add_threads_option(cmd, o->threads);
     context.add_common(cmd);
     return {cmd, [o, &context] {

@@ -21,7 +21,6 @@
 #include "tetstream/stream/face_matching.h"
 #include "tetstream/stream/surface_writer.h"
 #include "tetstream/stream/tets_file.h"
-#include "tetstream/stream/vertex_numbering.h"
 
 namespace tetstream {
 namespace {
@@ -37,11 +36,11 @@ struct CutSettings {
 /// its own, first seen first.
 struct ChunkCut {
     FaceMatchScratch scratch;
-    std::vector<std::uint8_t> on_seam;  ///< a leaf vertex on a face the chunk leaves open
+    std::vector<TetRecord> cut_tets;    ///< the leaves the level set passes through
     detail::KeyIndex index;             ///< point by the key of its edge
     std::vector<SurfacePoint> points;
     std::vector<VertexKey> keys;
-    std::vector<std::uint8_t> seam;  ///< both ends of its edge on the seam: another chunk may hold it
+    std::vector<std::uint8_t> seam;  ///< on a face the chunk leaves open: another chunk may hold it
     std::vector<std::array<std::uint32_t, 3>> triangles;
     std::uint64_t cut_leaves = 0;
     double value_min = HUGE_VAL, value_max = -HUGE_VAL;
@@ -54,44 +53,79 @@ struct ChunkCut {
     throw FormatError(*s.file + text);
 }
 
-/// The point where the level set cuts the edge (u, w) of the chunk: made
+/// The point where the level set cuts the edge (a, b) of the chunk: made
 /// from its corners in key order, so any chunk holding the edge makes it
 /// bit for bit.
-std::uint32_t cut_point(const ChunkData& c, std::uint32_t u, std::uint32_t w, const CutSettings& s, ChunkCut& out) {
-    const Vertex* lo = &c.vertices[u];
-    const Vertex* hi = &c.vertices[w];
-    if (hi->key < lo->key) std::swap(lo, hi), std::swap(u, w);
+std::uint32_t cut_point(const Vertex& a, const Vertex& b, const CutSettings& s, ChunkCut& out) {
+    const CanonicalEdge edge = canonical_edge(a, b);
+    const Vertex* lo = edge.lo;
+    const Vertex* hi = edge.hi;
     const VertexKey key = midpoint_key(lo->key, hi->key);
     bool fresh = false;
-    const std::uint32_t i = out.index.find_or_add(key, static_cast<std::uint32_t>(out.points.size()), fresh);
-    if (!fresh) return i;
+    const std::uint32_t index = out.index.find_or_add(key, static_cast<std::uint32_t>(out.points.size()), fresh);
+    if (!fresh) return index;
     const double t = iso_fraction(lo->attributes[s.attribute], hi->attributes[s.attribute], s.iso);
     SurfacePoint& p = out.points.emplace_back();
     for (int k = 0; k < 3; ++k)
         p.position[k] = lo->position[k] + t * (hi->position[k] - lo->position[k]);
-    for (int a = 0; a < kMaxVertexAttributes; ++a)
-        p.attributes[a] = lo->attributes[a] + t * (hi->attributes[a] - lo->attributes[a]);
+    for (int i = 0; i < kMaxVertexAttributes; ++i)
+        p.attributes[i] = lo->attributes[i] + t * (hi->attributes[i] - lo->attributes[i]);
     p.attributes[s.attribute] = s.iso;
     p.level = std::max(lo->level, hi->level);
     out.keys.push_back(key);
-    out.seam.push_back(out.on_seam[u] && out.on_seam[w]);
-    return i;
+    out.seam.push_back(0);  // mark_seam_points sets it
+    return index;
 }
 
-/// The cut of one leaf: none, a triangle, or a quadrilateral split along
-/// its shorter diagonal (the diagonal lies inside the leaf, so the choice
-/// is the leaf's alone).
-void cut_leaf(const ChunkData& c, const TetRecord& t, const CutSettings& s, ChunkCut& out) {
+unsigned inside_mask(const ChunkData& c, const TetRecord& t, const CutSettings& s) {
     std::array<double, 4> f;
     for (int i = 0; i < 4; ++i)
         f[i] = c.vertices[t.v[i]].attributes[s.attribute];
-    const IsoPolygon& polygon = iso_polygon(iso_inside_mask(f, s.iso));
-    if (polygon.count == 0) return;
-    ++out.cut_leaves;
+    return iso_inside_mask(f, s.iso);
+}
+
+/// The leaves the level set passes through.
+void find_cut_leaves(const ChunkData& c, const CutSettings& s, ChunkCut& out) {
+    out.cut_tets.clear();
+    for (const TetRecord& t : c.tets)
+        if (iso_polygon(inside_mask(c, t, s)).count) out.cut_tets.push_back(t);
+}
+
+/// Marks the points another chunk can hold: those on a cut edge of a face
+/// the cut leaves leave open. Every leaf around a cut edge is cut, so a
+/// face with a cut edge that no cut leaf of the chunk shares is open in the
+/// chunk: its twin is in another chunk. Matching the cut leaves alone is a
+/// third of the work of matching the chunk.
+void mark_seam_points(const ChunkData& c, std::uint64_t k, const CutSettings& s, ChunkCut& out) {
+    std::uint64_t interior = 0;
+    match_tet_faces(
+        c.vertices.size(), out.cut_tets, out.scratch,
+        [&](std::uint32_t t, std::uint8_t f, bool) {
+            const auto& face = kTetFaceCorners[f];
+            for (int i = 0; i < 3; ++i) {
+                const Vertex& a = c.vertices[out.cut_tets[t].v[face[i]]];
+                const Vertex& b = c.vertices[out.cut_tets[t].v[face[(i + 1) % 3]]];
+                if ((a.attributes[s.attribute] < s.iso) == (b.attributes[s.attribute] < s.iso)) continue;
+                const CanonicalEdge e = canonical_edge(a, b);
+                bool fresh = false;
+                out.seam[out.index.find_or_add(midpoint_key(e.lo->key, e.hi->key), 0, fresh)] = 1;
+            }
+        },
+        [&](const std::string& msg) {
+            throw FormatError(*s.file + ": chunk " + std::to_string(k) + ": " + msg + " (run tetstream verify)");
+        },
+        interior);
+}
+
+/// The cut of one leaf: a triangle, or a quadrilateral split along its
+/// shorter diagonal (the diagonal lies inside the leaf, so the choice is the
+/// leaf's alone).
+void cut_leaf(const ChunkData& c, const TetRecord& t, const CutSettings& s, ChunkCut& out) {
+    const IsoPolygon& polygon = iso_polygon(inside_mask(c, t, s));
     std::array<std::uint32_t, 4> q{};
     for (int k = 0; k < polygon.count; ++k) {
         const auto& e = kTetEdgeCorners[polygon.edges[k]];
-        q[k] = cut_point(c, t.v[e[0]], t.v[e[1]], s, out);
+        q[k] = cut_point(c.vertices[t.v[e[0]]], c.vertices[t.v[e[1]]], s, out);
     }
     if (polygon.count == 3) {
         out.triangles.push_back({q[0], q[1], q[2]});
@@ -110,13 +144,11 @@ void cut_leaf(const ChunkData& c, const TetRecord& t, const CutSettings& s, Chun
 }
 
 void cut_chunk(const ChunkData& c, std::uint64_t k, const CutSettings& s, ChunkCut& out) {
-    CrossChunkNumbering::find_seam(c, k, *s.file, out.scratch, out.on_seam);
     out.index.clear();
     out.points.clear();
     out.keys.clear();
     out.seam.clear();
     out.triangles.clear();
-    out.cut_leaves = 0;
     out.value_min = HUGE_VAL;
     out.value_max = -HUGE_VAL;
     for (std::size_t i = 0; i < c.vertices.size(); ++i) {
@@ -125,8 +157,11 @@ void cut_chunk(const ChunkData& c, std::uint64_t k, const CutSettings& s, ChunkC
         out.value_min = std::min(out.value_min, v);
         out.value_max = std::max(out.value_max, v);
     }
-    for (const TetRecord& t : c.tets)
+    find_cut_leaves(c, s, out);
+    out.cut_leaves = out.cut_tets.size();
+    for (const TetRecord& t : out.cut_tets)
         cut_leaf(c, t, s, out);
+    mark_seam_points(c, k, s, out);
 }
 
 /// One number for each distinct point, over the chunks in order: a seam

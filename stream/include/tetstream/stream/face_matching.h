@@ -105,12 +105,18 @@ struct FaceMatchScratch {
 /// come depth-first and their vertices are numbered as they appear, so the
 /// counting sort's writes stay close together; a hash table's probes go all
 /// over a table of 8 slots a tetrahedron, a cache miss each.
+///
+/// match_tet_faces takes the tetrahedra as a list over `vertex_count` local
+/// vertices: all of a chunk's (match_chunk_faces, below), or some of them,
+/// among which a face left open is open in the chunk or shared with one of
+/// the others (the iso-surface matches only the leaves it cuts: every leaf
+/// around a cut edge is cut). `open` gets indices into the list.
 template <class Open, class Error>
-void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& open, Error&& error,
-                       std::uint64_t& interior) {
+void match_tet_faces(std::size_t vertex_count, const std::vector<TetRecord>& tet_records, FaceMatchScratch& scratch,
+                     Open&& open, Error&& error, std::uint64_t& interior) {
     using Face = FaceMatchScratch::Face;
     static_assert(kMaxChunkVertices <= std::uint64_t(1) << 30 && kMaxChunkTets <= std::uint64_t(1) << 29);
-    const auto tets = static_cast<std::uint32_t>(c.tets.size());
+    const auto tets = static_cast<std::uint32_t>(tet_records.size());
     std::vector<std::uint32_t>& start = scratch.start;
     std::vector<Face>& faces = scratch.faces;
     // A face's bucket: its middle local index and 3 bits of the other two,
@@ -121,10 +127,10 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
     const auto bucket = [](const std::array<std::uint32_t, 3>& v) {
         return std::size_t(v[1]) << 3 | ((v[0] ^ v[2]) & 7u);
     };
-    start.assign((c.vertices.size() << 3) + 2, 0);
+    start.assign((vertex_count << 3) + 2, 0);
     scratch.sorted.resize(tets);
     for (std::uint32_t t = 0; t < tets; ++t) {
-        const detail::SortedCorners s = scratch.sorted[t] = detail::sort_corners(c.tets[t].v);
+        const detail::SortedCorners s = scratch.sorted[t] = detail::sort_corners(tet_records[t].v);
         for (int i = 0; i < 4; ++i)
             ++start[bucket(s.face(i)) + 2];
     }
@@ -174,6 +180,13 @@ void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& ope
             first = run;
         }
     }
+}
+
+/// match_tet_faces over every tetrahedron of the chunk.
+template <class Open, class Error>
+void match_chunk_faces(const ChunkData& c, FaceMatchScratch& scratch, Open&& open, Error&& error,
+                       std::uint64_t& interior) {
+    match_tet_faces(c.vertices.size(), c.tets, scratch, open, error, interior);
 }
 
 }  // namespace tetstream

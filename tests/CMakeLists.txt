@@ -14,6 +14,7 @@ set(TETSTREAM_TEST_SOURCES
   core_conformity.cpp
   core_quality.cpp
   core_marching_tetrahedra.cpp
+  core_inner_points.cpp
   stream_tets_file.cpp
   stream_refine_job.cpp
   stream_refine_stream.cpp

@@ -319,9 +319,9 @@ void qualities(const ChunkData& c, const std::vector<Vec3>& pos, std::vector<dou
 }
 
 /// Whether leaf t passes with the moving corners flagged in `at` (bit i:
-/// corner i at its candidate): sound, and not below the worst leaf that was
-/// around any corner it moves (so no star's worst leaf gets worse, and the
-/// mesh's worst leaf never does).
+/// corner i at its candidate): sound, and not below the worst of the leaves
+/// that were around the corners it moves (so the mesh's worst leaf never
+/// gets worse).
 bool leaf_passes(const ChunkData& c, std::size_t t, unsigned at, const ChunkSmooth& s, double* quality = nullptr) {
     std::array<Vec3, 4> q;
     for (int i = 0; i < 4; ++i) {

@@ -12,9 +12,10 @@
 //   face's plane, so each input tetrahedron's leaves still fill it exactly
 //   (verify --input checks every one) and the boundary stays the input's;
 // - a move is kept only if no leaf it touches becomes unsound (inverted or
-//   flat, is_sound_tetrahedron) or drops below the worst leaf that was
-//   around any vertex it moves: "smart" Laplacian smoothing. No star's
-//   worst leaf gets worse, so neither does the mesh's.
+//   flat, is_sound_tetrahedron) or drops below the worst of the leaves
+//   that were around the vertices it moves: "smart" Laplacian smoothing. A
+//   leaf never drops below a worst leaf already there, so the mesh's worst
+//   leaf never gets worse.
 //
 // All moves of an iteration are tried at once (Jacobi), so no order or
 // thread count changes the result. Which rule holds for a vertex, its

@@ -10,7 +10,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <unordered_map>
 #include <vector>
 
 #include "tetstream/core/error.h"
@@ -21,6 +20,7 @@
 #include "tetstream/stream/face_matching.h"
 #include "tetstream/stream/surface_writer.h"
 #include "tetstream/stream/tets_file.h"
+#include "tetstream/stream/vertex_numbering.h"
 
 namespace tetstream {
 namespace {
@@ -36,8 +36,8 @@ struct CutSettings {
 /// its own, first seen first.
 struct ChunkCut {
     FaceMatchScratch scratch;
-    std::vector<TetRecord> cut_tets;    ///< the leaves the level set passes through
-    detail::KeyIndex index;             ///< point by the key of its edge
+    std::vector<TetRecord> cut_tets;  ///< the leaves the level set passes through
+    detail::KeyIndex index;           ///< point by the key of its edge
     std::vector<SurfacePoint> points;
     std::vector<VertexKey> keys;
     std::vector<std::uint8_t> seam;  ///< on a face the chunk leaves open: another chunk may hold it
@@ -106,9 +106,8 @@ void mark_seam_points(const ChunkData& c, std::uint64_t k, const CutSettings& s,
                 const Vertex& a = c.vertices[out.cut_tets[t].v[face[i]]];
                 const Vertex& b = c.vertices[out.cut_tets[t].v[face[(i + 1) % 3]]];
                 if ((a.attributes[s.attribute] < s.iso) == (b.attributes[s.attribute] < s.iso)) continue;
-                const CanonicalEdge e = canonical_edge(a, b);
-                bool fresh = false;
-                out.seam[out.index.find_or_add(midpoint_key(e.lo->key, e.hi->key), 0, fresh)] = 1;
+                const CanonicalEdge e = canonical_edge(a, b);  // a cut edge of a cut leaf: cut_point added it
+                out.seam[out.index.at(midpoint_key(e.lo->key, e.hi->key))] = 1;
             }
         },
         [&](const std::string& msg) {
@@ -164,51 +163,6 @@ void cut_chunk(const ChunkData& c, std::uint64_t k, const CutSettings& s, ChunkC
     mark_seam_points(c, k, s, out);
 }
 
-/// One number for each distinct point, over the chunks in order: a seam
-/// point is looked up by key among the seam points of earlier chunks.
-class SeamNumbering {
-public:
-    explicit SeamNumbering(const std::string& file) : file_(file) {}
-
-    /// Sets global[i] for each point of the cut; fresh[i]: numbered now.
-    void number(const ChunkCut& cut, std::uint64_t chunk, std::vector<std::uint64_t>& global,
-                std::vector<std::uint8_t>& fresh) {
-        global.resize(cut.points.size());
-        fresh.assign(cut.points.size(), 1);
-        for (std::size_t i = 0; i < cut.points.size(); ++i) {
-            if (cut.seam[i]) {
-                const auto [it, inserted] = seam_.try_emplace(cut.keys[i], Seen{next_, cut.points[i].position});
-                if (!inserted) {
-                    if (it->second.position != cut.points[i].position) collision(chunk, cut.points[i].position);
-                    global[i] = it->second.index;
-                    fresh[i] = 0;
-                    ++shared_;
-                    continue;
-                }
-            }
-            global[i] = next_++;
-        }
-        peak_ = std::max<std::uint64_t>(peak_, seam_.size());
-    }
-    std::uint64_t shared() const { return shared_; }
-    std::uint64_t peak() const { return peak_; }
-
-private:
-    struct Seen {
-        std::uint64_t index;
-        Vec3 position;
-    };
-    [[noreturn]] void collision(std::uint64_t chunk, const Vec3& p) const {
-        char text[200];
-        std::snprintf(text, sizeof text, ": chunk %llu: the cut point at (%.17g %.17g %.17g) has the key of another",
-                      static_cast<unsigned long long>(chunk), p[0], p[1], p[2]);
-        throw FormatError(file_ + text + " (run tetstream verify)");
-    }
-    const std::string& file_;
-    std::unordered_map<VertexKey, Seen, VertexKeyHash> seam_;
-    std::uint64_t next_ = 0, shared_ = 0, peak_ = 0;
-};
-
 /// The whole surface, held for smoothing.
 struct HeldSurface {
     std::vector<SurfacePoint> points;
@@ -219,21 +173,23 @@ struct HeldSurface {
 class SurfaceSink {
 public:
     SurfaceSink(SurfaceWriter& writer, HeldSurface* held) : writer_(writer), held_(held) {}
-    void add(const ChunkCut& cut, const std::vector<std::uint64_t>& global, const std::vector<std::uint8_t>& fresh) {
+    /// The cut's points that got a new number (`fresh`), in the order of
+    /// their numbers, and its triangles over the numbers `global`.
+    void add(const ChunkCut& cut, const std::vector<std::uint32_t>& fresh, const std::vector<std::uint64_t>& global) {
         points_.clear();
-        for (std::size_t i = 0; i < cut.points.size(); ++i)
-            if (fresh[i]) points_.push_back(cut.points[i]);
+        for (const std::uint32_t i : fresh)
+            points_.push_back(cut.points[i]);
         triangles_.clear();
-        corners_.clear();
-        for (const auto& t : cut.triangles) {
+        for (const auto& t : cut.triangles)
             triangles_.push_back({global[t[0]], global[t[1]], global[t[2]]});
-            corners_.push_back({cut.points[t[0]].position, cut.points[t[1]].position, cut.points[t[2]].position});
-        }
         if (held_) {
             held_->points.insert(held_->points.end(), points_.begin(), points_.end());
             held_->triangles.insert(held_->triangles.end(), triangles_.begin(), triangles_.end());
             return;
         }
+        corners_.clear();
+        for (const auto& t : cut.triangles)
+            corners_.push_back({cut.points[t[0]].position, cut.points[t[1]].position, cut.points[t[2]].position});
         writer_.add_points(points_.data(), points_.size());
         writer_.add_triangles(triangles_.data(), corners_.data(), triangles_.size());
     }
@@ -388,20 +344,24 @@ IsoSurfaceReport extract_iso_surface(const IsoSurfaceOptions& o) {
     SurfaceWriter writer(o.output, names, o.generator);
     HeldSurface held;
     SurfaceSink sink(writer, o.smooth_iterations ? &held : nullptr);
-    SeamNumbering numbering(in.path());
+    CrossChunkNumbering numbering(in.path(), "cut point");
     const CutSettings settings{&in.path(), report.attribute, o.iso};
     ProgressThrottle progress(o.progress, "surface", in.chunk_count());
     report.value_min = HUGE_VAL;
     report.value_max = -HUGE_VAL;
     std::vector<std::uint64_t> global;
-    std::vector<std::uint8_t> fresh;
+    std::vector<std::uint32_t> fresh;
     report.threads = pipeline_threads(o.threads);
     for_each_chunk<ChunkCut>(
         in, 0, in.chunk_count(), ChunkPipelineSettings{o.threads},
         [&](std::uint64_t k, const ChunkData& c, ChunkCut& cut) { cut_chunk(c, k, settings, cut); },
         [&](std::uint64_t k, const ChunkData& c, const ChunkCut& cut) {
-            numbering.number(cut, k, global, fresh);
-            sink.add(cut, global, fresh);
+            fresh.clear();
+            numbering.number_points(
+                cut.points.size(), [&](std::size_t i) -> const VertexKey& { return cut.keys[i]; },
+                [&](std::size_t i) -> const Vec3& { return cut.points[i].position; }, k, cut.seam, global,
+                [&](std::size_t i) { fresh.push_back(static_cast<std::uint32_t>(i)); });
+            sink.add(cut, fresh, global);
             report.leaves += c.tets.size();
             report.cut_leaves += cut.cut_leaves;
             report.value_min = std::min(report.value_min, cut.value_min);
@@ -423,8 +383,8 @@ IsoSurfaceReport extract_iso_surface(const IsoSurfaceOptions& o) {
     progress.finish(0);
     report.points = writer.point_count();
     report.triangles = writer.triangle_count();
-    report.shared_points = numbering.shared();
-    report.peak_seam_map = numbering.peak();
+    report.shared_points = numbering.shared_points();
+    report.peak_seam_map = numbering.seam_vertices();  // the map only grows
     return report;
 }
 

@@ -34,8 +34,10 @@ namespace tetstream {
 
 class CrossChunkNumbering {
 public:
-    /// `file` names the chunks' file in errors.
-    explicit CrossChunkNumbering(std::string file) : file_(std::move(file)) {}
+    /// `file` names the chunks' file in errors, `point` what is numbered
+    /// ("vertex"; the iso-surface numbers "cut point"s).
+    explicit CrossChunkNumbering(std::string file, std::string point = "vertex")
+        : file_(std::move(file)), point_(std::move(point)) {}
 
     template <class NewPoint>
     void number(const ChunkData& c, std::uint64_t chunk, std::vector<std::uint64_t>& global, NewPoint&& new_point);
@@ -49,6 +51,12 @@ public:
     template <class NewPoint>
     void number_with_seam(const ChunkData& c, std::uint64_t chunk, const std::vector<std::uint8_t>& on_seam,
                           std::vector<std::uint64_t>& global, NewPoint&& new_point);
+    /// number_with_seam for any `count` points of a chunk, point i known by
+    /// key_of(i) at position_of(i) (the iso-surface's cut points).
+    template <class KeyOf, class PositionOf, class NewPoint>
+    void number_points(std::size_t count, KeyOf&& key_of, PositionOf&& position_of, std::uint64_t chunk,
+                       const std::vector<std::uint8_t>& on_seam, std::vector<std::uint64_t>& global,
+                       NewPoint&& new_point);
 
     /// Numbers given so far: the next new vertex gets this one.
     std::uint64_t point_count() const { return points_; }
@@ -64,7 +72,7 @@ private:
     };
     [[noreturn]] void collision(std::uint64_t chunk, std::size_t i, const Vec3& here, const Vec3& earlier) const;
 
-    std::string file_;
+    std::string file_, point_;
     std::unordered_map<VertexKey, SeamPoint, VertexKeyHash> seam_;
     std::vector<std::uint8_t> on_seam_;
     FaceMatchScratch scratch_;
@@ -100,13 +108,22 @@ template <class NewPoint>
 void CrossChunkNumbering::number_with_seam(const ChunkData& c, std::uint64_t chunk,
                                            const std::vector<std::uint8_t>& on_seam,
                                            std::vector<std::uint64_t>& global, NewPoint&& new_point) {
-    global.resize(c.vertices.size());
-    for (std::size_t i = 0; i < c.vertices.size(); ++i) {
-        const Vertex& v = c.vertices[i];
+    number_points(
+        c.vertices.size(), [&](std::size_t i) -> const VertexKey& { return c.vertices[i].key; },
+        [&](std::size_t i) -> const Vec3& { return c.vertices[i].position; }, chunk, on_seam, global, new_point);
+}
+
+template <class KeyOf, class PositionOf, class NewPoint>
+void CrossChunkNumbering::number_points(std::size_t count, KeyOf&& key_of, PositionOf&& position_of,
+                                        std::uint64_t chunk, const std::vector<std::uint8_t>& on_seam,
+                                        std::vector<std::uint64_t>& global, NewPoint&& new_point) {
+    global.resize(count);
+    for (std::size_t i = 0; i < count; ++i) {
         if (on_seam[i]) {
-            auto [it, inserted] = seam_.try_emplace(v.key, SeamPoint{points_, v.position});
+            const Vec3& position = position_of(i);
+            auto [it, inserted] = seam_.try_emplace(key_of(i), SeamPoint{points_, position});
             if (!inserted) {
-                if (it->second.position != v.position) collision(chunk, i, v.position, it->second.position);
+                if (it->second.position != position) collision(chunk, i, position, it->second.position);
                 global[i] = it->second.index;
                 ++shared_points_;
                 continue;
@@ -121,10 +138,10 @@ inline void CrossChunkNumbering::collision(std::uint64_t chunk, std::size_t i, c
                                            const Vec3& earlier) const {
     char text[400];
     std::snprintf(text, sizeof text,
-                  ": chunk %llu, vertex %zu is at (%.17g %.17g %.17g), but an earlier chunk has its key at "
+                  ": chunk %llu, %s %zu is at (%.17g %.17g %.17g), but an earlier chunk has its key at "
                   "(%.17g %.17g %.17g)",
-                  static_cast<unsigned long long>(chunk), i, here[0], here[1], here[2], earlier[0], earlier[1],
-                  earlier[2]);
+                  static_cast<unsigned long long>(chunk), point_.c_str(), i, here[0], here[1], here[2], earlier[0],
+                  earlier[1], earlier[2]);
     throw FormatError(file_ + text + ": two points share a key (run tetstream verify)");
 }
 

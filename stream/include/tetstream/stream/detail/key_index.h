@@ -26,6 +26,8 @@ public:
         }
         return s.index;
     }
+    /// The index of `key`, which was added.
+    std::uint32_t at(const VertexKey& key) { return probe(key).index; }
     /// Empties it, sized for as many keys as it held: the cost of a clear
     /// stays that of the last use, however large an earlier one was.
     void clear() {

@@ -14,7 +14,8 @@ set(TETSTREAM_OPENVDB_MODULE_DIR /usr/lib/x86_64-linux-gnu/cmake/OpenVDB CACHE P
     "Directory of OpenVDB's FindOpenVDB.cmake")
 list(APPEND CMAKE_MODULE_PATH ${TETSTREAM_OPENVDB_MODULE_DIR})
 find_package(OpenVDB REQUIRED)  # its FindTBB defines TBB::tbb
-add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/widen_band.cpp src/band_exterior.cpp src/vdb_file_check.cpp src/field_criterion.cpp src/bricked_grid.cpp)
+add_library(tetstream_grid_criteria STATIC src/grid_set.cpp src/widen_band.cpp src/band_exterior.cpp src/vdb_file_check.cpp src/field_criterion.cpp src/bricked_grid.cpp
+            src/grid_inner_points.cpp)
 add_library(tetstream::grid_criteria ALIAS tetstream_grid_criteria)
 target_link_libraries(tetstream_grid_criteria PUBLIC tetstream::criteria OpenVDB::openvdb PRIVATE TBB::tbb $<BUILD_INTERFACE:tetstream_warnings>)
 set_target_properties(tetstream_grid_criteria PROPERTIES EXPORT_NAME grid_criteria)

@@ -15,6 +15,7 @@ set(TETSTREAM_TEST_SOURCES
   core_quality.cpp
   core_marching_tetrahedra.cpp
   core_inner_points.cpp
+  core_edge_marks.cpp
   stream_tets_file.cpp
   stream_refine_job.cpp
   stream_refine_stream.cpp
@@ -28,6 +29,7 @@ set(TETSTREAM_TEST_SOURCES
   criteria_field.cpp
   criteria_band_exterior.cpp
   criteria_vdb_file_check.cpp
+  criteria_grid_inner_points.cpp
   stream_surface_mesh.cpp
   stream_surface_refine.cpp
   stream_iso_surface.cpp

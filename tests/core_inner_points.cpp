@@ -26,52 +26,54 @@ struct CrossingBall {
 };
 
 /// Fig. 4's criteria for the ball: a face or a tetrahedron whose corners
-/// are all outside but a point of a lattice over it (spacing at most
-/// `spacing`) is inside, above a size: a face's least altitude, a
-/// tetrahedron's least height. Points in key order, so a face's answer is
-/// the face's alone.
+/// are all outside but a point of a lattice strictly inside it (spacing at
+/// most `spacing`) is inside, above a size: a face's least altitude, a
+/// tetrahedron's least height. The point is the lattice point nearest the
+/// centre. The refiner passes the corners in key order; the criterion
+/// checks that it does.
 struct BallInside {
     CrossingBall ball;
     double spacing, least_size;
+    bool corners_in_key_order = true;
 
     template <std::size_t N>
-    bool lattice_hits(std::array<const Vertex*, N> v) const {
-        std::sort(v.begin(), v.end(), [](const Vertex* a, const Vertex* b) { return a->key < b->key; });
+    bool deepest_inside(const std::array<const Vertex*, N>& v, Vec3& at) {
         double longest = 0;
-        for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t i = 0; i < N; ++i) {
+            if (ball.inside(v[i]->position)) return false;  // an edge sees it
+            if (i > 0 && !(v[i - 1]->key < v[i]->key)) corners_in_key_order = false;
             for (std::size_t j = i + 1; j < N; ++j)
                 longest = std::max(longest, std::sqrt(squared_distance(v[i]->position, v[j]->position)));
-        const int n = std::max(2, int(std::ceil(longest / spacing)));
-        for (int i = 0; i <= n; ++i)
-            for (int j = 0; i + j <= n; ++j)
-                for (int k = 0; N == 4 ? i + j + k <= n : k == 0; ++k) {
-                    const double w[4] = {double(i) / n, double(j) / n, double(k) / n, double(n - i - j - k) / n};
-                    Vec3 x{0, 0, 0};
-                    for (std::size_t c = 0; c < N; ++c)
-                        x = add(x, scale(v[c]->position, N == 4 ? w[c] : c == 2 ? w[3] : w[c]));
-                    if (ball.inside(x)) return true;
-                }
-        return false;
+        }
+        const int n = std::max(int(N), int(std::ceil(longest / spacing)));
+        double nearest = ball.radius * ball.radius;
+        bool found = false;
+        for_each_inner_lattice_point<N>(v, n, [&](const Vec3& x, int) {
+            const double d2 = squared_distance(x, ball.center);
+            if (d2 < nearest) {
+                nearest = d2;
+                at = x;
+                found = true;
+            }
+        });
+        return found;
     }
-    bool splits_face(const Vertex& a, const Vertex& b, const Vertex& c) const {
-        if (ball.inside(a.position) || ball.inside(b.position) || ball.inside(c.position)) return false;
+    bool face_point(const Vertex& a, const Vertex& b, const Vertex& c, Vec3& at) {
         const double area2 = 2 * triangle_area(a.position, b.position, c.position);
         const double longest =
             std::sqrt(std::max({squared_distance(a.position, b.position), squared_distance(b.position, c.position),
                                 squared_distance(c.position, a.position)}));
         if (!(area2 / longest > least_size)) return false;
-        return lattice_hits<3>({&a, &b, &c});
+        return deepest_inside<3>({&a, &b, &c}, at);
     }
-    bool splits_volume(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) const {
-        for (const Vertex* v : {&a, &b, &c, &d})
-            if (ball.inside(v->position)) return false;
+    bool inner_point(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d, Vec3& at) {
         const double six_volume = orient3d(a.position, b.position, c.position, d.position);
         const double largest_face = 2 * std::max({triangle_area(b.position, c.position, d.position),
                                                   triangle_area(a.position, c.position, d.position),
                                                   triangle_area(a.position, b.position, d.position),
                                                   triangle_area(a.position, b.position, c.position)});
-        if (!(six_volume / largest_face > least_size)) return false;
-        return lattice_hits<4>({&a, &b, &c, &d});
+        if (!(std::fabs(six_volume) / largest_face > least_size)) return false;
+        return deepest_inside<4>({&a, &b, &c, &d}, at);
     }
 };
 
@@ -83,18 +85,10 @@ struct LeafCollector {
     }
 };
 
-/// Distance of the nearest leaf corner to the ball's surface.
-double nearest_to_surface(const std::vector<test::Leaf>& leaves, const CrossingBall& ball) {
-    double best = 1e300;
-    for (const test::Leaf& l : leaves)
-        for (const Vertex& v : l.v)
-            best = std::min(best, std::abs(std::sqrt(squared_distance(v.position, ball.center)) - ball.radius));
-    return best;
-}
-
 struct Refined {
     std::vector<test::Leaf> leaves;
     InnerPointCounters inner;
+    bool corners_in_key_order = true;
 };
 
 Refined refine(const test::TetMesh& mesh, const CrossingBall& ball, bool inner_points, std::uint32_t max_level = 12) {
@@ -114,6 +108,7 @@ Refined refine(const test::TetMesh& mesh, const CrossingBall& ball, bool inner_p
             plain.refine(mesh.corners(t), criterion, sink);
     }
     r.inner = with_points.inner_counters();
+    r.corners_in_key_order = inner.corners_in_key_order;
     return r;
 }
 
@@ -125,13 +120,6 @@ void require_conforming(const test::TetMesh& mesh, const std::vector<test::Leaf>
     CHECK(r.leaf_volume == Approx(r.input_volume).epsilon(1e-12));
 }
 
-Vec3 centroid(const test::TetMesh& m, std::size_t t, std::initializer_list<int> corners) {
-    Vec3 c{0, 0, 0};
-    for (const int k : corners)
-        c = add(c, m.points[m.tets[t][k]]);
-    return scale(c, 1.0 / double(corners.size()));
-}
-
 }  // namespace
 
 TEST_CASE("inner_points: a ball inside a tetrahedron, which no edge crosses, is found by the volume point",
@@ -140,14 +128,15 @@ TEST_CASE("inner_points: a ball inside a tetrahedron, which no edge crosses, is 
     const std::size_t host = 40;
     // A ball about the host's centroid, well inside it (a Kuhn cell's
     // tetrahedra have inradius about 0.05 at this size).
-    const CrossingBall ball{centroid(mesh, host, {0, 1, 2, 3}), 0.02};
+    const CrossingBall ball{test::corner_centroid(mesh, host, {0, 1, 2, 3}), 0.02};
     const Refined plain = refine(mesh, ball, false);
     CHECK(plain.leaves.size() == mesh.tets.size());  // the edges see nothing
-    CHECK(nearest_to_surface(plain.leaves, ball) > ball.radius);
+    CHECK(test::nearest_corner_to_sphere(plain.leaves, ball.center, ball.radius) > ball.radius);
     const Refined found = refine(mesh, ball, true);
     CHECK(found.inner.inner_points > 0);
     CHECK(found.leaves.size() > mesh.tets.size() + 100);
-    CHECK(nearest_to_surface(found.leaves, ball) < ball.radius / 4);
+    CHECK(test::nearest_corner_to_sphere(found.leaves, ball.center, ball.radius) < ball.radius / 4);
+    CHECK(found.corners_in_key_order);
     // Only the host is refined: no other input was touched.
     for (const test::Leaf& l : found.leaves)
         if (l.input != host) CHECK(std::max({l.v[0].level, l.v[1].level, l.v[2].level, l.v[3].level}) == 0);
@@ -158,20 +147,14 @@ TEST_CASE("inner_points: a ball across a face between two inputs is found from b
           "[core][inner_points]") {
     const test::TetMesh mesh = test::kuhn_mesh(3, 0.0, 1);
     // An interior face: face 0 of some tetrahedron shared with another.
-    std::size_t host = 0;
-    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-        const Vec3 c = centroid(mesh, t, {1, 2, 3});
-        if (c[0] > 0.2 && c[0] < 0.8 && c[1] > 0.2 && c[1] < 0.8 && c[2] > 0.2 && c[2] < 0.8) {
-            host = t;
-            break;
-        }
-    }
-    const CrossingBall ball{centroid(mesh, host, {1, 2, 3}), 0.015};
+    const std::size_t host = test::first_interior_face_host(mesh);
+    const CrossingBall ball{test::corner_centroid(mesh, host, {1, 2, 3}), 0.015};
     const Refined plain = refine(mesh, ball, false);
     CHECK(plain.leaves.size() == mesh.tets.size());
     const Refined found = refine(mesh, ball, true);
     CHECK(found.inner.face_points >= 2);  // once from each side
-    CHECK(nearest_to_surface(found.leaves, ball) < ball.radius / 4);
+    CHECK(found.corners_in_key_order);
+    CHECK(test::nearest_corner_to_sphere(found.leaves, ball.center, ball.radius) < ball.radius / 4);
     std::set<std::uint32_t> refined;
     for (const test::Leaf& l : found.leaves)
         if (std::max({l.v[0].level, l.v[1].level, l.v[2].level, l.v[3].level}) > 0) refined.insert(l.input);
@@ -189,20 +172,23 @@ TEST_CASE("inner_points: a face point is one vertex, bit for bit, from its corne
           "[core][inner_points]") {
     const test::TetMesh mesh = test::kuhn_mesh(2, 0.1, 7);
     const std::array<Vertex, 4> c = mesh.corners(5);
+    const Vec3 at = scale(add(add(c[0].position, c[1].position), c[2].position), 1.0 / 3.0);
     Vertex first;
-    make_face_point(c[0], c[1], c[2], first);
+    make_face_point(c[0], c[1], c[2], at, first);
     std::array<int, 3> order{0, 1, 2};
     do {
         Vertex p;
-        make_face_point(c[order[0]], c[order[1]], c[order[2]], p);
+        make_face_point(c[order[0]], c[order[1]], c[order[2]], at, p);
         CHECK(p.key == first.key);
         CHECK(p.position == first.position);
         CHECK(p.level == first.level);
+        CHECK(p.size_exponent == first.size_exponent);
+        CHECK(p.input_faces == first.input_faces);
     } while (std::next_permutation(order.begin(), order.end()));
     CHECK(first.level == std::max({c[0].level, c[1].level, c[2].level}) + 1);
     // Not a midpoint's key, nor the inner point's.
     Vertex inner;
-    make_inner_point(c[0], c[1], c[2], c[3], inner);
+    make_inner_point(c[0], c[1], c[2], c[3], at, inner);
     CHECK_FALSE(inner.key == first.key);
     for (int i = 0; i < 3; ++i)
         for (int j = i + 1; j < 3; ++j) {
@@ -210,4 +196,30 @@ TEST_CASE("inner_points: a face point is one vertex, bit for bit, from its corne
             make_midpoint(c[i], c[j], m);
             CHECK_FALSE(m.key == first.key);
         }
+}
+
+TEST_CASE("inner_points: the inner lattice lies strictly inside, each point once, the same from the same order",
+          "[core][inner_points]") {
+    const test::TetMesh mesh = test::kuhn_mesh(1, 0.1, 3);
+    const std::array<Vertex, 4> c = mesh.corners(2);
+    for (const int n : {4, 5, 9}) {
+        std::vector<Vec3> points;
+        for_each_inner_lattice_point<4>({&c[0], &c[1], &c[2], &c[3]}, n,
+                                        [&](const Vec3& x, int) { points.push_back(x); });
+        // (n-1 choose 3) points with every weight at least 1.
+        CHECK(points.size() == std::size_t((n - 1) * (n - 2) * (n - 3) / 6));
+        for (const Vec3& x : points)
+            for (int f = 0; f < 4; ++f) {
+                std::array<Vec3, 4> t{c[0].position, c[1].position, c[2].position, c[3].position};
+                t[std::size_t(f)] = x;
+                CHECK(orient3d(t[0], t[1], t[2], t[3]) > 0);  // x on the inner side of every face
+            }
+        std::vector<Vec3> again;
+        for_each_inner_lattice_point<4>({&c[0], &c[1], &c[2], &c[3]}, n,
+                                        [&](const Vec3& x, int) { again.push_back(x); });
+        CHECK(again == points);
+        std::size_t faces = 0;
+        for_each_inner_lattice_point<3>({&c[0], &c[1], &c[2]}, n, [&](const Vec3&, int) { ++faces; });
+        CHECK(faces == std::size_t((n - 1) * (n - 2) / 2));
+    }
 }

@@ -6,14 +6,15 @@
 // part.tets, box.tets, fields.vdb, size.vdb, surface.stl).
 //
 // "As written" with three exceptions, to keep the suite fast: --cells
-// above 4 runs at 4, --voxel below 0.02 at 0.02 and --min-length below
-// 0.05 at 0.05. Syntax, option names, file kinds and extensions are the
+// above 4 runs at 4, --voxel below 0.02 at 0.02 (or at a fifth of a
+// --radius below 0.1) and --min-length below 0.05 at 0.05. Syntax, option names, file kinds and extensions are the
 // docs' own.
 #include <openvdb/openvdb.h>
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <cstdlib>
 #include <sstream>
 
 #include "stream_check.h"
@@ -46,13 +47,23 @@ std::string small(const std::string& command) {
     std::vector<std::string> words;
     for (std::string w; in >> w;)
         words.push_back(w);
+    const auto number_after = [&](std::size_t i, double& v) {
+        char* end = nullptr;
+        v = std::strtod(words[i + 1].c_str(), &end);
+        return end == words[i + 1].c_str() + words[i + 1].size();
+    };
+    // A small shape keeps five voxels across its radius.
+    double coarsest_voxel = 0.02;
+    for (std::size_t i = 0; i + 1 < words.size(); ++i) {
+        double v = 0;
+        if (words[i] == "--radius" && number_after(i, v)) coarsest_voxel = std::min(coarsest_voxel, v / 5);
+    }
     for (std::size_t i = 0; i + 1 < words.size(); ++i) {
         const std::string& option = words[i];
-        char* end = nullptr;
-        const double v = std::strtod(words[i + 1].c_str(), &end);
-        if (end != words[i + 1].c_str() + words[i + 1].size()) continue;
+        double v = 0;
+        if (!number_after(i, v)) continue;
         if (option == "--cells" && v > 4) words[i + 1] = "4";
-        if (option == "--voxel" && v < 0.02) words[i + 1] = "0.02";
+        if (option == "--voxel" && v < coarsest_voxel) words[i + 1] = std::to_string(coarsest_voxel);
         if (option == "--min-length" && v < 0.05) words[i + 1] = "0.05";
     }
     std::string out;

@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <random>
 #include <string>
@@ -152,6 +153,33 @@ struct Leaf {
     std::array<Vertex, 4> v;
     std::uint32_t input;
 };
+
+/// The centroid of the given corners of tetrahedron t.
+inline Vec3 corner_centroid(const TetMesh& m, std::size_t t, std::initializer_list<int> corners) {
+    Vec3 c{0, 0, 0};
+    for (const int k : corners)
+        c = add(c, m.points[m.tets[t][static_cast<std::size_t>(k)]]);
+    return scale(c, 1.0 / double(corners.size()));
+}
+
+/// The first tetrahedron of a unit box whose face 0 (opposite corner 0)
+/// has its centroid in [0.2, 0.8]^3: an interior face, shared with another.
+inline std::size_t first_interior_face_host(const TetMesh& m) {
+    for (std::size_t t = 0; t < m.tets.size(); ++t) {
+        const Vec3 c = corner_centroid(m, t, {1, 2, 3});
+        if (c[0] > 0.2 && c[0] < 0.8 && c[1] > 0.2 && c[1] < 0.8 && c[2] > 0.2 && c[2] < 0.8) return t;
+    }
+    return 0;
+}
+
+/// The least distance of a leaf corner from the sphere (centre, radius).
+inline double nearest_corner_to_sphere(const std::vector<Leaf>& leaves, const Vec3& center, double radius) {
+    double best = 1e300;
+    for (const Leaf& l : leaves)
+        for (const Vertex& v : l.v)
+            best = std::min(best, std::abs(std::sqrt(squared_distance(v.position, center)) - radius));
+    return best;
+}
 
 struct LeafTri {
     std::array<Vertex, 3> v;

@@ -9,18 +9,20 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
 #include <random>
 #include <thread>
+#include <tuple>
 
 #include "stream_check.h"
 #include "tetstream/stream/dataset.h"
 #include "tetstream/stream/dataset_job.h"
+#include "tetstream/stream/surface_mesh.h"
 
 using namespace tetstream;
 namespace fs = std::filesystem;
@@ -346,4 +348,63 @@ TEST_CASE("dataset: units are of equal estimated cost and shards of equal shares
     CHECK(parse_shard("3/7").index == 3);
     CHECK_THROWS_AS(parse_shard("7/7"), SettingError);
     CHECK(unit_list({1, 2, 3, 7, 9, 10}) == "1-3, 7, 9-10");
+}
+
+TEST_CASE(
+    "dataset: Fig. 4's points and edge marks in shards give the single run's leaves; each small sphere's "
+    "surface is closed",
+    "[stream][dataset][cli][inner_points][edge_marks]") {
+    // The small-sphere workload as docs/criteria.md runs it: two spheres far
+    // smaller than the cells, one inside a tetrahedron, one about a face
+    // between two chunks. No edge crosses either.
+    const auto dir = test::work_dir("dataset_inner_points");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(cli + " gen box --cells 4 --chunk-tets 96 -o box.tets --quiet").status == 0);
+    REQUIRE(test::run(cli + " grid sphere --center 0.1875 0.125 0.0625 --radius 0.02 --voxel 0.004 --name inside "
+                            "-o inside.vdb")
+                .status == 0);
+    REQUIRE(test::run(cli + " grid sphere --center 0.33333333 0.5 0.41666667 --radius 0.015 --voxel 0.003 "
+                            "--name seam -o seam.vdb")
+                .status == 0);
+    const std::string rules = " --grid inside.vdb --grid seam.vdb --split crossing@inside --split crossing@seam";
+    const test::Run edges = test::run(cli + " refine box.tets -o edges.tets --quiet" + rules);
+    REQUIRE(edges.status == 0);
+    CHECK_THAT(edges.output, Catch::Contains("384 leaves") && Catch::Contains("no edge was split"));
+    for (const std::string form : {"inner", "marks"}) {
+        INFO("--split " << form);
+        const std::string leaves = form + ".tets", ds = form + "_ds";
+        const test::Run single =
+            test::run(cli + " refine box.tets -o " + leaves + " --quiet" + rules + " --split " + form);
+        REQUIRE(single.status == 0);
+        CHECK_THAT(single.output, Catch::Contains(form == "inner" ? "face splits" : "edges marked in"));
+        for (const char* shard : {"2/3", "0/3", "1/3"})
+            REQUIRE(test::run(cli + " refine box.tets -o " + ds + " --quiet" + rules + " --split " + form +
+                              " --shard " + shard)
+                        .status == 0);
+        CHECK(test::content_digest((dir / ds).string()) == test::content_digest((dir / leaves).string()));
+        CHECK(test::run(cli + " verify " + ds + " --input box.tets").status == 0);
+        // The independent check over the parts read as one file.
+        test::require_verified((dir / ds).string(), (dir / "box.tets").string());
+        // One closed sphere each: every edge in two triangles, V - E + F = 2,
+        // and half the points within a quarter radius of the sphere (some
+        // of the leaves' edges across it stay long under the shape rule,
+        // as a crossing's do, and cut it far from the sphere).
+        for (const auto& [name, center, radius] : {std::tuple{"inside", Vec3{0.1875, 0.125, 0.0625}, 0.02},
+                                                   std::tuple{"seam", Vec3{1 / 3.0, 0.5, 5 / 12.0}, 0.015}}) {
+            INFO(name);
+            const std::string obj = form + "_" + name + ".obj";
+            REQUIRE(test::run(cli + " surface " + ds + " --attribute " + name + " -o " + obj + " --quiet").status == 0);
+            const SurfaceMesh s = read_surface((dir / obj).string());
+            CHECK(s.triangles.size() > 100);
+            const SurfaceEdges e = count_unpaired_edges(s);
+            CHECK(e.open == 0);
+            CHECK(e.non_manifold == 0);
+            CHECK(2 * std::int64_t(s.points.size()) - std::int64_t(s.triangles.size()) == 4);
+            std::vector<double> distance;
+            for (const auto& p : s.points)
+                distance.push_back(std::abs(std::sqrt(squared_distance({p[0], p[1], p[2]}, center)) - radius));
+            std::nth_element(distance.begin(), distance.begin() + std::ptrdiff_t(distance.size() / 2), distance.end());
+            CHECK(distance[distance.size() / 2] < radius / 4);
+        }
+    }
 }

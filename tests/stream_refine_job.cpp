@@ -5,6 +5,8 @@
 #include <filesystem>
 
 #include "stream_check.h"
+#include "tetstream/criteria/field_criterion.h"
+#include "tetstream/criteria/grid_set.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
 
@@ -204,9 +206,9 @@ TEST_CASE("refine_job: breadth-first writes the depth-first file, byte for byte,
             // And a range of chunks: its pieces of the same file.
             o.first_chunk = chunks / 2;
             o.output = (dir / "half.tets").string();
-            const RefineJobResult half = run_refine_job(o);
+            const RefineJobResult upper = run_refine_job(o);
             const auto high = refine(box, (dir / "high.tets").string(), 1, 0.03, chunks / 2);
-            CHECK(half.output.digest == high.output.digest);
+            CHECK(upper.output.digest == high.output.digest);
         }
 }
 
@@ -328,4 +330,112 @@ TEST_CASE("refine_job: verify finds cracks, inverted leaves and lost volume", "[
     const VerifyReport f = verify(flipped, box);
     CHECK_FALSE(f.ok);
     CHECK(f.inverted == 1);
+}
+
+TEST_CASE("refine_job: --split inner finds small spheres no edge crosses, in a tetrahedron and across a chunk seam",
+          "[stream][refine_job][inner_points]") {
+    const auto dir = test::work_dir("refine_job_inner_points");
+    // 384 Kuhn tetrahedra in 8 chunks. One sphere inside a tetrahedron; one
+    // about the centroid of a face between tetrahedra 43 and 128, of other
+    // chunks. Both are far smaller than the cells, and no edge crosses them.
+    const std::string box = make_box(dir, 4, 0.0, 96);
+    REQUIRE(TetsReader(box).chunk_count() == 8);
+    const Vec3 inside{0.1875, 0.125, 0.0625}, seam{1.0 / 3.0, 0.5, 5.0 / 12.0};
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({inside[0], inside[1], inside[2]}, 0.02, 0.004, 3.0, "inside"));
+    grids->add(make_sphere_level_set({seam[0], seam[1], seam[2]}, 0.015, 0.003, 3.0, "seam"));
+    const auto run = [&](const std::string& name, bool inner, unsigned threads, std::uint64_t first = 0,
+                         std::uint64_t end = ~std::uint64_t(0)) {
+        RefineJobOptions o;
+        o.input = box;
+        o.output = (dir / name).string();
+        o.grids = grids;
+        o.threads = threads;
+        o.limits.min_length = 0.005;  // the command line's default for a unit box
+        o.split_rules = {"crossing@inside", "crossing@seam"};
+        if (inner) o.split_rules.push_back("inner");
+        o.first_chunk = first;
+        o.end_chunk = end;
+        return run_refine_job(o);
+    };
+    const RefineJobResult edges = run("edges.tets", false, 2);
+    CHECK(edges.counters.leaves == 384);  // the edges see nothing
+    const RefineJobResult found = run("inner.tets", true, 2);
+    CHECK(found.inner_points.inner_points >= 1);
+    CHECK(found.inner_points.face_points >= 2);  // the seam's face, from both sides
+    // verify and the independent check: conforming across the chunk seam.
+    const VerifyReport v = test::require_verified((dir / "inner.tets").string(), box);
+    CHECK(v.leaves == found.counters.leaves);
+    // Leaves reach both spheres: a corner within a quarter radius of each surface.
+    const test::LoadedMesh input = test::load_mesh(box);
+    const std::vector<test::Leaf> leaves = test::load_leaves((dir / "inner.tets").string(), input);
+    for (const auto& [center, radius] : {std::pair{inside, 0.02}, std::pair{seam, 0.015}})
+        CHECK(test::nearest_corner_to_sphere(leaves, center, radius) < radius / 4);
+    // Deterministic: threads and chunk ranges give the same content.
+    CHECK(run("one.tets", true, 1).output.digest == found.output.digest);
+    const RefineJobResult low = run("low.tets", true, 2, 0, 4), high = run("high.tets", true, 2, 4);
+    CHECK(low.output.digest + high.output.digest == found.output.digest);
+    // Breadth-first does not make them; an inner rule needs a level to find.
+    RefineJobOptions bf;
+    bf.input = box;
+    bf.output = (dir / "bf.tets").string();
+    bf.grids = grids;
+    bf.split_rules = {"crossing@inside", "inner"};
+    bf.traversal = Traversal::breadth_first;
+    CHECK_THROWS_AS(run_refine_job(bf), SettingError);
+    CHECK_FALSE(fs::exists(dir / "bf.tets"));
+    bf.traversal = Traversal::depth_first;
+    bf.split_rules = {"error:0.01@inside", "inner"};
+    CHECK_THROWS_WITH(run_refine_job(bf), Catch::Contains("'inner'") && Catch::Contains("crossing or surface rule"));
+    bf.split_rules = {"crossing@inside", "inner@seam"};
+    CHECK_THROWS_WITH(run_refine_job(bf), Catch::Contains("on grid 'seam'"));
+}
+
+TEST_CASE(
+    "refine_job: --split marks finds the same small spheres by edges alone; the marks are the job's, "
+    "for any traversal, thread count and chunk range",
+    "[stream][refine_job][edge_marks]") {
+    const auto dir = test::work_dir("refine_job_edge_marks");
+    const std::string box = make_box(dir, 4, 0.0, 96);
+    const Vec3 inside{0.1875, 0.125, 0.0625}, seam{1.0 / 3.0, 0.5, 5.0 / 12.0};
+    auto grids = std::make_shared<GridSet>();
+    grids->add(make_sphere_level_set({inside[0], inside[1], inside[2]}, 0.02, 0.004, 3.0, "inside"));
+    grids->add(make_sphere_level_set({seam[0], seam[1], seam[2]}, 0.015, 0.003, 3.0, "seam"));
+    const auto options = [&](Traversal traversal, unsigned threads) {
+        RefineJobOptions o;
+        o.input = box;
+        o.grids = grids;
+        o.threads = threads;
+        o.traversal = traversal;
+        o.limits.min_length = 0.005;
+        o.split_rules = {"crossing@inside", "crossing@seam", "marks"};
+        return o;
+    };
+    const PreparedRefineJob job = prepare_refine_job(options(Traversal::depth_first, 2));
+    CHECK(job.description().mark_rounds > 2);
+    CHECK(job.description().marked_edges > 12);
+    CHECK(job.field_criterion()->marks() != nullptr);
+    const RefineJobResult whole = run_refine_job(job, (dir / "whole.tets").string(), {});
+    CHECK(whole.counters.leaves > 384 + 1000);
+    CHECK(whole.inner_points.face_points + whole.inner_points.inner_points == 0);  // no Steiner point
+    const VerifyReport v = test::require_verified((dir / "whole.tets").string(), box);
+    CHECK(v.worst_radius_ratio > 1e-4);
+    const test::LoadedMesh input = test::load_mesh(box);
+    const std::vector<test::Leaf> leaves = test::load_leaves((dir / "whole.tets").string(), input);
+    for (const auto& [center, radius] : {std::pair{inside, 0.02}, std::pair{seam, 0.015}})
+        CHECK(test::nearest_corner_to_sphere(leaves, center, radius) < radius / 4);
+    // A chunk range refines with the whole input's marks: its pieces of the same file.
+    const RefineJobResult low = run_refine_job(job, (dir / "low.tets").string(), {0, 4});
+    const RefineJobResult high = run_refine_job(job, (dir / "high.tets").string(), {4, 8});
+    CHECK(low.output.digest + high.output.digest == whole.output.digest);
+    // Another job, prepared apart, on one thread and breadth-first: the same marks, the same leaves.
+    RefineJobOptions bf = options(Traversal::breadth_first, 1);
+    bf.output = (dir / "bf.tets").string();
+    const RefineJobResult breadth = run_refine_job(bf);
+    CHECK(breadth.output.digest == whole.output.digest);
+    // Not with inner points.
+    RefineJobOptions both = options(Traversal::depth_first, 2);
+    both.output = (dir / "both.tets").string();
+    both.split_rules.push_back("inner");
+    CHECK_THROWS_AS(run_refine_job(both), SettingError);
 }

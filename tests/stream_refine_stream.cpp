@@ -69,7 +69,7 @@ tetstream::TetsHeader steep_header() {
     tetstream::TetsHeader h;
     h.kind = tetstream::TetsKind::leaves;
     h.attribute_count = 1;
-    h.attribute_names[0] = "f";
+    h.attribute_names[0].assign(1, 'f');  // not = "f": GCC 12 -Wrestrict false positive
     return h;
 }
 

@@ -141,7 +141,11 @@ FieldCriterion::FieldCriterion(const GridSet& grids, const FieldPlan& plan) : gr
 }
 
 FieldCriterion::FieldCriterion(const FieldCriterion& other)
-    : grids_(other.grids_), plan_(other.plan_), bricks_(other.bricks_), exteriors_(other.exteriors_) {
+    : grids_(other.grids_),
+      plan_(other.plan_),
+      bricks_(other.bricks_),
+      exteriors_(other.exteriors_),
+      marks_(other.marks_) {
     make_samplers();
 }
 

@@ -28,7 +28,14 @@ void warn_if_nothing_split(const RefineJobOptions& ref, const RefineJobResult& r
         ref.split_rules.empty() ? " and the built-in sphere is centred at --sphere-center with --sphere-radius" : "");
 }
 
-void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
+/// With the rule "marks": the rounds that made them.
+void print_marks(const PreparedRefineJob::Description& job) {
+    if (job.mark_rounds)
+        std::printf("  derived edge marks (--split marks): %llu edges marked in %u rounds over the input, %.2f s\n",
+                    static_cast<unsigned long long>(job.marked_edges), job.mark_rounds, job.mark_seconds);
+}
+
+void print_summary(const RefineJobOptions& ref, const PreparedRefineJob::Description& job, const RefineJobResult& r) {
     const RefineCounters& c = r.counters;
     std::printf("%s: %llu leaves from %llu tetrahedra (%llu chunks) in %.3f s, %.2f million leaves/s on %u threads\n",
                 ref.output.c_str(), static_cast<unsigned long long>(c.leaves),
@@ -44,6 +51,11 @@ void print_summary(const RefineJobOptions& ref, const RefineJobResult& r) {
         std::printf("; %llu elements past --breadth-first-elements refined depth-first",
                     static_cast<unsigned long long>(c.depth_first_elements));
     std::printf("\n");
+    if (r.inner_points.face_points || r.inner_points.inner_points)
+        std::printf("  Fig. 4's points (--split inner): %llu face splits, %llu inner points\n",
+                    static_cast<unsigned long long>(r.inner_points.face_points),
+                    static_cast<unsigned long long>(r.inner_points.inner_points));
+    print_marks(job);
     if (!ref.split_rules.empty())
         std::printf("  %.3f grid samples a leaf; grids loaded and laid out in %.2f s before the pipeline\n",
                     double(r.grid_samples) / double(std::max<std::uint64_t>(1, c.leaves)), r.prepare_seconds);
@@ -106,6 +118,7 @@ int run_dataset(CLI::App* cmd, RefineCommand& o, const Context& context) {
     const PreparedRefineJob job = prepare_refine_job(ref);
     const DatasetJobResult r = run_dataset_job(job, d);
     print_dataset_summary(d, r);
+    print_marks(job.description());
     write_report(context.report_path, dataset_report_json(ref, job.description(), d.shard.index, d.shard.count, r),
                  "refine");
     return 0;
@@ -127,7 +140,7 @@ int run(CLI::App* cmd, RefineCommand& o, const Context& context) {
     finish_refine_options(cmd, o, context);
     const PreparedRefineJob job = prepare_refine_job(ref);
     const RefineJobResult r = run_refine_job(job, ref.output, {ref.first_chunk, ref.end_chunk});
-    print_summary(ref, r);
+    print_summary(ref, job.description(), r);
     write_report(context.report_path, refine_report_json(ref, job.description(), r), "refine");
     return 0;
 }

@@ -96,9 +96,12 @@ void add_criterion_options(CLI::App* cmd, RefineJobOptions& ref) {
                                                                                         : std::string("not a file");
                                         },
                                         "FILE.vdb[:NAME]"));
-    cmd->add_option("--split", ref.split_rules,
-                    "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
-                    "error:TOL or error:P%, size, deform:TOL (docs/criteria.md)");
+    cmd->add_option(
+        "--split", ref.split_rules,
+        "Criterion NAME[:VALUE][@GRID], repeatable, OR-combined: crossing[:iso], surface[:iso], "
+        "error:TOL or error:P%, size, deform:TOL; inner[@GRID]: also Fig. 4's face and inner points where the "
+        "level of a crossing or surface rule lies inside a face or tetrahedron; marks[@GRID]: mark "
+        "such leaves' edges for splitting instead (docs/criteria.md)");
     add_threads_option(cmd, ref.threads);
     cmd->add_option("--edge-cache-bits", ref.limits.edge_cache_bits,
                     "log2 entries of each thread's edge decision cache (0: off)")

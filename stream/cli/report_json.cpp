@@ -41,19 +41,24 @@ json refine_report_json(const RefineJobOptions& o, const PreparedRefineJob::Desc
                         const RefineJobResult& r) {
     const RefineCounters& c = r.counters;
     // The criterion as given: the grid rules, or the built-in sphere.
-    const json criterion =
-        job.grid_rules ? json{{"name", "grid"},
-                              {"split", job.split_rules},
-                              {"grids", job.grid_files},
-                              {"attributes", job.attribute_names},
-                              {"grid_samples", r.grid_samples},
-                              {"prepare_seconds", r.prepare_seconds},
-                              {"grid_read_seconds", job.grid_read_seconds},
-                              {"grid_layout_seconds", job.grid_layout_seconds}}
-                       : json{{"name", "analytic sphere"},
-                              {"center", job.sphere.center},
-                              {"radius", job.sphere.radius},
-                              {"prepare_seconds", r.prepare_seconds}};
+    const json criterion = job.grid_rules ? json{{"name", "grid"},
+                                                 {"split", job.split_rules},
+                                                 {"grids", job.grid_files},
+                                                 {"attributes", job.attribute_names},
+                                                 {"grid_samples", r.grid_samples},
+                                                 {"face_splits", r.inner_points.face_points},
+                                                 {"inner_points", r.inner_points.inner_points},
+                                                 {"mark_rounds", job.mark_rounds},
+                                                 {"marked_edges", job.marked_edges},
+                                                 {"mark_seconds", job.mark_seconds},
+                                                 {"mark_samples", job.mark_samples},
+                                                 {"prepare_seconds", r.prepare_seconds},
+                                                 {"grid_read_seconds", job.grid_read_seconds},
+                                                 {"grid_layout_seconds", job.grid_layout_seconds}}
+                                          : json{{"name", "analytic sphere"},
+                                                 {"center", job.sphere.center},
+                                                 {"radius", job.sphere.radius},
+                                                 {"prepare_seconds", r.prepare_seconds}};
     return {{"input", o.input},
             {"output", o.output},
             {"chunks", {o.first_chunk, o.first_chunk + r.input_chunks}},

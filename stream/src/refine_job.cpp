@@ -3,12 +3,14 @@
 
 #include "tetstream/core/printable.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <optional>
 
 #include "tetstream/criteria/analytic_sphere.h"
 #include "tetstream/criteria/field_criterion.h"
+#include "tetstream/criteria/grid_inner_points.h"
 
 #include "decimal.h"
 
@@ -38,6 +40,116 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+/// "NAME" or "NAME@GRID" for NAME "inner" (Fig. 4's points) or "marks"
+/// (derived edge marks): the face and volume tests, not edge rules.
+bool is_rule_named(const std::string& text, const std::string& name) {
+    return text == name || text.rfind(name + "@", 0) == 0;
+}
+bool is_point_test_rule(const std::string& text) {
+    return is_rule_named(text, "inner") || is_rule_named(text, "marks");
+}
+
+/// The levels that the rule "NAME[@GRID]" looks for: those of the
+/// crossing and surface rules (on GRID, if named).
+std::vector<GridLevel> point_test_levels(const std::string& rule, const GridSet& grids, const FieldPlan& plan) {
+    const auto at = rule.find('@');
+    const std::string grid = at == std::string::npos ? std::string() : rule.substr(at + 1);
+    std::vector<GridLevel> levels;
+    for (const FieldPlan::Rule& r : plan.rules) {
+        const Field& field = grids.fields()[std::size_t(r.field)];
+        if ((r.test == SplitTest::crossing || r.test == SplitTest::surface) && (grid.empty() || field.name == grid))
+            levels.push_back({field.scalar.get(), r.value, field.voxel, nullptr});
+    }
+    if (levels.empty())
+        throw GridError("split rule '" + printable(rule) +
+                        "' finds the level of a crossing or surface rule inside faces and tetrahedra: give one" +
+                        (grid.empty() ? std::string() : " on grid '" + printable(grid) + "'"));
+    return levels;
+}
+
+/// The factory of the face and volume tests of the rules named `name`:
+/// their levels, each sampled on a lattice a voxel apart, down to faces and
+/// tetrahedra of min_length (or of the finest voxel, without one). Empty
+/// without such a rule.
+std::function<std::unique_ptr<InnerPointTest>()> point_test_factory(const RefineJobOptions& o, const GridSet& grids,
+                                                                    const FieldPlan& plan, const std::string& name) {
+    std::vector<GridLevel> levels;
+    for (const std::string& rule : o.split_rules) {
+        if (!is_rule_named(rule, name)) continue;
+        for (const GridLevel& level : point_test_levels(rule, grids, plan))
+            if (std::none_of(levels.begin(), levels.end(),
+                             [&](const GridLevel& l) { return l.grid == level.grid && l.iso == level.iso; }))
+                levels.push_back(level);
+    }
+    if (levels.empty()) return {};
+    for (GridLevel& level : levels) {
+        const auto same_grid = std::find_if(levels.begin(), levels.end(),
+                                            [&](const GridLevel& l) { return l.grid == level.grid && l.bounds; });
+        level.bounds =
+            same_grid != levels.end() ? same_grid->bounds : std::make_shared<const LeafValueBounds>(*level.grid);
+    }
+    double least = o.limits.min_length;
+    if (!(least > 0))
+        for (const GridLevel& level : levels)
+            least = least > 0 ? std::min(least, level.spacing) : level.spacing;
+    return [levels, least] { return std::make_unique<GridInnerPoints>(levels, least); };
+}
+
+/// A sink that keeps nothing: the rounds of marks write no leaves.
+struct DiscardPieces {
+    void append_chunk(const ChunkData&) {}
+};
+
+/// A note on a round of marks, once the rounds have run past the progress
+/// callback's quiet period.
+void report_mark_round(const ProgressCallback& progress, std::chrono::steady_clock::time_point start, unsigned round,
+                       std::size_t added) {
+    if (!progress || seconds_since(start) < 2.0) return;
+    const std::string note =
+        "derived edge marks: round " + std::to_string(round) + " marked " + std::to_string(added) + " more edges";
+    ProgressUpdate update;
+    update.task = "refine";
+    update.seconds = seconds_since(start);
+    update.note = note;
+    progress(update);
+}
+
+/// Derived edge marks (core/edge_marks.h): rounds over the whole input,
+/// each refining with the marks so far and testing every leaf, until no
+/// leaf marks an edge not yet marked. The marks are set on `field`.
+void make_edge_marks(const PreparedRefineJob& job, FieldCriterion& field,
+                     const std::function<std::unique_ptr<InnerPointTest>()>& test,
+                     PreparedRefineJob::Description& described) {
+    const auto start = std::chrono::steady_clock::now();
+    const RefineJobOptions& o = job.options();
+    TetsReader reader(o.input);
+    StreamSettings settings = stream_settings(job);
+    settings.leaf_marks = test;  // each round's pipeline reports progress as the job's own would
+    // A guard: the set grows every round and is finite, so the rounds end;
+    // a chain of splits below an input is at most 4L - 1 long
+    // (docs/algorithm.md), and real jobs take a few rounds.
+    const unsigned most_rounds = 4 * o.limits.max_level + 1;
+    auto marks = std::make_shared<EdgeMarks>();
+    for (unsigned round = 1;; ++round) {
+        if (round > most_rounds)
+            throw RefineError(o.input + ": derived edge marks still grew after " + std::to_string(most_rounds) +
+                              " rounds");
+        field.set_marks(marks->empty() ? nullptr : marks);
+        DiscardPieces sink;
+        StreamResult r = refine_stream(reader, field, sink, settings);
+        described.mark_samples += r.criterion_samples;
+        auto next = std::make_shared<EdgeMarks>(*marks);
+        described.mark_rounds = round;
+        const std::size_t added = next->add(std::move(r.marked_edges));
+        report_mark_round(o.progress, start, round, added);
+        if (added == 0) break;
+        marks = std::move(next);
+    }
+    field.set_marks(marks->empty() ? nullptr : marks);
+    described.marked_edges = marks->size();
+    described.mark_seconds = seconds_since(start);
+}
+
 /// The grid criterion of the options: grids loaded and checked, rules
 /// planned, the criterion built (bricks, band exteriors); the two phases
 /// timed into `described`.
@@ -49,8 +161,13 @@ void prepare_grid_rules(const RefineJobOptions& o, std::shared_ptr<const GridSet
     for (const std::string& file : o.grid_files)
         loaded->load(file);
     std::vector<SplitRule> rules;
-    for (const std::string& text : o.split_rules)
-        rules.push_back(parse_split_rule(text));
+    for (const std::string& text : o.split_rules) {
+        for (const char* name : {"inner", "marks"})
+            if (text.rfind(std::string(name) + ":", 0) == 0)
+                throw GridError("split rule '" + printable(text) + "': " + name + " takes no value (" + name +
+                                "[@GRID])");
+        if (!is_point_test_rule(text)) rules.push_back(parse_split_rule(text));
+    }
     plan = std::make_unique<FieldPlan>(plan_fields(rules, *loaded));
     check_attribute_names(plan->attribute_names);
     grids = loaded;
@@ -94,6 +211,7 @@ StreamSettings stream_settings(const PreparedRefineJob& job) {
     settings.piece_bytes = o.piece_bytes;
     settings.tokens_per_thread = o.tokens_per_thread;
     settings.progress = o.progress;
+    settings.inner_points = job.inner_points();
     return settings;
 }
 
@@ -107,6 +225,7 @@ RefineJobResult job_result(const PreparedRefineJob& job, const StreamResult& s) 
     r.threads_requested = s.threads_requested;
     r.tokens = s.tokens;
     r.grid_samples = s.criterion_samples;
+    r.inner_points = s.inner_points;
     r.seconds = s.seconds;
     r.prepare_seconds = job.prepare_seconds();
     return r;
@@ -147,8 +266,18 @@ PreparedRefineJob prepare_refine_job(const RefineJobOptions& o) {
         job.description_.attribute_names = {"phi"};
     } else {
         prepare_grid_rules(o, job.grids_, job.plan_, job.field_, job.description_);
+        job.inner_points_ = point_test_factory(o, *job.grids_, *job.plan_, "inner");
+        const auto marks = point_test_factory(o, *job.grids_, *job.plan_, "marks");
+        if (job.inner_points_ && marks)
+            throw SettingError(
+                "split rules 'inner' and 'marks' are two forms of the same face and volume tests: "
+                "give one");
         job.description_.grid_rules = true;
         job.description_.attribute_names = job.plan_->attribute_names;
+        if (marks) {
+            job.header_.attribute_count = static_cast<std::uint32_t>(job.description_.attribute_names.size());
+            make_edge_marks(job, *job.field_, marks, job.description_);
+        }
     }
     const auto& names = job.description_.attribute_names;
     job.header_.attribute_count = static_cast<std::uint32_t>(names.size());

@@ -87,6 +87,12 @@ StreamPlan plan_stream(const StreamSettings& s, const WorkBlocks& blocks, const 
         throw SettingError(input + ": chunk range starts at " + std::to_string(first_chunk) + " but the file has " +
                            std::to_string(input_chunks) + " chunks");
     if (s.blocks_per_item == 0) throw SettingError("blocks per item must be at least 1");
+    if (s.inner_points && s.leaf_marks)
+        throw SettingError("face and inner points and a round of edge marks are two forms of the same tests: not both");
+    if (s.inner_points && s.traversal == Traversal::breadth_first)
+        throw SettingError(
+            "face and inner points are made by the depth-first traversal only (derived edge marks "
+            "work with either)");
     if (s.traversal == Traversal::breadth_first && (s.breadth_first.max_elements < kMinBreadthFirstElements ||
                                                     s.breadth_first.max_elements > kMaxBreadthFirstElements))
         throw SettingError("breadth-first elements " + std::to_string(s.breadth_first.max_elements) + " outside [" +

@@ -78,7 +78,8 @@ public:
 
     /// Refines the positive tetrahedron (c0, c1, c2, c3) to its leaves and
     /// sends each to `sink`. Corner positions, keys and levels are taken as
-    /// given; input_faces is set here (corner i lies on all faces but i) and,
+    /// given; input_faces is set here (corner i lies on all faces but i,
+    /// input_corner_faces) and,
     /// for a sampling criterion, attributes are sampled here.
     /// Throws RefineError if the tetrahedron is not positively oriented.
     template <EdgeCriterion Criterion, TetLeafSink Sink>

@@ -56,6 +56,15 @@ struct VertexKeyHash {
 /// Number of scalar attributes a vertex can carry (sampled field values).
 inline constexpr int kMaxVertexAttributes = 4;
 
+/// Vertex::input_faces: the bits of the input tetrahedron's faces.
+inline constexpr std::uint16_t kInputFaceBits = 0xFu;
+/// Vertex::input_faces: descends from no face or inner point.
+inline constexpr std::uint16_t kNoSteinerAncestor = 0x10u;
+/// Vertex::input_faces of corner i of the input tetrahedron.
+constexpr std::uint16_t input_corner_faces(int i) {
+    return static_cast<std::uint16_t>((kInputFaceBits & ~(1u << i)) | kNoSteinerAncestor);
+}
+
 /// size_exponent of an input vertex: above every exponent a double has.
 inline constexpr std::int16_t kInputSizeExponent = 0x7FFF;
 
@@ -73,9 +82,12 @@ struct Vertex {
     /// max(level a, level b) + 1. Levels survive a round trip through a file,
     /// so a refined mesh can be refined again under the same level limit.
     std::uint32_t level = 0;
-    /// Bit f set: the vertex lies on face f (the face opposite corner f) of
-    /// the input tetrahedron being refined. A corner i lies on every face but
-    /// face i; a midpoint on the faces both endpoints lie on.
+    /// Bit f set (f < 4, kInputFaceBits): the vertex lies on face f (the
+    /// face opposite corner f) of the input tetrahedron being refined. A
+    /// corner i lies on every face but face i; a midpoint on the faces both
+    /// endpoints lie on. Bit 4 (kNoSteinerAncestor): the vertex descends from
+    /// no face or inner point (inner_points.h): set on the corners with the
+    /// face bits, kept by a midpoint of two such, clear on a Steiner point.
     std::uint16_t input_faces = 0;
     /// The size the refinement has earned at this vertex, for the shape
     /// rule (docs/algorithm.md), as a biased binary exponent of a squared

@@ -54,6 +54,7 @@
 #include <vector>
 
 #include "tetstream/core/criterion.h"
+#include "tetstream/core/edge_marks.h"
 #include "tetstream/criteria/band_exterior.h"
 #include "tetstream/criteria/bricked_grid.h"
 #include "tetstream/criteria/grid_set.h"
@@ -162,8 +163,16 @@ public:
         }
     }
 
+    /// Derived edge marks (core/edge_marks.h): an edge in the set splits as
+    /// if a rule said so. Shared by the copies made after this call; null
+    /// for none.
+    void set_marks(std::shared_ptr<const EdgeMarks> marks) { marks_ = std::move(marks); }
+    const EdgeMarks* marks() const { return marks_.get(); }
+
     /// The OR of the rules for edge (a, b), in either endpoint order (kSymmetric).
     bool operator()(const Vertex& a, const Vertex& b) {
+        if (marks_ && marks_->contains(a, b)) [[unlikely]]
+            return true;
         // The midpoint's cache entry, looked up only if a rule samples it.
         const Vec3 midpoint = midpoint_position(a, b);
         SampleCache::Entry* entry = nullptr;
@@ -180,6 +189,8 @@ public:
     /// value with its cached decision, so this path needs no sample cache.
     bool decide(const Vertex& a, const Vertex& b, double& kept) {
         kept = std::numeric_limits<double>::quiet_NaN();
+        if (marks_ && marks_->contains(a, b)) [[unlikely]]
+            return true;
         if (single_surface_) return decide_surface(a, b, kept);
         return decide_by_rules(a, b, kept);
     }
@@ -199,7 +210,7 @@ public:
     /// which answers no only if the query of every midpoint inside at half
     /// its edge would (band_exterior.h).
     bool splits_no_edge(const Vertex& c0, const Vertex& c1, const Vertex& c2, const Vertex& c3) const {
-        if (!settles_tetrahedra_) return false;
+        if (!settles_tetrahedra_ || marks_) return false;  // a mark is not in the grid
         const int s = single_slot_;
         const double iso = single_iso_;
         const bool below = c0.attributes[s] < iso;
@@ -540,6 +551,7 @@ private:
     std::vector<std::shared_ptr<const BrickedGrid>> bricks_;  ///< per field; shared by copies
     /// Per field: the band's exterior of a level set a surface rule reads; shared by copies.
     std::vector<std::shared_ptr<const BandExterior>> exteriors_;
+    std::shared_ptr<const EdgeMarks> marks_;  ///< shared by copies
     std::vector<Samplers> samplers_;
     std::vector<double> background_;
     /// Per field: (1 + L)^2 with margins, L the gradient bound in world

@@ -48,7 +48,7 @@ public:
             // Face f is opposite vertex f; it lies on the input face its three
             // vertices share (at most one for a non-degenerate leaf).
             const std::uint32_t common = v[kTetFaceCorners[f][0]]->input_faces & v[kTetFaceCorners[f][1]]->input_faces &
-                                         v[kTetFaceCorners[f][2]]->input_faces;
+                                         v[kTetFaceCorners[f][2]]->input_faces & kInputFaceBits;
             const std::uint16_t code = common ? static_cast<std::uint16_t>(std::countr_zero(common)) : kInteriorFace;
             faces |= static_cast<std::uint16_t>(code << (4 * f));
         }

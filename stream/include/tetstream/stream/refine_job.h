@@ -54,7 +54,14 @@ struct RefineJobOptions {
     BreadthFirstSettings breadth_first;
     SphereCriterionOptions sphere;
     /// Grid criteria: "FILE.vdb[:NAME]" files to load, "NAME[:VALUE][@GRID]"
-    /// rules (field_criterion.h), OR-combined. With rules, the sphere is not used.
+    /// rules (field_criterion.h), OR-combined. With rules, the sphere is not
+    /// used. The rules "inner[@GRID]" and "marks[@GRID]" are not edge
+    /// rules: they find the levels of the crossing and surface rules (on
+    /// GRID, if named) inside faces and tetrahedra whose edges miss them.
+    /// "inner" adds Fig. 4's face and inner points there
+    /// (core/inner_points.h; depth-first only); "marks" marks the edges of
+    /// such leaves for splitting, in rounds over the whole input made when
+    /// the job is prepared (core/edge_marks.h). Not both.
     std::vector<std::string> grid_files;
     std::vector<std::string> split_rules;
     std::shared_ptr<const GridSet> grids;  ///< grids made in memory, searched with the loaded ones
@@ -77,6 +84,7 @@ struct RefineJobResult {
     double seconds = 0.0;            ///< the pipeline, from the first chunk read to the output complete
     double prepare_seconds = 0.0;    ///< preparing the job (prepare_refine_job), before the pipeline
     std::uint64_t grid_samples = 0;  ///< with grid criteria
+    InnerPointCounters inner_points;  ///< with the rule "inner"
 };
 
 class FieldCriterion;
@@ -96,6 +104,12 @@ public:
         RefineLimits limits;
         double grid_read_seconds = 0.0;    ///< of prepare_seconds: grid files read and checked
         double grid_layout_seconds = 0.0;  ///< of prepare_seconds: bricks and band exteriors laid out
+        /// With the rule "marks": derived edge marks (core/edge_marks.h),
+        /// made in prepare_refine_job by rounds over the whole input.
+        unsigned mark_rounds = 0;        ///< rounds run, the last adding none
+        std::uint64_t marked_edges = 0;  ///< edges marked
+        std::uint64_t mark_samples = 0;  ///< grid samples of the rounds (criterion and tests)
+        double mark_seconds = 0.0;       ///< of prepare_seconds
     };
 
     PreparedRefineJob(PreparedRefineJob&&) noexcept;
@@ -111,6 +125,9 @@ public:
     /// (refine_stream): exactly one of the two is non-null.
     const FieldCriterion* field_criterion() const { return field_.get(); }
     const AnalyticSphereCriterion* sphere_criterion() const { return sphere_.get(); }
+    /// With the split rule "inner[@GRID]": a factory of Fig. 4's face and
+    /// volume tests (grid_inner_points.h), one a worker; else empty.
+    const std::function<std::unique_ptr<InnerPointTest>()>& inner_points() const { return inner_points_; }
 
 private:
     friend PreparedRefineJob prepare_refine_job(const RefineJobOptions&);
@@ -123,6 +140,7 @@ private:
     std::unique_ptr<FieldPlan> plan_;
     std::unique_ptr<FieldCriterion> field_;
     std::unique_ptr<AnalyticSphereCriterion> sphere_;
+    std::function<std::unique_ptr<InnerPointTest>()> inner_points_;
 };
 
 /// Parses "A:B", A and B decimal chunk numbers with B > A: nothing else (no

@@ -51,12 +51,15 @@
 #pragma once
 
 #include <concepts>
-#include <functional>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "tetstream/core/breadth_first.h"
+#include "tetstream/core/edge_marks.h"
+#include "tetstream/core/inner_points.h"
 #include "tetstream/core/refine.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
@@ -95,6 +98,16 @@ struct StreamSettings {
     /// breadth_first.max_elements elements a thread.
     Traversal traversal = Traversal::depth_first;
     BreadthFirstSettings breadth_first;
+    /// If set, Fig. 4's face and inner points (core/inner_points.h): each
+    /// worker makes its own test with it, and a leaf the test splits is
+    /// split around a face or inner point and refined again. Depth-first
+    /// only.
+    std::function<std::unique_ptr<InnerPointTest>()> inner_points;
+    /// If set, a round of derived edge marks (core/edge_marks.h): each
+    /// worker makes its own test with it and tests every leaf (mark_leaf);
+    /// the edges of those that fire come back in StreamResult::marked_edges.
+    /// Not with inner_points.
+    std::function<std::unique_ptr<InnerPointTest>()> leaf_marks;
     /// Vertex attributes in the leaves: as many as the criterion samples
     /// (its sample() writes attributes[0..n)); the sink's header must agree.
     std::uint32_t attribute_count = 0;
@@ -115,6 +128,8 @@ struct StreamResult {
     unsigned tokens = 0;
     double seconds = 0.0;             ///< from the first chunk read to the last piece handed over
     std::uint64_t criterion_samples = 0;  ///< the copies' samples() summed, for a criterion that counts them
+    InnerPointCounters inner_points;      ///< face and inner points made (with StreamSettings::inner_points)
+    std::vector<MarkedEdge> marked_edges;  ///< with StreamSettings::leaf_marks: in no order, with repeats
 };
 
 /// A sink of leaf pieces (see the contracts above).

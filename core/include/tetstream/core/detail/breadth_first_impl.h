@@ -128,7 +128,7 @@ void BreadthFirstRefiner::make_roots(const Vertex* vertices, std::size_t first, 
         Element root{};
         for (int k = 0; k < 4; ++k) {
             Vertex v = vertices[c[k]];
-            v.input_faces = static_cast<std::uint16_t>(0xFu & ~(1u << k));
+            v.input_faces = input_corner_faces(k);
             root.at[k] = add_vertex(v);
         }
         const Vertex* at[4] = {&vertices_[root.at[0]], &vertices_[root.at[1]], &vertices_[root.at[2]],

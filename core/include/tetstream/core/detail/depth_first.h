@@ -19,7 +19,7 @@ void TetRefiner::refine_from(const std::array<const Vertex*, 4>& corners, Criter
     Vertex* const pool = pool_.get();
     for (int i = 0; i < 4; ++i) {
         pool[i] = *corners[i];
-        if constexpr (kInput) pool[i].input_faces = 0xFu & ~(1u << i);
+        if constexpr (kInput) pool[i].input_faces = input_corner_faces(i);
         if constexpr (kSampleCorners && SamplingCriterion<Criterion>) criterion.sample(pool[i]);
     }
     if (!(orient3d(pool[0].position, pool[1].position, pool[2].position, pool[3].position) > 0.0))

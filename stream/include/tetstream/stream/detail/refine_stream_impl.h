@@ -74,9 +74,18 @@ template <class Criterion>
 struct StreamWorker {
     StreamWorker(const StreamSettings& s, const Criterion& prototype) : refiner(s.limits), criterion(prototype) {
         if (s.traversal == Traversal::breadth_first) breadth_first.emplace(s.limits, s.breadth_first);
+        if (s.inner_points) {
+            inner_test = s.inner_points();
+            inner_refiner.emplace(s.limits);
+        }
+        if (s.leaf_marks) mark_test = s.leaf_marks();
     }
     TetRefiner refiner;
     std::optional<BreadthFirstRefiner> breadth_first;  ///< with Traversal::breadth_first
+    std::unique_ptr<InnerPointTest> inner_test;        ///< with StreamSettings::inner_points
+    std::optional<InnerPointRefiner> inner_refiner;
+    std::unique_ptr<InnerPointTest> mark_test;  ///< with StreamSettings::leaf_marks
+    std::vector<MarkedEdge> marked;             ///< the edges its leaves marked
     Criterion criterion;
     std::vector<Vertex> corners;
     std::vector<std::uint64_t> stamp;
@@ -97,6 +106,19 @@ struct FlushingSink {
             work.builder.reset(work.item.chunk, ++work.sequence);
             ++work.flushed;
         }
+    }
+};
+
+/// The leaf sink of a round of marks: each leaf tested, then kept.
+template <class Leaves>
+struct MarkingSink {
+    Leaves& leaves;
+    InnerPointTest& test;
+    std::vector<MarkedEdge>& marked;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        InnerPointTestRef ref{&test};
+        mark_leaf(ref, a, b, c, d, marked);
+        leaves(a, b, c, d);
     }
 };
 
@@ -146,16 +168,12 @@ void refine_block_breadth_first(StreamWork& w, StreamWorker<Criterion>& worker, 
     }
 }
 
-/// Stage 2 for one item: sample its corners, refine each tetrahedron of
-/// its blocks, a new piece at each block.
-template <class Criterion, class Sink>
-void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
-    w.flushed = 0;
+/// refine_item's blocks, their leaves into `leaves`.
+template <class Criterion, class Sink, class Leaves>
+void refine_item_blocks(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input,
+                        Leaves& leaves) {
     const ChunkData& chunk = *w.input;
     const std::size_t tets = chunk.tets.size();
-    sample_corners(chunk, std::min<std::size_t>(tets, w.item.first_block * kWorkBlockTets),
-                   std::min<std::size_t>(tets, w.item.end_block * kWorkBlockTets), worker);
-    FlushingSink<Sink> leaves{w, sink, input};
     for (std::uint64_t block = w.item.first_block; block < w.item.end_block; ++block) {
         w.sequence = piece_sequence(block, 0);
         w.builder.reset(w.item.chunk, w.sequence);
@@ -166,8 +184,14 @@ void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, con
             for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
                 w.builder.set_origin(static_cast<std::uint32_t>(t));
                 try {
-                    worker.refiner.refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, leaves,
-                                          corners_sampled);
+                    if (worker.inner_refiner) {
+                        InnerPointTestRef inner{worker.inner_test.get()};
+                        worker.inner_refiner->refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, inner,
+                                                     leaves, corners_sampled);
+                    } else {
+                        worker.refiner.refine(worker.corners.data(), chunk.tets[t].v, worker.criterion, leaves,
+                                              corners_sampled);
+                    }
                 } catch (const LeafRejected&) {
                     throw;  // named already; its tetrahedron may be an earlier one of the piece
                 } catch (const RefineError& e) {
@@ -180,6 +204,24 @@ void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, con
         check_leaves(w.builder.piece(), input);
         if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
         if constexpr (BlockAwareSink<Sink>) sink.block_done(w.chunk_start + block);
+    }
+}
+
+/// Stage 2 for one item: sample its corners, refine each tetrahedron of
+/// its blocks, a new piece at each block.
+template <class Criterion, class Sink>
+void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
+    w.flushed = 0;
+    const ChunkData& chunk = *w.input;
+    const std::size_t tets = chunk.tets.size();
+    sample_corners(chunk, std::min<std::size_t>(tets, w.item.first_block * kWorkBlockTets),
+                   std::min<std::size_t>(tets, w.item.end_block * kWorkBlockTets), worker);
+    FlushingSink<Sink> flushing{w, sink, input};
+    if (worker.mark_test) {
+        MarkingSink<FlushingSink<Sink>> marking{flushing, *worker.mark_test, worker.marked};
+        refine_item_blocks(w, worker, sink, input, marking);
+    } else {
+        refine_item_blocks(w, worker, sink, input, flushing);
     }
 }
 
@@ -332,6 +374,16 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
         TETSTREAM_HANDOFF_ACQUIRE(&w);
         result.counters.merge(w.refiner.counters());
         if (w.breadth_first) result.counters.merge(w.breadth_first->counters());
+        if (w.inner_refiner) {
+            result.counters.merge(w.inner_refiner->counters());
+            result.inner_points.face_points += w.inner_refiner->inner_counters().face_points;
+            result.inner_points.inner_points += w.inner_refiner->inner_counters().inner_points;
+            result.criterion_samples += w.inner_test->samples();
+        }
+        if (w.mark_test) {
+            result.marked_edges.insert(result.marked_edges.end(), w.marked.begin(), w.marked.end());
+            result.criterion_samples += w.mark_test->samples();
+        }
         if constexpr (requires { w.criterion.samples(); }) result.criterion_samples += w.criterion.samples();
     }
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -39,6 +39,7 @@ struct BallTest {
     double spacing, least_size;
     template <std::size_t N>
     bool hits(const std::array<const Vertex*, N>& v) const {
+        if (!test::corner_box_meets_ball(v, ball.center, ball.radius)) return false;
         double longest = 0;
         for (std::size_t i = 0; i < N; ++i) {
             if (ball.inside(v[i]->position)) return false;

@@ -38,10 +38,12 @@ struct BallInside {
 
     template <std::size_t N>
     bool deepest_inside(const std::array<const Vertex*, N>& v, Vec3& at) {
+        for (std::size_t i = 1; i < N; ++i)
+            if (!(v[i - 1]->key < v[i]->key)) corners_in_key_order = false;
+        if (!test::corner_box_meets_ball(v, ball.center, ball.radius)) return false;
         double longest = 0;
         for (std::size_t i = 0; i < N; ++i) {
             if (ball.inside(v[i]->position)) return false;  // an edge sees it
-            if (i > 0 && !(v[i - 1]->key < v[i]->key)) corners_in_key_order = false;
             for (std::size_t j = i + 1; j < N; ++j)
                 longest = std::max(longest, std::sqrt(squared_distance(v[i]->position, v[j]->position)));
         }

@@ -122,3 +122,24 @@ TEST_CASE("grid_inner_points: no point where an edge sees the level, on a small 
     // longest edge of 0.2, below kLeastShape.
     CHECK_FALSE(test.face_point(at({0.4, 0.49, 0.5}, 1), at({0.6, 0.49, 0.5}, 2), at({0.5, 0.475, 0.5}, 3), p));
 }
+
+TEST_CASE("grid_inner_points: the leaf bounds change the samples taken, never the answer or the point",
+          "[criteria][grid_inner_points]") {
+    const Field& f = small_sphere();
+    GridInnerPoints bounded({level_of(f)}, 0.001), unbounded({{f.scalar.get(), 0.0, f.voxel, nullptr}}, 0.001);
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> near(0.42, 0.58);
+    int fired = 0;
+    for (std::uint64_t trial = 0; trial < 300; ++trial) {
+        const Vertex a = at({near(rng), near(rng), near(rng)}, 3 * trial),
+                     b = at({near(rng), near(rng), near(rng)}, 3 * trial + 1),
+                     c = at({near(rng), near(rng), near(rng)}, 3 * trial + 2);
+        Vec3 p{}, q{};
+        const bool one = bounded.face_point(a, b, c, p), two = unbounded.face_point(a, b, c, q);
+        REQUIRE(one == two);
+        if (one) CHECK(p == q);
+        fired += one;
+    }
+    CHECK(fired > 0);
+    CHECK(bounded.samples() < unbounded.samples());
+}

@@ -172,6 +172,23 @@ inline std::size_t first_interior_face_host(const TetMesh& m) {
     return 0;
 }
 
+/// Whether the box of the corners `v` meets the open ball (centre,
+/// radius): a quick "no" for a test that looks inside the simplex.
+template <std::size_t N>
+bool corner_box_meets_ball(const std::array<const Vertex*, N>& v, const Vec3& center, double radius) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+        double lo = v[0]->position[k], hi = lo;
+        for (const Vertex* x : v) {
+            lo = std::min(lo, x->position[k]);
+            hi = std::max(hi, x->position[k]);
+        }
+        const double gap = center[k] < lo ? lo - center[k] : center[k] > hi ? center[k] - hi : 0.0;
+        d2 += gap * gap;
+    }
+    return d2 < radius * radius;
+}
+
 /// The least distance of a leaf corner from the sphere (centre, radius).
 inline double nearest_corner_to_sphere(const std::vector<Leaf>& leaves, const Vec3& center, double radius) {
     double best = 1e300;

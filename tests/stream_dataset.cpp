@@ -351,7 +351,7 @@ TEST_CASE("dataset: units are of equal estimated cost and shards of equal shares
 }
 
 TEST_CASE(
-    "dataset: Fig. 4's points and edge marks in shards give the single run's leaves; each small sphere's "
+    "dataset: Fig. 4's points and edge marks in shards give the single run's leaves, and each small sphere's "
     "surface is closed",
     "[stream][dataset][cli][inner_points][edge_marks]") {
     // The small-sphere workload as docs/criteria.md runs it: two spheres far

@@ -392,8 +392,8 @@ TEST_CASE("refine_job: --split inner finds small spheres no edge crosses, in a t
 }
 
 TEST_CASE(
-    "refine_job: --split marks finds the same small spheres by edges alone; the marks are the job's, "
-    "for any traversal, thread count and chunk range",
+    "refine_job: --split marks finds the same small spheres by edges alone, with the job's marks for any "
+    "traversal, thread count and chunk range",
     "[stream][refine_job][edge_marks]") {
     const auto dir = test::work_dir("refine_job_edge_marks");
     const std::string box = make_box(dir, 4, 0.0, 96);

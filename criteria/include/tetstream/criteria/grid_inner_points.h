@@ -66,7 +66,8 @@ private:
 };
 
 /// One level that Fig. 4's points look for: `iso` of `grid`, sampled a
-/// `spacing` apart (its voxel), with the grid's leaf bounds.
+/// `spacing` apart (its voxel), with the grid's leaf bounds (null: every
+/// lattice is read).
 struct GridLevel {
     const openvdb::DoubleGrid* grid = nullptr;
     double iso = 0.0;
@@ -148,7 +149,7 @@ private:
                 lo[k] = std::min(lo[k], v[i]->position[k]);
                 hi[k] = std::max(hi[k], v[i]->position[k]);
             }
-        if (!s.level.bounds->may_reach(lo, hi, iso, below, s.accessor)) return false;
+        if (s.level.bounds && !s.level.bounds->may_reach(lo, hi, iso, below, s.accessor)) return false;
         const int n = std::clamp(int(std::ceil(longest / s.level.spacing)), int(N), kMaxLatticeSteps);
         int best_weight = 0;  // none yet
         double best_depth = 0.0;

@@ -165,6 +165,22 @@ std::string gmsh_kind(int type) {
     return "gmsh type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
 }
 
+std::string vtk_kind(int type) {
+    static const std::map<int, std::string> name{{1, "vertex"},
+                                                 {3, "line"},
+                                                 {5, "triangle"},
+                                                 {9, "quad"},
+                                                 {10, "tetra"},
+                                                 {12, "hexahedron"},
+                                                 {13, "wedge"},
+                                                 {14, "pyramid"},
+                                                 {22, "quadratic triangle"},
+                                                 {24, "quadratic tetra"},
+                                                 {25, "quadratic hexahedron"}};
+    auto it = name.find(type);
+    return "VTK cell type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
+}
+
 class NodeIndex {
 public:
     void add(Source& src, std::uint64_t tag, RawMesh& mesh, const Vec3& x, bool binary) {
@@ -578,7 +594,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
             mesh.tets.push_back(v);
             mesh.tet_tags.push_back(c);
         } else {
-            mesh.other["VTK cell type " + std::to_string(int(types[c]))] += 1;
+            mesh.other[vtk_kind(int(types[c]))] += 1;
         }
         start = end;
     }
@@ -614,8 +630,15 @@ ImportReport import_mesh(const ImportOptions& o) {
         report.other_cells += count;
         report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
     }
-    if (mesh.tets.empty())
-        throw FormatError(o.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells)");
+    if (mesh.tets.empty()) {
+        // Name what was there: a mesh of second-order tetrahedra, say, is
+        // refused by name, not as an empty file.
+        std::string kinds;
+        for (const std::string& k : report.other_cell_kinds)
+            kinds += (kinds.empty() ? ": " : ", ") + k;
+        throw FormatError(o.input + ": no 4-node tetrahedra (" + std::to_string(report.other_cells) + " other cells" +
+                          kinds + ")");
+    }
 
     // Orientation: flip negative tetrahedra, refuse degenerate ones.
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {

@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "conformity_check.h"
 #include "mesh_check.h"
 #include "tetstream/core/breadth_first.h"
 #include "tetstream/core/edge_marks.h"
@@ -110,14 +111,6 @@ Rounds mark_rounds(const test::TetMesh& mesh, const Ball& ball, const RefineLimi
     }
 }
 
-void require_conforming(const test::TetMesh& mesh, const std::vector<test::Leaf>& leaves) {
-    const test::ConformityReport r = test::check_tet_conformity(mesh, leaves);
-    for (const auto& e : r.errors)
-        UNSCOPED_INFO(e);
-    REQUIRE(r.ok());
-    CHECK(r.leaf_volume == Approx(r.input_volume).epsilon(1e-12));
-}
-
 }  // namespace
 
 TEST_CASE("edge_marks: the set answers for an edge in either order, each edge once", "[core][edge_marks]") {
@@ -170,7 +163,7 @@ TEST_CASE("edge_marks: rounds of marks find balls no edge crosses, and the leave
         const std::vector<test::Leaf> leaves = refine_all(mesh, {ball, &r.marks}, limits);
         CHECK(leaves.size() > mesh.tets.size() + 100);
         CHECK(test::nearest_corner_to_sphere(leaves, ball.center, ball.radius) < ball.radius / 2);
-        require_conforming(mesh, leaves);
+        test::require_conforming_and_filling(mesh, leaves);
         // Only inputs near the ball are refined: those within a cell of it.
         for (const test::Leaf& l : leaves)
             if (std::max({l.v[0].level, l.v[1].level, l.v[2].level, l.v[3].level}) > 0)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <set>
 
+#include "conformity_check.h"
 #include "mesh_check.h"
 #include "tetstream/core/inner_points.h"
 
@@ -114,14 +115,6 @@ Refined refine(const test::TetMesh& mesh, const CrossingBall& ball, bool inner_p
     return r;
 }
 
-void require_conforming(const test::TetMesh& mesh, const std::vector<test::Leaf>& leaves) {
-    const test::ConformityReport r = test::check_tet_conformity(mesh, leaves);
-    for (const auto& e : r.errors)
-        UNSCOPED_INFO(e);
-    REQUIRE(r.ok());
-    CHECK(r.leaf_volume == Approx(r.input_volume).epsilon(1e-12));
-}
-
 }  // namespace
 
 TEST_CASE("inner_points: a ball inside a tetrahedron, which no edge crosses, is found by the volume point",
@@ -142,7 +135,7 @@ TEST_CASE("inner_points: a ball inside a tetrahedron, which no edge crosses, is 
     // Only the host is refined: no other input was touched.
     for (const test::Leaf& l : found.leaves)
         if (l.input != host) CHECK(std::max({l.v[0].level, l.v[1].level, l.v[2].level, l.v[3].level}) == 0);
-    require_conforming(mesh, found.leaves);
+    test::require_conforming_and_filling(mesh, found.leaves);
 }
 
 TEST_CASE("inner_points: a ball across a face between two inputs is found from both sides alike",
@@ -161,12 +154,12 @@ TEST_CASE("inner_points: a ball across a face between two inputs is found from b
     for (const test::Leaf& l : found.leaves)
         if (std::max({l.v[0].level, l.v[1].level, l.v[2].level, l.v[3].level}) > 0) refined.insert(l.input);
     CHECK(refined.size() == 2);  // the two tetrahedra that share the face
-    require_conforming(mesh, found.leaves);
+    test::require_conforming_and_filling(mesh, found.leaves);
     // At the level limit a face point is refused by the face's own levels,
     // never by a fourth corner's, which the other side does not share.
     for (const std::uint32_t level : {1u, 2u, 3u, 5u}) {
         INFO("max level " << level);
-        require_conforming(mesh, refine(mesh, ball, true, level).leaves);
+        test::require_conforming_and_filling(mesh, refine(mesh, ball, true, level).leaves);
     }
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "conformity_check.h"
 #include "mesh_check.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/refine_job.h"
@@ -109,13 +110,6 @@ inline std::vector<Leaf> load_leaves(const std::string& path, const LoadedMesh& 
                               static_cast<std::uint32_t>(input.chunk_first_tet.at(c.source_chunk) + t.origin)});
     }
     return leaves;
-}
-
-inline void require_conforming(const ConformityReport& r) {
-    INFO("leaves " << r.leaves << ", interior faces " << r.interior_faces << ", boundary faces " << r.boundary_faces);
-    for (const auto& e : r.errors)
-        UNSCOPED_INFO(e);
-    REQUIRE(r.ok());
 }
 
 /// `tetstream verify` of leaves against their input (must pass), then the

@@ -138,14 +138,12 @@ void make_edge_marks(const PreparedRefineJob& job, FieldCriterion& field,
         DiscardPieces sink;
         StreamResult r = refine_stream(reader, field, sink, settings);
         described.mark_samples += r.criterion_samples;
-        auto next = std::make_shared<EdgeMarks>(*marks);
         described.mark_rounds = round;
-        const std::size_t added = next->add(std::move(r.marked_edges));
+        // The round is over: no copy of the criterion reads the set now.
+        const std::size_t added = marks->add(std::move(r.marked_edges));
         report_mark_round(o.progress, start, round, added);
-        if (added == 0) break;
-        marks = std::move(next);
+        if (added == 0) break;  // the field holds this set already (or none, if it is empty)
     }
-    field.set_marks(marks->empty() ? nullptr : marks);
     described.marked_edges = marks->size();
     described.mark_seconds = seconds_since(start);
 }

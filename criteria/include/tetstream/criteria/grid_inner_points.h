@@ -141,8 +141,8 @@ private:
     bool central_past_level(LevelSampler& s, const std::array<const Vertex*, N>& v, double longest, Vec3& at) {
         const double iso = s.level.iso;
         const bool below = value_at(s, v[0]->position) < iso;
-        for (std::size_t i = 1; i < N; ++i)
-            if ((value_at(s, v[i]->position) < iso) != below) return false;  // an edge sees it
+        // The bounds first: where no sample in the box can lie past the
+        // level, the answer is no whatever the other corners read.
         Vec3 lo = v[0]->position, hi = v[0]->position;
         for (std::size_t i = 1; i < N; ++i)
             for (int k = 0; k < 3; ++k) {
@@ -150,6 +150,8 @@ private:
                 hi[k] = std::max(hi[k], v[i]->position[k]);
             }
         if (s.level.bounds && !s.level.bounds->may_reach(lo, hi, iso, below, s.accessor)) return false;
+        for (std::size_t i = 1; i < N; ++i)
+            if ((value_at(s, v[i]->position) < iso) != below) return false;  // an edge sees it
         const int n = std::clamp(int(std::ceil(longest / s.level.spacing)), int(N), kMaxLatticeSteps);
         int best_weight = 0;  // none yet
         double best_depth = 0.0;

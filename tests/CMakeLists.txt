@@ -24,6 +24,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_verify_shares.cpp
   stream_mesh_chunker.cpp
   stream_import_export.cpp
+  stream_tags.cpp
   stream_atomic_file.cpp
   stream_cli.cpp
   criteria_field.cpp

@@ -29,6 +29,21 @@ Subcommand add_import(CLI::App& app, Context& context) {
                             static_cast<unsigned long long>(r.vertices), static_cast<unsigned long long>(r.nodes),
                             static_cast<unsigned long long>(r.reoriented),
                             static_cast<unsigned long long>(r.summary.chunk_count));
+                if (r.regions || r.boundaries)
+                    std::printf("  tags: %llu regions, %llu boundaries; %llu tagged triangles on tetrahedra's faces\n",
+                                static_cast<unsigned long long>(r.regions),
+                                static_cast<unsigned long long>(r.boundaries),
+                                static_cast<unsigned long long>(r.boundary_triangles));
+                if (r.unmatched_triangles)
+                    std::fprintf(stderr,
+                                 "tetstream import: %s: %llu tagged triangles lie on no tetrahedron's face: "
+                                 "their tags are dropped\n",
+                                 imp->input.c_str(), static_cast<unsigned long long>(r.unmatched_triangles));
+                if (r.duplicate_triangles)
+                    std::fprintf(stderr,
+                                 "tetstream import: %s: %llu tagged triangles repeat an earlier one: the "
+                                 "first one's tag is kept\n",
+                                 imp->input.c_str(), static_cast<unsigned long long>(r.duplicate_triangles));
                 if (r.other_cells) {
                     std::fprintf(stderr, "tetstream import: %s: skipped %llu cells that are not 4-node tetrahedra:\n",
                                  imp->input.c_str(), static_cast<unsigned long long>(r.other_cells));

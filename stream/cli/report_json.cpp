@@ -28,6 +28,11 @@ json import_report_json(const ImportOptions& o, const ImportReport& r) {
             {"reoriented", r.reoriented},
             {"skipped_cells", r.other_cells},
             {"skipped_cell_kinds", r.other_cell_kinds},
+            {"regions", r.regions},
+            {"boundaries", r.boundaries},
+            {"boundary_triangles", r.boundary_triangles},
+            {"unmatched_triangles", r.unmatched_triangles},
+            {"duplicate_triangles", r.duplicate_triangles},
             {"file", summary_json(r.summary)}};
 }
 

@@ -18,7 +18,20 @@ constexpr std::uint64_t kLeastTetBytes = 1 + 4;
 static_assert(kLevelCeiling < (1u << 21));
 
 constexpr std::uint32_t kFaceBits = 0x0F, kSameOrigin = 0x10, kNextOrigin = 0x20;
+// Version 3's origin table: a count, then per entry an origin step, region,
+// element (64-bit varint), a byte of tagged faces (low 4 bits) and twins
+// (high 4), and a tag per tagged face.
+constexpr std::uint64_t kMostOriginBytes = 5 + 5 + 10 + 1 + 4 * 5;
+constexpr std::uint64_t kLeastOriginBytes = 1 + 1 + 1 + 1;
 
+unsigned char* put_varint64(unsigned char* p, std::uint64_t v) {
+    while (v >= 0x80) {
+        *p++ = static_cast<unsigned char>(v | 0x80);
+        v >>= 7;
+    }
+    *p++ = static_cast<unsigned char>(v);
+    return p;
+}
 unsigned char* put_varint(unsigned char* p, std::uint32_t v) {
     while (v >= 0x80) {
         *p++ = static_cast<unsigned char>(v | 0x80);
@@ -59,6 +72,16 @@ public:
         }
         fail(std::string(what) + " is a varint longer than 5 bytes");
     }
+    std::uint64_t varint64(const char* what) {
+        std::uint64_t v = 0;
+        for (int shift = 0; shift < 70; shift += 7) {
+            const std::uint8_t b = byte(what);
+            if (shift == 63 && b > 1) break;
+            v |= std::uint64_t(b & 0x7F) << shift;
+            if (!(b & 0x80)) return v;
+        }
+        fail(std::string(what) + " is a varint longer than 64 bits");
+    }
     [[noreturn]] void fail(const std::string& what) const { throw PayloadError{offset(), what}; }
 
 private:
@@ -93,7 +116,25 @@ std::uint64_t encode_v1(std::uint32_t attributes, const ChunkData& c, unsigned c
     return std::uint64_t(p - start);
 }
 
-std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned char* p) {
+unsigned char* encode_origins(const ChunkData& c, unsigned char* p) {
+    p = put_varint(p, static_cast<std::uint32_t>(c.origins.size()));
+    std::uint32_t previous = 0;
+    for (const OriginTags& o : c.origins) {
+        p = put_varint(p, zigzag_step(previous, o.origin));
+        p = put_varint(p, o.region);
+        p = put_varint64(p, o.element);
+        std::uint32_t mask = 0;
+        for (int g = 0; g < 4; ++g)
+            if (o.faces[g]) mask |= (1u << g) | (o.twins >> g & 1u) << (4 + g);
+        *p++ = static_cast<unsigned char>(mask);
+        for (int g = 0; g < 4; ++g)
+            if (o.faces[g]) p = put_varint(p, o.faces[g]);
+        previous = o.origin;
+    }
+    return p;
+}
+
+std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned char* p, bool tagged) {
     unsigned char* start = p;
     for (const Vertex& v : c.vertices) {
         std::memcpy(p, v.position.data(), 24);
@@ -128,6 +169,7 @@ std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned c
             p = put_varint(p, zigzag_step(previous.v[k], t.v[k]));
         previous = t;
     }
+    if (tagged) p = encode_origins(c, p);
     return std::uint64_t(p - start);
 }
 
@@ -189,7 +231,36 @@ void decode_v1(std::uint32_t attributes, const unsigned char* payload, ChunkData
     }
 }
 
-void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes, ChunkData& out) {
+/// Version 3's origin table: strictly increasing origins, tags only where
+/// marked, twins only on tagged faces, and an entry for every origin a
+/// record names.
+void decode_origins(Cursor& at, ChunkData& out) {
+    const std::uint32_t n = at.varint("the origin count");
+    if (n > out.tets.size())
+        at.fail(std::to_string(n) + " origin entries for " + std::to_string(out.tets.size()) + " tetrahedra");
+    out.origins.resize(n);
+    std::uint32_t previous = 0;
+    for (std::uint32_t i = 0; i < n; ++i) {
+        OriginTags& o = out.origins[i];
+        o.origin = step(previous, at.varint("an origin entry"));
+        if (i > 0 && o.origin <= previous) at.fail("origin entry " + std::to_string(i) + " is out of order");
+        o.region = at.varint("a region");
+        o.element = at.varint64("an element number");
+        const std::uint32_t mask = at.byte("an origin entry");
+        if ((mask >> 4) & ~mask & 0xFu)
+            at.fail("origin entry " + std::to_string(i) + " marks an untagged face as shared");
+        o.twins = static_cast<std::uint8_t>(mask >> 4);
+        for (int g = 0; g < 4; ++g) {
+            o.faces[g] = mask >> g & 1u ? at.varint("a face tag") : 0;
+            if (mask >> g & 1u && o.faces[g] == 0) at.fail("origin entry " + std::to_string(i) + " has face tag 0");
+        }
+        previous = o.origin;
+    }
+    if (const std::string fault = origin_table_fault(out); !fault.empty()) at.fail(fault);
+}
+
+void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes, ChunkData& out,
+               bool tagged) {
     const std::uint64_t vc = out.vertices.size();
     const unsigned char* p = payload;
     for (std::uint64_t i = 0; i < vc; ++i, p += 24)
@@ -236,34 +307,60 @@ void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint
         }
         previous = t;
     }
+    out.origins.clear();
+    if (tagged) decode_origins(at, out);
     if (!at.done()) at.fail(std::to_string(bytes - at.offset()) + " bytes are left after the last tetrahedron");
 }
 
 }  // namespace
 
+std::string origin_table_fault(const ChunkData& chunk) {
+    const auto& table = chunk.origins;
+    for (std::size_t i = 1; i < table.size(); ++i)
+        if (table[i].origin <= table[i - 1].origin) return "origin entry " + std::to_string(i) + " is out of order";
+    // Records name their origins in runs, mostly in order: a cursor that
+    // moves with them, and a search where one jumps back.
+    std::size_t at = 0;
+    for (std::size_t t = 0; t < chunk.tets.size(); ++t) {
+        const std::uint32_t origin = chunk.tets[t].origin;
+        if (at < table.size() && table[at].origin < origin) ++at;
+        if (at < table.size() && table[at].origin == origin) continue;
+        const OriginTags* found = find_origin(chunk, origin);
+        if (!found)
+            return "tetrahedron " + std::to_string(t) + "'s origin " + std::to_string(origin) +
+                   " has no entry in the origin table";
+        at = static_cast<std::size_t>(found - table.data());
+    }
+    return {};
+}
+
 std::uint64_t payload_most_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
                                  std::uint64_t tets) {
     if (major == 1) return vertices * vertex_record_bytes(attributes) + tets * kTetRecordBytes;
-    return vertices * (40 + 8 * std::uint64_t(attributes) + kMostLevelBytes) + tets * kMostTetBytes;
+    const std::uint64_t table = major == 3 ? 5 + tets * kMostOriginBytes : 0;
+    return vertices * (40 + 8 * std::uint64_t(attributes) + kMostLevelBytes) + tets * kMostTetBytes + table;
 }
 
 std::uint64_t payload_least_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
                                   std::uint64_t tets) {
     if (major == 1) return payload_most_bytes(1, attributes, vertices, tets);
-    return vertices * (40 + 8 * std::uint64_t(attributes) + 1) + tets * kLeastTetBytes;
+    const std::uint64_t table = major == 3 ? 1 + (tets ? kLeastOriginBytes : 0) : 0;
+    return vertices * (40 + 8 * std::uint64_t(attributes) + 1) + tets * kLeastTetBytes + table;
 }
 
 std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk,
                              unsigned char* out) {
-    return major == 1 ? encode_v1(attributes, chunk, out) : encode_v2(attributes, chunk, out);
+    return major == 1 ? encode_v1(attributes, chunk, out) : encode_v2(attributes, chunk, out, major == 3);
 }
 
 void decode_payload(std::uint32_t major, std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes,
                     ChunkData& out) {
-    if (major == 1)
+    if (major == 1) {
         decode_v1(attributes, payload, out);
-    else
-        decode_v2(attributes, payload, bytes, out);
+        out.origins.clear();
+    } else {
+        decode_v2(attributes, payload, bytes, out, major == 3);
+    }
 }
 
 }  // namespace tetstream::detail

@@ -1,4 +1,4 @@
-// tetstream — the payload of a .tets chunk, versions 1 and 2 (docs/format.md).
+// tetstream — the payload of a .tets chunk, versions 1, 2 and 3 (docs/format.md).
 //
 // Version 1: fixed records, 48 + 8A bytes a vertex and 24 a tetrahedron.
 // Version 2: the same content, lossless, in about half the bytes:
@@ -15,6 +15,11 @@
 //              four vertex indices, each a zigzag varint of its difference
 //              from the same corner of the previous record (differences
 //              modulo 2^32; the first record's are from zeros).
+// Version 3: version 2, then the origin table (tets_file.h's OriginTags):
+//   a varint count, then per entry (by increasing origin) the origin as a
+//   zigzag step from the previous entry's, the region, the element (a
+//   64-bit varint), a byte (bits 0..3: faces with a tag; bits 4..7: those
+//   shared with a second input tetrahedron) and each tag in face order.
 // Varints are LEB128 (7 bits a byte, low first), at most 5 bytes for 32 bits.
 //
 // Decoding checks everything against the chunk's counts and bytes before it
@@ -36,6 +41,10 @@ struct PayloadError {
     std::uint64_t offset;  ///< within the payload
     std::string what;
 };
+
+/// What is wrong with a chunk's origin table (version 3), or "": entries
+/// out of order, or a record whose origin has none.
+std::string origin_table_fault(const ChunkData& chunk);
 
 /// The most bytes a payload of V vertices and T tetrahedra takes.
 std::uint64_t payload_most_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,

@@ -19,7 +19,7 @@ std::string describe(const std::string& path, bool check_chunks) {
     std::ostringstream out;
     out.precision(10);
     // The newest minor version this reader knows of the file's major one.
-    const std::uint32_t known_minor = h.version_major == kTetsVersionMajor ? kTetsVersionMinor : 0;
+    const std::uint32_t known_minor = h.version_major >= kTetsVersionMajor ? kTetsVersionMinor : 0;
     out << path << ": tetstream chunked tetrahedra, format " << h.version_major << "." << h.version_minor
         << (h.version_minor > known_minor
                 ? " (a newer minor version than this reader's " + std::to_string(h.version_major) + "." +
@@ -42,6 +42,20 @@ std::string describe(const std::string& path, bool check_chunks) {
     for (std::uint32_t a = 0; a < h.attribute_count; ++a)
         out << (a ? ", " : " (") << h.attribute_names[a] << (a + 1 == h.attribute_count ? ")" : "");
     out << " + level\n";
+    if (h.tagged) {
+        // Regions, then boundaries: "1 (fluid), 2" (names where the input gave them).
+        for (const std::uint32_t dimension : {3u, 2u}) {
+            out << (dimension == 3 ? "  regions        " : "  boundaries     ");
+            bool any = false;
+            for (const TagName& n : h.tag_names)
+                if (n.dimension == dimension) {
+                    out << (any ? ", " : "") << n.tag << (n.name.empty() ? "" : " (" + n.name + ")");
+                    any = true;
+                }
+            out << (any ? "" : "none") << "\n";
+        }
+        out << "  provenance     every tetrahedron names the input element it came from\n";
+    }
     out << "  content digest " << hex_digest(s.digest) << "\n";
     if (s.chunk_count) {
         std::uint64_t lo = ~std::uint64_t(0), hi = 0, bytes = 0;

@@ -17,15 +17,16 @@
 #include <memory>
 #include <unordered_map>
 
-#include "tetstream/core/geometry.h"
-#include "tetstream/stream/progress.h"
-#include "tetstream/stream/atomic_file.h"
-#include "tetstream/stream/chunk_pipeline.h"
-#include "tetstream/core/printable.h"
-#include "tetstream/stream/mesh_jobs.h"
-#include "tetstream/stream/vertex_numbering.h"
 #include "file_extension.h"
 #include "spool.h"
+#include "tetstream/core/geometry.h"
+#include "tetstream/core/printable.h"
+#include "tetstream/core/topology.h"
+#include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/chunk_pipeline.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/progress.h"
+#include "tetstream/stream/vertex_numbering.h"
 #include "xml_text.h"
 
 namespace tetstream {
@@ -57,21 +58,52 @@ private:
     std::unique_ptr<AtomicOutputFile> file_;
 };
 
+/// A tagged file's cells beside the tetrahedra: each one's region and
+/// element, and the tagged triangles (the leaves' faces on tagged faces of
+/// the input), each with its tag and the element of the leaf it bounds.
+struct TagSpools {
+    TagSpools(const std::string& directory, const std::string& output)
+        : regions(directory, output + " (regions spool)"),
+          elements(directory, output + " (elements spool)"),
+          triangles(directory, output + " (triangles spool)"),
+          triangle_tags(directory, output + " (triangle tags spool)"),
+          triangle_elements(directory, output + " (triangle elements spool)") {}
+    Spool regions, elements;                            ///< Int32, Int64 a tetrahedron
+    Spool triangles, triangle_tags, triangle_elements;  ///< 3 x u64 point numbers, Int32, Int64 a triangle
+    std::uint64_t triangle_count = 0;
+};
+
 /// Points, point data and connectivity of a chunk range, numbered.
 struct Spools {
     /// Scratch files in `directory`, named after `output` in messages.
-    Spools(const std::string& directory, const std::string& output, std::uint32_t attributes)
+    Spools(const std::string& directory, const std::string& output, std::uint32_t attributes, bool tagged)
         : points(directory, output + " (points spool)"),
           levels(directory, output + " (levels spool)"),
           connectivity(directory, output + " (cells spool)") {
         for (std::uint32_t a = 0; a < attributes; ++a)
             attribute.push_back(
                 std::make_unique<Spool>(directory, output + " (attribute " + std::to_string(a) + " spool)"));
+        if (tagged) tags = std::make_unique<TagSpools>(directory, output);
     }
     Spool points, levels, connectivity;
     std::vector<std::unique_ptr<Spool>> attribute;
+    std::unique_ptr<TagSpools> tags;  ///< tagged files only
     std::uint64_t point_count = 0, tet_count = 0;
 };
+
+/// Whether a leaf writes its face f, tagged and shared with a leaf of
+/// another input tetrahedron (an interior surface): the two leaves see the
+/// face's corners in opposite orders, so exactly one of them lists the
+/// corners (outward, kTetFaceCorners) as an even permutation of their key
+/// order. Exact, and independent of which chunk either leaf is in.
+bool writes_shared_face(const ChunkData& c, const TetRecord& t, int f) {
+    const auto& corner = kTetFaceCorners[f];
+    const VertexKey& a = c.vertices[t.v[corner[0]]].key;
+    const VertexKey& b = c.vertices[t.v[corner[1]]].key;
+    const VertexKey& d = c.vertices[t.v[corner[2]]].key;
+    const int inversions = int(b < a) + int(d < a) + int(d < b);
+    return inversions % 2 == 0;
+}
 
 /// A chunk in flight (a chunk_pipeline.h slot): its seam vertices.
 struct SeamOfChunk {
@@ -109,9 +141,40 @@ public:
             s.attribute[a]->write(attributes_[a].data(), attributes_[a].size() * sizeof(double));
         s.connectivity.write(connectivity_.data(), connectivity_.size() * sizeof(std::uint64_t));
         s.tet_count += c.tets.size();
+        if (s.tags) spool_tags(c, *s.tags);
     }
 
 private:
+    void spool_tags(const ChunkData& c, TagSpools& s) {
+        regions_.clear();
+        elements_.clear();
+        triangles_.clear();
+        triangle_tags_.clear();
+        triangle_elements_.clear();
+        for (std::size_t i = 0; i < c.tets.size(); ++i) {
+            const TetRecord& t = c.tets[i];
+            const OriginTags tags = tags_of(c, i);
+            regions_.push_back(static_cast<std::int32_t>(tags.region));
+            elements_.push_back(static_cast<std::int64_t>(tags.element));
+            for (int f = 0; f < 4; ++f) {
+                if (!tags.faces[f] || (tags.twins >> f & 1u && !writes_shared_face(c, t, f))) continue;
+                for (const std::uint8_t corner : kTetFaceCorners[f])
+                    triangles_.push_back(global_[t.v[corner]]);
+                triangle_tags_.push_back(static_cast<std::int32_t>(tags.faces[f]));
+                triangle_elements_.push_back(static_cast<std::int64_t>(tags.element));
+            }
+        }
+        s.regions.write(regions_.data(), regions_.size() * 4);
+        s.elements.write(elements_.data(), elements_.size() * 8);
+        s.triangles.write(triangles_.data(), triangles_.size() * 8);
+        s.triangle_tags.write(triangle_tags_.data(), triangle_tags_.size() * 4);
+        s.triangle_elements.write(triangle_elements_.data(), triangle_elements_.size() * 8);
+        s.triangle_count += triangle_tags_.size();
+    }
+
+    std::vector<std::int32_t> regions_, triangle_tags_;
+    std::vector<std::int64_t> elements_, triangle_elements_;
+    std::vector<std::uint64_t> triangles_;
     std::vector<std::uint64_t> global_, connectivity_;
     std::vector<double> points_;
     std::vector<std::int32_t> levels_;
@@ -158,8 +221,6 @@ void spool_ranges(TetsReader& in, const std::vector<std::pair<std::uint64_t, std
 
 // --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------
 
-/// Writes a .vtu file; commits it unless `uncommitted` is given, which then
-/// receives it written but not yet under its name (a .pvtu's piece).
 /// The point-data array name of attribute `a`, escaped for XML. "level" is
 /// export's own array; two arrays of one name would hide one of them.
 std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
@@ -174,67 +235,99 @@ std::string attribute_array_name(const std::string& file, const TetsHeader& head
     return name.empty() ? "attribute" + std::to_string(a) : xml_attribute(name);
 }
 
+/// Writes `count` values of `value(i)` (T) to `out`, a block at a time.
+template <class T, class Out, class Value>
+void write_sequence(Out& out, std::uint64_t count, Value&& value) {
+    std::vector<T> buf;
+    for (std::uint64_t i = 0; i < count;) {
+        buf.clear();
+        for (; i < count && buf.size() < (1u << 16); ++i)
+            buf.push_back(value(i));
+        out(buf.data(), buf.size() * sizeof(T));
+    }
+}
+
+/// Writes a .vtu file; commits it unless `uncommitted` is given, which then
+/// receives it written but not yet under its name (a .pvtu's piece).
 void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
                std::unique_ptr<AtomicOutputFile>* uncommitted = nullptr) {
+    // A tagged file's tagged triangles follow its tetrahedra as cells of
+    // their own (VTK_TRIANGLE), with the cell arrays region and element.
+    TagSpools* tags = s.tags.get();
+    const std::uint64_t triangles = tags ? tags->triangle_count : 0;
+    const std::uint64_t cell_count = s.tet_count + triangles;
+    enum class Part { point_data, points, cells, cell_data };
     struct Array {
         std::string name, type;
         int components;
         std::uint64_t bytes;
-        bool point_data;
+        Part part;
+        std::function<void(Output&)> write;
     };
     std::vector<Array> arrays;
-    arrays.push_back({"Points", "Float64", 3, s.points.bytes(), false});
-    arrays.push_back({"connectivity", "Int64", 1, s.connectivity.bytes(), false});
-    arrays.push_back({"offsets", "Int64", 1, s.tet_count * 8, false});
-    arrays.push_back({"types", "UInt8", 1, s.tet_count, false});
-    arrays.push_back({"level", "Int32", 1, s.levels.bytes(), true});
+    arrays.push_back({"Points", "Float64", 3, s.points.bytes(), Part::points, [&](Output& o) { s.points.copy_to(o); }});
+    arrays.push_back({"connectivity", "Int64", 1, s.connectivity.bytes() + (tags ? tags->triangles.bytes() : 0),
+                      Part::cells, [&](Output& o) {
+                          s.connectivity.copy_to(o);
+                          if (tags) tags->triangles.copy_to(o);
+                      }});
+    arrays.push_back({"offsets", "Int64", 1, cell_count * 8, Part::cells, [&](Output& o) {
+                          write_sequence<std::int64_t>(o, cell_count, [&](std::uint64_t c) {
+                              return static_cast<std::int64_t>(
+                                  c < s.tet_count ? 4 * (c + 1) : 4 * s.tet_count + 3 * (c + 1 - s.tet_count));
+                          });
+                      }});
+    arrays.push_back({"types", "UInt8", 1, cell_count, Part::cells, [&](Output& o) {
+                          write_sequence<std::uint8_t>(o, cell_count, [&](std::uint64_t c) {
+                              return std::uint8_t(c < s.tet_count ? 10 : 5);  // VTK_TETRA, VTK_TRIANGLE
+                          });
+                      }});
+    arrays.push_back(
+        {"level", "Int32", 1, s.levels.bytes(), Part::point_data, [&](Output& o) { s.levels.copy_to(o); }});
     for (std::uint32_t a = 0; a < header.attribute_count; ++a)
-        arrays.push_back({attribute_array_name(path, header, a), "Float64", 1, s.attribute[a]->bytes(), true});
+        arrays.push_back({attribute_array_name(path, header, a), "Float64", 1, s.attribute[a]->bytes(),
+                          Part::point_data, [&s, a](Output& o) { s.attribute[a]->copy_to(o); }});
+    if (tags) {
+        arrays.push_back({"region", "Int32", 1, 4 * cell_count, Part::cell_data, [tags](Output& o) {
+                              tags->regions.copy_to(o);
+                              tags->triangle_tags.copy_to(o);
+                          }});
+        arrays.push_back({"element", "Int64", 1, 8 * cell_count, Part::cell_data, [tags](Output& o) {
+                              tags->elements.copy_to(o);
+                              tags->triangle_elements.copy_to(o);
+                          }});
+    }
     std::vector<std::uint64_t> offset(arrays.size());
     std::uint64_t at = 0;
     for (std::size_t i = 0; i < arrays.size(); ++i) {
         offset[i] = at;
         at += 8 + arrays[i].bytes;
     }
-    auto data_array = [&](std::size_t i) {
-        const Array& a = arrays[i];
-        return "<DataArray type=\"" + a.type + "\" Name=\"" + a.name + "\" NumberOfComponents=\"" +
-               std::to_string(a.components) + "\" format=\"appended\" offset=\"" + std::to_string(offset[i]) + "\"/>\n";
+    auto section = [&](Part part) {
+        std::string text;
+        for (std::size_t i = 0; i < arrays.size(); ++i) {
+            const Array& a = arrays[i];
+            if (a.part == part)
+                text += "<DataArray type=\"" + a.type + "\" Name=\"" + a.name + "\" NumberOfComponents=\"" +
+                        std::to_string(a.components) + "\" format=\"appended\" offset=\"" + std::to_string(offset[i]) +
+                        "\"/>\n";
+        }
+        return text;
     };
-    std::string xml =
+    const std::string xml =
         "<?xml version=\"1.0\"?>\n"
         "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
         "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" +
-        std::to_string(s.point_count) + "\" NumberOfCells=\"" + std::to_string(s.tet_count) + "\">\n<PointData>\n";
-    for (std::size_t i = 4; i < arrays.size(); ++i)
-        xml += data_array(i);
-    xml += "</PointData>\n<Points>\n" + data_array(0) + "</Points>\n<Cells>\n" + data_array(1) + data_array(2) +
-           data_array(3) + "</Cells>\n</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
+        std::to_string(s.point_count) + "\" NumberOfCells=\"" + std::to_string(cell_count) + "\">\n<PointData>\n" +
+        section(Part::point_data) + "</PointData>\n" +
+        (tags ? "<CellData>\n" + section(Part::cell_data) + "</CellData>\n" : std::string()) + "<Points>\n" +
+        section(Part::points) + "</Points>\n<Cells>\n" + section(Part::cells) +
+        "</Cells>\n</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
     Output out(path);
     out.text(xml);
-    for (std::size_t i = 0; i < arrays.size(); ++i) {
-        out.put<std::uint64_t>(arrays[i].bytes);
-        if (i == 0) s.points.copy_to(out);
-        if (i == 1) s.connectivity.copy_to(out);
-        if (i == 2) {
-            std::vector<std::int64_t> buf;
-            for (std::uint64_t c = 0; c < s.tet_count;) {
-                buf.clear();
-                for (; c < s.tet_count && buf.size() < (1u << 16); ++c)
-                    buf.push_back(static_cast<std::int64_t>(4 * (c + 1)));
-                out(buf.data(), buf.size() * 8);
-            }
-        }
-        if (i == 3) {
-            std::vector<std::uint8_t> buf(1 << 16, 10);  // VTK_TETRA
-            for (std::uint64_t left = s.tet_count; left;) {
-                const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, buf.size()));
-                out(buf.data(), n);
-                left -= n;
-            }
-        }
-        if (i == 4) s.levels.copy_to(out);
-        if (i >= 5) s.attribute[i - 5]->copy_to(out);
+    for (const Array& a : arrays) {
+        out.put<std::uint64_t>(a.bytes);
+        a.write(out);
     }
     out.text("\n</AppendedData>\n</VTKFile>\n");
     if (uncommitted)
@@ -245,27 +338,150 @@ void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
 
 // --- Gmsh MSH 4.1 binary ------------------------------------------------------
 
-void write_msh(const std::string& path, Spools& s) {
+/// Runs of equal values in an Int32 spool: each(value, length), in order.
+template <class Each>
+void for_each_run(Spool& values, Each&& each) {
+    std::int32_t value = 0;
+    std::uint64_t length = 0;
+    values.for_each_block<std::int32_t>([&](const std::int32_t* v, std::size_t n) {
+        for (std::size_t i = 0; i < n; ++i) {
+            if (length && v[i] == value) {
+                ++length;
+                continue;
+            }
+            if (length) each(value, length);
+            value = v[i];
+            length = 1;
+        }
+    });
+    if (length) each(value, length);
+}
+
+/// A tagged file's Gmsh model: a volume entity per region (the region's
+/// physical group; the untagged tetrahedra, if any, in one of their own,
+/// in none) and a surface entity per boundary tag, each its physical group.
+struct GmshModel {
+    std::vector<std::int32_t> volumes, surfaces;  ///< entity tags (= physical tags, but `untagged`)
+    std::int32_t untagged = 0;                    ///< the volume entity of region 0, 0 if none is needed
+    std::int32_t volume_of(std::int32_t region) const { return region ? region : untagged; }
+};
+
+GmshModel gmsh_model(const TetsHeader& header, Spool& regions) {
+    GmshModel model;
+    for (const TagName& n : header.tag_names)
+        (n.dimension == 3 ? model.volumes : model.surfaces).push_back(static_cast<std::int32_t>(n.tag));
+    bool any_untagged = false;
+    for_each_run(regions, [&](std::int32_t region, std::uint64_t) { any_untagged |= region == 0; });
+    if (any_untagged) {
+        model.untagged = 1;  // the least positive tag no region has
+        for (const std::int32_t v : model.volumes)
+            if (v == model.untagged) ++model.untagged;
+        model.volumes.push_back(model.untagged);
+    }
+    return model;
+}
+
+void write_gmsh_model(Output& out, const TetsHeader& header, const TetsSummary& box, const GmshModel& model) {
+    std::string names;
+    std::size_t named = 0;
+    for (const TagName& n : header.tag_names)
+        if (!n.name.empty()) {
+            std::string name = n.name;  // a name ends at a double quote in Gmsh's files
+            std::replace(name.begin(), name.end(), '"', '\'');
+            names += std::to_string(n.dimension) + " " + std::to_string(n.tag) + " \"" + name + "\"\n";
+            ++named;
+        }
+    if (named) out.text("$PhysicalNames\n" + std::to_string(named) + "\n" + names + "$EndPhysicalNames\n");
+    out.text("$Entities\n");
+    for (std::uint64_t v : {std::uint64_t(0), std::uint64_t(0), std::uint64_t(model.surfaces.size()),
+                            std::uint64_t(model.volumes.size())})
+        out.put(v);
+    auto entity = [&](std::int32_t tag, bool physical) {
+        out.put<std::int32_t>(tag);
+        for (const double c : box.bbox_min)
+            out.put(c);
+        for (const double c : box.bbox_max)
+            out.put(c);
+        out.put<std::uint64_t>(physical ? 1 : 0);
+        if (physical) out.put<std::int32_t>(tag);
+        out.put<std::uint64_t>(0);  // no bounding entities
+    };
+    for (const std::int32_t tag : model.surfaces)
+        entity(tag, true);
+    for (const std::int32_t tag : model.volumes)
+        entity(tag, tag != model.untagged);
+    out.text("\n$EndEntities\n");
+}
+
+/// A tagged file's elements: the tetrahedra in blocks of one region each
+/// (runs of the region spool), then the tagged triangles by tag.
+void write_tagged_elements(Output& out, Spools& s, const GmshModel& model) {
+    TagSpools& tags = *s.tags;
+    std::uint64_t blocks = 0;
+    for_each_run(tags.regions, [&](std::int32_t, std::uint64_t) { ++blocks; });
+    for_each_run(tags.triangle_tags, [&](std::int32_t, std::uint64_t) { ++blocks; });
+    const std::uint64_t total = s.tet_count + tags.triangle_count;
+    for (std::uint64_t v : {blocks, total, std::uint64_t(total ? 1 : 0), total})
+        out.put(v);
+    std::uint64_t tag = 0;
+    std::vector<std::uint64_t> ids, row;
+    auto block = [&](Spool& connectivity, std::int32_t dim, std::int32_t entity, std::int32_t type, int corners,
+                     std::uint64_t n) {
+        out.put<std::int32_t>(dim);
+        out.put<std::int32_t>(entity);
+        out.put<std::int32_t>(type);
+        out.put<std::uint64_t>(n);
+        for (std::uint64_t done = 0; done < n;) {
+            const std::size_t m = static_cast<std::size_t>(std::min<std::uint64_t>(n - done, 1u << 14));
+            ids.resize(m * corners);
+            connectivity.read(ids.data(), ids.size() * 8);
+            row.clear();
+            for (std::size_t e = 0; e < m; ++e) {
+                row.push_back(++tag);
+                for (int k = 0; k < corners; ++k)
+                    row.push_back(ids[e * corners + k] + 1);
+            }
+            out(row.data(), row.size() * 8);
+            done += m;
+        }
+    };
+    // Each run of the tag spool is a block, its rows read from the
+    // connectivity spool in step (another file).
+    s.connectivity.rewind();
+    for_each_run(tags.regions, [&](std::int32_t region, std::uint64_t n) {
+        block(s.connectivity, 3, model.volume_of(region), 4, 4, n);
+    });
+    tags.triangles.rewind();
+    for_each_run(tags.triangle_tags, [&](std::int32_t t, std::uint64_t n) { block(tags.triangles, 2, t, 2, 3, n); });
+}
+
+void write_msh(const std::string& path, const TetsHeader& header, const TetsSummary& box, Spools& s) {
     Output out(path);
     out.text("$MeshFormat\n4.1 1 8\n");
     out.put<std::int32_t>(1);
-    out.text("\n$EndMeshFormat\n$Nodes\n");
+    out.text("\n$EndMeshFormat\n");
+    GmshModel model;
+    if (s.tags) {
+        model = gmsh_model(header, s.tags->regions);
+        write_gmsh_model(out, header, box, model);
+    }
+    out.text("$Nodes\n");
     const std::uint64_t n = s.point_count, m = s.tet_count;
     for (std::uint64_t v : {std::uint64_t(1), n, std::uint64_t(n ? 1 : 0), n})
         out.put(v);
     out.put<std::int32_t>(3);  // entity dimension
-    out.put<std::int32_t>(1);  // entity tag
+    out.put<std::int32_t>(model.volumes.empty() ? 1 : model.volumes.front());
     out.put<std::int32_t>(0);  // not parametric
     out.put<std::uint64_t>(n);
-    std::vector<std::uint64_t> buf;
-    for (std::uint64_t t = 0; t < n;) {
-        buf.clear();
-        for (; t < n && buf.size() < (1u << 16); ++t)
-            buf.push_back(t + 1);
-        out(buf.data(), buf.size() * 8);
-    }
+    write_sequence<std::uint64_t>(out, n, [](std::uint64_t t) { return t + 1; });
     s.points.copy_to(out);
     out.text("\n$EndNodes\n$Elements\n");
+    if (s.tags) {
+        write_tagged_elements(out, s, model);
+        out.text("\n$EndElements\n");
+        out.commit();
+        return;
+    }
     for (std::uint64_t v : {std::uint64_t(1), m, std::uint64_t(m ? 1 : 0), m})
         out.put(v);
     out.put<std::int32_t>(3);
@@ -292,6 +508,32 @@ void write_msh(const std::string& path, Spools& s) {
 
 // --- MEDIT .mesh ASCII --------------------------------------------------------
 
+/// Rows of `corners` point numbers (1-based) from `connectivity`, each
+/// ended by its reference: the next value of `refs` (Int32), or 1.
+void write_medit_rows(Output& out, Spool& connectivity, int corners, Spool* refs) {
+    connectivity.rewind();
+    if (refs) refs->rewind();
+    std::vector<std::uint64_t> ids(std::size_t(corners) << 14);
+    std::vector<std::int32_t> ref(std::size_t(1) << 14, 1);
+    std::string text;
+    for (std::uint64_t left = connectivity.bytes() / (8 * std::uint64_t(corners)); left;) {
+        const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, ref.size()));
+        connectivity.read(ids.data(), n * corners * 8);
+        if (refs) refs->read(ref.data(), n * 4);
+        text.clear();
+        for (std::size_t e = 0; e < n; ++e) {
+            for (int k = 0; k < corners; ++k) {
+                text += std::to_string(ids[e * corners + k] + 1);
+                text += ' ';
+            }
+            text += std::to_string(ref[e]);
+            text += '\n';
+        }
+        out.text(text);
+        left -= n;
+    }
+}
+
 void write_medit(const std::string& path, Spools& s) {
     Output out(path);
     out.text("MeshVersionFormatted 2\nDimension 3\nVertices\n" + std::to_string(s.point_count) + "\n");
@@ -315,19 +557,15 @@ void write_medit(const std::string& path, Spools& s) {
         out.text(text);
         done += n;
     }
+    // A tagged file's regions are the tetrahedra's references, its tagged
+    // triangles a Triangles section with their tags; an untagged file's
+    // tetrahedra all have reference 1.
     out.text("Tetrahedra\n" + std::to_string(s.tet_count) + "\n");
-    int in_row = 0;
-    s.connectivity.copy_to([&](const unsigned char* data, std::size_t bytes) {
-        text.clear();
-        for (std::size_t i = 0; i < bytes; i += 8) {
-            std::uint64_t id;
-            std::memcpy(&id, data + i, 8);
-            text += std::to_string(id + 1);
-            text += ++in_row == 4 ? " 1\n" : " ";
-            if (in_row == 4) in_row = 0;
-        }
-        out.text(text);
-    });
+    write_medit_rows(out, s.connectivity, 4, s.tags ? &s.tags->regions : nullptr);
+    if (s.tags && s.tags->triangle_count) {
+        out.text("Triangles\n" + std::to_string(s.tags->triangle_count) + "\n");
+        write_medit_rows(out, s.tags->triangles, 3, &s.tags->triangle_tags);
+    }
     out.text("End\n");
     out.commit();
 }
@@ -376,7 +614,12 @@ PvtuPlan plan_pieces(const TetsReader& in, const ExportOptions& o) {
         "<PUnstructuredGrid GhostLevel=\"0\">\n<PPointData>\n<PDataArray type=\"Int32\" Name=\"level\"/>\n";
     for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
         plan.index += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
-    plan.index += "</PPointData>\n<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
+    plan.index += "</PPointData>\n";
+    if (in.header().tagged)
+        plan.index +=
+            "<PCellData>\n<PDataArray type=\"Int32\" Name=\"region\"/>\n"
+            "<PDataArray type=\"Int64\" Name=\"element\"/>\n</PCellData>\n";
+    plan.index += "<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
     for (const std::string& name : plan.names)
         plan.index += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
     plan.index += "</PUnstructuredGrid>\n</VTKFile>\n";
@@ -401,7 +644,8 @@ PvtuShare write_pieces(TetsReader& in, const ExportOptions& o, const PvtuPlan& p
     spool_ranges(
         in, ranges,
         [&](std::size_t p) {
-            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count);
+            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count,
+                                            in.header().tagged);
         },
         [&](std::size_t p, Spools& sp) {
             share.report.points += sp.point_count;
@@ -427,12 +671,15 @@ ExportReport export_mesh(const ExportOptions& o) {
         ProgressThrottle progress(o.progress, "export", in.chunk_count());
         spool_ranges(
             in, {{0, in.chunk_count()}},
-            [&](std::size_t) { return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count); },
+            [&](std::size_t) {
+                return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count,
+                                                in.header().tagged);
+            },
             [&](std::size_t, Spools& s) {
                 report.points = s.point_count;
                 report.tetrahedra = s.tet_count;
                 if (ext == ".vtu") write_vtu(o.output, in.header(), s);
-                if (ext == ".msh") write_msh(o.output, s);
+                if (ext == ".msh") write_msh(o.output, in.header(), in.summary(), s);
                 if (ext == ".mesh") write_medit(o.output, s);
             },
             report, progress, o.threads);

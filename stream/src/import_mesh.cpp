@@ -16,11 +16,12 @@
 #include <unordered_map>
 
 #include "file_extension.h"
-#include "tetstream/stream/progress.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
+#include "tetstream/core/topology.h"
 #include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/progress.h"
 
 namespace tetstream {
 namespace {
@@ -42,6 +43,8 @@ std::string out_of_range(double c) {
 /// line (text) or byte (binary) where something is wrong.
 class Source {
 public:
+    /// A source that only names the file (for messages), reading nothing.
+    static Source named(std::string path) { return Source(std::move(path), 0); }
     explicit Source(std::string path) : path_(std::move(path)) {
         std::ifstream in(path_, std::ios::binary);
         if (!in) throw IoError(path_ + ": cannot open: " + std::strerror(errno));
@@ -125,6 +128,17 @@ public:
             ++pos;
         if (pos < data_.size()) ++pos;
     }
+    /// A name in double quotes ($PhysicalNames), without them.
+    std::string quoted(const char* what) {
+        skip_space();
+        if (pos >= data_.size() || data_[pos] != '"') fail(std::string("expected ") + what + " in double quotes");
+        const std::size_t close = data_.find('"', pos + 1);
+        if (close == std::string::npos || data_.find('\n', pos) < close)
+            fail(std::string(what) + " has no closing quote");
+        std::string name = data_.substr(pos + 1, close - pos - 1);
+        pos = close + 1;
+        return name;
+    }
     void expect(const std::string& token) {
         const std::string w = word();
         if (w != token) fail("expected '" + token + "', found '" + w.substr(0, 40) + "'");
@@ -137,6 +151,7 @@ public:
     }
 
 private:
+    Source(std::string path, int) : path_(std::move(path)) {}
     std::string path_;
     std::string data_;
 };
@@ -144,9 +159,86 @@ private:
 struct RawMesh {
     std::vector<Vec3> nodes;
     std::vector<std::array<std::uint64_t, 4>> tets;  ///< node indices
-    std::vector<std::uint64_t> tet_tags;             ///< element tag or line, for messages
-    std::map<std::string, std::uint64_t> other;      ///< skipped cells by kind
+    std::vector<std::uint64_t> tet_tags;             ///< the file's element number: messages, provenance
+    std::vector<std::uint32_t> tet_regions;          ///< 0: none
+    std::vector<std::array<std::uint64_t, 3>> triangles;  ///< tagged triangles (boundaries), node indices
+    std::vector<std::uint32_t> triangle_tags;
+    std::vector<std::uint64_t> triangle_elements;                          ///< for messages
+    std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> names;  ///< (dimension, tag): name
+    std::map<std::string, std::uint64_t> other;                            ///< skipped cells by kind
+
+    void add_tet(const std::array<std::uint64_t, 4>& v, std::uint64_t element, std::uint32_t region) {
+        tets.push_back(v);
+        tet_tags.push_back(element);
+        tet_regions.push_back(region);
+    }
+    void add_triangle(const std::array<std::uint64_t, 3>& v, std::uint64_t element, std::uint32_t tag) {
+        triangles.push_back(v);
+        triangle_tags.push_back(tag);
+        triangle_elements.push_back(element);
+    }
 };
+
+/// A region or boundary tag as the file gives it: 0 or below is none
+/// (MEDIT's reference 0; Gmsh tags are positive), above 2^31 - 1 refused.
+std::uint32_t tag_value(Source& src, long long v, const char* what, bool binary = false) {
+    if (v > 0x7FFFFFFFLL) src.fail(std::string(what) + " " + std::to_string(v) + " is above 2^31 - 1", binary);
+    return v > 0 ? static_cast<std::uint32_t>(v) : 0;
+}
+
+/// The physical tag of each Gmsh entity ($Entities, MSH 4.1), by (dimension,
+/// entity tag): its first physical group, 0 where it has none.
+using EntityPhysicals = std::map<std::pair<int, int>, std::uint32_t>;
+
+void read_entities(Source& src, bool binary, EntityPhysicals& physicals) {
+    if (binary) src.end_line();
+    std::uint64_t counts[4];
+    for (auto& c : counts) {
+        c = binary ? src.binary<std::uint64_t>("entity count") : src.number<std::uint64_t>("entity count");
+        if (c > src.data().size()) src.fail("entity count exceeds the file", binary);
+    }
+    for (int dim = 0; dim < 4; ++dim)
+        for (std::uint64_t e = 0; e < counts[dim]; ++e) {
+            const int tag = binary ? src.binary<std::int32_t>("entity tag") : src.number<int>("entity tag");
+            for (int k = 0; k < (dim == 0 ? 3 : 6); ++k)
+                binary ? (void)src.binary<double>("entity box") : (void)src.number<double>("entity box");
+            auto list = [&](const char* what) {
+                const std::uint64_t n = binary ? src.binary<std::uint64_t>(what) : src.number<std::uint64_t>(what);
+                if (n > src.data().size()) src.fail(std::string(what) + " exceeds the file", binary);
+                std::vector<long long> v(n);
+                for (auto& x : v)
+                    x = binary ? src.binary<std::int32_t>(what) : src.number<long long>(what);
+                return v;
+            };
+            const std::vector<long long> groups = list("physical tags");
+            physicals[{dim, tag}] = groups.empty() ? 0 : tag_value(src, std::llabs(groups[0]), "physical tag", binary);
+            if (dim > 0) list("bounding entities");
+        }
+    if (binary) src.end_line();
+}
+
+void read_physical_names(Source& src, RawMesh& mesh) {
+    const auto n = src.number<std::uint64_t>("physical name count");
+    if (n > src.data().size()) src.fail("physical name count exceeds the file");
+    for (std::uint64_t i = 0; i < n; ++i) {
+        const int dim = src.number<int>("physical dimension");
+        const std::uint32_t tag = tag_value(src, src.number<long long>("physical tag"), "physical tag");
+        std::string name = src.quoted("a physical name");
+        if (name.size() > kMaxTagNameBytes)
+            src.fail("physical name longer than " + std::to_string(kMaxTagNameBytes) + " bytes");
+        if ((dim == 2 || dim == 3) && tag) mesh.names[{std::uint32_t(dim), tag}] = std::move(name);
+    }
+}
+
+/// Keeps a Gmsh element: a tetrahedron in its region, a triangle with a
+/// physical tag as a boundary.
+void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v, std::uint64_t element,
+                  std::uint32_t physical) {
+    if (type == 4)
+        mesh.add_tet(v, element, physical);
+    else if (type == 2 && physical)
+        mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
+}
 
 /// Nodes of Gmsh element types (the ones Gmsh writes for meshes).
 int gmsh_nodes(int type) {
@@ -221,11 +313,18 @@ void read_msh(Source& src, RawMesh& mesh) {
     }
     src.expect("$EndMeshFormat");
     NodeIndex nodes;
+    EntityPhysicals physicals;
     bool have_nodes = false, have_elements = false;
     while (!src.at_end()) {
         const std::string section = src.word();
         if (section.empty() || section[0] != '$') src.fail("expected a section, found '" + section.substr(0, 40) + "'");
-        if (section == "$Nodes") {
+        if (section == "$PhysicalNames") {
+            read_physical_names(src, mesh);
+            src.expect("$EndPhysicalNames");
+        } else if (section == "$Entities" && v4) {
+            read_entities(src, binary, physicals);
+            src.expect("$EndEntities");
+        } else if (section == "$Nodes") {
             have_nodes = true;
             if (v4) {
                 std::uint64_t blocks, count;
@@ -310,23 +409,26 @@ void read_msh(Source& src, RawMesh& mesh) {
                     src.number<std::uint64_t>("max tag");
                 }
                 for (std::uint64_t b = 0; b < blocks; ++b) {
-                    int type;
+                    int type, dim, entity;
                     std::uint64_t n;
                     if (binary) {
-                        src.binary<std::int32_t>("entity dimension");
-                        src.binary<std::int32_t>("entity tag");
+                        dim = src.binary<std::int32_t>("entity dimension");
+                        entity = src.binary<std::int32_t>("entity tag");
                         type = src.binary<std::int32_t>("element type");
                         n = src.binary<std::uint64_t>("elements in block");
                     } else {
-                        src.number<int>("entity dimension");
-                        src.number<int>("entity tag");
+                        dim = src.number<int>("entity dimension");
+                        entity = src.number<int>("entity tag");
                         type = src.number<int>("element type");
                         n = src.number<std::uint64_t>("elements in block");
                     }
+                    const auto physical = physicals.find({dim, entity});
+                    const std::uint32_t region = physical == physicals.end() ? 0 : physical->second;
+                    const bool kept = type == 4 || (type == 2 && region);
+                    if (!kept) mesh.other[gmsh_kind(type)] += n;
                     const int per = gmsh_nodes(type);
                     if (per < 0) src.fail("unknown element type " + std::to_string(type), binary);
                     if (n > src.data().size()) src.fail("element block exceeds the file", binary);
-                    if (type != 4) mesh.other[gmsh_kind(type)] += n;
                     for (std::uint64_t e = 0; e < n; ++e) {
                         const std::uint64_t tag = binary ? src.binary<std::uint64_t>("element tag")
                                                          : src.number<std::uint64_t>("element tag");
@@ -334,12 +436,9 @@ void read_msh(Source& src, RawMesh& mesh) {
                         for (int k = 0; k < per; ++k) {
                             const std::uint64_t node =
                                 binary ? src.binary<std::uint64_t>("node") : src.number<std::uint64_t>("node");
-                            if (type == 4) v[k] = nodes.find(src, node, tag, binary);
+                            if (kept) v[k] = nodes.find(src, node, tag, binary);
                         }
-                        if (type == 4) {
-                            mesh.tets.push_back(v);
-                            mesh.tet_tags.push_back(tag);
-                        }
+                        if (kept) keep_element(mesh, type, v, tag, region);
                     }
                 }
             } else {
@@ -353,20 +452,23 @@ void read_msh(Source& src, RawMesh& mesh) {
                         const int per = gmsh_nodes(type);
                         if (per < 0) src.fail("unknown element type " + std::to_string(type), true);
                         if (n == 0 || n > count - done || ntags < 0) src.fail("bad element block header", true);
-                        if (type != 4) mesh.other[gmsh_kind(type)] += n;
                         for (std::uint64_t e = 0; e < n; ++e) {
                             const auto tag = static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"));
-                            for (int t = 0; t < ntags; ++t)
-                                src.binary<std::int32_t>("element tag list");
+                            std::uint32_t physical = 0;  // the first tag
+                            for (int t = 0; t < ntags; ++t) {
+                                const std::int32_t value = src.binary<std::int32_t>("element tag list");
+                                if (t == 0) physical = tag_value(src, value, "physical tag", true);
+                            }
+                            const bool kept = type == 4 || (type == 2 && physical);
                             std::array<std::uint64_t, 4> v{};
                             for (int k = 0; k < per; ++k) {
                                 const auto node = static_cast<std::uint64_t>(src.binary<std::int32_t>("node"));
-                                if (type == 4) v[k] = nodes.find(src, node, tag, true);
+                                if (kept) v[k] = nodes.find(src, node, tag, true);
                             }
-                            if (type == 4) {
-                                mesh.tets.push_back(v);
-                                mesh.tet_tags.push_back(tag);
-                            }
+                            if (kept)
+                                keep_element(mesh, type, v, tag, physical);
+                            else
+                                mesh.other[gmsh_kind(type)] += 1;
                         }
                         done += n;
                     }
@@ -375,21 +477,23 @@ void read_msh(Source& src, RawMesh& mesh) {
                         const auto tag = src.number<std::uint64_t>("element tag");
                         const int type = src.number<int>("element type");
                         const int ntags = src.number<int>("tag count");
-                        for (int t = 0; t < ntags; ++t)
-                            src.number<long long>("element tag list");
+                        std::uint32_t physical = 0;  // the first tag
+                        for (int t = 0; t < ntags; ++t) {
+                            const long long value = src.number<long long>("element tag list");
+                            if (t == 0) physical = tag_value(src, value, "physical tag");
+                        }
                         const int per = gmsh_nodes(type);
                         if (per < 0) src.fail("unknown element type " + std::to_string(type));
+                        const bool kept = type == 4 || (type == 2 && physical);
                         std::array<std::uint64_t, 4> v{};
                         for (int k = 0; k < per; ++k) {
                             const auto node = src.number<std::uint64_t>("node");
-                            if (type == 4) v[k] = nodes.find(src, node, tag, false);
+                            if (kept) v[k] = nodes.find(src, node, tag, false);
                         }
-                        if (type == 4) {
-                            mesh.tets.push_back(v);
-                            mesh.tet_tags.push_back(tag);
-                        } else {
+                        if (kept)
+                            keep_element(mesh, type, v, tag, physical);
+                        else
                             mesh.other[gmsh_kind(type)] += 1;
-                        }
                     }
                 }
             }
@@ -404,8 +508,8 @@ void read_msh(Source& src, RawMesh& mesh) {
 void read_medit(Source& src, RawMesh& mesh) {
     // Records per keyword: integers after the coordinates (or only integers).
     static const std::map<std::string, int> skip_ints{
-        {"Edges", 3},   {"Triangles", 4}, {"Quadrilaterals", 5},   {"Hexahedra", 9},     {"Prisms", 7},
-        {"Corners", 1}, {"Ridges", 1},    {"RequiredVertices", 1}, {"RequiredEdges", 1}, {"RequiredTriangles", 1}};
+        {"Edges", 3},  {"Quadrilaterals", 5},   {"Hexahedra", 9},     {"Prisms", 7},           {"Corners", 1},
+        {"Ridges", 1}, {"RequiredVertices", 1}, {"RequiredEdges", 1}, {"RequiredTriangles", 1}};
     bool have_vertices = false;
     while (true) {
         src.skip_space_and_comments();
@@ -445,9 +549,26 @@ void read_medit(Source& src, RawMesh& mesh) {
                                  " of " + std::to_string(mesh.nodes.size()));
                     --x;
                 }
-                src.number<long long>("tetrahedron reference");
-                mesh.tets.push_back(v);
-                mesh.tet_tags.push_back(i + 1);
+                mesh.add_tet(v, i + 1, tag_value(src, src.number<long long>("tetrahedron reference"), "reference"));
+            }
+        } else if (keyword == "Triangles") {
+            if (!have_vertices) src.fail("Triangles before Vertices");
+            const auto n = src.number<std::uint64_t>("triangle count");
+            if (n > src.data().size()) src.fail("triangle count exceeds the file");
+            for (std::uint64_t i = 0; i < n; ++i) {
+                std::array<std::uint64_t, 3> v;
+                for (auto& x : v) {
+                    x = src.number<std::uint64_t>("vertex index");
+                    if (x < 1 || x > mesh.nodes.size())
+                        src.fail("triangle " + std::to_string(i + 1) + " refers to vertex " + std::to_string(x) +
+                                 " of " + std::to_string(mesh.nodes.size()));
+                    --x;
+                }
+                const std::uint32_t ref = tag_value(src, src.number<long long>("triangle reference"), "reference");
+                if (ref)
+                    mesh.add_triangle(v, i + 1, ref);
+                else
+                    mesh.other["Triangles"] += 1;
             }
         } else if (auto it = skip_ints.find(keyword); it != skip_ints.end()) {
             const auto n = src.number<std::uint64_t>("count");
@@ -580,24 +701,129 @@ void read_vtu(Source& src, RawMesh& mesh) {
             if (!is_coordinate_in_range(c)) src.fail("point " + std::to_string(i) + out_of_range(c));
         mesh.nodes.push_back(x);
     }
+    // Regions (and boundaries, on triangles) from the first integer cell
+    // array of a known name: tetstream's own export, meshio's, VTK's.
+    std::vector<double> regions, elements;
+    if (const std::size_t cell_data = d.find("<CellData", piece);
+        cell_data != std::string::npos && cell_data < points) {
+        const std::size_t open_end = d.find('>', cell_data);
+        const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find("</CellData>", cell_data);
+        auto has = [&](const std::string& name) {
+            for (std::size_t at = d.find("<DataArray", cell_data); at < end; at = d.find("<DataArray", at + 1))
+                if (xml_attribute(d, at, "Name") == name) return true;
+            return false;
+        };
+        for (const char* name : {"region", "gmsh:physical", "medit:ref", "CellEntityIds"})
+            if (has(name)) {
+                regions = read_array(cell_data, name, nc);
+                for (std::size_t i = 0; i < regions.size(); ++i)
+                    if (regions[i] != std::floor(regions[i]) || !(std::fabs(regions[i]) < 1e18))
+                        src.fail(std::string("cell array ") + name + " value " + std::to_string(i) +
+                                 " is not a whole number");
+                break;
+            }
+        if (has("element")) {
+            elements = read_array(cell_data, "element", nc);
+            require_counts(elements, "element", 9007199254740992.0);
+        }
+    }
+    auto region_of = [&](std::uint64_t c) {
+        return regions.empty() ? 0 : tag_value(src, static_cast<long long>(regions[c]), "region");
+    };
     std::uint64_t start = 0;
     for (std::uint64_t c = 0; c < nc; ++c) {
         const auto end = static_cast<std::uint64_t>(offsets[c]);
         if (end < start || end > conn.size()) src.fail("cell " + std::to_string(c) + " has bad offsets");
-        if (types[c] == 10 && end - start == 4) {
-            std::array<std::uint64_t, 4> v;
-            for (int k = 0; k < 4; ++k) {
+        auto corners = [&](auto& v) {
+            for (std::size_t k = 0; k < v.size(); ++k) {
                 const double id = conn[start + k];
                 if (!(id >= 0 && id < double(np))) src.fail("cell " + std::to_string(c) + " refers to a missing point");
                 v[k] = static_cast<std::uint64_t>(id);
             }
-            mesh.tets.push_back(v);
-            mesh.tet_tags.push_back(c);
+        };
+        const std::uint64_t element = elements.empty() ? c : static_cast<std::uint64_t>(elements[c]);
+        if (types[c] == 10 && end - start == 4) {
+            std::array<std::uint64_t, 4> v;
+            corners(v);
+            mesh.add_tet(v, element, region_of(c));
+        } else if (types[c] == 5 && end - start == 3 && region_of(c)) {
+            std::array<std::uint64_t, 3> v;
+            corners(v);
+            mesh.add_triangle(v, element, region_of(c));
         } else {
             mesh.other[vtk_kind(int(types[c]))] += 1;
         }
         start = end;
     }
+}
+
+/// The origin tags of every tetrahedron: its element and region, and each
+/// face's boundary tag from the tagged triangles that lie on it. A
+/// triangle on two tetrahedra's faces is an interior surface (both faces
+/// get the tag and a twin bit, so that an export writes it once); one on no
+/// face is counted and dropped; one on more than two faces, or a face two
+/// triangles tag, cannot happen in a conforming mesh and is refused.
+std::vector<OriginTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, ImportReport& report) {
+    std::vector<OriginTags> tags(mesh.tets.size());
+    for (std::size_t t = 0; t < tags.size(); ++t) {
+        tags[t].element = mesh.tet_tags[t];
+        tags[t].region = mesh.tet_regions[t];
+    }
+    using Face = std::array<std::uint64_t, 3>;
+    auto sorted = [](Face f) {
+        std::sort(f.begin(), f.end());
+        return f;
+    };
+    struct FaceHash {
+        std::size_t operator()(const Face& f) const {
+            return std::hash<std::uint64_t>()(f[0] * 0x9E3779B97F4A7C15ull ^ f[1] * 0xC2B2AE3D27D4EB4Full ^ f[2]);
+        }
+    };
+    std::unordered_map<Face, std::uint64_t, FaceHash> triangle_of;  // sorted nodes: triangle index
+    triangle_of.reserve(mesh.triangles.size());
+    for (std::uint64_t i = 0; i < mesh.triangles.size(); ++i)
+        if (!triangle_of.try_emplace(sorted(mesh.triangles[i]), i).second) ++report.duplicate_triangles;
+    if (triangle_of.empty()) return tags;
+    std::vector<std::uint8_t> hits(mesh.triangles.size(), 0);
+    std::vector<std::pair<std::size_t, int>> faces;  // (tetrahedron, face) per tagged face
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+        for (int f = 0; f < 4; ++f) {
+            const auto& c = kTetFaceCorners[f];
+            const auto it = triangle_of.find(sorted({mesh.tets[t][c[0]], mesh.tets[t][c[1]], mesh.tets[t][c[2]]}));
+            if (it == triangle_of.end()) continue;
+            if (++hits[it->second] > 2)
+                throw FormatError(src.path() + ": triangle (element " +
+                                  std::to_string(mesh.triangle_elements[it->second]) +
+                                  ") is a face of more than two tetrahedra: the mesh does not conform");
+            tags[t].faces[f] = mesh.triangle_tags[it->second];
+            faces.emplace_back(t, f);
+        }
+    for (const auto& [t, f] : faces) {
+        const auto& c = kTetFaceCorners[f];
+        const std::uint64_t i = triangle_of.at(sorted({mesh.tets[t][c[0]], mesh.tets[t][c[1]], mesh.tets[t][c[2]]}));
+        if (hits[i] == 2) tags[t].twins = static_cast<std::uint8_t>(tags[t].twins | 1u << f);
+    }
+    for (const auto& [face, i] : triangle_of) {
+        if (hits[i] == 0)
+            ++report.unmatched_triangles;
+        else
+            ++report.boundary_triangles;
+    }
+    return tags;
+}
+
+/// Every tag the mesh uses and every name it gives, by (dimension, tag).
+std::vector<TagName> tag_list(const RawMesh& mesh, const std::vector<OriginTags>& tags) {
+    std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> all = mesh.names;
+    for (const OriginTags& t : tags) {
+        if (t.region) all.try_emplace({3u, t.region});
+        for (const std::uint32_t f : t.faces)
+            if (f) all.try_emplace({2u, f});
+    }
+    std::vector<TagName> list;
+    for (const auto& [key, name] : all)
+        list.push_back({key.first, key.second, name});
+    return list;
 }
 
 }  // namespace
@@ -699,7 +925,11 @@ ImportReport import_mesh(const ImportOptions& o) {
     }
     std::sort(order.begin(), order.end());
 
-    MeshChunkWriter out(o.output, o.generator, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress,
+    const std::vector<OriginTags> tags = tag_tetrahedra(Source::named(o.input), mesh, report);
+    const std::vector<TagName> names = tag_list(mesh, tags);
+    for (const TagName& n : names)
+        (n.dimension == 3 ? report.regions : report.boundaries) += 1;
+    MeshChunkWriter out(o.output, o.generator, names, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress,
                         "import");
     for (std::uint64_t first = 0; first < order.size(); first += o.chunk_tets) {
         out.begin_chunk();
@@ -709,7 +939,7 @@ ImportReport import_mesh(const ImportOptions& o) {
             std::array<std::uint32_t, 4> local{};
             for (int c = 0; c < 4; ++c)
                 local[c] = out.intern(v[c], [&] { return make_input_vertex(mesh.nodes[v[c]], id[v[c]]); });
-            out.add_tet(local);
+            out.add_tet(local, tags[order[i].second]);
         }
         out.end_chunk();
     }

@@ -4,10 +4,12 @@
 namespace tetstream {
 namespace {
 
-TetsHeader mesh_header(const std::string& generator) {
+TetsHeader mesh_header(const std::string& generator, bool tagged = false, std::vector<TagName> tags = {}) {
     TetsHeader header;
     header.kind = TetsKind::mesh;
     header.generator = generator;
+    header.tagged = tagged;
+    header.tag_names = std::move(tags);
     return header;
 }
 
@@ -46,6 +48,12 @@ std::uint64_t hilbert_index(std::array<std::uint32_t, 3> x) {
 MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& generator, std::uint64_t chunk_count,
                                  const ProgressCallback& progress, std::string task)
     : writer_(output, mesh_header(generator)), callback_(progress), progress_(callback_, std::move(task), chunk_count) {}
+
+MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& generator, std::vector<TagName> tags,
+                                 std::uint64_t chunk_count, const ProgressCallback& progress, std::string task)
+    : writer_(output, mesh_header(generator, true, std::move(tags))),
+      callback_(progress),
+      progress_(callback_, std::move(task), chunk_count) {}
 
 void MeshChunkWriter::begin_chunk() {
     chunk_.clear();

@@ -187,7 +187,7 @@ RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& 
     settings.blocks = blocks;
     // Settings are checked before the output's temporary exists.
     detail::plan_stream(settings, WorkBlocks(reader.index()), reader.path());
-    TetsWriter writer(output, job.header());
+    TetsWriter writer(output, job.header_for(reader));
     const StreamResult s = refine_stream(reader, criterion, writer, settings);
     RefineJobResult r = job_result(job, s);
     r.output = writer.finish(reader.chunk_count());
@@ -230,6 +230,13 @@ RefineJobResult job_result(const PreparedRefineJob& job, const StreamResult& s) 
 }
 
 PreparedRefineJob::PreparedRefineJob() = default;
+
+TetsHeader PreparedRefineJob::header_for(const TetsReader& input) const {
+    TetsHeader h = header_;
+    h.tagged = input.header().tagged;
+    h.tag_names = input.header().tag_names;
+    return h;
+}
 PreparedRefineJob::PreparedRefineJob(PreparedRefineJob&&) noexcept = default;
 PreparedRefineJob& PreparedRefineJob::operator=(PreparedRefineJob&&) noexcept = default;
 PreparedRefineJob::~PreparedRefineJob() = default;

@@ -579,6 +579,7 @@ private:
         s.out.sequence = c.sequence;
         s.out.vertices = c.vertices;
         s.out.tets = c.tets;
+        s.out.origins = c.origins;
         for (std::size_t v = 0; v < c.vertices.size(); ++v)
             s.out.vertices[v].position = s.new_pos[v];
         writer.append_chunk(s.out);

@@ -52,6 +52,40 @@ std::uint64_t chunk_checksum(const unsigned char* chunk, std::uint64_t payload_b
     throw FormatError(file + ": " + where + ", byte " + std::to_string(offset) + ": " + what);
 }
 
+/// A tagged file's tag list, the block after its header: a u32 count, then
+/// per tag its dimension, tag and name's length (u32 each) and the name.
+std::vector<unsigned char> encode_tag_names(const std::vector<TagName>& names) {
+    std::vector<unsigned char> out(4);
+    put<std::uint32_t>(out.data(), static_cast<std::uint32_t>(names.size()));
+    for (const TagName& n : names) {
+        const std::size_t at = out.size();
+        out.resize(at + 12 + n.name.size());
+        put<std::uint32_t>(out.data() + at, n.dimension);
+        put<std::uint32_t>(out.data() + at + 4, n.tag);
+        put<std::uint32_t>(out.data() + at + 8, static_cast<std::uint32_t>(n.name.size()));
+        std::memcpy(out.data() + at + 12, n.name.data(), n.name.size());
+    }
+    return out;
+}
+
+/// What is wrong with a tag list, or "".
+std::string tag_names_fault(const std::vector<TagName>& names) {
+    if (names.size() > kMaxTagNames)
+        return std::to_string(names.size()) + " tags (at most " + std::to_string(kMaxTagNames) + ")";
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        const TagName& n = names[i];
+        const std::string which = "tag " + std::to_string(i);
+        if (n.dimension != 2 && n.dimension != 3)
+            return which + " has dimension " + std::to_string(n.dimension) + " (2 or 3)";
+        if (n.tag == 0) return which + " is 0, which means none";
+        if (n.name.size() > kMaxTagNameBytes || n.name.find('\0') != std::string::npos)
+            return which + "'s name is longer than " + std::to_string(kMaxTagNameBytes) + " bytes or holds a NUL";
+        if (i > 0 && std::tie(names[i - 1].dimension, names[i - 1].tag) >= std::tie(n.dimension, n.tag))
+            return which + " is out of order (by dimension, then tag) or repeated";
+    }
+    return {};
+}
+
 void encode_header(const TetsHeader& h, unsigned char* out) {
     std::memset(out, 0, kFileHeaderBytes);
     std::memcpy(out, kFileMagic, 8);
@@ -68,6 +102,11 @@ void encode_header(const TetsHeader& h, unsigned char* out) {
         std::memcpy(out + 40 + 32 * a, h.attribute_names[a].data(),
                     std::min<std::size_t>(h.attribute_names[a].size(), kMaxAttributeNameBytes));
     std::memcpy(out + 168, h.generator.data(), std::min<std::size_t>(h.generator.size(), 191));
+    if (h.version_major == kTetsTaggedVersionMajor) {
+        const std::vector<unsigned char> names = encode_tag_names(h.tag_names);
+        put<std::uint64_t>(out + 360, names.size());
+        put<std::uint64_t>(out + 368, XXH3_64bits(names.data(), names.size()));
+    }
     put<std::uint64_t>(out + 504, XXH3_64bits(out, 504));
 }
 
@@ -136,14 +175,27 @@ std::uint64_t chunk_digest(std::uint64_t source_chunk, std::uint64_t sequence, s
 TetsWriter::TetsWriter(std::string path, const TetsHeader& header) : path_(std::move(path)), header_(header) {
     if (header_.attribute_count > kMaxVertexAttributes)
         throw SettingError("at most " + std::to_string(kMaxVertexAttributes) + " vertex attributes");
-    if (header_.version_major < kTetsOldestVersionMajor || header_.version_major > kTetsVersionMajor)
+    if (header_.version_major < kTetsOldestVersionMajor || header_.version_major > kTetsNewestVersionMajor)
         throw SettingError("format version " + std::to_string(header_.version_major) + " cannot be written (" +
-                           std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsVersionMajor) + ")");
+                           std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsNewestVersionMajor) +
+                           ")");
+    if (header_.tagged && header_.version_major == 1)
+        throw SettingError("format version 1 cannot hold tags: a tagged file is version 3");
+    if (!header_.tagged && header_.version_major == kTetsTaggedVersionMajor)
+        throw SettingError("format version 3 is the tagged format: a file without tags is version 1 or 2");
+    if (header_.tagged) header_.version_major = kTetsTaggedVersionMajor;
+    if (!header_.tagged) header_.tag_names.clear();
+    if (const std::string fault = tag_names_fault(header_.tag_names); !fault.empty())
+        throw SettingError(path_ + ": " + fault);
     header_.version_minor = kTetsVersionMinor;
     file_ = std::make_unique<AtomicOutputFile>(path_);
     unsigned char h[kFileHeaderBytes];
     encode_header(header_, h);
     write_bytes(h, sizeof h);
+    if (header_.tagged) {
+        const std::vector<unsigned char> names = encode_tag_names(header_.tag_names);
+        write_bytes(names.data(), names.size());
+    }
     summary_.bbox_min = {INFINITY, INFINITY, INFINITY};
     summary_.bbox_max = {-INFINITY, -INFINITY, -INFINITY};
 }
@@ -187,6 +239,9 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
             if (t.v[k] >= vc)
                 throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
                                    " of a chunk with " + std::to_string(vc));
+    if (header_.tagged)
+        if (const std::string fault = detail::origin_table_fault(chunk); !fault.empty())
+            throw SettingError(path_ + ": " + fault);
     Buffer buf = take_buffer(kChunkHeaderBytes + detail::payload_most_bytes(header_.version_major, attributes, vc, tc));
     unsigned char* h = buf.data.get();
     const std::uint64_t payload = detail::encode_payload(header_.version_major, attributes, chunk, h + kChunkHeaderBytes);
@@ -327,6 +382,8 @@ void TetsReader::open_dataset() {
             header_ = h;
         } else if (h.attribute_count != header_.attribute_count || h.attribute_names != header_.attribute_names) {
             throw FormatError(part_file + ": its vertex attributes differ from " + parts_.front().path + "'s");
+        } else if (h.tagged != header_.tagged || h.tag_names != header_.tag_names) {
+            throw FormatError(part_file + ": its tags differ from " + parts_.front().path + "'s");
         }
         parts_.push_back({part_file, part.parts_.front().bytes, index_.size(), part.chunk_count(), h.version_major});
         index_.insert(index_.end(), part.index().begin(), part.index().end());
@@ -376,10 +433,10 @@ void TetsReader::open_file() {
     if (get<std::uint64_t>(h + 504) != XXH3_64bits(h, 504))
         fail("header", 504, "header checksum mismatch: the header is damaged");
     const auto major = get<std::uint32_t>(h + 8);
-    if (major < kTetsOldestVersionMajor || major > kTetsVersionMajor)
+    if (major < kTetsOldestVersionMajor || major > kTetsNewestVersionMajor)
         fail("header", 8,
              "format version " + std::to_string(major) + " is not supported (this reader: " +
-                 std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsVersionMajor) + ")");
+                 std::to_string(kTetsOldestVersionMajor) + " to " + std::to_string(kTetsNewestVersionMajor) + ")");
     header_.version_major = major;
     header_.version_minor = get<std::uint32_t>(h + 12);
     if (get<std::uint32_t>(h + 16) != kFileHeaderBytes) fail("header", 16, "unexpected header size");
@@ -398,6 +455,9 @@ void TetsReader::open_file() {
     for (std::uint32_t a = 0; a < header_.attribute_count; ++a)
         header_.attribute_names[a] = fixed_string(h + 40 + 32 * a, 32);
     header_.generator = fixed_string(h + 168, 192);
+    header_.tagged = major == kTetsTaggedVersionMajor;
+    std::uint64_t data_start = kFileHeaderBytes;
+    if (header_.tagged) data_start += read_tag_names(get<std::uint64_t>(h + 360), get<std::uint64_t>(h + 368));
 
     if (file_bytes_ < kFileHeaderBytes + kTrailerBytes)
         fail("trailer", file_bytes_, "incomplete file: too short for a trailer (the writer did not finish, or the file was cut short)");
@@ -423,7 +483,7 @@ void TetsReader::open_file() {
     summary_.volume = get<double>(t + 88);
     summary_.digest = get<std::uint64_t>(t + 96);
     if (summary_.chunk_count > (trailer_at - kFileHeaderBytes) / kIndexEntryBytes ||
-        index_offset != trailer_at - summary_.chunk_count * kIndexEntryBytes || index_offset < kFileHeaderBytes)
+        index_offset != trailer_at - summary_.chunk_count * kIndexEntryBytes || index_offset < data_start)
         fail("trailer", trailer_at,
              "index of " + std::to_string(summary_.chunk_count) + " chunks at byte " + std::to_string(index_offset) +
                  " does not fit the file");
@@ -444,7 +504,7 @@ void TetsReader::open_file() {
         const std::uint64_t most = detail::payload_most_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count);
         if (e.bytes < kChunkHeaderBytes || e.bytes - kChunkHeaderBytes < least || e.bytes - kChunkHeaderBytes > most)
             fail(where, at, "chunk size does not match its counts");
-        if (e.offset < kFileHeaderBytes || e.offset > index_offset || e.bytes > index_offset - e.offset)
+        if (e.offset < data_start || e.offset > index_offset || e.bytes > index_offset - e.offset)
             fail(where, at, "chunk at byte " + std::to_string(e.offset) + " lies outside the data area");
         if (k > 0 && !canonical_less(index_[k - 1], e)) fail(where, at, "index is not in canonical order");
         index_[k] = e;
@@ -462,6 +522,35 @@ void TetsReader::open_file() {
             fail("index", index_offset,
                  "chunks at bytes " + std::to_string(by_offset[k - 1].offset) + " and " +
                      std::to_string(by_offset[k].offset) + " overlap");
+}
+
+std::uint64_t TetsReader::read_tag_names(std::uint64_t bytes, std::uint64_t checksum) {
+    const std::uint64_t at = kFileHeaderBytes;
+    if (bytes < 4 || bytes > file_bytes_ - std::min(file_bytes_, at + kTrailerBytes))
+        fail("tag list", at, std::to_string(bytes) + " bytes, which do not fit the file");
+    std::vector<unsigned char> block(bytes);
+    read_at(at, block.data(), block.size(), "tag list");
+    if (XXH3_64bits(block.data(), block.size()) != checksum)
+        fail("tag list", at, "checksum mismatch: the tag list is damaged");
+    const std::uint32_t count = get<std::uint32_t>(block.data());
+    if (count > kMaxTagNames || count > (bytes - 4) / 12)
+        fail("tag list", at, std::to_string(count) + " tags do not fit its bytes");
+    std::uint64_t p = 4;
+    header_.tag_names.resize(count);
+    for (TagName& n : header_.tag_names) {
+        if (bytes - p < 12) fail("tag list", at + p, "truncated");
+        n.dimension = get<std::uint32_t>(block.data() + p);
+        n.tag = get<std::uint32_t>(block.data() + p + 4);
+        const std::uint32_t length = get<std::uint32_t>(block.data() + p + 8);
+        p += 12;
+        if (length > kMaxTagNameBytes || length > bytes - p)
+            fail("tag list", at + p - 4, "a name runs past the list or is too long");
+        n.name.assign(reinterpret_cast<const char*>(block.data() + p), length);
+        p += length;
+    }
+    if (p != bytes) fail("tag list", at + p, std::to_string(bytes - p) + " bytes are left after the last tag");
+    if (const std::string fault = tag_names_fault(header_.tag_names); !fault.empty()) fail("tag list", at, fault);
+    return bytes;
 }
 
 TetsReader::~TetsReader() = default;

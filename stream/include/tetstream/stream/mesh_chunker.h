@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <string>
 #include <unordered_map>
+#include <vector>
 
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/tets_file.h"
@@ -38,6 +39,10 @@ public:
     /// `chunk_count` chunks (for progress), progress named `task`.
     MeshChunkWriter(const std::string& output, const std::string& generator, std::uint64_t chunk_count,
                     const ProgressCallback& progress, std::string task);
+    /// A tagged mesh (its tags listed in `tags`): every tetrahedron is added
+    /// with its tags.
+    MeshChunkWriter(const std::string& output, const std::string& generator, std::vector<TagName> tags,
+                    std::uint64_t chunk_count, const ProgressCallback& progress, std::string task);
 
     void begin_chunk();
     /// The vertex's local number: the next one.
@@ -56,6 +61,13 @@ public:
     /// A positively oriented tetrahedron of local vertices, with its own faces.
     void add_tet(const std::array<std::uint32_t, 4>& local) {
         chunk_.tets.push_back({local, static_cast<std::uint32_t>(chunk_.tets.size()), kOwnFaces});
+    }
+    /// The same, in a tagged mesh: its region, element and face tags (face
+    /// g opposite corner g of `local`); `tags.origin` is set here.
+    void add_tet(const std::array<std::uint32_t, 4>& local, OriginTags tags) {
+        tags.origin = static_cast<std::uint32_t>(chunk_.tets.size());
+        chunk_.origins.push_back(tags);
+        add_tet(local);
     }
     /// Writes the chunk (TetsWriter checks it).
     void end_chunk();

@@ -51,14 +51,26 @@ struct ImportReport {
     std::uint64_t reoriented = 0;               ///< negatively oriented in the file, flipped
     std::uint64_t other_cells = 0;              ///< cells that are not 4-node tetrahedra, skipped
     std::vector<std::string> other_cell_kinds;  ///< "type 2 (triangle): 1234", ...
+    std::uint64_t regions = 0;                  ///< region tags used or named (dimension 3)
+    std::uint64_t boundaries = 0;               ///< boundary tags used or named (dimension 2)
+    std::uint64_t boundary_triangles = 0;       ///< tagged triangles found on tetrahedra's faces
+    std::uint64_t unmatched_triangles = 0;      ///< tagged triangles on no tetrahedron's face: dropped
+    std::uint64_t duplicate_triangles = 0;      ///< a tagged triangle given again: the first tag kept
     TetsSummary summary;
 };
 
 /// Reads the whole mesh (24 bytes a node, 32 a tetrahedron), orders the
 /// tetrahedra along a Hilbert curve through their centroids and cuts the
 /// sequence into chunks: spatially coherent chunks keep the vertices shared
-/// between chunks few. A degenerate tetrahedron, a node index out of range,
-/// a non-finite coordinate or a malformed file is an error naming the file
+/// between chunks few. The output is tagged (format 3.0): every tetrahedron
+/// keeps its element number (the file's: Gmsh's element tag, MEDIT's
+/// 1-based index, the .vtu cell index or its `element` array) and region
+/// (Gmsh's physical volume, MEDIT's reference, a .vtu cell array `region`,
+/// `gmsh:physical`, `medit:ref` or `CellEntityIds`), and each face the tag
+/// of a tagged triangle on it (physical surfaces, MEDIT triangle
+/// references, the same .vtu arrays on triangles), with Gmsh's physical
+/// names. A degenerate tetrahedron, a node index out of range, a
+/// non-finite coordinate or a malformed file is an error naming the file
 /// and the line or byte.
 ImportReport import_mesh(const ImportOptions& options);
 

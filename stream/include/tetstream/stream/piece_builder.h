@@ -31,11 +31,23 @@ public:
     }
 
     /// Origin of the leaves that follow: index of the input tetrahedron in
-    /// its chunk.
-    void set_origin(std::uint32_t origin) { origin_ = origin; }
+    /// its chunk, and for a tagged output the tags its leaves inherit
+    /// (inherited_tags, tets_file.h; origin set to `origin`).
+    void set_origin(std::uint32_t origin, const OriginTags* tags = nullptr) {
+        origin_ = origin;
+        tagged_ = tags != nullptr;
+        if (tagged_) tags_ = *tags;
+        entry_pending_ = tagged_;
+    }
 
     void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
         const Vertex* v[4] = {&a, &b, &c, &d};
+        // The origin's entry with its first leaf in this piece: a piece
+        // lists exactly the origins it holds, whatever came before it.
+        if (entry_pending_) {
+            piece_.origins.push_back(tags_);
+            entry_pending_ = false;
+        }
         // Built in place: a record assembled on the stack with stores of
         // mixed widths, then copied, would be reloaded with wider loads
         // than its stores, which the store buffer cannot forward.
@@ -65,6 +77,7 @@ public:
     /// Forgets the piece's contents (keeps capacity) and sets its identity.
     void reset(std::uint64_t source_chunk, std::uint64_t sequence) {
         piece_.clear();
+        entry_pending_ = tagged_;  // an origin cut across pieces is listed again in the next
         piece_.source_chunk = source_chunk;
         piece_.sequence = sequence;
         std::fill(slots_.begin(), slots_.end(), kEmpty);
@@ -148,6 +161,8 @@ private:
     std::uint64_t most_slots_ = 0;
     std::uint64_t mask_ = 0;
     std::uint32_t origin_ = 0;
+    bool tagged_ = false, entry_pending_ = false;
+    OriginTags tags_;
     ChunkData piece_;
 };
 

@@ -120,6 +120,9 @@ public:
     const Description& description() const { return description_; }
     /// The output's header: kind leaves, the attributes named.
     const TetsHeader& header() const { return header_; }
+    /// The header of the leaves of `input`: header(), with the input's tags
+    /// (a tagged input's leaves are tagged, tets_file.h).
+    TetsHeader header_for(const TetsReader& input) const;
     double prepare_seconds() const { return prepare_seconds_; }
     /// The criterion's prototype, for a caller that streams it itself
     /// (refine_stream): exactly one of the two is non-null.

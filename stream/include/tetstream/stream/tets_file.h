@@ -23,6 +23,7 @@
 // a TetsReader is used by one thread at a time (it owns a file position).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstdio>
@@ -53,10 +54,14 @@ public:
     using Error::Error;
 };
 
-/// Writers write version 2.0; readers read 1.0 and 2.0 (docs/format.md).
+/// Writers write version 2.0, or 3.0 for a tagged file (TetsHeader::tagged:
+/// 2.0 plus each chunk's origin table and the file's tag list); readers read
+/// 1.0, 2.0 and 3.0 (docs/format.md).
 inline constexpr std::uint32_t kTetsVersionMajor = 2;
+inline constexpr std::uint32_t kTetsTaggedVersionMajor = 3;
 inline constexpr std::uint32_t kTetsVersionMinor = 0;
 inline constexpr std::uint32_t kTetsOldestVersionMajor = 1;
+inline constexpr std::uint32_t kTetsNewestVersionMajor = kTetsTaggedVersionMajor;
 inline constexpr int kMaxAttributeNameBytes = 31;
 
 /// Face code of a tetrahedron record: 4 bits per face (face i is opposite
@@ -69,6 +74,18 @@ inline constexpr std::uint16_t kOwnFaces = 0x3210;  ///< a tetrahedron that is i
 /// is its own origin) or the leaves of a refinement.
 enum class TetsKind : std::uint32_t { mesh = 0, leaves = 1 };
 
+/// A tag a tagged file uses: a region (dimension 3, on tetrahedra) or a
+/// boundary (dimension 2, on faces), with its name where the input mesh
+/// gave one (Gmsh's $PhysicalNames). Tag 0 means "none" and is never listed.
+struct TagName {
+    std::uint32_t dimension = 3;
+    std::uint32_t tag = 0;
+    std::string name;
+    friend bool operator==(const TagName&, const TagName&) = default;
+};
+inline constexpr std::size_t kMaxTagNameBytes = 255;
+inline constexpr std::size_t kMaxTagNames = std::size_t(1) << 20;
+
 struct TetsHeader {
     TetsKind kind = TetsKind::mesh;
     std::uint32_t attribute_count = 0;  ///< doubles per vertex, <= kMaxVertexAttributes
@@ -78,6 +95,12 @@ struct TetsHeader {
     /// tools that read only version 1.0's fixed records) and kTetsVersionMinor.
     std::uint32_t version_major = kTetsVersionMajor;
     std::uint32_t version_minor = kTetsVersionMinor;
+    /// The chunks carry origin tables (ChunkData::origins): the file is
+    /// written as version 3.0 whatever version_major asks for (but 1).
+    bool tagged = false;
+    /// Every region and boundary tag the file uses, by (dimension, tag);
+    /// tagged files only.
+    std::vector<TagName> tag_names;
 };
 
 /// A tetrahedron record: chunk-local vertex indices (positively oriented),
@@ -89,17 +112,71 @@ struct TetRecord {
     std::uint16_t faces;
 };
 
+/// What a tagged file records of an origin (a tetrahedron of the source
+/// chunk): the input mesh element every leaf of it descends from, its
+/// region, and the boundary tag of each of its faces. A leaf inherits them
+/// (inherited_tags): a leaf's face that lies on a face of its origin has
+/// that face's tag, so refinement keeps regions, boundaries and the
+/// element each leaf came from, however often it is repeated.
+struct OriginTags {
+    std::uint32_t origin = 0;              ///< as TetRecord::origin
+    std::uint32_t region = 0;              ///< 0: none
+    std::uint64_t element = 0;             ///< the input mesh's number of the element (import: the file's own)
+    std::array<std::uint32_t, 4> faces{};  ///< face g of the origin (opposite corner g): its tag, 0 none
+    /// Bit g: face g is tagged and shared with a second input tetrahedron
+    /// (an interior surface), so that exports write it from one side only.
+    std::uint8_t twins = 0;
+    friend bool operator==(const OriginTags&, const OriginTags&) = default;
+};
+
 /// One chunk in memory: plain data, reused between reads.
 struct ChunkData {
     std::uint64_t source_chunk = 0;  ///< chunk of the input it was refined from (own index for a mesh)
     std::uint64_t sequence = 0;      ///< piece number within the source chunk
     std::vector<Vertex> vertices;    ///< position, key, level, attributes (input_faces is 0)
     std::vector<TetRecord> tets;
+    /// Tagged files: one entry per origin its records use, by increasing
+    /// origin; empty otherwise.
+    std::vector<OriginTags> origins;
     void clear() {
         vertices.clear();
         tets.clear();
+        origins.clear();
     }
 };
+
+/// The entry of `origin` in a tagged chunk's table, or null.
+inline const OriginTags* find_origin(const ChunkData& chunk, std::uint32_t origin) {
+    auto it = std::lower_bound(chunk.origins.begin(), chunk.origins.end(), origin,
+                               [](const OriginTags& o, std::uint32_t x) { return o.origin < x; });
+    return it != chunk.origins.end() && it->origin == origin ? &*it : nullptr;
+}
+
+/// The tags of a tetrahedron whose faces lie on `faces` (TetRecord::faces)
+/// of an origin tagged `o`: its region and element, and for each face f
+/// the tag of the origin's face it lies on (0 inside the origin). A
+/// refinement records these as the origin entry of the leaves it makes.
+inline OriginTags inherited_tags(const OriginTags& o, std::uint16_t faces, std::uint32_t as_origin) {
+    OriginTags t;
+    t.origin = as_origin;
+    t.region = o.region;
+    t.element = o.element;
+    for (int f = 0; f < 4; ++f) {
+        const unsigned code = faces >> (4 * f) & 0xFu;
+        if (code > 3) continue;
+        t.faces[f] = o.faces[code];
+        if (o.twins >> code & 1u) t.twins = static_cast<std::uint8_t>(t.twins | 1u << f);
+    }
+    return t;
+}
+
+/// The tags of tetrahedron t of a tagged chunk, as the origin of the
+/// leaves a refinement makes of it (numbered t in this chunk).
+inline OriginTags tags_of(const ChunkData& chunk, std::size_t t) {
+    const TetRecord& r = chunk.tets[t];
+    const OriginTags* o = find_origin(chunk, r.origin);  // present: readers and writers check every record's
+    return o ? inherited_tags(*o, r.faces, static_cast<std::uint32_t>(t)) : OriginTags{static_cast<std::uint32_t>(t)};
+}
 
 /// Index entry of one chunk.
 struct ChunkEntry {
@@ -246,6 +323,7 @@ private:
     void open_file();
     void open_dataset();
     void open_part(std::size_t p);
+    std::uint64_t read_tag_names(std::uint64_t bytes, std::uint64_t checksum);  ///< its bytes
     std::size_t part_of(std::uint64_t k) const;
     [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
     void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);

@@ -140,6 +140,18 @@ void sample_corners(const ChunkData& chunk, std::size_t first, std::size_t end, 
         }
 }
 
+/// The builder's origin: tetrahedron t of the chunk, with the tags its
+/// leaves inherit where the input is tagged (every chunk of a tagged file
+/// that holds tetrahedra has an origin table).
+inline void set_origin(PieceBuilder& builder, const ChunkData& chunk, std::size_t t) {
+    if (chunk.origins.empty()) {
+        builder.set_origin(static_cast<std::uint32_t>(t));
+        return;
+    }
+    const OriginTags tags = tags_of(chunk, t);
+    builder.set_origin(static_cast<std::uint32_t>(t), &tags);
+}
+
 inline RefineError tetrahedron_error(const std::string& input, std::uint64_t chunk, std::size_t t,
                                      const RefineError& e) {
     return RefineError(input + ": chunk " + std::to_string(chunk) + ", tetrahedron " + std::to_string(t) + ": " +
@@ -155,8 +167,7 @@ void refine_block_breadth_first(StreamWork& w, StreamWorker<Criterion>& worker, 
         worker.breadth_first->refine(
             worker.corners.data(), end - first,
             [&](std::size_t i) -> const std::array<std::uint32_t, 4>& { return chunk.tets[first + i].v; },
-            worker.criterion, leaves,
-            [&](std::size_t i) { w.builder.set_origin(static_cast<std::uint32_t>(first + i)); }, corners_sampled);
+            worker.criterion, leaves, [&](std::size_t i) { set_origin(w.builder, chunk, first + i); }, corners_sampled);
     } catch (const LeafRejected&) {
         throw;
     } catch (const BatchInputError& e) {
@@ -182,7 +193,7 @@ void refine_item_blocks(StreamWork& w, StreamWorker<Criterion>& worker, Sink& si
             refine_block_breadth_first(w, worker, chunk, block * kWorkBlockTets, end, leaves, input);
         else
             for (std::size_t t = block * kWorkBlockTets; t < end; ++t) {
-                w.builder.set_origin(static_cast<std::uint32_t>(t));
+                set_origin(w.builder, chunk, t);
                 try {
                     if (worker.inner_refiner) {
                         InnerPointTestRef inner{worker.inner_test.get()};

@@ -1,0 +1,59 @@
+"""Each region's volume and each tagged surface's area of a mesh, as meshio
+reads it (tests/stream_tags.cpp runs this with /usr/bin/python3, which sees
+Debian's python3-meshio and numpy).
+
+    region_measures.py MESH
+
+prints a line for each: "volume TAG V", "area TAG A", "name TAG DIMENSION
+NAME", then "tetrahedra N" and "triangles N" (floats to 17 digits). A
+cell's tag is its Gmsh physical group (gmsh:physical), MEDIT reference
+(medit:ref) or tetstream's `region` array, whichever the file has.
+"""
+import sys
+
+import meshio
+import numpy as np
+
+TAG_ARRAYS = ("gmsh:physical", "medit:ref", "region")
+
+
+def tag_array(mesh, block):
+    for name in TAG_ARRAYS:
+        if name in mesh.cell_data:
+            return np.asarray(mesh.cell_data[name][block], dtype=np.int64).reshape(-1)
+    return np.zeros(len(mesh.cells[block].data), dtype=np.int64)
+
+
+def add(measures, tags, values):
+    for tag in np.unique(tags):
+        key = str(int(tag))
+        measures[key] = measures.get(key, 0.0) + float(np.sum(values[tags == tag]))
+
+
+def main(path):
+    mesh = meshio.read(path)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    volumes, areas = {}, {}
+    tets = triangles = 0
+    for block, cells in enumerate(mesh.cells):
+        corners = points[np.asarray(cells.data, dtype=np.int64)]
+        tags = tag_array(mesh, block)
+        if cells.type == "tetra":
+            edges = corners[:, 1:, :] - corners[:, :1, :]
+            add(volumes, tags, np.abs(np.linalg.det(edges)) / 6.0)
+            tets += len(cells.data)
+        elif cells.type == "triangle":
+            normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            add(areas, tags, np.linalg.norm(normal, axis=1) / 2.0)
+            triangles += len(cells.data)
+    for kind, measures in (("volume", volumes), ("area", areas)):
+        for tag, value in sorted(measures.items()):
+            print(kind, tag, repr(value))
+    for name, v in sorted(getattr(mesh, "field_data", {}).items()):
+        print("name", int(v[0]), int(v[1]), name)
+    print("tetrahedra", tets)
+    print("triangles", triangles)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])

@@ -1,0 +1,383 @@
+// Tests of tagged files (format 3.0, tets_file.h's OriginTags): regions,
+// boundaries, element provenance and names, from the meshes users bring
+// through refinement to every export, read back by gmsh, meshio and VTK.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "stream_check.h"
+#include "tetstream/core/geometry.h"
+#include "tetstream/stream/mesh_jobs.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Two positive tetrahedra sharing face (1, 2, 3), in one chunk.
+ChunkData two_tets() {
+    ChunkData c;
+    const std::array<Vec3, 5> p{{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 1, 1}}};
+    for (std::size_t i = 0; i < p.size(); ++i)
+        c.vertices.push_back(make_input_vertex(p[i], i));
+    c.tets.push_back({{0, 1, 2, 3}, 0, kOwnFaces});
+    c.tets.push_back({{4, 1, 3, 2}, 1, kOwnFaces});
+    REQUIRE(signed_volume(p[0], p[1], p[2], p[3]) > 0);
+    REQUIRE(signed_volume(p[4], p[1], p[3], p[2]) > 0);
+    return c;
+}
+
+/// A box [0, 2] x [0, 1]^2 with a ball of radius 0.3 inside, meshed by
+/// gmsh (OpenCASCADE): regions "ball" (7) and "shell" (8), the sphere
+/// between them tagged 21, the ends 22 and 23, the floor and roof 24; the
+/// sides y = 0 and y = 1 untagged.
+std::string gmsh_ball(const fs::path& dir, const std::string& options) {
+    const fs::path geo = dir / "ball.geo";
+    std::ofstream(geo) << R"(SetFactory("OpenCASCADE");
+Box(1) = {0, 0, 0, 2, 1, 1};
+Sphere(2) = {1, 0.5, 0.5, 0.3};
+BooleanFragments{ Volume{1}; Delete; }{ Volume{2}; Delete; }
+e = 1e-3;
+ball() = Volume In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
+Physical Volume("ball", 7) = ball();
+Physical Volume("shell", 8) = Volume{:};
+Physical Volume("shell", 8) -= ball();
+Physical Surface("sphere", 21) = Surface In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
+Physical Surface("inlet", 22) = Surface In BoundingBox{-e, -e, -e, e, 1 + e, 1 + e};
+Physical Surface("outlet", 23) = Surface In BoundingBox{2 - e, -e, -e, 2 + e, 1 + e, 1 + e};
+Physical Surface("walls", 24) = Surface In BoundingBox{-e, -e, -e, 2 + e, 1 + e, e};
+Physical Surface("walls", 24) += Surface In BoundingBox{-e, -e, 1 - e, 2 + e, 1 + e, 1 + e};
+Mesh.CharacteristicLengthMax = 0.2;
+)";
+    const std::string msh =
+        (dir / ("ball" + std::to_string(std::hash<std::string>()(options) % 1000) + ".msh")).string();
+    const test::Run g = test::run("cd " + dir.string() + " && gmsh -3 -v 1 ball.geo -o " + msh + " " + options);
+    INFO(g.output);
+    REQUIRE(g.status == 0);
+    return msh;
+}
+
+/// region_measures.py's answer for a mesh file: tag: measure.
+struct Measures {
+    std::map<std::string, double> volumes, areas;
+    std::map<std::string, std::pair<int, int>> names;  ///< name: (tag, dimension)
+    std::uint64_t tetrahedra = 0, triangles = 0;
+};
+
+Measures measures(const std::string& mesh) {
+    const test::Run r =
+        test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/region_measures.py " + mesh);
+    INFO(r.output);
+    REQUIRE(r.status == 0);
+    Measures m;
+    std::istringstream lines(r.output);  // meshio's warnings, if any, are lines of other words
+    for (std::string line; std::getline(lines, line);) {
+        std::istringstream in(line);
+        std::string kind, tag;
+        in >> kind >> tag;
+        if (kind == "volume") in >> m.volumes[tag];
+        if (kind == "area") in >> m.areas[tag];
+        if (kind == "tetrahedra") m.tetrahedra = std::stoull(tag);
+        if (kind == "triangles") m.triangles = std::stoull(tag);
+        if (kind == "name") {
+            int dimension = 0;
+            std::string name;
+            in >> dimension >> std::ws;
+            std::getline(in, name);
+            m.names[name] = {std::stoi(tag), dimension};
+        }
+    }
+    return m;
+}
+
+/// The same tags with the same measures, to `relative` of each.
+void require_same_measures(const Measures& a, const Measures& b, double relative = 1e-9) {
+    for (const auto which : {&Measures::volumes, &Measures::areas}) {
+        const auto &x = a.*which, &y = b.*which;
+        REQUIRE(x.size() == y.size());
+        for (const auto& [tag, value] : x) {
+            INFO("tag " << tag);
+            REQUIRE(y.count(tag));
+            CHECK(std::fabs(y.at(tag) - value) <= relative * std::fabs(value));
+        }
+    }
+}
+
+/// Each input element's volume, and the leaves' volume summed by the
+/// element they name: the old-to-new map, from the files.
+std::map<std::uint64_t, double> volume_by_element(const std::string& path) {
+    std::map<std::uint64_t, double> v;
+    TetsReader r(path);
+    REQUIRE(r.header().tagged);
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (std::size_t t = 0; t < c.tets.size(); ++t) {
+            const auto& x = c.tets[t].v;
+            v[tags_of(c, t).element] += signed_volume(c.vertices[x[0]].position, c.vertices[x[1]].position,
+                                                      c.vertices[x[2]].position, c.vertices[x[3]].position);
+        }
+    }
+    return v;
+}
+
+}  // namespace
+
+TEST_CASE("tags: a tagged chunk and its tag list round-trip, and the format refuses what it cannot hold",
+          "[stream][tags][tets_file]") {
+    const auto dir = test::work_dir("tags_format");
+    ChunkData c = two_tets();
+    OriginTags a;
+    a.origin = 0;
+    a.region = 3;
+    a.element = (std::uint64_t(1) << 40) + 5;  // 64-bit element numbers
+    a.faces = {9, 0, 5, 0};                    // face 0, (1, 2, 3), is shared with the second tetrahedron
+    a.twins = 1;
+    OriginTags b;
+    b.origin = 1;
+    b.region = 4;
+    b.element = 6;
+    b.faces = {9, 0, 0, 0};  // its face 0, opposite vertex 4: the same face (1, 3, 2)
+    b.twins = 1;
+    c.origins = {a, b};
+    TetsHeader h;
+    h.tagged = true;
+    h.tag_names = {{2, 5, "outer"}, {2, 9, "between"}, {3, 3, "left"}, {3, 4, ""}};
+    const std::string file = (dir / "tagged.tets").string();
+    {
+        TetsWriter w(file, h);
+        w.append_chunk(c);
+        w.finish();
+    }
+    TetsReader r(file);
+    CHECK(r.header().version_major == 3);
+    CHECK(r.header().tagged);
+    CHECK(r.header().tag_names == h.tag_names);
+    ChunkData back;
+    r.read_chunk(0, back);
+    CHECK(back.origins == c.origins);
+    // A tetrahedron's own tags, as a refinement hands them to its leaves.
+    const OriginTags own = tags_of(back, 1);
+    CHECK(own.region == 4);
+    CHECK(own.element == 6);
+    CHECK(own.faces == std::array<std::uint32_t, 4>{9, 0, 0, 0});
+    CHECK(own.twins == 1);
+
+    SECTION("an untagged file is version 2.0, as before") {
+        const std::string plain = (dir / "plain.tets").string();
+        TetsWriter w(plain, TetsHeader{});
+        c.origins.clear();
+        w.append_chunk(c);
+        w.finish();
+        CHECK(TetsReader(plain).header().version_major == 2);
+    }
+    SECTION("a record whose origin has no entry, or entries out of order, are refused by the writer") {
+        TetsWriter w((dir / "bad.tets").string(), h);
+        c.origins = {a};
+        CHECK_THROWS_WITH(w.append_chunk(c), Catch::Contains("origin 1 has no entry"));
+        c.origins = {b, a};
+        CHECK_THROWS_WITH(w.append_chunk(c), Catch::Contains("out of order"));
+    }
+    SECTION("a tag list out of order, a tag 0, a dimension other than 2 or 3, and version 1 are refused") {
+        for (const std::vector<TagName>& names :
+             std::vector<std::vector<TagName>>{{{3, 4, ""}, {3, 3, ""}}, {{3, 0, ""}}, {{1, 4, ""}}}) {
+            TetsHeader bad = h;
+            bad.tag_names = names;
+            CHECK_THROWS_AS(TetsWriter((dir / "bad.tets").string(), bad), SettingError);
+        }
+        TetsHeader old = h;
+        old.version_major = 1;
+        CHECK_THROWS_WITH(TetsWriter((dir / "bad.tets").string(), old), Catch::Contains("version 3"));
+    }
+    SECTION("a damaged tag list is refused by name") {
+        std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekp(512 + 20);  // inside the first name
+        f.put('#');
+        f.close();
+        CHECK_THROWS_WITH(TetsReader(file), Catch::Contains("tag list") && Catch::Contains("damaged"));
+    }
+}
+
+TEST_CASE(
+    "tags: a gmsh box with an inner ball keeps its regions, boundaries, names and elements through refine, "
+    "shards, a second refinement, smoothing and every export",
+    "[stream][tags][import][export][cli]") {
+    const auto dir = test::work_dir("tags_gmsh_ball");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::string msh = gmsh_ball(dir, "-format msh41");
+    const Measures input = measures(msh);
+    REQUIRE(input.volumes.size() == 2);
+    REQUIRE(input.areas.size() == 4);
+
+    const test::Run imported = test::run(cli + " import " + msh + " -o ball.tets --chunk-tets 300 --quiet");
+    INFO(imported.output);
+    REQUIRE(imported.status == 0);
+    CHECK_THAT(imported.output, Catch::Contains("2 regions, 4 boundaries; " + std::to_string(input.triangles) +
+                                                " tagged triangles on tetrahedra's faces"));
+    const test::Run info = test::run(cli + " info ball.tets");
+    CHECK_THAT(info.output, Catch::Contains("format 3.0") && Catch::Contains("regions        7 (ball), 8 (shell)") &&
+                                Catch::Contains("boundaries     21 (sphere), 22 (inlet), 23 (outlet), 24 (walls)"));
+
+    // Refined about the ball's surface: the leaves crowd the sphere between
+    // the two regions, whose tagged faces both of its sides carry.
+    REQUIRE(test::run(cli + " grid sphere --center 1 0.5 0.5 --radius 0.3 --voxel 0.01 -o ball.vdb").status == 0);
+    const std::string refine = " --grid ball.vdb --split crossing --min-length 0.02 --threads 2 --quiet";
+    REQUIRE(test::run(cli + " refine ball.tets -o leaves.tets" + refine).status == 0);
+    TetsReader leaves((dir / "leaves.tets").string());
+    REQUIRE(leaves.summary().tet_count > 8 * input.tetrahedra);  // 23,142 from 1,443
+    test::require_verified((dir / "leaves.tets").string(), (dir / "ball.tets").string());
+
+    // Every element's leaves fill exactly its volume: the old-to-new map.
+    const auto before = volume_by_element((dir / "ball.tets").string());
+    const auto after = volume_by_element((dir / "leaves.tets").string());
+    REQUIRE(before.size() == input.tetrahedra);
+    REQUIRE(after.size() == before.size());
+    for (const auto& [element, volume] : before)
+        REQUIRE(std::fabs(after.at(element) - volume) <= 1e-12 * volume + 1e-15);
+
+    Measures leaf_measures;
+    for (const std::string ext : {".msh", ".mesh", ".vtu"}) {
+        INFO(ext);
+        const std::string out = (dir / ("leaves" + ext)).string();
+        REQUIRE(test::run(cli + " export leaves.tets -o " + out + " --quiet").status == 0);
+        const Measures m = measures(out);
+        require_same_measures(input, m);
+        CHECK(m.tetrahedra == leaves.summary().tet_count);
+        CHECK(m.triangles > input.triangles);  // the tagged faces, split with their leaves
+        if (ext == ".msh") {
+            CHECK(m.names == input.names);  // Gmsh's physical names, with their tags
+            leaf_measures = m;
+        }
+        if (ext == ".mesh") CHECK(m.triangles == leaf_measures.triangles);  // the ball's sphere once, not twice
+    }
+    // gmsh itself reads the .msh, physical groups and names included.
+    const test::Run g = test::run("cd " + dir.string() +
+                                  " && gmsh -v 2 leaves.msh -0 -o g.msh -format msh22 && grep -A7 PhysicalNames g.msh "
+                                  "&& grep -A1 '^\\$Elements' g.msh");
+    INFO(g.output);
+    REQUIRE(g.status == 0);
+    CHECK_THAT(g.output, Catch::Contains(std::to_string(leaf_measures.tetrahedra + leaf_measures.triangles)) &&
+                             Catch::Contains("3 7 \"ball\"") && Catch::Contains("2 24 \"walls\""));
+    // VTK's readers (ParaView's) read the region and element arrays of the
+    // .vtu and of a .pvtu's pieces, one value a cell.
+    REQUIRE(test::run(cli + " export leaves.tets -o leaves.pvtu --chunks-per-piece 2 --quiet").status == 0);
+    for (const std::string file : {"leaves.vtu", "leaves.pvtu"}) {
+        const std::string reader =
+            file.ends_with(".pvtu") ? "vtkXMLPUnstructuredGridReader" : "vtkXMLUnstructuredGridReader";
+        const test::Run r = test::run(
+            "/usr/bin/python3 -c \"import vtk; r = vtk." + reader + "(); r.SetFileName('" + (dir / file).string() +
+            "'); r.Update(); g = r.GetOutput(); d = g.GetCellData(); print(g.GetNumberOfCells(), "
+            "d.GetArray('region').GetNumberOfTuples(), d.GetArray('element').GetNumberOfTuples(), "
+            "d.GetArray('region').GetRange())\"");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        const std::string cells = std::to_string(leaf_measures.tetrahedra + leaf_measures.triangles);
+        CHECK_THAT(r.output, Catch::Contains(cells + " " + cells + " " + cells + " (7.0, 24.0)"));
+    }
+
+    SECTION("a second refinement and a sharded dataset keep them") {
+        REQUIRE(test::run(cli + " refine leaves.tets -o again.tets --max-level 1 --threads 2 --quiet").status == 0);
+        REQUIRE(test::run(cli + " export again.tets -o again.msh --quiet").status == 0);
+        const Measures again = measures((dir / "again.msh").string());
+        require_same_measures(input, again);
+        CHECK(again.names == input.names);
+        CHECK(again.triangles > leaf_measures.triangles);
+        CHECK(volume_by_element((dir / "again.tets").string()).size() == before.size());
+        for (const std::string shard : {"1/2", "0/2"})
+            REQUIRE(test::run(cli + " refine ball.tets -o ds" + refine + " --shard " + shard).status == 0);
+        CHECK(test::content_digest((dir / "ds").string()) == test::content_digest((dir / "leaves.tets").string()));
+        REQUIRE(test::run(cli + " export ds -o ds.mesh --quiet").status == 0);
+        require_same_measures(input, measures((dir / "ds.mesh").string()));
+    }
+    SECTION("smoothing keeps every leaf's tags") {
+        REQUIRE(test::run(cli + " smooth leaves.tets -o smooth.tets --quiet").status == 0);
+        REQUIRE(test::run(cli + " export smooth.tets -o smooth.msh --quiet").status == 0);
+        const Measures smooth = measures((dir / "smooth.msh").string());
+        CHECK(smooth.names == input.names);
+        CHECK(smooth.tetrahedra == leaf_measures.tetrahedra);
+        CHECK(smooth.triangles == leaf_measures.triangles);
+        // The input's vertices stay where they are, and so the planar ends.
+        CHECK(std::fabs(smooth.areas.at("22") - 1.0) < 1e-9);
+    }
+}
+
+TEST_CASE("tags: every flavour of the gmsh mesh imports the same tags", "[stream][tags][import]") {
+    const auto dir = test::work_dir("tags_flavours");
+    const Measures reference = measures(gmsh_ball(dir, "-format msh41"));
+    for (const std::string options : {"-format msh41 -bin", "-format msh22", "-format msh22 -bin",
+                                      "-format mesh -setnumber Mesh.SaveElementTagType 2"}) {
+        INFO(options);
+        const std::string file = gmsh_ball(dir, options);
+        std::string input = file;
+        const bool medit = options.find("mesh ") != std::string::npos;  // references: the physical tags
+        if (medit) {
+            input = file.substr(0, file.size() - 4) + ".mesh";
+            fs::rename(file, input);
+        }
+        const std::string tets = (dir / "flavour.tets").string();
+        ImportOptions o;
+        o.input = input;
+        o.output = tets;
+        const ImportReport r = import_mesh(o);
+        CHECK(r.unmatched_triangles == 0);
+        CHECK(r.boundary_triangles == reference.triangles);
+        ExportOptions e;
+        e.input = tets;
+        e.output = (dir / "flavour.msh").string();
+        export_mesh(e);
+        const Measures m = measures(e.output);
+        require_same_measures(reference, m, 1e-12);
+        if (!medit) CHECK(m.names == reference.names);  // MEDIT has no names
+    }
+}
+
+TEST_CASE("tags: MEDIT references and triangles, interior surfaces once, and triangles on no face reported",
+          "[stream][tags][import][export]") {
+    const auto dir = test::work_dir("tags_medit");
+    const std::string mesh = (dir / "two.mesh").string();
+    // Two tetrahedra (references 3 and 4) sharing face 2 3 4; triangles: the
+    // shared face (9), an outer face (5), one on no face (6), one untagged.
+    std::ofstream(mesh) << "MeshVersionFormatted 2\nDimension 3\nVertices\n5\n"
+                           "0 0 0 0\n1 0 0 0\n0 1 0 0\n0 0 1 0\n1 1 1 0\n"
+                           "Tetrahedra\n2\n1 2 3 4 3\n5 2 4 3 4\n"
+                           "Triangles\n4\n2 3 4 9\n1 2 3 5\n1 2 5 6\n1 3 4 0\nEnd\n";
+    ImportOptions o;
+    o.input = mesh;
+    o.output = (dir / "two.tets").string();
+    const ImportReport r = import_mesh(o);
+    CHECK(r.regions == 2);
+    CHECK(r.boundaries == 2);
+    CHECK(r.boundary_triangles == 2);
+    CHECK(r.unmatched_triangles == 1);
+    CHECK(r.other_cells == 1);  // the untagged triangle
+    for (const std::string ext : {".mesh", ".vtu", ".msh"}) {
+        INFO(ext);
+        ExportOptions e;
+        e.input = o.output;
+        e.output = (dir / ("out" + ext)).string();
+        export_mesh(e);
+        const Measures m = measures(e.output);
+        CHECK(m.tetrahedra == 2);
+        CHECK(m.triangles == 2);  // the shared face once
+        CHECK(std::fabs(m.areas.at("9") - std::sqrt(3.0) / 2) < 1e-15);
+        CHECK(std::fabs(m.areas.at("5") - 0.5) < 1e-15);
+        CHECK(std::fabs(m.volumes.at("3") - 1.0 / 6) < 1e-15);
+        CHECK(std::fabs(m.volumes.at("4") - 1.0 / 3) < 1e-15);
+    }
+    // The .vtu's region and element arrays come back on import: the same tags.
+    ImportOptions back;
+    back.input = (dir / "out.vtu").string();
+    back.output = (dir / "back.tets").string();
+    const ImportReport b = import_mesh(back);
+    CHECK(b.regions == 2);
+    CHECK(b.boundary_triangles == 2);
+    ChunkData c;
+    TetsReader(back.output).read_chunk(0, c);
+    std::map<std::uint32_t, std::uint64_t> element_of_region;
+    for (std::size_t t = 0; t < c.tets.size(); ++t)
+        element_of_region[tags_of(c, t).region] = tags_of(c, t).element;
+    CHECK(element_of_region == std::map<std::uint32_t, std::uint64_t>{{3, 1}, {4, 2}});
+}

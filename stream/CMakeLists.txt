@@ -35,13 +35,21 @@ set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
 target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
-add_executable(tetstream cli/main.cpp cli/cli.cpp cli/report_json.cpp
-  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_refine_surface.cpp cli/command_surface.cpp cli/command_smooth.cpp cli/refine_options.cpp cli/verify_options.cpp cli/command_verify.cpp cli/export_options.cpp
+# The option tables and reports both programs share (tetstream and
+# tetstream-mpi), compiled once.
+add_library(tetstream_cli_common OBJECT cli/cli.cpp cli/report_json.cpp cli/refine_options.cpp cli/verify_options.cpp
+                                        cli/export_options.cpp)
+target_include_directories(tetstream_cli_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(tetstream_cli_common PUBLIC tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json
+                                           PRIVATE tetstream_warnings)
+target_compile_definitions(tetstream_cli_common PUBLIC TETSTREAM_VERSION="${PROJECT_VERSION}")
+add_executable(tetstream cli/main.cpp
+  cli/command_gen.cpp cli/command_import.cpp cli/command_refine.cpp cli/command_refine_surface.cpp cli/command_surface.cpp cli/command_smooth.cpp cli/command_verify.cpp
   cli/command_export.cpp cli/command_grid.cpp cli/command_info.cpp cli/command_merge.cpp cli/command_demo.cpp
   cli/demo.cpp cli/grid_commands.cpp cli/selftest.cpp)
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(tetstream PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json tetstream_warnings)
-target_compile_definitions(tetstream PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(tetstream PRIVATE tetstream_cli_common tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json
+                                        tetstream_warnings)
 # CLI11 (2.1, header-only in Debian) costs every file that includes it seconds
 # of compile time for the same code: the subcommands are compiled in two
 # unity batches (each file still stands alone: the ci build checks that with
@@ -57,12 +65,10 @@ if(TETSTREAM_MPI)
   find_package(MPI COMPONENTS CXX QUIET)
 endif()
 if(TETSTREAM_MPI AND MPI_CXX_FOUND)
-  add_executable(tetstream-mpi mpi/main.cpp mpi/unit_handout.cpp cli/cli.cpp cli/report_json.cpp cli/refine_options.cpp
-  cli/verify_options.cpp cli/export_options.cpp)
+  add_executable(tetstream-mpi mpi/main.cpp mpi/unit_handout.cpp)
   target_include_directories(tetstream-mpi PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/mpi)
-  target_link_libraries(tetstream-mpi PRIVATE tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json MPI::MPI_CXX
-                                              tetstream_warnings)
-  target_compile_definitions(tetstream-mpi PRIVATE TETSTREAM_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(tetstream-mpi PRIVATE tetstream_cli_common tetstream::stream CLI11::CLI11
+                                              nlohmann_json::nlohmann_json MPI::MPI_CXX tetstream_warnings)
   install(TARGETS tetstream-mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   message(STATUS "tetstream: MPI found: building tetstream-mpi")
 elseif(TETSTREAM_MPI)

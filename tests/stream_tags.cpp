@@ -3,10 +3,12 @@
 // through refinement to every export, read back by gmsh, meshio and VTK.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <unordered_map>
 
 #include "stream_check.h"
 #include "tetstream/core/geometry.h"
@@ -380,4 +382,110 @@ TEST_CASE("tags: MEDIT references and triangles, interior surfaces once, and tri
     for (std::size_t t = 0; t < c.tets.size(); ++t)
         element_of_region[tags_of(c, t).region] = tags_of(c, t).element;
     CHECK(element_of_region == std::map<std::uint32_t, std::uint64_t>{{3, 1}, {4, 2}});
+}
+
+TEST_CASE(
+    "fields: point data is carried, linear at every new vertex to 1e-12 and the same bits in every chunk; "
+    "levels come back from every export",
+    "[stream][tags][fields][import][export]") {
+    const auto dir = test::work_dir("fields_linear");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::string msh = gmsh_ball(dir, "-format msh41");
+    // The gmsh mesh with a linear vector field v(x) = A x + b as ASCII
+    // point data to 17 digits, and the physical groups as the region array.
+    const test::Run w = test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) +
+                                  "/tests/linear_field_vtu.py " + msh + " " + (dir / "field.vtu").string());
+    INFO(w.output);
+    REQUIRE(w.status == 0);
+    const test::Run imported = test::run(cli + " import field.vtu -o field.tets --chunk-tets 200 --quiet");
+    INFO(imported.output);
+    REQUIRE(imported.status == 0);
+    CHECK_THAT(imported.output, Catch::Contains("point data: v.x, v.y, v.z") && Catch::Contains("2 regions"));
+    REQUIRE(test::run(cli + " grid sphere --center 1 0.5 0.5 --radius 0.3 --voxel 0.01 -o ball.vdb").status == 0);
+    const test::Run refined = test::run(cli +
+                                        " refine field.tets -o leaves.tets --grid ball.vdb --split crossing "
+                                        "--min-length 0.02 --threads 2 --quiet");
+    INFO(refined.output);
+    REQUIRE(refined.status == 0);
+
+    TetsReader r((dir / "leaves.tets").string());
+    REQUIRE(r.header().attribute_count == 4);  // the grid's samples, then v carried
+    CHECK(r.header().attribute_names[0] == "surface");
+    CHECK(r.header().attribute_names[1] == "v.x");
+    CHECK(r.header().attribute_names[3] == "v.z");
+    std::unordered_map<VertexKey, std::array<double, kMaxVertexAttributes>, VertexKeyHash> seen;
+    std::uint64_t new_vertices = 0, repeated = 0;
+    double worst = 0;
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (const Vertex& v : c.vertices) {
+            const Vec3& p = v.position;
+            const std::array<double, 3> exact{1.5 * p[0] - 2 * p[1] + 0.25, 3 * p[2] + 1e3, -p[0] + p[1] + p[2] - 7};
+            for (int i = 0; i < 3; ++i)
+                worst = std::max(worst, std::fabs(v.attributes[1 + i] - exact[i]) /
+                                            std::max({std::fabs(exact[i]), std::fabs(p[0]), std::fabs(p[1]), 1.0}));
+            new_vertices += v.level > 0;
+            auto [it, fresh] = seen.try_emplace(v.key, v.attributes);
+            if (!fresh) {
+                ++repeated;
+                REQUIRE(std::memcmp(it->second.data(), v.attributes.data(), sizeof v.attributes) == 0);
+            }
+        }
+    }
+    INFO("worst relative error " << worst);
+    CHECK(worst <= 1e-12);
+    CHECK(new_vertices > 1000);
+    CHECK(repeated > 100);  // vertices on chunk seams, stored in each chunk
+
+    SECTION("more attributes than a vertex holds are refused by name") {
+        REQUIRE(test::run(cli + " grid sphere --center 1 0.5 0.5 --radius 0.2 --voxel 0.01 --name other "
+                                "-o other.vdb")
+                    .status == 0);
+        const test::Run again =
+            test::run(cli + " refine leaves.tets -o more.tets --grid other.vdb --split crossing --quiet");
+        CHECK(again.status != 0);
+        CHECK_THAT(again.output, Catch::Contains("at most 4"));
+    }
+    SECTION("levels and fields come back from .vtu, .msh and .mesh") {
+        std::map<std::array<double, 3>, std::uint32_t> level_at;
+        std::map<std::array<double, 3>, double> vx_at;
+        for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+            r.read_chunk(k, c);
+            for (const Vertex& v : c.vertices) {
+                level_at[v.position] = v.level;
+                vx_at[v.position] = v.attributes[1];
+            }
+        }
+        for (const std::string ext : {".vtu", ".msh", ".mesh"}) {
+            INFO(ext);
+            REQUIRE(test::run(cli + " export leaves.tets -o out" + ext + " --quiet").status == 0);
+            const test::Run back = test::run(cli + " import out" + ext + " -o back.tets --quiet");
+            INFO(back.output);
+            REQUIRE(back.status == 0);
+            CHECK_THAT(back.output, Catch::Contains("the vertices' levels"));
+            TetsReader b((dir / "back.tets").string());
+            const bool fields = ext != ".mesh";                       // MEDIT has no point data
+            CHECK(b.header().attribute_count == (fields ? 4u : 0u));  // surface, v.x, v.y, v.z; the level is none
+            std::uint64_t checked = 0;
+            for (std::uint64_t k = 0; k < b.chunk_count(); ++k) {
+                b.read_chunk(k, c);
+                for (const Vertex& v : c.vertices) {
+                    REQUIRE(level_at.count(v.position));
+                    CHECK(v.level == level_at[v.position]);
+                    if (fields) CHECK(v.attributes[1] == vx_at[v.position]);  // 17 digits or binary: exact
+                    ++checked;
+                }
+            }
+            CHECK(checked >= level_at.size());
+        }
+        // gmsh and meshio read what carries them.
+        const test::Run g = test::run("cd " + dir.string() +
+                                      " && gmsh -v 2 out.msh -0 -o g.msh -format msh22 && "
+                                      "grep -c NodeData g.msh; /usr/bin/python3 -c \"import meshio; "
+                                      "m = meshio.read('out.mesh'); n = meshio.read('out.msh'); "
+                                      "print(sorted(n.point_data), len(m.points))\"");
+        INFO(g.output);
+        CHECK_THAT(g.output, Catch::Contains("'level', 'surface', 'v.x', 'v.y', 'v.z'"));
+    }
 }

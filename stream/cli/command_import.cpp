@@ -34,6 +34,18 @@ Subcommand add_import(CLI::App& app, Context& context) {
                                 static_cast<unsigned long long>(r.regions),
                                 static_cast<unsigned long long>(r.boundaries),
                                 static_cast<unsigned long long>(r.boundary_triangles));
+                if (!r.fields.empty() || r.levels) {
+                    std::string fields;
+                    for (const std::string& f : r.fields)
+                        fields += (fields.empty() ? "" : ", ") + f;
+                    std::printf("  point data: %s%s%s\n", fields.empty() ? "" : fields.c_str(),
+                                fields.empty() || !r.levels ? "" : "; ", r.levels ? "the vertices' levels" : "");
+                }
+                for (const std::string& f : r.dropped_fields)
+                    std::fprintf(stderr,
+                                 "tetstream import: %s: point data '%s' is not carried (a vertex holds 4 values "
+                                 "of 1- or 3-component arrays, names of at most 31 bytes, each once)\n",
+                                 imp->input.c_str(), f.c_str());
                 if (r.unmatched_triangles)
                     std::fprintf(stderr,
                                  "tetstream import: %s: %llu tagged triangles lie on no tetrahedron's face: "

@@ -33,6 +33,9 @@ json import_report_json(const ImportOptions& o, const ImportReport& r) {
             {"boundary_triangles", r.boundary_triangles},
             {"unmatched_triangles", r.unmatched_triangles},
             {"duplicate_triangles", r.duplicate_triangles},
+            {"fields", r.fields},
+            {"dropped_fields", r.dropped_fields},
+            {"levels", r.levels},
             {"file", summary_json(r.summary)}};
 }
 

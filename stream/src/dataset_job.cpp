@@ -238,7 +238,7 @@ RefineJobResult refine_units_with(const Criterion& criterion, const PreparedRefi
     if (reader.summary().digest != m.input_digest || reader.chunk_count() != m.input_chunks)
         throw SettingError(dir + ": the dataset was made from another input than " + o.input);
     DatasetSink sink(m, dir, job.header_for(reader));
-    StreamSettings settings = stream_settings(job);
+    StreamSettings settings = stream_settings(job, reader);
     settings.next_blocks = [&](BlockRange& range) {
         std::uint64_t u = 0;
         if (!next_unit(u)) return false;

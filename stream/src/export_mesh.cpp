@@ -39,7 +39,8 @@ using detail::xml_attribute;
 /// The output file (AtomicOutputFile: under its name only when committed).
 class Output {
 public:
-    explicit Output(std::string path) : file_(std::make_unique<AtomicOutputFile>(std::move(path))) {}
+    explicit Output(std::string path) : path_(path), file_(std::make_unique<AtomicOutputFile>(std::move(path))) {}
+    const std::string& path() const { return path_; }
     void operator()(const void* data, std::size_t n) { file_->write(data, n); }
     void text(const std::string& s) { (*this)(s.data(), s.size()); }
     template <class T>
@@ -55,6 +56,7 @@ public:
     }
 
 private:
+    std::string path_;
     std::unique_ptr<AtomicOutputFile> file_;
 };
 
@@ -221,9 +223,10 @@ void spool_ranges(TetsReader& in, const std::vector<std::pair<std::uint64_t, std
 
 // --- VTK XML unstructured grid, appended raw, UInt64 headers -----------------
 
-/// The point-data array name of attribute `a`, escaped for XML. "level" is
-/// export's own array; two arrays of one name would hide one of them.
-std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
+/// The point-data name of attribute `a` ("attributeA" if it has none).
+/// "level" is export's own array; two arrays of one name would hide one of
+/// them.
+std::string attribute_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
     const std::string& name = header.attribute_names[a];
     if (name == "level")
         throw FormatError(file + ": attribute " + std::to_string(a) +
@@ -232,7 +235,12 @@ std::string attribute_array_name(const std::string& file, const TetsHeader& head
         if (!name.empty() && header.attribute_names[b] == name)
             throw FormatError(file + ": attributes " + std::to_string(b) + " and " + std::to_string(a) +
                               " are both named '" + printable(name) + "'");
-    return name.empty() ? "attribute" + std::to_string(a) : xml_attribute(name);
+    return name.empty() ? "attribute" + std::to_string(a) : name;
+}
+
+/// The same, escaped for XML.
+std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
+    return xml_attribute(attribute_name(file, header, a));
 }
 
 /// Writes `count` values of `value(i)` (T) to `out`, a block at a time.
@@ -455,6 +463,38 @@ void write_tagged_elements(Output& out, Spools& s, const GmshModel& model) {
     for_each_run(tags.triangle_tags, [&](std::int32_t t, std::uint64_t n) { block(tags.triangles, 2, t, 2, 3, n); });
 }
 
+/// A $NodeData section (binary): `name`'s value at each of the `count`
+/// nodes, numbered 1.. in order, read from `spool` as T.
+template <class T>
+void write_node_data(Output& out, const std::string& name, std::uint64_t count, Spool& spool) {
+    std::string quoted = name;  // a name ends at a double quote in Gmsh's files
+    std::replace(quoted.begin(), quoted.end(), '"', '\'');
+    out.text("$NodeData\n1\n\"" + quoted + "\"\n1\n0.0\n3\n0\n1\n" + std::to_string(count) + "\n");
+    std::int32_t tag = 0;
+    std::vector<unsigned char> row;
+    spool.for_each_block<T>([&](const T* values, std::size_t n) {
+        row.resize(n * 12);
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::int32_t t = ++tag;
+            const double v = static_cast<double>(values[i]);
+            std::memcpy(row.data() + 12 * i, &t, 4);
+            std::memcpy(row.data() + 12 * i + 4, &v, 8);
+        }
+        out(row.data(), row.size());
+    });
+    out.text("\n$EndNodeData\n");
+}
+
+/// The level and every attribute as $NodeData, so that gmsh users keep
+/// them (and import reads them back). Gmsh numbers a data section's nodes
+/// with 32-bit ints: a mesh of more points writes none.
+void write_point_data(Output& out, const TetsHeader& header, Spools& s) {
+    if (s.point_count > 0x7FFFFFFFu) return;
+    write_node_data<std::int32_t>(out, "level", s.point_count, s.levels);
+    for (std::uint32_t a = 0; a < header.attribute_count; ++a)
+        write_node_data<double>(out, attribute_name(out.path(), header, a), s.point_count, *s.attribute[a]);
+}
+
 void write_msh(const std::string& path, const TetsHeader& header, const TetsSummary& box, Spools& s) {
     Output out(path);
     out.text("$MeshFormat\n4.1 1 8\n");
@@ -479,6 +519,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
     if (s.tags) {
         write_tagged_elements(out, s, model);
         out.text("\n$EndElements\n");
+        write_point_data(out, header, s);
         out.commit();
         return;
     }
@@ -503,6 +544,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
         row.clear();
     });
     out.text("\n$EndElements\n");
+    write_point_data(out, header, s);
     out.commit();
 }
 
@@ -536,7 +578,8 @@ void write_medit_rows(Output& out, Spool& connectivity, int corners, Spool* refs
 
 void write_medit(const std::string& path, Spools& s) {
     Output out(path);
-    out.text("MeshVersionFormatted 2\nDimension 3\nVertices\n" + std::to_string(s.point_count) + "\n");
+    out.text(std::string(kMeditLevelsComment) + "MeshVersionFormatted 2\nDimension 3\nVertices\n" +
+             std::to_string(s.point_count) + "\n");
     // Levels go in the reference column: read points and levels in step.
     s.points.rewind();
     s.levels.rewind();

@@ -18,6 +18,7 @@
 #include "file_extension.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
+#include "tetstream/core/refine_limits.h"
 #include "tetstream/core/topology.h"
 #include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -166,6 +167,29 @@ struct RawMesh {
     std::vector<std::uint64_t> triangle_elements;                          ///< for messages
     std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> names;  ///< (dimension, tag): name
     std::map<std::string, std::uint64_t> other;                            ///< skipped cells by kind
+    /// Point data: at most kMaxVertexAttributes values a node, named; a
+    /// vector field's components are NAME.x, NAME.y, NAME.z.
+    std::vector<std::string> field_names;
+    std::vector<std::array<double, kMaxVertexAttributes>> fields;  ///< a node's values (empty: no fields)
+    std::vector<std::string> dropped_fields;                       ///< beyond the values a vertex holds
+    std::vector<std::uint32_t> levels;                             ///< a node's level (empty: all 0)
+
+    /// Room for `components` more values a node, named `name` (with .x, .y,
+    /// .z for three); false (and the name noted) if a vertex cannot hold them.
+    bool add_field(const std::string& name, int components) {
+        const std::size_t bytes = name.size() + (components == 3 ? 2 : 0);
+        const bool taken = std::find(field_names.begin(), field_names.end(), components == 3 ? name + ".x" : name) !=
+                           field_names.end();
+        if (field_names.size() + std::size_t(components) > kMaxVertexAttributes ||
+            (components != 1 && components != 3) || bytes > std::size_t(kMaxAttributeNameBytes) || taken) {
+            dropped_fields.push_back(name);
+            return false;
+        }
+        for (int c = 0; c < components; ++c)
+            field_names.push_back(components == 1 ? name : name + "." + "xyz"[c]);
+        fields.resize(nodes.size());
+        return true;
+    }
 
     void add_tet(const std::array<std::uint64_t, 4>& v, std::uint64_t element, std::uint32_t region) {
         tets.push_back(v);
@@ -282,6 +306,13 @@ public:
             src.fail("node tag " + std::to_string(tag) + " appears twice", binary);
         mesh.nodes.push_back(x);
     }
+    /// The node of `tag`, for point data; fails naming the section.
+    std::uint64_t node(Source& src, std::uint64_t tag, const std::string& section, bool binary) const {
+        auto it = index_.find(tag);
+        if (it == index_.end())
+            src.fail(section + " gives a value for node " + std::to_string(tag) + ", which is not defined", binary);
+        return it->second;
+    }
     std::uint64_t find(Source& src, std::uint64_t tag, std::uint64_t element, bool binary) const {
         auto it = index_.find(tag);
         if (it == index_.end())
@@ -294,6 +325,66 @@ public:
 private:
     std::unordered_map<std::uint64_t, std::uint64_t> index_;
 };
+
+/// Whole numbers a level can be, or a failure naming the node.
+std::uint32_t level_value(Source& src, double v, std::uint64_t node, bool binary) {
+    if (!(v >= 0 && v <= kLevelCeiling && v == std::floor(v)))
+        src.fail("node " + std::to_string(node) + " has level " + std::to_string(v) + " (a whole number in 0.." +
+                     std::to_string(kLevelCeiling) + ")",
+                 binary);
+    return static_cast<std::uint32_t>(v);
+}
+
+/// A $NodeData section (Gmsh 2.2 and 4.1 alike): its name, time and
+/// counts in ASCII, then a node tag (int in binary) and its values per
+/// node. `level` gives the nodes' levels; another name is a field of 1 or
+/// 3 components; a name already read (a later time step) is skipped.
+void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& mesh) {
+    const int strings = src.number<int>("string tag count");
+    std::string name = "field";
+    for (int i = 0; i < strings; ++i) {
+        std::string tag = src.word();
+        if (tag.size() >= 2 && tag.front() == '"' && tag.back() == '"') tag = tag.substr(1, tag.size() - 2);
+        if (i == 0) name = tag;
+    }
+    const int reals = src.number<int>("real tag count");
+    for (int i = 0; i < reals; ++i)
+        src.number<double>("real tag");
+    const int integers = src.number<int>("integer tag count");
+    std::vector<long long> ints(static_cast<std::size_t>(std::max(0, integers)));
+    for (auto& v : ints)
+        v = src.number<long long>("integer tag");
+    if (ints.size() < 3 || ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > src.data().size())
+        src.fail("$NodeData '" + name + "': its integer tags must give the components (1..9) and the count");
+    const int components = static_cast<int>(ints[1]);
+    const auto count = static_cast<std::uint64_t>(ints[2]);
+    const std::string section = "$NodeData '" + name + "'";
+    const bool seen =
+        std::find(mesh.field_names.begin(), mesh.field_names.end(), name) != mesh.field_names.end() ||
+        std::find(mesh.field_names.begin(), mesh.field_names.end(), name + ".x") != mesh.field_names.end() ||
+        (name == "level" && !mesh.levels.empty());
+    const bool is_level = name == "level" && components == 1;
+    const std::size_t first = mesh.field_names.size();
+    const bool kept = !seen && (is_level || mesh.add_field(name, components));
+    if (is_level && kept) mesh.levels.assign(mesh.nodes.size(), 0);
+    if (binary) src.end_line();
+    for (std::uint64_t i = 0; i < count; ++i) {
+        const std::uint64_t tag = binary ? static_cast<std::uint64_t>(src.binary<std::int32_t>("node tag"))
+                                         : src.number<std::uint64_t>("node tag");
+        const std::uint64_t n = kept ? nodes.node(src, tag, section, binary) : 0;
+        for (int c = 0; c < components; ++c) {
+            const double v = binary ? src.binary<double>("value") : src.number<double>("value");
+            if (!kept) continue;
+            if (!std::isfinite(v))
+                src.fail(section + ": node " + std::to_string(tag) + " has a non-finite value", binary);
+            if (is_level)
+                mesh.levels[n] = level_value(src, v, tag, binary);
+            else
+                mesh.fields[n][first + std::size_t(c)] = v;
+        }
+    }
+    if (binary) src.end_line();
+}
 
 void read_msh(Source& src, RawMesh& mesh) {
     src.expect("$MeshFormat");
@@ -321,6 +412,10 @@ void read_msh(Source& src, RawMesh& mesh) {
         if (section == "$PhysicalNames") {
             read_physical_names(src, mesh);
             src.expect("$EndPhysicalNames");
+        } else if (section == "$NodeData") {
+            if (!have_nodes) src.fail("$NodeData before $Nodes");
+            read_node_data(src, binary, nodes, mesh);
+            src.expect("$EndNodeData");
         } else if (section == "$Entities" && v4) {
             read_entities(src, binary, physicals);
             src.expect("$EndEntities");
@@ -511,6 +606,9 @@ void read_medit(Source& src, RawMesh& mesh) {
         {"Edges", 3},  {"Quadrilaterals", 5},   {"Hexahedra", 9},     {"Prisms", 7},           {"Corners", 1},
         {"Ridges", 1}, {"RequiredVertices", 1}, {"RequiredEdges", 1}, {"RequiredTriangles", 1}};
     bool have_vertices = false;
+    // A file export wrote says that its vertex references are the levels
+    // (kMeditLevelsComment); any other file's are labels, not levels.
+    const bool levels = src.data().compare(0, std::strlen(kMeditLevelsComment), kMeditLevelsComment) == 0;
     while (true) {
         src.skip_space_and_comments();
         if (src.at_end()) break;
@@ -531,10 +629,11 @@ void read_medit(Source& src, RawMesh& mesh) {
                 Vec3 x;
                 for (auto& c : x)
                     c = src.number<double>("coordinate");
-                src.number<long long>("vertex reference");
+                const long long reference = src.number<long long>("vertex reference");
                 for (double c : x)
                     if (!is_coordinate_in_range(c)) src.fail("vertex " + std::to_string(i + 1) + out_of_range(c));
                 mesh.nodes.push_back(x);
+                if (levels) mesh.levels.push_back(level_value(src, double(reference), i + 1, false));
             }
         } else if (keyword == "Tetrahedra") {
             if (!have_vertices) src.fail("Tetrahedra before Vertices");
@@ -701,11 +800,41 @@ void read_vtu(Source& src, RawMesh& mesh) {
             if (!is_coordinate_in_range(c)) src.fail("point " + std::to_string(i) + out_of_range(c));
         mesh.nodes.push_back(x);
     }
+    // Point data: `level` gives the points' levels (what export writes),
+    // every other array of 1 or 3 components a field.
+    if (const std::size_t point_data = d.find("<PointData", piece); point_data != std::string::npos) {
+        const std::size_t open_end = d.find('>', point_data);
+        const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find("</PointData>", point_data);
+        std::vector<std::pair<std::string, int>> arrays;
+        for (std::size_t at = d.find("<DataArray", point_data); at < end; at = d.find("<DataArray", at + 1)) {
+            const std::string components = xml_attribute(d, at, "NumberOfComponents");
+            arrays.emplace_back(xml_attribute(d, at, "Name"), components.empty() ? 1 : std::atoi(components.c_str()));
+        }
+        for (const auto& [name, components] : arrays) {
+            if (name == "level" && components == 1) {
+                const std::vector<double> level = read_array(point_data, name, np);
+                mesh.levels.resize(np);
+                for (std::uint64_t i = 0; i < np; ++i)
+                    mesh.levels[i] = level_value(src, level[i], i, false);
+                continue;
+            }
+            const std::size_t first = mesh.field_names.size();
+            if (components < 1 || components > 9) src.fail("point array '" + name + "' has a bad NumberOfComponents");
+            if (!mesh.add_field(name.empty() ? "field" : name, components)) continue;
+            const std::vector<double> values = read_array(point_data, name, np * std::uint64_t(components));
+            for (std::uint64_t i = 0; i < np; ++i)
+                for (int c = 0; c < components; ++c) {
+                    const double v = values[i * std::uint64_t(components) + std::uint64_t(c)];
+                    if (!std::isfinite(v))
+                        src.fail("point array '" + name + "': point " + std::to_string(i) + " has a non-finite value");
+                    mesh.fields[i][first + std::size_t(c)] = v;
+                }
+        }
+    }
     // Regions (and boundaries, on triangles) from the first integer cell
     // array of a known name: tetstream's own export, meshio's, VTK's.
     std::vector<double> regions, elements;
-    if (const std::size_t cell_data = d.find("<CellData", piece);
-        cell_data != std::string::npos && cell_data < points) {
+    if (const std::size_t cell_data = d.find("<CellData", piece); cell_data != std::string::npos) {
         const std::size_t open_end = d.find('>', cell_data);
         const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find("</CellData>", cell_data);
         auto has = [&](const std::string& name) {
@@ -929,8 +1058,22 @@ ImportReport import_mesh(const ImportOptions& o) {
     const std::vector<TagName> names = tag_list(mesh, tags);
     for (const TagName& n : names)
         (n.dimension == 3 ? report.regions : report.boundaries) += 1;
-    MeshChunkWriter out(o.output, o.generator, names, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress,
-                        "import");
+    TetsHeader header;
+    header.generator = o.generator;
+    header.tagged = true;
+    header.tag_names = names;
+    header.attribute_count = static_cast<std::uint32_t>(mesh.field_names.size());
+    for (std::size_t a = 0; a < mesh.field_names.size(); ++a)
+        header.attribute_names[a] = mesh.field_names[a];
+    report.fields = mesh.field_names;
+    report.dropped_fields = mesh.dropped_fields;
+    report.levels = !mesh.levels.empty();
+    MeshChunkWriter out(o.output, header, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress, "import");
+    auto input_vertex = [&](std::uint64_t n) {
+        Vertex v = make_input_vertex(mesh.nodes[n], id[n], mesh.levels.empty() ? 0 : mesh.levels[n]);
+        if (!mesh.fields.empty()) v.attributes = mesh.fields[n];
+        return v;
+    };
     for (std::uint64_t first = 0; first < order.size(); first += o.chunk_tets) {
         out.begin_chunk();
         const std::uint64_t end = std::min<std::uint64_t>(order.size(), first + o.chunk_tets);
@@ -938,7 +1081,7 @@ ImportReport import_mesh(const ImportOptions& o) {
             const auto& v = mesh.tets[order[i].second];
             std::array<std::uint32_t, 4> local{};
             for (int c = 0; c < 4; ++c)
-                local[c] = out.intern(v[c], [&] { return make_input_vertex(mesh.nodes[v[c]], id[v[c]]); });
+                local[c] = out.intern(v[c], [&] { return input_vertex(v[c]); });
             out.add_tet(local, tags[order[i].second]);
         }
         out.end_chunk();

@@ -4,12 +4,15 @@
 namespace tetstream {
 namespace {
 
-TetsHeader mesh_header(const std::string& generator, bool tagged = false, std::vector<TagName> tags = {}) {
+TetsHeader mesh_header(const std::string& generator) {
     TetsHeader header;
     header.kind = TetsKind::mesh;
     header.generator = generator;
-    header.tagged = tagged;
-    header.tag_names = std::move(tags);
+    return header;
+}
+
+TetsHeader as_mesh(TetsHeader header) {
+    header.kind = TetsKind::mesh;
     return header;
 }
 
@@ -49,9 +52,9 @@ MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& g
                                  const ProgressCallback& progress, std::string task)
     : writer_(output, mesh_header(generator)), callback_(progress), progress_(callback_, std::move(task), chunk_count) {}
 
-MeshChunkWriter::MeshChunkWriter(const std::string& output, const std::string& generator, std::vector<TagName> tags,
-                                 std::uint64_t chunk_count, const ProgressCallback& progress, std::string task)
-    : writer_(output, mesh_header(generator, true, std::move(tags))),
+MeshChunkWriter::MeshChunkWriter(const std::string& output, TetsHeader header, std::uint64_t chunk_count,
+                                 const ProgressCallback& progress, std::string task)
+    : writer_(output, as_mesh(std::move(header))),
       callback_(progress),
       progress_(callback_, std::move(task), chunk_count) {}
 

@@ -182,7 +182,7 @@ RefineJobResult stream_into_file(const PreparedRefineJob& job, const Criterion& 
     const RefineJobOptions& o = job.options();
     const auto start = std::chrono::steady_clock::now();
     TetsReader reader(o.input);
-    StreamSettings settings = stream_settings(job);
+    StreamSettings settings = stream_settings(job, reader);
     settings.chunks = chunks;
     settings.blocks = blocks;
     // Settings are checked before the output's temporary exists.
@@ -231,11 +231,41 @@ RefineJobResult job_result(const PreparedRefineJob& job, const StreamResult& s) 
 
 PreparedRefineJob::PreparedRefineJob() = default;
 
+PreparedRefineJob::AttributeLayout PreparedRefineJob::attribute_layout(const TetsReader& input) const {
+    AttributeLayout layout;
+    layout.names = description_.attribute_names;
+    const TetsHeader& in = input.header();
+    for (std::uint32_t a = 0; a < in.attribute_count; ++a) {
+        const std::string& name = in.attribute_names[a];
+        if (std::find(layout.names.begin(), layout.names.end(), name) != layout.names.end()) continue;  // sampled again
+        layout.names.push_back(name);
+        layout.carried.push_back(a);
+    }
+    if (layout.names.size() > kMaxVertexAttributes)
+        throw SettingError(input.path() + " carries " + std::to_string(layout.carried.size()) +
+                           " attributes the job does not sample, and the job samples " +
+                           std::to_string(description_.attribute_names.size()) + ": a vertex holds at most " +
+                           std::to_string(kMaxVertexAttributes));
+    return layout;
+}
+
 TetsHeader PreparedRefineJob::header_for(const TetsReader& input) const {
     TetsHeader h = header_;
     h.tagged = input.header().tagged;
     h.tag_names = input.header().tag_names;
+    const AttributeLayout layout = attribute_layout(input);
+    h.attribute_count = static_cast<std::uint32_t>(layout.names.size());
+    for (std::size_t a = 0; a < layout.names.size(); ++a)
+        h.attribute_names[a] = layout.names[a];
     return h;
+}
+
+StreamSettings stream_settings(const PreparedRefineJob& job, const TetsReader& input) {
+    StreamSettings settings = stream_settings(job);
+    const PreparedRefineJob::AttributeLayout layout = job.attribute_layout(input);
+    settings.attribute_count = static_cast<std::uint32_t>(layout.names.size());
+    settings.carried_attributes = layout.carried;
+    return settings;
 }
 PreparedRefineJob::PreparedRefineJob(PreparedRefineJob&&) noexcept = default;
 PreparedRefineJob& PreparedRefineJob::operator=(PreparedRefineJob&&) noexcept = default;

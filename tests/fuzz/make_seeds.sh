@@ -15,19 +15,31 @@ w=$out/work
 "$tetstream" gen box --cells 2 --chunk-tets 12 -o "$w/chunks.tets" --quiet >/dev/null
 "$tetstream" refine "$w/one.tets" -o "$w/leaves.tets" --min-length 0.4 --quiet >/dev/null
 cp "$w/one.tets" "$w/chunks.tets" "$w/leaves.tets" "$out/tets_reader/"
+# A tagged mesh (format 3.0: import writes one) and its leaves.
+"$tetstream" export "$w/one.tets" -o "$w/plain.msh" --quiet >/dev/null
+"$tetstream" import "$w/plain.msh" -o "$w/tagged.tets" --quiet >/dev/null
+"$tetstream" refine "$w/tagged.tets" -o "$w/tagged_leaves.tets" --min-length 0.4 --quiet >/dev/null
+cp "$w/tagged.tets" "$w/tagged_leaves.tets" "$out/tets_reader/"
 # The first chunk's payload of a file, as fuzz_payload.cpp takes it: a byte
-# (bit 0: version 2; bits 1..3: attributes), V and T as u16, the payload.
-payload_seed() {  # FILE ATTRIBUTES OUT
-  local v t p
-  v=$(od -An -t u8 -j 520 -N 8 "$1" | tr -d ' ')
-  t=$(od -An -t u8 -j 528 -N 8 "$1" | tr -d ' ')
-  p=$(od -An -t u8 -j 552 -N 8 "$1" | tr -d ' ')
-  { printf "$(printf '\\x%02x\\x%02x\\x%02x\\x%02x\\x%02x' $((1 | $2 << 1)) $((v & 255)) $((v >> 8)) $((t & 255)) $((t >> 8)))"
-    dd if="$1" bs=1 skip=576 count="$p" status=none; } >"$3"
+# (bit 0: version 2, with bit 4 version 3; bits 1..3: attributes), V and T
+# as u16, the payload. A tagged file's first chunk follows its tag list.
+payload_seed() {  # FILE ATTRIBUTES OUT [TAGGED]
+  local v t p at=512 version=1
+  if [ -n "${4:-}" ]; then
+    at=$((512 + $(od -An -t u8 -j 360 -N 8 "$1" | tr -d ' ')))
+    version=17
+  fi
+  v=$(od -An -t u8 -j $((at + 8)) -N 8 "$1" | tr -d ' ')
+  t=$(od -An -t u8 -j $((at + 16)) -N 8 "$1" | tr -d ' ')
+  p=$(od -An -t u8 -j $((at + 40)) -N 8 "$1" | tr -d ' ')
+  { printf "$(printf '\\x%02x\\x%02x\\x%02x\\x%02x\\x%02x' $((version | $2 << 1)) $((v & 255)) $((v >> 8)) $((t & 255)) $((t >> 8)))"
+    dd if="$1" bs=1 skip=$((at + 64)) count="$p" status=none; } >"$3"
 }
 payload_seed "$w/one.tets" 0 "$out/payload/mesh"
 payload_seed "$w/chunks.tets" 0 "$out/payload/chunk"
 payload_seed "$w/leaves.tets" 1 "$out/payload/leaves"
+payload_seed "$w/tagged.tets" 0 "$out/payload/tagged" tagged
+payload_seed "$w/tagged_leaves.tets" 1 "$out/payload/tagged_leaves" tagged
 "$tetstream" export "$w/one.tets" -o "$w/one.msh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null
@@ -37,6 +49,10 @@ payload_seed "$w/leaves.tets" 1 "$out/payload/leaves"
 { printf '\x02'; cat "$w/one.vtu"; } >"$out/import/raw.vtu"
 { printf '\x00'; printf '$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 4 1 4\n3 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n$EndNodes\n$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 4\n$EndElements\n'; } >"$out/import/ascii.msh"
 { printf '\x00'; printf '$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n1\n1 4 2 0 1 1 2 3 4\n$EndElements\n'; } >"$out/import/v22.msh"
+# Physical groups and names, a tagged triangle and point data.
+{ printf '\x00'; printf '$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n2\n2 5 "wall"\n3 7 "solid"\n$EndPhysicalNames\n'
+  printf '$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n2\n1 2 2 5 1 1 2 3\n2 4 2 7 1 1 2 3 4\n$EndElements\n'
+  printf '$NodeData\n1\n"f"\n1\n0.0\n3\n0\n1\n4\n1 0.5\n2 1.5\n3 2\n4 3\n$EndNodeData\n'; } >"$out/import/tagged.msh"
 i=0
 for text in surface crossing:0.5 error:0.01 error:5% size deform:0.1@D surface@phi 'crossing:-1@g' 0:1 3:7 \
   12345:99999999; do

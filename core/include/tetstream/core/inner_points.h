@@ -112,8 +112,34 @@ std::array<const Vertex*, N> by_key(std::array<const Vertex*, N> v) {
     return v;
 }
 
+/// The barycentric coordinates of `at` in the triangle (N = 3, `at` taken
+/// in its plane) or tetrahedron (N = 4) of the corners `v`: ratios of the
+/// areas or volumes `at` makes with each face to the whole's.
+template <std::size_t N>
+std::array<double, N> barycentric(const std::array<const Vertex*, N>& v, const Vec3& at) {
+    std::array<double, N> w{};
+    if constexpr (N == 3) {
+        const Vec3 normal = cross(sub(v[1]->position, v[0]->position), sub(v[2]->position, v[0]->position));
+        const double whole = dot(normal, normal);
+        for (std::size_t i = 0; i < 3; ++i) {
+            const Vec3& p = v[(i + 1) % 3]->position;
+            const Vec3& q = v[(i + 2) % 3]->position;
+            w[i] = dot(cross(sub(p, at), sub(q, at)), normal) / whole;
+        }
+    } else {
+        const double whole = orient3d(v[0]->position, v[1]->position, v[2]->position, v[3]->position);
+        for (std::size_t i = 0; i < 4; ++i) {
+            std::array<Vec3, 4> p{v[0]->position, v[1]->position, v[2]->position, v[3]->position};
+            p[i] = at;
+            w[i] = orient3d(p[0], p[1], p[2], p[3]) / whole;
+        }
+    }
+    return w;
+}
+
 /// The point at `at` of the corners `v` (in key order): tagged key, level,
-/// input faces, size (as make_midpoint's, over the shortest edge).
+/// input faces, size (as make_midpoint's, over the shortest edge), and
+/// attributes interpolated at `at`.
 template <std::size_t N>
 void make_steiner_point(const std::array<const Vertex*, N>& v, std::uint64_t tag, const Vec3& at, Vertex& out) {
     out = Vertex{};
@@ -135,6 +161,15 @@ void make_steiner_point(const std::array<const Vertex*, N>& v, std::uint64_t tag
     ++out.level;
     out.input_faces &= static_cast<std::uint16_t>(~kNoSteinerAncestor);
     out.size_exponent = static_cast<std::int16_t>(size - 2);
+    // Attributes by barycentric interpolation at `at` (as make_midpoint's,
+    // linear, and a function of the corners in key order and `at` alone).
+    const std::array<double, N> w = barycentric(v, at);
+    for (std::size_t a = 0; a < kMaxVertexAttributes; ++a) {
+        double value = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            value += w[i] * v[i]->attributes[a];
+        out.attributes[a] = value;
+    }
 }
 
 }  // namespace detail

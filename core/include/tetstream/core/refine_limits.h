@@ -11,6 +11,7 @@
 #include "tetstream/core/error.h"
 #include "tetstream/core/tet_split_template.h"
 #include "tetstream/core/triangle_templates.h"
+#include "tetstream/core/vertex.h"
 
 namespace tetstream {
 

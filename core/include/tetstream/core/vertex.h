@@ -163,7 +163,10 @@ inline CanonicalEdge canonical_edge(const Vertex& a, const Vertex& b) {
 
 /// The midpoint of edge (a, b), independent of argument order: endpoints are
 /// put in canonical key order first, so every tetrahedron sharing the edge
-/// computes the same bits. Attributes are left zero for the criterion to fill.
+/// computes the same bits. Attributes are interpolated linearly, the mean
+/// of the endpoints' (a sampling criterion then overwrites those it
+/// samples): a field carried from the input (a linear one exactly, up to
+/// rounding) has the same bits at a midpoint from every side.
 /// Bit-identity across call sites relies on no floating-point contraction:
 /// the core target adds -ffp-contract=off to everything that links it.
 inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
@@ -180,7 +183,8 @@ inline void make_midpoint(const Vertex& a, const Vertex& b, Vertex& out) {
     const std::int16_t own = biased_exponent(squared_distance(lo.position, hi.position));
     const std::int16_t ends = lo.size_exponent < hi.size_exponent ? lo.size_exponent : hi.size_exponent;
     out.size_exponent = static_cast<std::int16_t>((own < ends ? own : ends) - 2);
-    out.attributes = {};
+    for (std::size_t i = 0; i < kMaxVertexAttributes; ++i)
+        out.attributes[i] = 0.5 * (lo.attributes[i] + hi.attributes[i]);
 }
 
 }  // namespace tetstream

@@ -39,10 +39,10 @@ public:
     /// `chunk_count` chunks (for progress), progress named `task`.
     MeshChunkWriter(const std::string& output, const std::string& generator, std::uint64_t chunk_count,
                     const ProgressCallback& progress, std::string task);
-    /// A tagged mesh (its tags listed in `tags`): every tetrahedron is added
-    /// with its tags.
-    MeshChunkWriter(const std::string& output, const std::string& generator, std::vector<TagName> tags,
-                    std::uint64_t chunk_count, const ProgressCallback& progress, std::string task);
+    /// A mesh of the header's attributes and tags (its kind is set to
+    /// mesh): in a tagged one, every tetrahedron is added with its tags.
+    MeshChunkWriter(const std::string& output, TetsHeader header, std::uint64_t chunk_count,
+                    const ProgressCallback& progress, std::string task);
 
     void begin_chunk();
     /// The vertex's local number: the next one.

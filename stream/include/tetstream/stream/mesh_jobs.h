@@ -56,6 +56,9 @@ struct ImportReport {
     std::uint64_t boundary_triangles = 0;       ///< tagged triangles found on tetrahedra's faces
     std::uint64_t unmatched_triangles = 0;      ///< tagged triangles on no tetrahedron's face: dropped
     std::uint64_t duplicate_triangles = 0;      ///< a tagged triangle given again: the first tag kept
+    std::vector<std::string> fields;            ///< point data carried: the vertices' attributes
+    std::vector<std::string> dropped_fields;    ///< point data beyond what a vertex holds (4 values)
+    bool levels = false;                        ///< the file gave the vertices' levels
     TetsSummary summary;
 };
 
@@ -75,6 +78,11 @@ struct ImportReport {
 ImportReport import_mesh(const ImportOptions& options);
 
 // --- export ----------------------------------------------------------------
+
+/// The first line of a .mesh that export writes: its vertex references are
+/// the vertices' levels, which import then reads back (another file's
+/// references are labels, and ignored).
+inline constexpr const char* kMeditLevelsComment = "# tetstream: vertex references are levels\n";
 
 struct ExportOptions {
     std::string input;                    ///< .tets

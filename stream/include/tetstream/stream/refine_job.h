@@ -120,8 +120,19 @@ public:
     const Description& description() const { return description_; }
     /// The output's header: kind leaves, the attributes named.
     const TetsHeader& header() const { return header_; }
+    /// The leaves' attributes for `input`: those the job samples, then the
+    /// input's attributes of other names, carried (copied at the input's
+    /// vertices, interpolated linearly at the new ones: fields the mesh
+    /// brought, and values a previous job sampled of grids this one does
+    /// not read). Throws SettingError past kMaxVertexAttributes.
+    struct AttributeLayout {
+        std::vector<std::string> names;
+        std::vector<std::uint32_t> carried;  ///< input attribute of each name after the sampled ones
+    };
+    AttributeLayout attribute_layout(const TetsReader& input) const;
     /// The header of the leaves of `input`: header(), with the input's tags
-    /// (a tagged input's leaves are tagged, tets_file.h).
+    /// (a tagged input's leaves are tagged, tets_file.h) and the attributes
+    /// of attribute_layout.
     TetsHeader header_for(const TetsReader& input) const;
     double prepare_seconds() const { return prepare_seconds_; }
     /// The criterion's prototype, for a caller that streams it itself
@@ -168,6 +179,8 @@ RefineJobResult run_refine_job(const PreparedRefineJob& job, const std::string& 
 /// of its own (a dataset's, dataset_job.h); the range settings are left
 /// at "everything".
 StreamSettings stream_settings(const PreparedRefineJob& job);
+/// The same for refining `input`: its attributes carried (attribute_layout).
+StreamSettings stream_settings(const PreparedRefineJob& job, const TetsReader& input);
 
 /// A job's result from its pipeline's (counters, threads, seconds; the
 /// output's summary and bytes are the caller's to fill).

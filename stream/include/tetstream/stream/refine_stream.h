@@ -108,9 +108,15 @@ struct StreamSettings {
     /// the edges of those that fire come back in StreamResult::marked_edges.
     /// Not with inner_points.
     std::function<std::unique_ptr<InnerPointTest>()> leaf_marks;
-    /// Vertex attributes in the leaves: as many as the criterion samples
-    /// (its sample() writes attributes[0..n)); the sink's header must agree.
+    /// Vertex attributes in the leaves: those the criterion samples (its
+    /// sample() writes attributes[0..n)), then those carried from the input
+    /// (below); the sink's header must agree.
     std::uint32_t attribute_count = 0;
+    /// The input attribute each of the last carried_attributes.size() of
+    /// the leaves' attributes is copied from at the input's vertices (then
+    /// interpolated linearly at every new vertex, make_midpoint): fields
+    /// the input carries that the criterion does not sample.
+    std::vector<std::uint32_t> carried_attributes;
     std::uint64_t piece_bytes = 8u << 20;  ///< flush threshold of a piece, at least 64 KiB
     unsigned tokens_per_thread = 2;        ///< chunks in flight per thread
     ProgressCallback progress;             ///< empty: silent

@@ -73,6 +73,8 @@ struct StreamWork {
 template <class Criterion>
 struct StreamWorker {
     StreamWorker(const StreamSettings& s, const Criterion& prototype) : refiner(s.limits), criterion(prototype) {
+        carried = s.carried_attributes;
+        carried_first = s.attribute_count - s.carried_attributes.size();
         if (s.traversal == Traversal::breadth_first) breadth_first.emplace(s.limits, s.breadth_first);
         if (s.inner_points) {
             inner_test = s.inner_points();
@@ -80,6 +82,8 @@ struct StreamWorker {
         }
         if (s.leaf_marks) mark_test = s.leaf_marks();
     }
+    std::vector<std::uint32_t> carried;  ///< StreamSettings::carried_attributes
+    std::size_t carried_first = 0;       ///< the leaves' slot of the first
     TetRefiner refiner;
     std::optional<BreadthFirstRefiner> breadth_first;  ///< with Traversal::breadth_first
     std::unique_ptr<InnerPointTest> inner_test;        ///< with StreamSettings::inner_points
@@ -122,6 +126,15 @@ struct MarkingSink {
     }
 };
 
+/// The input's attributes at their places among the leaves': slots
+/// first.., the others zero for the criterion to sample.
+inline void carry_attributes(const Vertex& input, const std::vector<std::uint32_t>& carried, std::size_t first,
+                             Vertex& corner) {
+    corner.attributes = {};
+    for (std::size_t i = 0; i < carried.size(); ++i)
+        corner.attributes[first + i] = input.attributes[carried[i]];
+}
+
 /// The corners of the item's tetrahedra [first, end), copied from its chunk
 /// and sampled (a sampling criterion), once each.
 template <class Criterion>
@@ -136,6 +149,8 @@ void sample_corners(const ChunkData& chunk, std::size_t first, std::size_t end, 
             if (worker.stamp[v] == item) continue;
             worker.stamp[v] = item;
             worker.corners[v] = chunk.vertices[v];
+            if (!worker.carried.empty())
+                carry_attributes(chunk.vertices[v], worker.carried, worker.carried_first, worker.corners[v]);
             if constexpr (SamplingCriterion<Criterion>) worker.criterion.sample(worker.corners[v]);
         }
 }

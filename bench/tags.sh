@@ -10,13 +10,14 @@
 #    element). Each refined toward the default sphere at --min-length H and
 #    its leaves exported to .vtu and .msh: wall time and peak memory
 #    (/usr/bin/time), bytes a leaf.
-# 2. The gmsh box with an inner ball of tests/stream_tags.cpp, meshed finer
+# 2. The gmsh box with an inner ball of tests/stream_tags.cpp (box_ball.geo), meshed finer
 #    (two regions; four boundary tags: the two ends, floor and roof, and the
 #    sphere between the regions): import (matching the tagged triangles to
 #    faces), refine toward the sphere at --min-length H, export to .msh and .vtu.
 # Work files go to a temporary directory, removed at exit.
 set -eu
 tetstream=$(realpath "${1:-build/ci/stream/tetstream}")
+geo=$(realpath "$(dirname "$0")/../tests/box_ball.geo")
 cells=${2:-40}
 h=${3:-0.005}
 threads=${4:-2}
@@ -27,7 +28,8 @@ timed() {
     shift
     /usr/bin/time -f "%e %M" -o "$work/time" "$@" --quiet > "$work/out"
     read -r wall rss < "$work/time"
-    printf '%-30s %7.2f s %6d MiB   %s\n' "$label" "$wall" $((rss / 1024)) "$(head -n 1 "$work/out")"
+    printf '%-30s %7.2f s %6d MiB   %s\n' "$label" "$wall" $((rss / 1024)) \
+        "$(grep -m 1 -E 'leaves from|tetrahedra, ' "$work/out")"
 }
 bytes_a_leaf() {
     "$tetstream" info "$1" | sed -n 's/.*; \([0-9.]*\) bytes a tetrahedron/\1/p'
@@ -46,24 +48,7 @@ for kind in plain tagged; do
     ls -l $kind.vtu $kind.msh | awk '{printf "    %s %.1f MB\n", $9, $5 / 1e6}'
 done
 echo "== gmsh's box with an inner ball: two regions, four boundary tags"
-cat > ball.geo << 'EOF'
-SetFactory("OpenCASCADE");
-Box(1) = {0, 0, 0, 2, 1, 1};
-Sphere(2) = {1, 0.5, 0.5, 0.3};
-BooleanFragments{ Volume{1}; Delete; }{ Volume{2}; Delete; }
-e = 1e-3;
-ball() = Volume In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
-Physical Volume("ball", 7) = ball();
-Physical Volume("shell", 8) = Volume{:};
-Physical Volume("shell", 8) -= ball();
-Physical Surface("sphere", 21) = Surface In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
-Physical Surface("inlet", 22) = Surface In BoundingBox{-e, -e, -e, e, 1 + e, 1 + e};
-Physical Surface("outlet", 23) = Surface In BoundingBox{2 - e, -e, -e, 2 + e, 1 + e, 1 + e};
-Physical Surface("walls", 24) = Surface In BoundingBox{-e, -e, -e, 2 + e, 1 + e, e};
-Physical Surface("walls", 24) += Surface In BoundingBox{-e, -e, 1 - e, 2 + e, 1 + e, 1 + e};
-Mesh.CharacteristicLengthMax = 0.02;
-EOF
-gmsh -3 -v 1 ball.geo -o ball.msh -format msh41 -bin > /dev/null
+gmsh -3 -v 1 "$geo" -clmax 0.02 -o ball.msh -format msh41 -bin > /dev/null
 timed "import ball.msh" "$tetstream" import ball.msh -o ball.tets
 "$tetstream" grid sphere --center 1 0.5 0.5 --radius 0.3 --voxel "$(echo "$h" | awk '{print $1 / 2}')" \
     -o ball.vdb > /dev/null

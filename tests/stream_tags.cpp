@@ -32,31 +32,15 @@ ChunkData two_tets() {
     return c;
 }
 
-/// A box [0, 2] x [0, 1]^2 with a ball of radius 0.3 inside, meshed by
-/// gmsh (OpenCASCADE): regions "ball" (7) and "shell" (8), the sphere
-/// between them tagged 21, the ends 22 and 23, the floor and roof 24; the
-/// sides y = 0 and y = 1 untagged.
+/// tests/box_ball.geo meshed by gmsh (OpenCASCADE) at cell size 0.2: a box
+/// [0, 2] x [0, 1]^2 with a ball of radius 0.3 inside; regions "ball" (7)
+/// and "shell" (8), the sphere between them tagged 21, the ends 22 and 23,
+/// the floor and roof 24; the sides y = 0 and y = 1 untagged.
 std::string gmsh_ball(const fs::path& dir, const std::string& options) {
-    const fs::path geo = dir / "ball.geo";
-    std::ofstream(geo) << R"(SetFactory("OpenCASCADE");
-Box(1) = {0, 0, 0, 2, 1, 1};
-Sphere(2) = {1, 0.5, 0.5, 0.3};
-BooleanFragments{ Volume{1}; Delete; }{ Volume{2}; Delete; }
-e = 1e-3;
-ball() = Volume In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
-Physical Volume("ball", 7) = ball();
-Physical Volume("shell", 8) = Volume{:};
-Physical Volume("shell", 8) -= ball();
-Physical Surface("sphere", 21) = Surface In BoundingBox{0.7 - e, 0.2 - e, 0.2 - e, 1.3 + e, 0.8 + e, 0.8 + e};
-Physical Surface("inlet", 22) = Surface In BoundingBox{-e, -e, -e, e, 1 + e, 1 + e};
-Physical Surface("outlet", 23) = Surface In BoundingBox{2 - e, -e, -e, 2 + e, 1 + e, 1 + e};
-Physical Surface("walls", 24) = Surface In BoundingBox{-e, -e, -e, 2 + e, 1 + e, e};
-Physical Surface("walls", 24) += Surface In BoundingBox{-e, -e, 1 - e, 2 + e, 1 + e, 1 + e};
-Mesh.CharacteristicLengthMax = 0.2;
-)";
     const std::string msh =
         (dir / ("ball" + std::to_string(std::hash<std::string>()(options) % 1000) + ".msh")).string();
-    const test::Run g = test::run("cd " + dir.string() + " && gmsh -3 -v 1 ball.geo -o " + msh + " " + options);
+    const test::Run g = test::run("gmsh -3 -v 1 " + std::string(TETSTREAM_SOURCE_DIR) +
+                                  "/tests/box_ball.geo -clmax 0.2 -o " + msh + " " + options);
     INFO(g.output);
     REQUIRE(g.status == 0);
     return msh;

@@ -343,15 +343,18 @@ void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& m
     const int strings = src.number<int>("string tag count");
     std::string name = "field";
     for (int i = 0; i < strings; ++i) {
-        std::string tag = src.word();
-        if (tag.size() >= 2 && tag.front() == '"' && tag.back() == '"') tag = tag.substr(1, tag.size() - 2);
+        src.skip_space();
+        const bool quoted = src.pos < src.data().size() && src.data()[src.pos] == '"';
+        std::string tag = quoted ? src.quoted("a $NodeData name") : src.word();
         if (i == 0) name = tag;
     }
     const int reals = src.number<int>("real tag count");
     for (int i = 0; i < reals; ++i)
         src.number<double>("real tag");
     const int integers = src.number<int>("integer tag count");
-    std::vector<long long> ints(static_cast<std::size_t>(std::max(0, integers)));
+    if (integers < 3 || integers > 16)
+        src.fail("$NodeData '" + name + "' has " + std::to_string(integers) + " integer tags (3 to 16)");
+    std::vector<long long> ints(static_cast<std::size_t>(integers));
     for (auto& v : ints)
         v = src.number<long long>("integer tag");
     if (ints.size() < 3 || ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > src.data().size())
@@ -600,6 +603,20 @@ void read_msh(Source& src, RawMesh& mesh) {
     if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
 }
 
+/// The N 1-based vertex indices of MEDIT element i (a `what`), 0-based.
+template <std::size_t N>
+std::array<std::uint64_t, N> medit_corners(Source& src, const RawMesh& mesh, const char* what, std::uint64_t i) {
+    std::array<std::uint64_t, N> v;
+    for (auto& x : v) {
+        x = src.number<std::uint64_t>("vertex index");
+        if (x < 1 || x > mesh.nodes.size())
+            src.fail(std::string(what) + " " + std::to_string(i + 1) + " refers to vertex " + std::to_string(x) +
+                     " of " + std::to_string(mesh.nodes.size()));
+        --x;
+    }
+    return v;
+}
+
 void read_medit(Source& src, RawMesh& mesh) {
     // Records per keyword: integers after the coordinates (or only integers).
     static const std::map<std::string, int> skip_ints{
@@ -640,14 +657,7 @@ void read_medit(Source& src, RawMesh& mesh) {
             const auto n = src.number<std::uint64_t>("tetrahedron count");
             if (n > src.data().size()) src.fail("tetrahedron count exceeds the file");
             for (std::uint64_t i = 0; i < n; ++i) {
-                std::array<std::uint64_t, 4> v;
-                for (auto& x : v) {
-                    x = src.number<std::uint64_t>("vertex index");
-                    if (x < 1 || x > mesh.nodes.size())
-                        src.fail("tetrahedron " + std::to_string(i + 1) + " refers to vertex " + std::to_string(x) +
-                                 " of " + std::to_string(mesh.nodes.size()));
-                    --x;
-                }
+                const auto v = medit_corners<4>(src, mesh, "tetrahedron", i);
                 mesh.add_tet(v, i + 1, tag_value(src, src.number<long long>("tetrahedron reference"), "reference"));
             }
         } else if (keyword == "Triangles") {
@@ -655,14 +665,7 @@ void read_medit(Source& src, RawMesh& mesh) {
             const auto n = src.number<std::uint64_t>("triangle count");
             if (n > src.data().size()) src.fail("triangle count exceeds the file");
             for (std::uint64_t i = 0; i < n; ++i) {
-                std::array<std::uint64_t, 3> v;
-                for (auto& x : v) {
-                    x = src.number<std::uint64_t>("vertex index");
-                    if (x < 1 || x > mesh.nodes.size())
-                        src.fail("triangle " + std::to_string(i + 1) + " refers to vertex " + std::to_string(x) +
-                                 " of " + std::to_string(mesh.nodes.size()));
-                    --x;
-                }
+                const auto v = medit_corners<3>(src, mesh, "triangle", i);
                 const std::uint32_t ref = tag_value(src, src.number<long long>("triangle reference"), "reference");
                 if (ref)
                     mesh.add_triangle(v, i + 1, ref);

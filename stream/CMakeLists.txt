@@ -5,12 +5,14 @@ find_package(TBB CONFIG REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+find_package(ZLIB REQUIRED)  # compressed .vtu (import)
 
 add_library(tetstream_stream STATIC
   src/tets_file.cpp
   src/chunk_payload.cpp
   src/atomic_file.cpp
   src/refine_stream.cpp
+  src/refine_stream_instances.cpp
   src/refine_job.cpp
   src/gen_box.cpp
   src/mesh_chunker.cpp
@@ -19,6 +21,7 @@ add_library(tetstream_stream STATIC
   src/dataset_job.cpp
   src/merge.cpp
   src/import_mesh.cpp
+  src/vtk_binary.cpp
   src/surface_mesh.cpp
   src/surface_refine.cpp
   src/surface_writer.cpp
@@ -32,7 +35,7 @@ target_include_directories(tetstream_stream PUBLIC $<BUILD_INTERFACE:${CMAKE_CUR
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE src)
 set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
-target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH ZLIB::ZLIB $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 # The option tables and reports both programs share (tetstream and

@@ -41,6 +41,17 @@ if(TARGET tetstream-mpi)
   list(APPEND TETSTREAM_TEST_SOURCES stream_mpi.cpp)
 endif()
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
+# Under the sanitizers, the test files whose own code is mostly OpenVDB's
+# templates (making and damaging grids and .vdb files, sampling them
+# through the header-only criteria) are compiled uninstrumented: they were
+# a fifth of the sanitizer build's time. What they test is instrumented in
+# the library (vdb_file_check.cpp, band_exterior.cpp, bricked_grid.cpp,
+# field_criterion.cpp, the pipeline's instances) and runs instrumented
+# from the other tests and the command line.
+if(TETSTREAM_SANITIZE)
+  set_source_files_properties(criteria_vdb_file_check.cpp criteria_field.cpp criteria_band_exterior.cpp
+                              docs_commands.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+endif()
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
                                               tetstream_warnings)
 # stream/src: the tests of private parts (chunk_payload.h).

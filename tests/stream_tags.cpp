@@ -264,7 +264,8 @@ TEST_CASE(
         CHECK_THAT(r.output, Catch::Contains(cells + " " + cells + " " + cells + " (7.0, 24.0)"));
     }
 
-    SECTION("a second refinement and a sharded dataset keep them") {
+    // (No SECTIONs: each would run all of the above again.)
+    {  // a second refinement and a sharded dataset keep them
         REQUIRE(test::run(cli + " refine leaves.tets -o again.tets --max-level 1 --threads 2 --quiet").status == 0);
         REQUIRE(test::run(cli + " export again.tets -o again.msh --quiet").status == 0);
         const Measures again = measures((dir / "again.msh").string());
@@ -278,7 +279,7 @@ TEST_CASE(
         REQUIRE(test::run(cli + " export ds -o ds.mesh --quiet").status == 0);
         require_same_measures(input, measures((dir / "ds.mesh").string()));
     }
-    SECTION("smoothing keeps every leaf's tags") {
+    {  // smoothing keeps every leaf's tags
         REQUIRE(test::run(cli + " smooth leaves.tets -o smooth.tets --quiet").status == 0);
         REQUIRE(test::run(cli + " export smooth.tets -o smooth.msh --quiet").status == 0);
         const Measures smooth = measures((dir / "smooth.msh").string());
@@ -422,7 +423,8 @@ TEST_CASE(
     CHECK(new_vertices > 1000);
     CHECK(repeated > 100);  // vertices on chunk seams, stored in each chunk
 
-    SECTION("more attributes than a vertex holds are refused by name") {
+    // (No SECTIONs: each would run all of the above again.)
+    {  // more attributes than a vertex holds are refused by name
         REQUIRE(test::run(cli + " grid sphere --center 1 0.5 0.5 --radius 0.2 --voxel 0.01 --name other "
                                 "-o other.vdb")
                     .status == 0);
@@ -431,7 +433,7 @@ TEST_CASE(
         CHECK(again.status != 0);
         CHECK_THAT(again.output, Catch::Contains("at most 4"));
     }
-    SECTION("levels and fields come back from .vtu, .msh and .mesh") {
+    {  // levels and fields come back from .vtu, .msh and .mesh
         std::map<std::array<double, 3>, std::uint32_t> level_at;
         std::map<std::array<double, 3>, double> vx_at;
         for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
@@ -471,5 +473,69 @@ TEST_CASE(
                                       "print(sorted(n.point_data), len(m.points))\"");
         INFO(g.output);
         CHECK_THAT(g.output, Catch::Contains("'level', 'surface', 'v.x', 'v.y', 'v.z'"));
+    }
+}
+
+TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appended, zlib) give the same tagged mesh",
+          "[stream][tags][fields][import]") {
+    const auto dir = test::work_dir("vtu_encodings");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::string msh = gmsh_ball(dir, "-format msh41");
+    REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/linear_field_vtu.py " + msh +
+                      " " + (dir / "ascii.vtu").string())
+                .status == 0);
+    // meshio's writer (inline base64, zlib by default) and VTK's (appended
+    // base64 and zlib by default), and their other settings.
+    const test::Run w =
+        test::run("cd " + dir.string() +
+                  " && /usr/bin/python3 -c \"import meshio, vtk\n"
+                  "m = meshio.read('ascii.vtu')\n"
+                  "meshio.write('meshio_zlib.vtu', m)\n"
+                  "meshio.write('meshio_base64.vtu', m, compression=None)\n"
+                  "r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName('ascii.vtu'); r.Update()\n"
+                  "def write(name, setup):\n"
+                  "    w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(name)\n"
+                  "    setup(w); assert w.Write() == 1\n"
+                  "write('vtk_default.vtu', lambda w: None)\n"
+                  "write('vtk_raw_zlib.vtu', lambda w: w.SetEncodeAppendedData(0))\n"
+                  "write('vtk_inline64.vtu', lambda w: (w.SetDataModeToBinary(), w.SetHeaderTypeToUInt64()))\n"
+                  "write('vtk_raw.vtu', lambda w: (w.SetEncodeAppendedData(0), w.SetCompressorTypeToNone()))\n"
+                  "t = open('vtk_default.vtu', 'rb').read(); i = t.find(b'<AppendedData')\n"
+                  "print(t[:160], t[i:i + 40])\n\"");
+    INFO(w.output);
+    REQUIRE(w.status == 0);
+    CHECK_THAT(w.output, Catch::Contains("vtkZLibDataCompressor") && Catch::Contains("base64"));
+    REQUIRE(test::run(cli + " import ascii.vtu -o ascii.tets --quiet").status == 0);
+    const std::string reference = test::content_digest((dir / "ascii.tets").string());
+    for (const std::string name :
+         {"meshio_zlib", "meshio_base64", "vtk_default", "vtk_raw_zlib", "vtk_inline64", "vtk_raw"}) {
+        INFO(name);
+        const test::Run r = test::run(cli + " import " + name + ".vtu -o " + name + ".tets --quiet");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("2 regions") && Catch::Contains("point data: v.x, v.y, v.z"));
+        // The same tetrahedra, elements, regions, faces, positions and
+        // field values, bit for bit.
+        CHECK(test::content_digest((dir / (name + ".tets")).string()) == reference);
+    }
+    SECTION("a damaged compressed block and LZ4 are refused by name") {
+        std::string text;
+        {
+            std::ifstream in(dir / "vtk_raw_zlib.vtu", std::ios::binary);
+            text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+        }
+        std::string damaged = text;
+        damaged[damaged.size() - 200] ^= 0x5A;  // inside the last array's compressed blocks
+        std::ofstream(dir / "damaged.vtu", std::ios::binary) << damaged;
+        const test::Run bad = test::run(cli + " import damaged.vtu -o damaged.tets --quiet");
+        CHECK(bad.status != 0);
+        CHECK_THAT(bad.output, Catch::Contains("damaged.vtu") && Catch::Contains("DataArray"));
+        CHECK_FALSE(fs::exists(dir / "damaged.tets"));
+        std::string lz4 = text;
+        lz4.replace(lz4.find("vtkZLibDataCompressor"), 21, "vtkLZ4DataCompressor ");
+        std::ofstream(dir / "lz4.vtu", std::ios::binary) << lz4;
+        const test::Run refused = test::run(cli + " import lz4.vtu -o lz4.tets --quiet");
+        CHECK(refused.status != 0);
+        CHECK_THAT(refused.output, Catch::Contains("vtkLZ4DataCompressor") && Catch::Contains("not supported"));
     }
 }

@@ -28,6 +28,7 @@
 #include "tetstream/stream/detail/tsan_handoff.h"
 
 #include "decimal.h"
+#include "refine_stream_instances.h"
 
 namespace tetstream {
 namespace {

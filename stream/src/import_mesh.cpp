@@ -1,5 +1,6 @@
 // tetstream import: Gmsh MSH 4.1 / 2.2 (ASCII and binary), MEDIT .mesh
-// (ASCII) and VTK .vtu (ASCII or appended raw) into a .tets file whose
+// (ASCII) and VTK .vtu (ASCII, inline base64, appended raw or base64,
+// zlib-compressed or not) into a .tets file whose
 // chunks follow a Hilbert curve; see mesh_jobs.h. Format notes in
 // docs/format.md and shared/reference/formats.md.
 #include <algorithm>
@@ -23,6 +24,7 @@
 #include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/progress.h"
+#include "vtk_binary.h"
 
 namespace tetstream {
 namespace {
@@ -696,12 +698,35 @@ std::string xml_attribute(const std::string& data, std::size_t tag, const std::s
     return data.substr(at + key.size(), close - at - key.size());
 }
 
+/// A value of a VTK type at `p`, as a double.
+double binary_value(const std::string& type, const char* p) {
+    auto as = [p](auto v) {
+        std::memcpy(&v, p, sizeof v);
+        return static_cast<double>(v);
+    };
+    if (type == "Float64") return as(double{});
+    if (type == "Float32") return as(float{});
+    if (type == "Int64") return as(std::int64_t{});
+    if (type == "UInt64") return as(std::uint64_t{});
+    if (type == "Int32") return as(std::int32_t{});
+    if (type == "UInt32") return as(std::uint32_t{});
+    if (type == "UInt8") return as(std::uint8_t{});
+    return as(std::int8_t{});
+}
+
 void read_vtu(Source& src, RawMesh& mesh) {
     const std::string& d = src.data();
     const std::size_t file = d.find("<VTKFile");
     if (file == std::string::npos) src.fail("not a VTK XML file");
     if (xml_attribute(d, file, "type") != "UnstructuredGrid") src.fail("not an UnstructuredGrid .vtu file");
-    if (!xml_attribute(d, file, "compressor").empty()) src.fail("compressed .vtu files are not supported");
+    // VTK's and meshio's default writers compress with zlib; VTK's LZ4 and
+    // LZMA compressors are named and refused.
+    const std::string compressor = xml_attribute(d, file, "compressor");
+    const bool compressed = !compressor.empty();
+    if (compressed && compressor != "vtkZLibDataCompressor")
+        src.fail("compressor " + compressor +
+                 " is not supported (vtkZLibDataCompressor is: write the file with zlib "
+                 "or uncompressed)");
     const bool header64 = xml_attribute(d, file, "header_type") == "UInt64";
     if (xml_attribute(d, file, "byte_order") == "BigEndian") src.fail("big-endian .vtu files are not supported");
     const std::size_t piece = d.find("<Piece");
@@ -721,10 +746,34 @@ void read_vtu(Source& src, RawMesh& mesh) {
     if (np > d.size() || nc > d.size()) src.fail("point or cell count exceeds the file");
     const std::size_t appended = d.find("<AppendedData");
     std::size_t base = std::string::npos;
+    bool appended_base64 = false;
     if (appended != std::string::npos) {
-        if (xml_attribute(d, appended, "encoding") != "raw") src.fail("only raw appended data is supported");
+        const std::string encoding = xml_attribute(d, appended, "encoding");
+        if (encoding != "raw" && encoding != "base64")
+            src.fail("appended data encoding '" + encoding + "' is not supported (raw and base64 are)");
+        appended_base64 = encoding == "base64";
         base = d.find('_', d.find('>', appended)) + 1;
     }
+    // The bytes of the binary DataArray at `at`: inline base64
+    // (format="binary") or appended (raw or base64), zlib-compressed or not.
+    const std::size_t appended_end = appended == std::string::npos ? d.size() : d.find("</AppendedData", appended);
+    auto binary_array_bytes = [&](std::size_t at, std::uint64_t want) -> std::string {
+        const std::string format = xml_attribute(d, at, "format");
+        if (format == "binary") {
+            const std::size_t open = d.find('>', at) + 1;
+            const std::size_t close = d.find("</DataArray", open);
+            if (close == std::string::npos) src.fail("a DataArray has no end");
+            return detail::vtk_base64_array_bytes(std::string_view(d).substr(open, close - open), header64, compressed,
+                                                  want);
+        }
+        if (format != "appended" || base == std::string::npos)
+            src.fail("DataArray format " + format + " is not supported");
+        src.pos = base + count_attribute(at, "offset");
+        if (src.pos > appended_end) src.fail("a DataArray's offset lies beyond the appended data");
+        const std::string_view data = std::string_view(d).substr(src.pos, appended_end - src.pos);
+        return appended_base64 ? detail::vtk_base64_array_bytes(data, header64, compressed, want)
+                               : detail::vtk_array_bytes(data, header64, compressed, want);
+    };
     // Reads the DataArray inside `section` (or named `name`) as doubles.
     auto read_array = [&](std::size_t from, const std::string& name, std::uint64_t count) {
         std::size_t at = from;
@@ -745,35 +794,20 @@ void read_vtu(Source& src, RawMesh& mesh) {
                 out.push_back(src.number<double>(("value of " + name).c_str()));
             return out;
         }
-        if (format != "appended" || base == std::string::npos)
-            src.fail("DataArray " + name + ": format " + format + " is not supported");
-        src.pos = base + count_attribute(at, "offset");
-        if (src.pos > d.size()) src.fail("DataArray " + name + ": offset beyond the file");
-        const std::uint64_t bytes =
-            header64 ? src.binary<std::uint64_t>("array size") : src.binary<std::uint32_t>("array size");
         const std::map<std::string, int> size{{"Float64", 8}, {"Float32", 4}, {"Int64", 8}, {"UInt64", 8},
                                               {"Int32", 4},   {"UInt32", 4},  {"UInt8", 1}, {"Int8", 1}};
         auto it = size.find(type);
         if (it == size.end()) src.fail("DataArray " + name + ": type " + type + " is not supported");
-        if (bytes != count * std::uint64_t(it->second)) src.fail("DataArray " + name + " has the wrong size", true);
-        for (std::uint64_t i = 0; i < count; ++i) {
-            if (type == "Float64")
-                out.push_back(src.binary<double>("value"));
-            else if (type == "Float32")
-                out.push_back(src.binary<float>("value"));
-            else if (type == "Int64")
-                out.push_back(double(src.binary<std::int64_t>("value")));
-            else if (type == "UInt64")
-                out.push_back(double(src.binary<std::uint64_t>("value")));
-            else if (type == "Int32")
-                out.push_back(src.binary<std::int32_t>("value"));
-            else if (type == "UInt32")
-                out.push_back(src.binary<std::uint32_t>("value"));
-            else if (type == "UInt8")
-                out.push_back(src.binary<std::uint8_t>("value"));
-            else
-                out.push_back(src.binary<std::int8_t>("value"));
+        const std::uint64_t want = count * std::uint64_t(it->second);
+        std::string bytes;
+        try {
+            bytes = binary_array_bytes(at, want);
+        } catch (const detail::VtkBinaryError& e) {
+            src.fail("DataArray " + name + ": " + e.what);
         }
+        if (bytes.size() != want) src.fail("DataArray " + name + " has the wrong size", format == "appended");
+        for (std::uint64_t i = 0; i < count; ++i)
+            out.push_back(binary_value(type, bytes.data() + i * std::uint64_t(it->second)));
         return out;
     };
     const std::size_t points = d.find("<Points", piece);

@@ -13,6 +13,7 @@
 #include "tetstream/criteria/grid_inner_points.h"
 
 #include "decimal.h"
+#include "refine_stream_instances.h"
 
 namespace tetstream {
 namespace {

@@ -37,7 +37,8 @@ TetsSummary gen_box(const GenBoxOptions& options);
 // --- import ----------------------------------------------------------------
 
 struct ImportOptions {
-    std::string input;   ///< .msh (Gmsh 4.1 / 2.2, ASCII or binary), .mesh (MEDIT ASCII), .vtu
+    std::string input;   ///< .msh (Gmsh 4.1 / 2.2, ASCII or binary), .mesh (MEDIT ASCII), .vtu (ASCII, base64 or raw;
+                         ///< zlib or none)
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;

@@ -35,7 +35,11 @@
 //   state: accessors, caches); the prototype is not used concurrently.
 // - The sink's append_chunk(const ChunkData&) is called from several
 //   threads at once (stage 2 flushes full pieces) and must be thread safe;
-//   a piece is valid only during the call. TetsWriter is such a sink.
+//   a piece is valid only during the call. TetsWriter is such a sink. The
+//   pipeline calls it through one virtual call a piece (detail::AnySink),
+//   so it is compiled once for each criterion, whatever the sinks; the
+//   library's two criteria are compiled in the library
+//   (stream/src/refine_stream_instances.cpp).
 // - Errors (a malformed chunk, an inverted input tetrahedron, an unsound
 //   leaf) stop the pipeline and propagate as the library's exceptions
 //   (core/error.h), naming the input, chunk and tetrahedron; pieces already

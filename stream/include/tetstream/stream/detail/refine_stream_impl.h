@@ -54,6 +54,45 @@ public:
 /// guarantee that none passes unseen).
 void check_leaves(const ChunkData& piece, const std::string& input);
 
+/// The pipeline's view of its sink: one virtual call a piece and one a
+/// work block, so that the pipeline is compiled once for each criterion
+/// rather than for each criterion and sink (under the sanitizers, minutes
+/// of the build).
+class AnySink {
+public:
+    virtual void append_chunk(const ChunkData& piece) = 0;
+    virtual void block_done(std::uint64_t block) = 0;
+    virtual std::uint64_t bytes_written() const = 0;  ///< for progress; 0 if the sink does not say
+
+protected:
+    ~AnySink() = default;
+};
+
+template <PieceSink Sink>
+class SinkOf final : public AnySink {
+public:
+    explicit SinkOf(Sink& sink) : sink_(sink) {}
+    void append_chunk(const ChunkData& piece) override { sink_.append_chunk(piece); }
+    void block_done(std::uint64_t block) override {
+        if constexpr (BlockAwareSink<Sink>) sink_.block_done(block);
+    }
+    std::uint64_t bytes_written() const override {
+        if constexpr (requires { sink_.bytes_written(); })
+            return sink_.bytes_written();
+        else
+            return 0;
+    }
+
+private:
+    Sink& sink_;
+};
+
+/// refine_stream behind its sink's AnySink.
+template <EdgeCriterion Criterion>
+requires std::copy_constructible<Criterion> StreamResult refine_stream_any(TetsReader& input,
+                                                                           const Criterion& prototype, AnySink& sink,
+                                                                           const StreamSettings& s);
+
 /// One item in flight: its chunk (shared with the chunk's other items) and
 /// the piece being filled. Reused.
 struct StreamWork {
@@ -97,10 +136,9 @@ struct StreamWorker {
 };
 
 /// The leaf sink: into the piece, handing it (checked) to the sink when full.
-template <class Sink>
 struct FlushingSink {
     StreamWork& work;
-    Sink& sink;
+    AnySink& sink;
     const std::string& input;
     void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
         work.builder(a, b, c, d);
@@ -195,8 +233,8 @@ void refine_block_breadth_first(StreamWork& w, StreamWorker<Criterion>& worker, 
 }
 
 /// refine_item's blocks, their leaves into `leaves`.
-template <class Criterion, class Sink, class Leaves>
-void refine_item_blocks(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input,
+template <class Criterion, class Leaves>
+void refine_item_blocks(StreamWork& w, StreamWorker<Criterion>& worker, AnySink& sink, const std::string& input,
                         Leaves& leaves) {
     const ChunkData& chunk = *w.input;
     const std::size_t tets = chunk.tets.size();
@@ -229,22 +267,22 @@ void refine_item_blocks(StreamWork& w, StreamWorker<Criterion>& worker, Sink& si
         // order.
         check_leaves(w.builder.piece(), input);
         if (!w.builder.empty()) sink.append_chunk(w.builder.piece());
-        if constexpr (BlockAwareSink<Sink>) sink.block_done(w.chunk_start + block);
+        sink.block_done(w.chunk_start + block);
     }
 }
 
 /// Stage 2 for one item: sample its corners, refine each tetrahedron of
 /// its blocks, a new piece at each block.
-template <class Criterion, class Sink>
-void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, Sink& sink, const std::string& input) {
+template <class Criterion>
+void refine_item(StreamWork& w, StreamWorker<Criterion>& worker, AnySink& sink, const std::string& input) {
     w.flushed = 0;
     const ChunkData& chunk = *w.input;
     const std::size_t tets = chunk.tets.size();
     sample_corners(chunk, std::min<std::size_t>(tets, w.item.first_block * kWorkBlockTets),
                    std::min<std::size_t>(tets, w.item.end_block * kWorkBlockTets), worker);
-    FlushingSink<Sink> flushing{w, sink, input};
+    FlushingSink flushing{w, sink, input};
     if (worker.mark_test) {
-        MarkingSink<FlushingSink<Sink>> marking{flushing, *worker.mark_test, worker.marked};
+        MarkingSink<FlushingSink> marking{flushing, *worker.mark_test, worker.marked};
         refine_item_blocks(w, worker, sink, input, marking);
     } else {
         refine_item_blocks(w, worker, sink, input, flushing);
@@ -261,9 +299,17 @@ inline std::uint64_t tets_in_blocks(std::uint64_t tets, std::uint64_t first, std
 namespace tetstream {
 
 template <EdgeCriterion Criterion, PieceSink Sink>
-    requires std::copy_constructible<Criterion>
-StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& sink, const StreamSettings& s) {
-    using namespace detail;
+requires std::copy_constructible<Criterion> StreamResult refine_stream(TetsReader& input, const Criterion& criterion,
+                                                                       Sink& sink, const StreamSettings& settings) {
+    detail::SinkOf<Sink> any(sink);
+    return detail::refine_stream_any(input, criterion, any, settings);
+}
+
+template <EdgeCriterion Criterion>
+requires std::copy_constructible<Criterion> StreamResult detail::refine_stream_any(TetsReader& input,
+                                                                                   const Criterion& prototype,
+                                                                                   AnySink& sink,
+                                                                                   const StreamSettings& s) {
     const auto start = std::chrono::steady_clock::now();
     const WorkBlocks blocks(input.index());
     StreamPlan plan = plan_stream(s, blocks, input.path());
@@ -300,12 +346,7 @@ StreamResult refine_stream(TetsReader& input, const Criterion& prototype, Sink& 
     tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
         [&] { return StreamWorker<Criterion>(s, prototype); });
     ProgressThrottle progress(s.progress, "refine", plan.chunks);
-    auto bytes_written = [&]() -> std::uint64_t {
-        if constexpr (requires { sink.bytes_written(); })
-            return sink.bytes_written();
-        else
-            return 0;
-    };
+    auto bytes_written = [&] { return sink.bytes_written(); };
 
     std::size_t next = 0;
     std::shared_ptr<ChunkData> current;  // the chunk the next item may be of

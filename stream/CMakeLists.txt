@@ -6,6 +6,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 find_package(ZLIB REQUIRED)  # compressed .vtu (import)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-serial)  # .vtkhdf (export); the serial library, not MPI's
 
 add_library(tetstream_stream STATIC
   src/tets_file.cpp
@@ -28,6 +29,7 @@ add_library(tetstream_stream STATIC
   src/iso_surface.cpp
   src/smooth_mesh.cpp
   src/export_mesh.cpp
+  src/vtkhdf_file.cpp
   src/verify.cpp
   src/describe.cpp)
 add_library(tetstream::stream ALIAS tetstream_stream)
@@ -35,7 +37,7 @@ target_include_directories(tetstream_stream PUBLIC $<BUILD_INTERFACE:${CMAKE_CUR
                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE src)
 set_target_properties(tetstream_stream PROPERTIES EXPORT_NAME stream)
-target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH ZLIB::ZLIB $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
+target_link_libraries(tetstream_stream PUBLIC tetstream::core tetstream::criteria tetstream::grid_criteria TBB::tbb PRIVATE PkgConfig::XXHASH ZLIB::ZLIB PkgConfig::HDF5 $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:tetstream_warnings>)
 
 # The command line: a table of subcommands (cli/main.cpp), one file each.
 # The option tables and reports both programs share (tetstream and

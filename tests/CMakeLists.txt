@@ -51,6 +51,11 @@ add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
 if(TETSTREAM_SANITIZE)
   set_source_files_properties(criteria_vdb_file_check.cpp criteria_field.cpp criteria_band_exterior.cpp
                               docs_commands.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+  # The two test files that instantiate the engine and the pipeline with
+  # many criteria took a quarter of the sanitizer build at -O1 (417 s of
+  # CPU) and 118 s at -O0; they stay instrumented, unoptimised. (The
+  # library's own instances stay at -O1: every command-line test runs them.)
+  set_source_files_properties(stream_refine_stream.cpp core_refine.cpp PROPERTIES COMPILE_OPTIONS "-O0")
 endif()
 target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
                                               tetstream_warnings)
@@ -71,7 +76,10 @@ set(TETSTREAM_TEST_ENVIRONMENT "")
 if(TETSTREAM_SANITIZE)
   set(TETSTREAM_TEST_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
 endif()
-catch_discover_tests(tetstream_tests PROPERTIES ENVIRONMENT "${TETSTREAM_TEST_ENVIRONMENT}")
+# A test whose name ctest cuts (at a ';') runs no test case and would pass:
+# "No tests ran" fails it.
+catch_discover_tests(tetstream_tests PROPERTIES ENVIRONMENT "${TETSTREAM_TEST_ENVIRONMENT}" FAIL_REGULAR_EXPRESSION
+                     "No tests ran")
 
 # The command-line program: its checks must pass and its errors be clear.
 add_test(NAME cli.version COMMAND tetstream --version)

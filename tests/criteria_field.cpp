@@ -594,7 +594,7 @@ TEST_CASE("criteria: bricks stop where a tile of another value lies far from the
 }
 
 TEST_CASE(
-    "criteria: a box the bricks call uniform samples its one value everywhere; a tetrahedron settled whole "
+    "criteria: a box the bricks call uniform samples its one value everywhere, and a tetrahedron settled whole "
     "splits no edge",
     "[criteria][field]") {
     // A sphere's level set widened to 0.08: leaf nodes saturated at the

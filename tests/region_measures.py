@@ -1,6 +1,7 @@
 """Each region's volume and each tagged surface's area of a mesh, as meshio
-reads it (tests/stream_tags.cpp runs this with /usr/bin/python3, which sees
-Debian's python3-meshio and numpy).
+reads it, or VTK's vtkHDFReader for a .vtkhdf (tests/stream_tags.cpp runs
+this with /usr/bin/python3, which sees Debian's python3-meshio, python3-vtk9
+and numpy).
 
     region_measures.py MESH
 
@@ -30,8 +31,43 @@ def add(measures, tags, values):
         measures[key] = measures.get(key, 0.0) + float(np.sum(values[tags == tag]))
 
 
+class Cells:
+    """A block of cells as meshio gives them: .type and .data."""
+
+    def __init__(self, kind, data):
+        self.type, self.data = kind, data
+
+
+class VtkHdfMesh:
+    """The mesh of a .vtkhdf as VTK reads it, in meshio's terms: points,
+    cells a block per cell type, cell_data["region"] a block each."""
+
+    def __init__(self, path):
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkIOHDF import vtkHDFReader
+
+        reader = vtkHDFReader()
+        reader.SetFileName(path)
+        reader.Update()
+        grid = reader.GetOutput()
+        self.points = vtk_to_numpy(grid.GetPoints().GetData())
+        offsets = vtk_to_numpy(grid.GetCells().GetOffsetsArray())
+        connectivity = vtk_to_numpy(grid.GetCells().GetConnectivityArray())
+        types = vtk_to_numpy(grid.GetCellTypesArray())
+        region = grid.GetCellData().GetArray("region")
+        region = vtk_to_numpy(region) if region else np.zeros(len(types), dtype=np.int64)
+        self.cells, self.cell_data = [], {"region": []}
+        for vtk_type, kind, corners in ((10, "tetra", 4), (5, "triangle", 3)):
+            chosen = np.nonzero(types == vtk_type)[0]
+            start = offsets[chosen]
+            data = connectivity[start[:, None] + np.arange(corners)[None, :]]
+            self.cells.append(Cells(kind, data))
+            self.cell_data["region"].append(region[chosen])
+        self.field_data = {}
+
+
 def main(path):
-    mesh = meshio.read(path)
+    mesh = VtkHdfMesh(path) if path.endswith(".vtkhdf") else meshio.read(path)
     points = np.asarray(mesh.points, dtype=np.float64)
     volumes, areas = {}, {}
     tets = triangles = 0

@@ -225,10 +225,11 @@ TEST_CASE(
         REQUIRE(std::fabs(after.at(element) - volume) <= 1e-12 * volume + 1e-15);
 
     Measures leaf_measures;
-    for (const std::string ext : {".msh", ".mesh", ".vtu"}) {
+    for (const std::string ext : {".msh", ".mesh", ".vtu", ".vtkhdf"}) {
         INFO(ext);
         const std::string out = (dir / ("leaves" + ext)).string();
-        REQUIRE(test::run(cli + " export leaves.tets -o " + out + " --quiet").status == 0);
+        const std::string pieces = ext == ".vtkhdf" ? " --chunks-per-piece 2" : "";  // partitions
+        REQUIRE(test::run(cli + " export leaves.tets -o " + out + pieces + " --quiet").status == 0);
         const Measures m = measures(out);
         require_same_measures(input, m);
         CHECK(m.tetrahedra == leaves.summary().tet_count);
@@ -250,9 +251,10 @@ TEST_CASE(
     // VTK's readers (ParaView's) read the region and element arrays of the
     // .vtu and of a .pvtu's pieces, one value a cell.
     REQUIRE(test::run(cli + " export leaves.tets -o leaves.pvtu --chunks-per-piece 2 --quiet").status == 0);
-    for (const std::string file : {"leaves.vtu", "leaves.pvtu"}) {
-        const std::string reader =
-            file.ends_with(".pvtu") ? "vtkXMLPUnstructuredGridReader" : "vtkXMLUnstructuredGridReader";
+    for (const std::string file : {"leaves.vtu", "leaves.pvtu", "leaves.vtkhdf"}) {
+        const std::string reader = file.ends_with(".pvtu")     ? "vtkXMLPUnstructuredGridReader"
+                                   : file.ends_with(".vtkhdf") ? "vtkHDFReader"
+                                                               : "vtkXMLUnstructuredGridReader";
         const test::Run r = test::run(
             "/usr/bin/python3 -c \"import vtk; r = vtk." + reader + "(); r.SetFileName('" + (dir / file).string() +
             "'); r.Update(); g = r.GetOutput(); d = g.GetCellData(); print(g.GetNumberOfCells(), "
@@ -370,7 +372,7 @@ TEST_CASE("tags: MEDIT references and triangles, interior surfaces once, and tri
 }
 
 TEST_CASE(
-    "fields: point data is carried, linear at every new vertex to 1e-12 and the same bits in every chunk; "
+    "fields: point data is carried, linear at every new vertex to 1e-12 and the same bits in every chunk, and "
     "levels come back from every export",
     "[stream][tags][fields][import][export]") {
     const auto dir = test::work_dir("fields_linear");
@@ -474,6 +476,36 @@ TEST_CASE(
         INFO(g.output);
         CHECK_THAT(g.output, Catch::Contains("'level', 'surface', 'v.x', 'v.y', 'v.z'"));
     }
+    {  // VTK reads the fields and levels of a .vtkhdf, every partition's
+        REQUIRE(test::run(cli + " export leaves.tets -o out.vtkhdf --chunks-per-piece 3 --quiet").status == 0);
+        const test::Run v = test::run(
+            "cd " + dir.string() +
+            " && /usr/bin/python3 -c \"import numpy as np\n"
+            "from vtkmodules.vtkIOHDF import vtkHDFReader\n"
+            "from vtkmodules.util.numpy_support import vtk_to_numpy as n\n"
+            "r = vtkHDFReader(); r.SetFileName('out.vtkhdf'); r.Update(); g = r.GetOutput(); d = g.GetPointData()\n"
+            "p = n(g.GetPoints().GetData()); x, y, z = p[:, 0], p[:, 1], p[:, 2]\n"
+            "exact = [1.5 * x - 2 * y + 0.25, 3 * z + 1e3, -x + y + z - 7]\n"
+            "scale = np.maximum.reduce([np.abs(x), np.abs(y), np.ones(len(x))])\n"
+            "worst = max(np.max(np.abs(n(d.GetArray('v.' + c)) - e) / np.maximum(np.abs(e), scale)) "
+            "for c, e in zip('xyz', exact))\n"
+            "levels = n(d.GetArray('level'))\n"
+            "print('points', len(p), "
+            "'worst', worst, 'levels', levels.min(), levels.max(), 'arrays', d.GetNumberOfArrays())\"");
+        INFO(v.output);
+        REQUIRE(v.status == 0);
+        std::istringstream words(v.output.substr(v.output.find("points")));
+        std::string word;
+        std::uint64_t points = 0;
+        double worst_read = 1;
+        int lowest = -1, highest = -1, arrays = 0;
+        words >> word >> points >> word >> worst_read >> word >> lowest >> highest >> word >> arrays;
+        CHECK(points >= seen.size());  // each partition has its own points
+        CHECK(worst_read <= 1e-12);
+        CHECK(lowest == 0);
+        CHECK(highest > 0);
+        CHECK(arrays == 5);  // level, surface, v.x, v.y, v.z
+    }
 }
 
 TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appended, zlib) give the same tagged mesh",
@@ -537,5 +569,51 @@ TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appen
         const test::Run refused = test::run(cli + " import lz4.vtu -o lz4.tets --quiet");
         CHECK(refused.status != 0);
         CHECK_THAT(refused.output, Catch::Contains("vtkLZ4DataCompressor") && Catch::Contains("not supported"));
+    }
+}
+
+TEST_CASE("tags: node and element numbers beyond 2^32 come through import, refinement and export exactly",
+          "[stream][tags][import][export]") {
+    // 64-bit numbers without 2^32 of anything: Gmsh's tags are size_t and
+    // may be sparse, so two tetrahedra can have element numbers past 2^34
+    // and node tags past 2^32.
+    const auto dir = test::work_dir("tags_64bit");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::uint64_t node0 = (std::uint64_t(1) << 32) + 1, element0 = (std::uint64_t(1) << 34) + 1;
+    {
+        std::ofstream msh(dir / "big_tags.msh");
+        msh << "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 5 " << node0 << " " << node0 + 4 << "\n3 1 0 5\n";
+        for (int i = 0; i < 5; ++i)
+            msh << node0 + i << "\n";
+        msh << "0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n$EndNodes\n$Elements\n1 2 " << element0 << " " << element0 + 1
+            << "\n3 1 4 2\n"
+            << element0 << " " << node0 << " " << node0 + 1 << " " << node0 + 2 << " " << node0 + 3 << "\n"
+            << element0 + 1 << " " << node0 + 1 << " " << node0 + 2 << " " << node0 + 3 << " " << node0 + 4
+            << "\n$EndElements\n";
+    }
+    const test::Run imported = test::run(cli + " import big_tags.msh -o big.tets --quiet");
+    INFO(imported.output);
+    REQUIRE(imported.status == 0);
+    REQUIRE(test::run(cli + " refine big.tets -o leaves.tets --max-level 3 --quiet").status == 0);
+    const auto volumes = volume_by_element((dir / "leaves.tets").string());
+    REQUIRE(volumes.size() == 2);
+    CHECK(std::fabs(volumes.at(element0) - 1.0 / 6) < 1e-13);
+    CHECK(std::fabs(volumes.at(element0 + 1) - 2.0 / 6) < 1e-13);
+    // VTK reads the element array as Int64, every value exact.
+    for (const std::string ext : {".vtu", ".vtkhdf"}) {
+        INFO(ext);
+        REQUIRE(test::run(cli + " export leaves.tets -o leaves" + ext + " --quiet").status == 0);
+        const std::string reader = ext == ".vtu" ? "vtkXMLUnstructuredGridReader" : "vtkHDFReader";
+        const test::Run r =
+            test::run("cd " + dir.string() + " && /usr/bin/python3 -c \"import vtk\n" +
+                      "from vtkmodules.util.numpy_support import vtk_to_numpy as n\n"
+                      "r = vtk." +
+                      reader + "(); r.SetFileName('leaves" + ext +
+                      "'); r.Update(); e = r.GetOutput().GetCellData().GetArray('element')\n"
+                      "print('type', e.GetDataTypeSize(), 'values', ' '.join(str(v) for v in sorted(set(n(e)))))\"");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output,
+                   Catch::Contains("type 8 values " + std::to_string(element0) + " " + std::to_string(element0 + 1)));
     }
 }

@@ -1,4 +1,4 @@
-// tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .msh, .mesh).
+// tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .vtkhdf, .msh, .mesh).
 #include <memory>
 
 #include "cli.h"
@@ -9,7 +9,7 @@ namespace tetstream::cli {
 
 Subcommand add_export(CLI::App& app, Context& context) {
     CLI::App* cmd = app.add_subcommand(
-        "export", "Write a .tets file as an indexed mesh: .vtu, .pvtu, .msh (Gmsh 4.1) or .mesh (MEDIT)");
+        "export", "Write a .tets file as an indexed mesh: .vtu, .pvtu, .vtkhdf, .msh (Gmsh 4.1) or .mesh (MEDIT)");
     auto exp = std::make_shared<ExportOptions>();
     add_export_options(cmd, *exp);
     context.add_common(cmd);

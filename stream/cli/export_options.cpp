@@ -10,7 +10,7 @@ namespace tetstream::cli {
 void add_export_options(CLI::App* cmd, ExportOptions& o) {
     cmd->add_option("file", o.input, "Input .tets file, or a dataset directory")->required()->check(CLI::ExistingPath);
     cmd->add_option("-o,--output", o.output, "Output mesh; the extension picks the format")->required();
-    cmd->add_option("--chunks-per-piece", o.chunks_per_piece, ".pvtu: chunks per piece")
+    cmd->add_option("--chunks-per-piece", o.chunks_per_piece, ".pvtu, .vtkhdf: chunks per piece (partition)")
         ->capture_default_str()
         ->check(finite_number(0.0, false));
     add_threads_option(cmd, o.threads);

@@ -1,5 +1,5 @@
-// tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .msh,
-// .mesh); see mesh_jobs.h.
+// tetstream export: a .tets file as an indexed mesh (.vtu, .pvtu, .vtkhdf,
+// .msh, .mesh); see mesh_jobs.h.
 //
 // One pass over the chunks numbers the points (CrossChunkNumbering,
 // vertex_numbering.h): each chunk's seam is found on every core, the
@@ -9,6 +9,7 @@
 // prefixed by its size; the output is then assembled from the spools into an
 // AtomicOutputFile (atomic_file.h), under its name only when complete.
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -27,6 +28,7 @@
 #include "tetstream/stream/mesh_jobs.h"
 #include "tetstream/stream/progress.h"
 #include "tetstream/stream/vertex_numbering.h"
+#include "vtkhdf_file.h"
 #include "xml_text.h"
 
 namespace tetstream {
@@ -34,6 +36,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using detail::Spool;
+using detail::VtkHdfFile;
 using detail::xml_attribute;
 
 /// The output file (AtomicOutputFile: under its name only when committed).
@@ -613,6 +616,75 @@ void write_medit(const std::string& path, Spools& s) {
     out.commit();
 }
 
+// --- VTKHDF (HDF5), a partition a piece ---------------------------------------
+
+/// The datasets of a VTKHDF export (vtkhdf_file.h), created empty.
+struct VtkHdfArrays {
+    /// `tets` sizes the datasets' chunks (a leaf has about 1/5 of a point).
+    VtkHdfArrays(VtkHdfFile& f, const std::string& input, const TetsHeader& header, std::uint64_t partitions,
+                 std::uint64_t tets) {
+        using T = VtkHdfFile::Type;
+        point_counts = f.add_dataset("", "NumberOfPoints", T::i64, 1, partitions);
+        cell_counts = f.add_dataset("", "NumberOfCells", T::i64, 1, partitions);
+        connectivity_counts = f.add_dataset("", "NumberOfConnectivityIds", T::i64, 1, partitions);
+        points = f.add_dataset("", "Points", T::f64, 3, tets / 4);
+        types = f.add_dataset("", "Types", T::u8, 1, tets);
+        offsets = f.add_dataset("", "Offsets", T::i64, 1, tets);
+        connectivity = f.add_dataset("", "Connectivity", T::i64, 1, 4 * tets);
+        level = f.add_dataset("PointData", "level", T::i32, 1, tets / 4);
+        for (std::uint32_t a = 0; a < header.attribute_count; ++a)
+            attributes.push_back(f.add_dataset("PointData", attribute_name(input, header, a), T::f64, 1, tets / 4));
+        if (header.tagged) {
+            region = f.add_dataset("CellData", "region", T::i32, 1, tets);
+            element = f.add_dataset("CellData", "element", T::i64, 1, tets);
+        }
+    }
+    std::size_t point_counts, cell_counts, connectivity_counts, points, types, offsets, connectivity, level;
+    std::vector<std::size_t> attributes;
+    std::size_t region = 0, element = 0;  ///< tagged files only
+};
+
+/// Appends a spool of T values to dataset d.
+template <class T>
+void append_spool(VtkHdfFile& f, std::size_t d, Spool& spool) {
+    spool.for_each_block<T>([&](const T* values, std::size_t n) { f.append(d, values, n); });
+}
+
+/// Appends one partition: a piece's spools, numbered from 0 (the same
+/// cells as its .vtu: the tetrahedra, then a tagged file's triangles).
+void append_partition(VtkHdfFile& f, const VtkHdfArrays& a, Spools& s) {
+    TagSpools* tags = s.tags.get();
+    const std::uint64_t tets = s.tet_count, cells = tets + (tags ? tags->triangle_count : 0);
+    const std::int64_t counts[3] = {static_cast<std::int64_t>(s.point_count), static_cast<std::int64_t>(cells),
+                                    static_cast<std::int64_t>(4 * tets + 3 * (cells - tets))};
+    f.append(a.point_counts, &counts[0], 1);
+    f.append(a.cell_counts, &counts[1], 1);
+    f.append(a.connectivity_counts, &counts[2], 1);
+    append_spool<std::array<double, 3>>(f, a.points, s.points);
+    // Point numbers are below 2^63: their bits are the same as Int64.
+    append_spool<std::int64_t>(f, a.connectivity, s.connectivity);
+    if (tags) append_spool<std::int64_t>(f, a.connectivity, tags->triangles);
+    const auto to = [&](std::size_t d, std::size_t size) {
+        return [&f, d, size](const void* data, std::size_t bytes) { f.append(d, data, bytes / size); };
+    };
+    auto offsets = to(a.offsets, 8);
+    write_sequence<std::int64_t>(offsets, cells + 1, [&](std::uint64_t c) {
+        return static_cast<std::int64_t>(c <= tets ? 4 * c : 4 * tets + 3 * (c - tets));
+    });
+    auto types = to(a.types, 1);
+    write_sequence<std::uint8_t>(types, cells, [&](std::uint64_t c) {
+        return std::uint8_t(c < tets ? 10 : 5);  // VTK_TETRA, VTK_TRIANGLE
+    });
+    append_spool<std::int32_t>(f, a.level, s.levels);
+    for (std::size_t i = 0; i < a.attributes.size(); ++i)
+        append_spool<double>(f, a.attributes[i], *s.attribute[i]);
+    if (!tags) return;
+    append_spool<std::int32_t>(f, a.region, tags->regions);
+    append_spool<std::int32_t>(f, a.region, tags->triangle_tags);
+    append_spool<std::int64_t>(f, a.element, tags->elements);
+    append_spool<std::int64_t>(f, a.element, tags->triangle_elements);
+}
+
 /// The chunk ranges of a .pvtu's pieces: a dataset's parts (so ParaView
 /// reads each part in parallel), consecutive parts grouped past
 /// kMaxPieces; a file's chunks `per_piece` at a time.
@@ -700,14 +772,46 @@ PvtuShare write_pieces(TetsReader& in, const ExportOptions& o, const PvtuPlan& p
     return share;
 }
 
+/// export_mesh to .vtkhdf: the pieces a .pvtu would have, each a partition,
+/// appended as its last chunk is spooled. HDF5 writes the temporary by
+/// path; it gets the output's name once the file is closed.
+ExportReport export_vtkhdf(TetsReader& in, const ExportOptions& o) {
+    const std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges = piece_ranges(in, o.chunks_per_piece);
+    ExportReport report;
+    report.threads = pipeline_threads(o.threads);
+    report.pieces = ranges.size();
+    AtomicOutputFile output(o.output);
+    output.close_for_path_writer();
+    VtkHdfFile file(output.temporary(), o.output);
+    const VtkHdfArrays arrays(file, o.input, in.header(), ranges.size(), in.summary().tet_count);
+    ProgressThrottle progress(o.progress, "export", in.chunk_count());
+    spool_ranges(
+        in, ranges,
+        [&](std::size_t) {
+            return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count,
+                                            in.header().tagged);
+        },
+        [&](std::size_t, Spools& s) {
+            report.points += s.point_count;
+            report.tetrahedra += s.tet_count;
+            append_partition(file, arrays, s);
+        },
+        report, progress, o.threads);
+    progress.finish(0);
+    file.close();
+    output.commit();
+    return report;
+}
+
 }  // namespace
 
 ExportReport export_mesh(const ExportOptions& o) {
     TetsReader in(o.input);
     const std::string ext = detail::lowercase_extension(o.output);
-    if (ext != ".vtu" && ext != ".pvtu" && ext != ".msh" && ext != ".mesh")
+    if (ext != ".vtu" && ext != ".pvtu" && ext != ".vtkhdf" && ext != ".msh" && ext != ".mesh")
         throw SettingError(o.output + ": unknown output format '" + ext +
-                                    "' (expected .vtu, .pvtu, .msh or .mesh)");
+                           "' (expected .vtu, .pvtu, .vtkhdf, .msh or .mesh)");
+    if (ext == ".vtkhdf") return export_vtkhdf(in, o);
     if (ext != ".pvtu") {
         ExportReport report;
         report.threads = pipeline_threads(o.threads);

@@ -87,8 +87,8 @@ inline constexpr const char* kMeditLevelsComment = "# tetstream: vertex referenc
 
 struct ExportOptions {
     std::string input;                    ///< .tets
-    std::string output;                   ///< .vtu, .pvtu, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
-    std::uint64_t chunks_per_piece = 64;  ///< .pvtu: chunks per .vtu piece
+    std::string output;                   ///< .vtu, .pvtu, .vtkhdf, .msh (Gmsh 4.1 binary), .mesh (MEDIT ASCII)
+    std::uint64_t chunks_per_piece = 64;  ///< .pvtu, .vtkhdf: chunks per piece (partition)
     ProgressCallback progress;             ///< empty: silent (progress.h)
     unsigned threads = 0;                  ///< 0: every core (chunk_pipeline.h)
 };

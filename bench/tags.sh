@@ -8,12 +8,13 @@
 #    as `gen box` writes it (untagged, format 2.0), and the same box
 #    exported to .msh and imported (tagged: every tetrahedron names its
 #    element). Each refined toward the default sphere at --min-length H and
-#    its leaves exported to .vtu and .msh: wall time and peak memory
+#    its leaves exported to .vtu, .msh and .vtkhdf: wall time and peak memory
 #    (/usr/bin/time), bytes a leaf.
 # 2. The gmsh box with an inner ball of tests/stream_tags.cpp (box_ball.geo), meshed finer
 #    (two regions; four boundary tags: the two ends, floor and roof, and the
 #    sphere between the regions): import (matching the tagged triangles to
-#    faces), refine toward the sphere at --min-length H, export to .msh and .vtu.
+#    faces), refine toward the sphere at --min-length H, export to .msh, .vtu
+#    and .vtkhdf.
 # Work files go to a temporary directory, removed at exit.
 set -eu
 tetstream=$(realpath "${1:-build/ci/stream/tetstream}")
@@ -45,7 +46,8 @@ for kind in plain tagged; do
     echo "    $(bytes_a_leaf $kind.leaves.tets) bytes a leaf"
     timed "export $kind .vtu" "$tetstream" export $kind.leaves.tets -o $kind.vtu --threads "$threads"
     timed "export $kind .msh" "$tetstream" export $kind.leaves.tets -o $kind.msh --threads "$threads"
-    ls -l $kind.vtu $kind.msh | awk '{printf "    %s %.1f MB\n", $9, $5 / 1e6}'
+    timed "export $kind .vtkhdf" "$tetstream" export $kind.leaves.tets -o $kind.vtkhdf --threads "$threads"
+    ls -l $kind.vtu $kind.msh $kind.vtkhdf | awk '{printf "    %s %.1f MB\n", $9, $5 / 1e6}'
 done
 echo "== gmsh's box with an inner ball: two regions, four boundary tags"
 gmsh -3 -v 1 "$geo" -clmax 0.02 -o ball.msh -format msh41 -bin > /dev/null
@@ -57,3 +59,4 @@ timed "refine --split crossing" "$tetstream" refine ball.tets -o ball.leaves.tet
 echo "    $(bytes_a_leaf ball.leaves.tets) bytes a leaf"
 timed "export .msh" "$tetstream" export ball.leaves.tets -o ball.leaves.msh --threads "$threads"
 timed "export .vtu" "$tetstream" export ball.leaves.tets -o ball.leaves.vtu --threads "$threads"
+timed "export .vtkhdf" "$tetstream" export ball.leaves.tets -o ball.leaves.vtkhdf --threads "$threads"

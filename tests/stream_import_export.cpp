@@ -312,14 +312,15 @@ TEST_CASE("import_export: a damaged file's bytes are quoted escaped, and a .vtu'
         {"0 1 2 3", "99999999999", "offsets value 0 is not a whole number"},
         {"0 1 2 7", "4", "connectivity value 3 is not a whole number"},
     };
-    // Only second-order tetrahedra: refused, naming the cell type.
+    // Only cells of 4 nodes that say they are second-order tetrahedra (10
+    // nodes): refused, naming the cell type.
     o.input = write("quadratic.vtu", head +
                                          "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">0 1 2 3"
                                          "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">4"
                                          "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">24"
                                          "</DataArray>\n" +
                                          tail);
-    CHECK_THROWS_WITH(import_mesh(o), Catch::Contains("quadratic.vtu: no 4-node tetrahedra (1 other cells: VTK cell "
+    CHECK_THROWS_WITH(import_mesh(o), Catch::Contains("quadratic.vtu: no tetrahedra (1 other cells: VTK cell "
                                                       "type 24 (quadratic tetra): 1)"));
     CHECK_FALSE(fs::exists(o.output));
     for (const auto& c : cases) {

@@ -617,3 +617,66 @@ TEST_CASE("tags: node and element numbers beyond 2^32 come through import, refin
                    Catch::Contains("type 8 values " + std::to_string(element0) + " " + std::to_string(element0 + 1)));
     }
 }
+
+TEST_CASE("import: second-order meshes by their corners, and TetGen's .node, .ele and .face, keep the mesh and tags",
+          "[stream][tags][import]") {
+    const auto dir = test::work_dir("tags_other_inputs");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::string first = gmsh_ball(dir, "-format msh41");
+    const Measures input = measures(first);
+    const auto digest_of = [&](const std::string& in) {
+        const test::Run r = test::run(cli + " import " + in + " -o " + in + ".tets --quiet");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        return std::pair{test::content_digest((dir / (in + ".tets")).string()), r.output};
+    };
+    {  // gmsh's second-order mesh (tetrahedron10, triangle6) is its first-order mesh and a note
+        const std::string second = gmsh_ball(dir, "-format msh41 -order 2");
+        const auto [a, note] = digest_of(fs::path(second).filename().string());
+        CHECK(a == digest_of(fs::path(first).filename().string()).first);
+        CHECK_THAT(note, Catch::Contains(std::to_string(input.tetrahedra + input.triangles) +
+                                         " higher-order cells taken by their corners") &&
+                             Catch::Contains("gmsh type 11 (tetrahedron10): " + std::to_string(input.tetrahedra)));
+        // The same through meshio's .vtu (VTK_QUADRATIC_TETRA, VTK_QUADRATIC_TRIANGLE).
+        const test::Run w = test::run("cd " + dir.string() +
+                                      " && /usr/bin/python3 -c \"import meshio\n"
+                                      "for name, source in (('o1', '" +
+                                      first + "'), ('o2', '" + second +
+                                      "')):\n"
+                                      "    m = meshio.read(source); m.point_data = {}; m.cell_sets = {}\n"
+                                      "    meshio.write(name + '.vtu', m)\n\" 2>&1");
+        INFO(w.output);
+        REQUIRE(w.status == 0);
+        const auto [b, vtu_note] = digest_of("o2.vtu");
+        CHECK(b == digest_of("o1.vtu").first);
+        CHECK_THAT(vtu_note,
+                   Catch::Contains("VTK cell type 24 (quadratic tetra): " + std::to_string(input.tetrahedra)));
+    }
+    {  // TetGen: regions from the element attribute, boundaries from .face markers, a point attribute
+        REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/tetgen_files.py " + first +
+                          " " + (dir / "tg").string())
+                    .status == 0);
+        const test::Run r = test::run(cli + " import tg.ele -o tg.tets");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("2 regions, 4 boundaries; " + std::to_string(input.triangles) +
+                                             " tagged triangles") &&
+                                 Catch::Contains("point data: attribute0"));
+        REQUIRE(test::run(cli + " export tg.tets -o tg.msh --quiet").status == 0);
+        require_same_measures(input, measures((dir / "tg.msh").string()));
+        CHECK(digest_of("tg.node").first == test::content_digest((dir / "tg.tets").string()));
+        TetsReader t((dir / "tg.tets").string());
+        ChunkData c;
+        t.read_chunk(0, c);
+        for (const Vertex& v : c.vertices)
+            REQUIRE(v.attributes[0] == v.position[0] + 2 * v.position[1]);  // the same double, written to 17 digits
+        // A damaged .ele names its file, line and what is wrong.
+        std::ofstream(dir / "bad.node") << "4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n";
+        std::ofstream(dir / "bad.ele") << "# one tetrahedron\n1 4 0\n1 1 2 3 9\n";
+        const test::Run bad = test::run(cli + " import bad.ele -o bad.tets");
+        CHECK(bad.status != 0);
+        CHECK_THAT(bad.output,
+                   Catch::Contains("bad.ele: line 3: tetrahedron 1 refers to point 9, which is not defined"));
+        CHECK_FALSE(fs::exists(dir / "bad.tets"));
+    }
+}

@@ -1,4 +1,4 @@
-// tetstream import: a Gmsh, MEDIT or VTK mesh to .tets.
+// tetstream import: a Gmsh, MEDIT, VTK or TetGen mesh to .tets.
 #include <cstdio>
 #include <memory>
 
@@ -9,8 +9,8 @@
 namespace tetstream::cli {
 
 Subcommand add_import(CLI::App& app, Context& context) {
-    CLI::App* cmd =
-        app.add_subcommand("import", "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh or VTK .vtu mesh to .tets");
+    CLI::App* cmd = app.add_subcommand(
+        "import", "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh, VTK .vtu or TetGen .ele/.node mesh to .tets");
     auto imp = std::make_shared<ImportOptions>();
     cmd->add_option("input", imp->input, "Input mesh")->required()->check(CLI::ExistingFile);
     cmd->add_option("-o,--output", imp->output, "Output .tets file")->required();
@@ -20,7 +20,7 @@ Subcommand add_import(CLI::App& app, Context& context) {
     context.add_common(cmd);
     return {cmd, [imp, &context] {
                 require_extension(imp->output, ".tets", "import writes .tets files");
-                check_files({{imp->input}, {imp->output}}, context.report_path);
+                check_files({import_input_files(imp->input), {imp->output}}, context.report_path);
                 imp->generator = context.generator;
                 imp->progress = progress_unless(context.quiet);
                 const ImportReport r = import_mesh(*imp);
@@ -56,8 +56,16 @@ Subcommand add_import(CLI::App& app, Context& context) {
                                  "tetstream import: %s: %llu tagged triangles repeat an earlier one: the "
                                  "first one's tag is kept\n",
                                  imp->input.c_str(), static_cast<unsigned long long>(r.duplicate_triangles));
+                if (r.high_order_cells) {
+                    std::fprintf(stderr,
+                                 "tetstream import: %s: %llu higher-order cells taken by their corners (their other "
+                                 "nodes dropped: the refined mesh is linear):\n",
+                                 imp->input.c_str(), static_cast<unsigned long long>(r.high_order_cells));
+                    for (const auto& k : r.high_order_kinds)
+                        std::fprintf(stderr, "  %s\n", k.c_str());
+                }
                 if (r.other_cells) {
-                    std::fprintf(stderr, "tetstream import: %s: skipped %llu cells that are not 4-node tetrahedra:\n",
+                    std::fprintf(stderr, "tetstream import: %s: skipped %llu cells that are not tetrahedra:\n",
                                  imp->input.c_str(), static_cast<unsigned long long>(r.other_cells));
                     for (const auto& k : r.other_cell_kinds)
                         std::fprintf(stderr, "  %s\n", k.c_str());

@@ -28,6 +28,8 @@ json import_report_json(const ImportOptions& o, const ImportReport& r) {
             {"reoriented", r.reoriented},
             {"skipped_cells", r.other_cells},
             {"skipped_cell_kinds", r.other_cell_kinds},
+            {"high_order_cells", r.high_order_cells},
+            {"high_order_cell_kinds", r.high_order_kinds},
             {"regions", r.regions},
             {"boundaries", r.boundaries},
             {"boundary_triangles", r.boundary_triangles},

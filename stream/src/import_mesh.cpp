@@ -169,6 +169,7 @@ struct RawMesh {
     std::vector<std::uint64_t> triangle_elements;                          ///< for messages
     std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> names;  ///< (dimension, tag): name
     std::map<std::string, std::uint64_t> other;                            ///< skipped cells by kind
+    std::map<std::string, std::uint64_t> high_order;                       ///< kept by their corners, by kind
     /// Point data: at most kMaxVertexAttributes values a node, named; a
     /// vector field's components are NAME.x, NAME.y, NAME.z.
     std::vector<std::string> field_names;
@@ -256,14 +257,32 @@ void read_physical_names(Source& src, RawMesh& mesh) {
     }
 }
 
-/// Keeps a Gmsh element: a tetrahedron in its region, a triangle with a
-/// physical tag as a boundary.
+/// The corners of a Gmsh element type import keeps: 4 for tetrahedra, 3
+/// for triangles, 0 for the others. Second- and third-order tetrahedra and
+/// triangles (types 11, 29; 9, 21) list their corners first, as the
+/// first-order ones do: they are kept by their corners.
+int gmsh_corners(int type) {
+    return type == 4 || type == 11 || type == 29 ? 4 : type == 2 || type == 9 || type == 21 ? 3 : 0;
+}
+
+/// Whether import keeps a Gmsh element: every tetrahedron, a triangle with
+/// a physical tag.
+bool gmsh_kept(int type, std::uint32_t physical) {
+    const int corners = gmsh_corners(type);
+    return corners == 4 || (corners == 3 && physical);
+}
+
+std::string gmsh_kind(int type);
+
+/// Keeps a Gmsh element gmsh_kept() takes: a tetrahedron in its region, a
+/// triangle with a physical tag as a boundary; `v` its corners.
 void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v, std::uint64_t element,
                   std::uint32_t physical) {
-    if (type == 4)
+    if (gmsh_corners(type) == 4)
         mesh.add_tet(v, element, physical);
-    else if (type == 2 && physical)
+    else
         mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
+    if (type != 4 && type != 2) mesh.high_order[gmsh_kind(type)] += 1;
 }
 
 /// Nodes of Gmsh element types (the ones Gmsh writes for meshes).
@@ -277,8 +296,9 @@ int gmsh_nodes(int type) {
 }
 std::string gmsh_kind(int type) {
     static const std::map<int, std::string> name{
-        {1, "line"},    {2, "triangle"}, {3, "quadrangle"}, {4, "tetrahedron"},    {5, "hexahedron"}, {6, "prism"},
-        {7, "pyramid"}, {8, "line3"},    {9, "triangle6"},  {11, "tetrahedron10"}, {15, "point"}};
+        {1, "line"},   {2, "triangle"},    {3, "quadrangle"},    {4, "tetrahedron"}, {5, "hexahedron"},
+        {6, "prism"},  {7, "pyramid"},     {8, "line3"},         {9, "triangle6"},   {11, "tetrahedron10"},
+        {15, "point"}, {21, "triangle10"}, {29, "tetrahedron20"}};
     auto it = name.find(type);
     return "gmsh type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
 }
@@ -294,7 +314,9 @@ std::string vtk_kind(int type) {
                                                  {14, "pyramid"},
                                                  {22, "quadratic triangle"},
                                                  {24, "quadratic tetra"},
-                                                 {25, "quadratic hexahedron"}};
+                                                 {25, "quadratic hexahedron"},
+                                                 {69, "Lagrange triangle"},
+                                                 {71, "Lagrange tetrahedron"}};
     auto it = name.find(type);
     return "VTK cell type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
 }
@@ -524,7 +546,7 @@ void read_msh(Source& src, RawMesh& mesh) {
                     }
                     const auto physical = physicals.find({dim, entity});
                     const std::uint32_t region = physical == physicals.end() ? 0 : physical->second;
-                    const bool kept = type == 4 || (type == 2 && region);
+                    const bool kept = gmsh_kept(type, region);
                     if (!kept) mesh.other[gmsh_kind(type)] += n;
                     const int per = gmsh_nodes(type);
                     if (per < 0) src.fail("unknown element type " + std::to_string(type), binary);
@@ -536,7 +558,7 @@ void read_msh(Source& src, RawMesh& mesh) {
                         for (int k = 0; k < per; ++k) {
                             const std::uint64_t node =
                                 binary ? src.binary<std::uint64_t>("node") : src.number<std::uint64_t>("node");
-                            if (kept) v[k] = nodes.find(src, node, tag, binary);
+                            if (kept && k < 4) v[k] = nodes.find(src, node, tag, binary);
                         }
                         if (kept) keep_element(mesh, type, v, tag, region);
                     }
@@ -559,11 +581,11 @@ void read_msh(Source& src, RawMesh& mesh) {
                                 const std::int32_t value = src.binary<std::int32_t>("element tag list");
                                 if (t == 0) physical = tag_value(src, value, "physical tag", true);
                             }
-                            const bool kept = type == 4 || (type == 2 && physical);
+                            const bool kept = gmsh_kept(type, physical);
                             std::array<std::uint64_t, 4> v{};
                             for (int k = 0; k < per; ++k) {
                                 const auto node = static_cast<std::uint64_t>(src.binary<std::int32_t>("node"));
-                                if (kept) v[k] = nodes.find(src, node, tag, true);
+                                if (kept && k < 4) v[k] = nodes.find(src, node, tag, true);
                             }
                             if (kept)
                                 keep_element(mesh, type, v, tag, physical);
@@ -584,11 +606,11 @@ void read_msh(Source& src, RawMesh& mesh) {
                         }
                         const int per = gmsh_nodes(type);
                         if (per < 0) src.fail("unknown element type " + std::to_string(type));
-                        const bool kept = type == 4 || (type == 2 && physical);
+                        const bool kept = gmsh_kept(type, physical);
                         std::array<std::uint64_t, 4> v{};
                         for (int k = 0; k < per; ++k) {
                             const auto node = src.number<std::uint64_t>("node");
-                            if (kept) v[k] = nodes.find(src, node, tag, false);
+                            if (kept && k < 4) v[k] = nodes.find(src, node, tag, false);
                         }
                         if (kept)
                             keep_element(mesh, type, v, tag, physical);
@@ -603,6 +625,160 @@ void read_msh(Source& src, RawMesh& mesh) {
         }
     }
     if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
+}
+
+// --- TetGen .node / .ele / .face ---------------------------------------------
+
+/// STEM of STEM.ele or STEM.node.
+std::string tetgen_stem(const std::string& input) {
+    return input.substr(0, input.size() - detail::lowercase_extension(input).size());
+}
+
+/// The next line's words, '#' comments and blank lines skipped; empty at
+/// the end of the file. `src.pos` is left at the line's start until the
+/// next call, so a failure names that line.
+std::vector<std::string> line_words(Source& src, std::size_t& next) {
+    const std::string& d = src.data();
+    while (next < d.size()) {
+        src.pos = next;
+        std::size_t end = d.find('\n', next);
+        if (end == std::string::npos) end = d.size();
+        next = end + 1;
+        std::vector<std::string> words;
+        std::size_t i = src.pos;
+        while (i < end && d[i] != '#') {
+            while (i < end && std::isspace(static_cast<unsigned char>(d[i])))
+                ++i;
+            const std::size_t start = i;
+            while (i < end && d[i] != '#' && !std::isspace(static_cast<unsigned char>(d[i])))
+                ++i;
+            if (i > start) words.push_back(d.substr(start, i - start));
+        }
+        if (!words.empty()) return words;
+    }
+    return {};
+}
+
+/// A word of a TetGen line as T, or a failure naming `what`.
+template <class T>
+T word_value(Source& src, const std::string& w, const char* what) {
+    T v{};
+    const char* last = w.data() + w.size();
+    auto [p, ec] = std::from_chars(w.data() + (w[0] == '+' ? 1 : 0), last, v);
+    if (ec != std::errc() || p != last) src.fail(std::string("expected ") + what + ", found '" + w.substr(0, 40) + "'");
+    return v;
+}
+
+/// A TetGen file's lines after its first: `count` of at least `words` words.
+template <class Each>
+void tetgen_records(Source& src, std::size_t& next, std::uint64_t count, std::size_t words, const char* what,
+                    Each&& each) {
+    if (count > src.data().size()) src.fail(std::string(what) + " count exceeds the file");
+    for (std::uint64_t i = 0; i < count; ++i) {
+        const std::vector<std::string> w = line_words(src, next);
+        if (w.empty())
+            src.fail("the file ends after " + std::to_string(i) + " of its " + std::to_string(count) + " " + what);
+        if (w.size() < words)
+            src.fail(std::string(what) + " " + w[0] + " has " + std::to_string(w.size()) + " numbers, not " +
+                     std::to_string(words));
+        each(i, w);
+    }
+}
+
+/// TetGen's .node: points numbered from the first one's number on, with
+/// their attributes (point data "attribute0", ...). Returns that number.
+std::uint64_t read_tetgen_nodes(Source& src, RawMesh& mesh) {
+    std::size_t next = 0;
+    const std::vector<std::string> head = line_words(src, next);
+    if (head.size() < 2) src.fail("expected '<points> 3 <attributes> <markers>'");
+    const auto count = word_value<std::uint64_t>(src, head[0], "a point count");
+    if (word_value<int>(src, head[1], "the dimension") != 3) src.fail("dimension " + head[1] + ": only 3-D points");
+    const auto attributes = head.size() > 2 ? word_value<std::uint32_t>(src, head[2], "an attribute count") : 0u;
+    if (attributes > 1024) src.fail(head[2] + " attributes a point (at most 1024)");
+    std::vector<bool> kept(attributes);
+    for (std::uint32_t a = 0; a < attributes; ++a)
+        kept[a] = mesh.add_field("attribute" + std::to_string(a), 1);
+    std::uint64_t first = 0;
+    mesh.nodes.reserve(count);
+    tetgen_records(src, next, count, 4 + attributes, "points", [&](std::uint64_t i, const std::vector<std::string>& w) {
+        const auto number = word_value<std::uint64_t>(src, w[0], "a point number");
+        if (i == 0) first = number;
+        if (number != first + i)
+            src.fail("point " + w[0] + " follows point " + std::to_string(first + i - 1) +
+                     ": TetGen numbers its points consecutively");
+        Vec3 x;
+        for (int c = 0; c < 3; ++c) {
+            x[c] = word_value<double>(src, w[1 + c], "a coordinate");
+            if (!is_coordinate_in_range(x[c])) src.fail("point " + w[0] + out_of_range(x[c]));
+        }
+        mesh.nodes.push_back(x);
+        if (!mesh.field_names.empty()) mesh.fields.emplace_back();
+        std::size_t field = 0;
+        for (std::uint32_t a = 0; a < attributes; ++a)
+            if (kept[a]) mesh.fields.back()[field++] = word_value<double>(src, w[4 + a], "an attribute");
+    });
+    return first;
+}
+
+/// TetGen's .ele (tetrahedra of 4 or 10 nodes, corners first; the first
+/// attribute, TetGen's region attribute, as the region) and .face (a
+/// triangle with a boundary marker above 0 tags the faces it lies on).
+void read_tetgen_cells(Source& src, RawMesh& mesh, std::uint64_t first, bool faces) {
+    std::size_t next = 0;
+    const std::vector<std::string> head = line_words(src, next);
+    if (head.size() < (faces ? 1u : 2u))
+        src.fail(faces ? "expected '<faces> <markers>'" : "expected '<tetrahedra> <nodes> <attributes>'");
+    const auto count = word_value<std::uint64_t>(src, head[0], faces ? "a face count" : "a tetrahedron count");
+    const int nodes = faces ? 3 : word_value<int>(src, head[1], "nodes a tetrahedron");
+    if (!faces && nodes != 4 && nodes != 10) src.fail("tetrahedra of " + head[1] + " nodes (TetGen writes 4 or 10)");
+    const bool marked = faces && head.size() > 1 && word_value<int>(src, head[1], "a marker count") > 0;
+    const bool regions = !faces && head.size() > 2 && word_value<int>(src, head[2], "an attribute count") > 0;
+    const std::size_t words = 1 + std::size_t(nodes) + (marked || regions ? 1 : 0);
+    auto node = [&](const std::string& w, const std::string& cell) {
+        const auto n = word_value<std::uint64_t>(src, w, "a point number");
+        if (n < first || n - first >= mesh.nodes.size())
+            src.fail(cell + " refers to point " + w + ", which is not defined");
+        return n - first;
+    };
+    tetgen_records(
+        src, next, count, words, faces ? "faces" : "tetrahedra", [&](std::uint64_t, const std::vector<std::string>& w) {
+            const auto element = word_value<std::uint64_t>(src, w[0], "an element number");
+            const std::string cell = (faces ? "face " : "tetrahedron ") + w[0];
+            const std::string& tag_word = w[1 + std::size_t(nodes)];
+            if (faces) {
+                const long long marker = marked ? word_value<long long>(src, tag_word, "a marker") : 0;
+                if (marker > 0)
+                    mesh.add_triangle({node(w[1], cell), node(w[2], cell), node(w[3], cell)}, element,
+                                      tag_value(src, marker, "boundary marker"));
+                return;
+            }
+            std::uint32_t region = 0;
+            if (regions) {
+                const double a = word_value<double>(src, tag_word, "a region attribute");
+                if (!(a == std::floor(a) && std::fabs(a) < 1e18))
+                    src.fail(cell + " has region attribute " + tag_word + ", not a whole number");
+                region = tag_value(src, static_cast<long long>(a), "region attribute");
+            }
+            mesh.add_tet({node(w[1], cell), node(w[2], cell), node(w[3], cell), node(w[4], cell)}, element, region);
+        });
+    if (!faces && nodes == 10 && count) mesh.high_order["TetGen 10-node tetrahedron"] += count;
+}
+
+/// A TetGen mesh: STEM.node and STEM.ele, and STEM.face where there is one.
+void read_tetgen(const std::string& stem, RawMesh& mesh) {
+    std::uint64_t first = 0;
+    {
+        Source nodes(stem + ".node");
+        first = read_tetgen_nodes(nodes, mesh);
+    }
+    {
+        Source tets(stem + ".ele");
+        read_tetgen_cells(tets, mesh, first, false);
+    }
+    if (fs::exists(stem + ".face")) {
+        Source faces(stem + ".face");
+        read_tetgen_cells(faces, mesh, first, true);
+    }
 }
 
 /// The N 1-based vertex indices of MEDIT element i (a `what`), 0-based.
@@ -654,25 +830,34 @@ void read_medit(Source& src, RawMesh& mesh) {
                 mesh.nodes.push_back(x);
                 if (levels) mesh.levels.push_back(level_value(src, double(reference), i + 1, false));
             }
-        } else if (keyword == "Tetrahedra") {
-            if (!have_vertices) src.fail("Tetrahedra before Vertices");
+        } else if (keyword == "Tetrahedra" || keyword == "TetrahedraP2") {
+            // P2: the four corners, then the six mid-edge vertices, dropped.
+            if (!have_vertices) src.fail(keyword + " before Vertices");
+            const int mid_edge = keyword == "TetrahedraP2" ? 6 : 0;
             const auto n = src.number<std::uint64_t>("tetrahedron count");
             if (n > src.data().size()) src.fail("tetrahedron count exceeds the file");
             for (std::uint64_t i = 0; i < n; ++i) {
                 const auto v = medit_corners<4>(src, mesh, "tetrahedron", i);
+                for (int k = 0; k < mid_edge; ++k)
+                    src.number<std::uint64_t>("vertex index");
                 mesh.add_tet(v, i + 1, tag_value(src, src.number<long long>("tetrahedron reference"), "reference"));
             }
-        } else if (keyword == "Triangles") {
-            if (!have_vertices) src.fail("Triangles before Vertices");
+            if (mid_edge && n) mesh.high_order[keyword] += n;
+        } else if (keyword == "Triangles" || keyword == "TrianglesP2") {
+            if (!have_vertices) src.fail(keyword + " before Vertices");
+            const int mid_edge = keyword == "TrianglesP2" ? 3 : 0;
             const auto n = src.number<std::uint64_t>("triangle count");
             if (n > src.data().size()) src.fail("triangle count exceeds the file");
             for (std::uint64_t i = 0; i < n; ++i) {
                 const auto v = medit_corners<3>(src, mesh, "triangle", i);
+                for (int k = 0; k < mid_edge; ++k)
+                    src.number<std::uint64_t>("vertex index");
                 const std::uint32_t ref = tag_value(src, src.number<long long>("triangle reference"), "reference");
                 if (ref)
                     mesh.add_triangle(v, i + 1, ref);
                 else
-                    mesh.other["Triangles"] += 1;
+                    mesh.other[keyword] += 1;
+                if (ref && mid_edge) mesh.high_order[keyword] += 1;
             }
         } else if (auto it = skip_ints.find(keyword); it != skip_ints.end()) {
             const auto n = src.number<std::uint64_t>("count");
@@ -908,16 +1093,22 @@ void read_vtu(Source& src, RawMesh& mesh) {
             }
         };
         const std::uint64_t element = elements.empty() ? c : static_cast<std::uint64_t>(elements[c]);
-        if (types[c] == 10 && end - start == 4) {
+        // Quadratic (24, 22) and Lagrange (71, 69) cells list their corners
+        // first: they are kept by their corners.
+        const std::uint64_t n = end - start;
+        const auto type = static_cast<std::uint8_t>(types[c]);
+        if ((type == 10 && n == 4) || (type == 24 && n == 10) || (type == 71 && n >= 10)) {
             std::array<std::uint64_t, 4> v;
             corners(v);
             mesh.add_tet(v, element, region_of(c));
-        } else if (types[c] == 5 && end - start == 3 && region_of(c)) {
+            if (type != 10) mesh.high_order[vtk_kind(type)] += 1;
+        } else if (((type == 5 && n == 3) || (type == 22 && n == 6) || (type == 69 && n >= 6)) && region_of(c)) {
             std::array<std::uint64_t, 3> v;
             corners(v);
             mesh.add_triangle(v, element, region_of(c));
+            if (type != 5) mesh.high_order[vtk_kind(type)] += 1;
         } else {
-            mesh.other[vtk_kind(int(types[c]))] += 1;
+            mesh.other[vtk_kind(type)] += 1;
         }
         start = end;
     }
@@ -994,15 +1185,28 @@ std::vector<TagName> tag_list(const RawMesh& mesh, const std::vector<OriginTags>
 
 }  // namespace
 
+std::vector<std::string> import_input_files(const std::string& input) {
+    const std::string ext = detail::lowercase_extension(input);
+    if (ext != ".ele" && ext != ".node") return {input};
+    const std::string stem = tetgen_stem(input);
+    std::vector<std::string> files{stem + ".node", stem + ".ele"};
+    if (fs::exists(stem + ".face")) files.push_back(stem + ".face");
+    return files;
+}
+
 ImportReport import_mesh(const ImportOptions& o) {
     if (o.chunk_tets == 0 || o.chunk_tets > kMaxChunkTets)
         throw SettingError("tetrahedra a chunk must be between 1 and " + std::to_string(kMaxChunkTets));
     const std::string ext = detail::lowercase_extension(o.input);
-    if (ext != ".msh" && ext != ".mesh" && ext != ".vtu")
-        throw SettingError(o.input + ": unknown input format '" + ext + "' (expected .msh, .mesh or .vtu)");
+    const bool tetgen = ext == ".ele" || ext == ".node";
+    if (ext != ".msh" && ext != ".mesh" && ext != ".vtu" && !tetgen)
+        throw SettingError(o.input + ": unknown input format '" + ext +
+                           "' (expected .msh, .mesh, .vtu, or TetGen's .ele or .node)");
     const auto start = std::chrono::steady_clock::now();
     RawMesh mesh;
-    {
+    if (tetgen) {
+        read_tetgen(tetgen_stem(o.input), mesh);
+    } else {
         Source src(o.input);
         if (ext == ".msh") read_msh(src, mesh);
         if (ext == ".mesh") read_medit(src, mesh);
@@ -1022,14 +1226,18 @@ ImportReport import_mesh(const ImportOptions& o) {
         report.other_cells += count;
         report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
     }
+    for (const auto& [kind, count] : mesh.high_order) {
+        report.high_order_cells += count;
+        report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
+    }
     if (mesh.tets.empty()) {
         // Name what was there: a mesh of second-order tetrahedra, say, is
         // refused by name, not as an empty file.
         std::string kinds;
         for (const std::string& k : report.other_cell_kinds)
             kinds += (kinds.empty() ? ": " : ", ") + k;
-        throw FormatError(o.input + ": no 4-node tetrahedra (" + std::to_string(report.other_cells) + " other cells" +
-                          kinds + ")");
+        throw FormatError(o.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells" + kinds +
+                          ")");
     }
 
     // Orientation: flip negative tetrahedra, refuse degenerate ones.

@@ -38,7 +38,7 @@ TetsSummary gen_box(const GenBoxOptions& options);
 
 struct ImportOptions {
     std::string input;   ///< .msh (Gmsh 4.1 / 2.2, ASCII or binary), .mesh (MEDIT ASCII), .vtu (ASCII, base64 or raw;
-                         ///< zlib or none)
+                         ///< zlib or none), TetGen's STEM.ele or STEM.node (with STEM.node, .ele and .face)
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;
@@ -52,6 +52,10 @@ struct ImportReport {
     std::uint64_t reoriented = 0;               ///< negatively oriented in the file, flipped
     std::uint64_t other_cells = 0;              ///< cells that are not 4-node tetrahedra, skipped
     std::vector<std::string> other_cell_kinds;  ///< "type 2 (triangle): 1234", ...
+    /// Second- and higher-order tetrahedra and tagged triangles, kept by
+    /// their corners (their other nodes dropped: the leaves are linear).
+    std::uint64_t high_order_cells = 0;
+    std::vector<std::string> high_order_kinds;  ///< "gmsh type 11 (tetrahedron10): 1443", ...
     std::uint64_t regions = 0;                  ///< region tags used or named (dimension 3)
     std::uint64_t boundaries = 0;               ///< boundary tags used or named (dimension 2)
     std::uint64_t boundary_triangles = 0;       ///< tagged triangles found on tetrahedra's faces
@@ -77,6 +81,10 @@ struct ImportReport {
 /// non-finite coordinate or a malformed file is an error naming the file
 /// and the line or byte.
 ImportReport import_mesh(const ImportOptions& options);
+
+/// The files import_mesh reads for `input`: itself, or for TetGen's STEM.ele
+/// or STEM.node, STEM.node, STEM.ele and STEM.face where there is one.
+std::vector<std::string> import_input_files(const std::string& input);
 
 // --- export ----------------------------------------------------------------
 

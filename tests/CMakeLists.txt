@@ -72,14 +72,14 @@ if(TARGET tetstream-mpi)
 endif()
 # Under the sanitizers: OpenVDB's own leak on a damaged file's error path
 # (lsan.supp) is not ours to report.
-set(TETSTREAM_TEST_ENVIRONMENT "")
-if(TETSTREAM_SANITIZE)
-  set(TETSTREAM_TEST_ENVIRONMENT "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
-endif()
 # A test whose name ctest cuts (at a ';') runs no test case and would pass:
 # "No tests ran" fails it.
-catch_discover_tests(tetstream_tests PROPERTIES ENVIRONMENT "${TETSTREAM_TEST_ENVIRONMENT}" FAIL_REGULAR_EXPRESSION
-                     "No tests ran")
+set(TETSTREAM_TEST_PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
+if(TETSTREAM_SANITIZE)
+  list(APPEND TETSTREAM_TEST_PROPERTIES ENVIRONMENT
+       "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")
+endif()
+catch_discover_tests(tetstream_tests PROPERTIES ${TETSTREAM_TEST_PROPERTIES})
 
 # The command-line program: its checks must pass and its errors be clear.
 add_test(NAME cli.version COMMAND tetstream --version)

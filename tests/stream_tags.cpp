@@ -508,8 +508,10 @@ TEST_CASE(
     }
 }
 
-TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appended, zlib) give the same tagged mesh",
-          "[stream][tags][fields][import]") {
+TEST_CASE(
+    "import: the .vtu and legacy .vtk files meshio and VTK write (base64, appended, zlib, binary, ASCII) give the same "
+    "tagged mesh",
+    "[stream][tags][fields][import]") {
     const auto dir = test::work_dir("vtu_encodings");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
     const std::string msh = gmsh_ball(dir, "-format msh41");
@@ -532,6 +534,15 @@ TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appen
                   "write('vtk_raw_zlib.vtu', lambda w: w.SetEncodeAppendedData(0))\n"
                   "write('vtk_inline64.vtu', lambda w: (w.SetDataModeToBinary(), w.SetHeaderTypeToUInt64()))\n"
                   "write('vtk_raw.vtu', lambda w: (w.SetEncodeAppendedData(0), w.SetCompressorTypeToNone()))\n"
+                  "meshio.write('meshio_binary.vtk', m)\n"
+                  "meshio.write('meshio_ascii.vtk', m, binary=False)\n"
+                  "def legacy(name, setup):\n"
+                  "    w = vtk.vtkUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(name)\n"
+                  "    setup(w); assert w.Write() == 1\n"
+                  "legacy('vtk51_binary.vtk', lambda w: w.SetFileTypeToBinary())\n"
+                  "legacy('vtk42_binary.vtk', lambda w: (w.SetFileVersion(42), w.SetFileTypeToBinary()))\n"
+                  "legacy('vtk51_ascii.vtk', lambda w: None)\n"
+                  "legacy('vtk42_ascii.vtk', lambda w: w.SetFileVersion(42))\n"
                   "t = open('vtk_default.vtu', 'rb').read(); i = t.find(b'<AppendedData')\n"
                   "print(t[:160], t[i:i + 40])\n\"");
     INFO(w.output);
@@ -539,16 +550,40 @@ TEST_CASE("import: the .vtu files meshio and VTK write by default (base64, appen
     CHECK_THAT(w.output, Catch::Contains("vtkZLibDataCompressor") && Catch::Contains("base64"));
     REQUIRE(test::run(cli + " import ascii.vtu -o ascii.tets --quiet").status == 0);
     const std::string reference = test::content_digest((dir / "ascii.tets").string());
+    // And legacy .vtk, binary (big-endian) and meshio's ASCII (17 digits).
     for (const std::string name :
-         {"meshio_zlib", "meshio_base64", "vtk_default", "vtk_raw_zlib", "vtk_inline64", "vtk_raw"}) {
+         {"meshio_zlib.vtu", "meshio_base64.vtu", "vtk_default.vtu", "vtk_raw_zlib.vtu", "vtk_inline64.vtu",
+          "vtk_raw.vtu", "meshio_binary.vtk", "meshio_ascii.vtk", "vtk51_binary.vtk", "vtk42_binary.vtk"}) {
         INFO(name);
-        const test::Run r = test::run(cli + " import " + name + ".vtu -o " + name + ".tets --quiet");
+        const test::Run r = test::run(cli + " import " + name + " -o " + name + ".tets --quiet");
         INFO(r.output);
         REQUIRE(r.status == 0);
         CHECK_THAT(r.output, Catch::Contains("2 regions") && Catch::Contains("point data: v.x, v.y, v.z"));
         // The same tetrahedra, elements, regions, faces, positions and
         // field values, bit for bit.
         CHECK(test::content_digest((dir / (name + ".tets")).string()) == reference);
+    }
+    // VTK's ASCII legacy writer prints 11 digits: the same mesh and tags,
+    // positions to 1e-10.
+    for (const std::string name : {"vtk51_ascii.vtk", "vtk42_ascii.vtk"}) {
+        INFO(name);
+        const test::Run r = test::run(cli + " import " + name + " -o " + name + ".tets");
+        INFO(r.output);
+        REQUIRE(r.status == 0);
+        CHECK_THAT(r.output, Catch::Contains("1443 tetrahedra, 418 vertices") &&
+                                 Catch::Contains("2 regions, 4 boundaries; 464 tagged triangles"));
+    }
+    {  // a legacy file cut short names the file, the byte and the array
+        std::string text;
+        {
+            std::ifstream in(dir / "vtk51_binary.vtk", std::ios::binary);
+            text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+        }
+        std::ofstream(dir / "short.vtk", std::ios::binary) << text.substr(0, text.find("CONNECTIVITY") + 100);
+        const test::Run bad = test::run(cli + " import short.vtk -o short.tets --quiet");
+        CHECK(bad.status != 0);
+        CHECK_THAT(bad.output, Catch::Contains("short.vtk: byte ") && Catch::Contains("CONNECTIVITY: the file ends"));
+        CHECK_FALSE(fs::exists(dir / "short.tets"));
     }
     SECTION("a damaged compressed block and LZ4 are refused by name") {
         std::string text;

@@ -10,7 +10,8 @@ namespace tetstream::cli {
 
 Subcommand add_import(CLI::App& app, Context& context) {
     CLI::App* cmd = app.add_subcommand(
-        "import", "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh, VTK .vtu or TetGen .ele/.node mesh to .tets");
+        "import",
+        "Convert a Gmsh .msh (4.1, 2.2), MEDIT .mesh, VTK .vtu or legacy .vtk, or TetGen .ele/.node mesh to .tets");
     auto imp = std::make_shared<ImportOptions>();
     cmd->add_option("input", imp->input, "Input mesh")->required()->check(CLI::ExistingFile);
     cmd->add_option("-o,--output", imp->output, "Output .tets file")->required();

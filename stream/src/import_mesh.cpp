@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <unordered_map>
@@ -899,6 +900,120 @@ double binary_value(const std::string& type, const char* p) {
     return as(std::int8_t{});
 }
 
+// --- VTK unstructured grids: .vtu and legacy .vtk ----------------------------
+
+/// Integer arrays read as doubles: a fraction, a sign or a value past `most`
+/// is an error, never truncated.
+void require_whole(Source& src, const std::vector<double>& values, const std::string& name, double most) {
+    for (std::size_t i = 0; i < values.size(); ++i)
+        if (!(values[i] >= 0 && values[i] <= most && values[i] == std::floor(values[i])))
+            src.fail(name + " value " + std::to_string(i) + " is not a whole number in 0.." +
+                     std::to_string(static_cast<std::uint64_t>(most)));
+}
+
+/// A VTK unstructured grid as its arrays, whichever file it came from: the
+/// points, each cell's end in the connectivity, the types; its point and
+/// cell arrays by name and components, read when asked for.
+struct VtkGrid {
+    std::uint64_t points = 0, cells = 0;
+    std::vector<double> xyz, ends, types, connectivity;
+    std::vector<std::pair<std::string, int>> point_arrays, cell_arrays;
+    std::function<std::vector<double>(const std::string&, std::uint64_t)> point_array, cell_array;
+};
+
+/// Point data: `level` gives the points' levels (what export writes), every
+/// other array of 1 or 3 components a field.
+void add_vtk_point_data(Source& src, const VtkGrid& g, RawMesh& mesh) {
+    const std::uint64_t np = g.points;
+    for (const auto& [name, components] : g.point_arrays) {
+        if (name == "level" && components == 1) {
+            const std::vector<double> level = g.point_array(name, np);
+            mesh.levels.resize(np);
+            for (std::uint64_t i = 0; i < np; ++i)
+                mesh.levels[i] = level_value(src, level[i], i, false);
+            continue;
+        }
+        const std::size_t first = mesh.field_names.size();
+        if (components < 1 || components > 9) src.fail("point array '" + name + "' has a bad number of components");
+        if (!mesh.add_field(name.empty() ? "field" : name, components)) continue;
+        const std::vector<double> values = g.point_array(name, np * std::uint64_t(components));
+        for (std::uint64_t i = 0; i < np; ++i)
+            for (int c = 0; c < components; ++c) {
+                const double v = values[i * std::uint64_t(components) + std::uint64_t(c)];
+                if (!std::isfinite(v))
+                    src.fail("point array '" + name + "': point " + std::to_string(i) + " has a non-finite value");
+                mesh.fields[i][first + std::size_t(c)] = v;
+            }
+    }
+}
+
+/// Adds a VTK grid's points, point data, tetrahedra and tagged triangles:
+/// regions (and boundaries, on triangles) from the first integer cell array
+/// of a known name (tetstream's own export, meshio's, VTK's), element
+/// numbers from `element` or the cell index.
+void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
+    const std::uint64_t np = g.points, nc = g.cells;
+    if (np == 0 && !g.connectivity.empty()) src.fail("the cells refer to points, and there are none");
+    require_whole(src, g.ends, "offsets", double(g.connectivity.size()));
+    require_whole(src, g.types, "types", 255);
+    require_whole(src, g.connectivity, "connectivity", double(np ? np - 1 : 0));
+    for (std::uint64_t i = 0; i < np; ++i) {
+        const Vec3 x{g.xyz[3 * i], g.xyz[3 * i + 1], g.xyz[3 * i + 2]};
+        for (double c : x)
+            if (!is_coordinate_in_range(c)) src.fail("point " + std::to_string(i) + out_of_range(c));
+        mesh.nodes.push_back(x);
+    }
+    add_vtk_point_data(src, g, mesh);
+    auto has = [&](const std::string& name) {
+        return std::any_of(g.cell_arrays.begin(), g.cell_arrays.end(), [&](const auto& a) { return a.first == name; });
+    };
+    std::vector<double> regions, elements;
+    for (const char* name : {"region", "gmsh:physical", "medit:ref", "CellEntityIds"})
+        if (has(name)) {
+            regions = g.cell_array(name, nc);
+            for (std::size_t i = 0; i < regions.size(); ++i)
+                if (regions[i] != std::floor(regions[i]) || !(std::fabs(regions[i]) < 1e18))
+                    src.fail(std::string("cell array ") + name + " value " + std::to_string(i) +
+                             " is not a whole number");
+            break;
+        }
+    if (has("element")) {
+        elements = g.cell_array("element", nc);
+        require_whole(src, elements, "element", 9007199254740992.0);
+    }
+    auto region_of = [&](std::uint64_t c) {
+        return regions.empty() ? 0 : tag_value(src, static_cast<long long>(regions[c]), "region");
+    };
+    std::uint64_t start = 0;
+    for (std::uint64_t c = 0; c < nc; ++c) {
+        const auto end = static_cast<std::uint64_t>(g.ends[c]);
+        if (end < start) src.fail("cell " + std::to_string(c) + " has bad offsets");
+        auto corners = [&](auto& v) {
+            for (std::size_t k = 0; k < v.size(); ++k)
+                v[k] = static_cast<std::uint64_t>(g.connectivity[start + k]);
+        };
+        const std::uint64_t element = elements.empty() ? c : static_cast<std::uint64_t>(elements[c]);
+        // Quadratic (24, 22) and Lagrange (71, 69) cells list their corners
+        // first: they are kept by their corners.
+        const std::uint64_t n = end - start;
+        const auto type = static_cast<std::uint8_t>(g.types[c]);
+        if ((type == 10 && n == 4) || (type == 24 && n == 10) || (type == 71 && n >= 10)) {
+            std::array<std::uint64_t, 4> v;
+            corners(v);
+            mesh.add_tet(v, element, region_of(c));
+            if (type != 10) mesh.high_order[vtk_kind(type)] += 1;
+        } else if (((type == 5 && n == 3) || (type == 22 && n == 6) || (type == 69 && n >= 6)) && region_of(c)) {
+            std::array<std::uint64_t, 3> v;
+            corners(v);
+            mesh.add_triangle(v, element, region_of(c));
+            if (type != 5) mesh.high_order[vtk_kind(type)] += 1;
+        } else {
+            mesh.other[vtk_kind(type)] += 1;
+        }
+        start = end;
+    }
+}
+
 void read_vtu(Source& src, RawMesh& mesh) {
     const std::string& d = src.data();
     const std::size_t file = d.find("<VTKFile");
@@ -998,120 +1113,224 @@ void read_vtu(Source& src, RawMesh& mesh) {
     const std::size_t points = d.find("<Points", piece);
     const std::size_t cells = d.find("<Cells", piece);
     if (points == std::string::npos || cells == std::string::npos) src.fail("no <Points> or no <Cells>");
-    const auto xyz = read_array(points, "", 3 * np);
-    const auto offsets = read_array(cells, "offsets", nc);
-    const auto types = read_array(cells, "types", nc);
-    // Integer arrays read as doubles: a fraction, a sign or a value past
-    // 2^53 is an error, never truncated.
-    auto require_counts = [&](const std::vector<double>& values, const char* name, double most) {
-        for (std::size_t i = 0; i < values.size(); ++i)
-            if (!(values[i] >= 0 && values[i] <= most && values[i] == std::floor(values[i])))
-                src.fail(std::string(name) + " value " + std::to_string(i) + " is not a whole number in 0.." +
-                         std::to_string(static_cast<std::uint64_t>(most)));
-    };
-    require_counts(offsets, "offsets", double(d.size()));
-    require_counts(types, "types", 255);
-    const std::uint64_t conn_count = nc ? static_cast<std::uint64_t>(offsets.back()) : 0;
+    VtkGrid g;
+    g.points = np;
+    g.cells = nc;
+    g.xyz = read_array(points, "", 3 * np);
+    g.ends = read_array(cells, "offsets", nc);
+    g.types = read_array(cells, "types", nc);
+    require_whole(src, g.ends, "offsets", double(d.size()));
+    const std::uint64_t conn_count = nc ? static_cast<std::uint64_t>(g.ends.back()) : 0;
     if (conn_count > d.size())
         src.fail("the last offset, " + std::to_string(conn_count) + ", asks for more connectivity than the file holds");
-    const auto conn = read_array(cells, "connectivity", conn_count);
-    require_counts(conn, "connectivity", double(np ? np - 1 : 0));
-    for (std::uint64_t i = 0; i < np; ++i) {
-        const Vec3 x{xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
-        for (double c : x)
-            if (!is_coordinate_in_range(c)) src.fail("point " + std::to_string(i) + out_of_range(c));
-        mesh.nodes.push_back(x);
-    }
-    // Point data: `level` gives the points' levels (what export writes),
-    // every other array of 1 or 3 components a field.
-    if (const std::size_t point_data = d.find("<PointData", piece); point_data != std::string::npos) {
-        const std::size_t open_end = d.find('>', point_data);
-        const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find("</PointData>", point_data);
+    g.connectivity = read_array(cells, "connectivity", conn_count);
+    // The arrays of <PointData> and <CellData>, read when asked for.
+    auto arrays_of = [&](const char* section, const char* close, std::size_t& at) {
         std::vector<std::pair<std::string, int>> arrays;
-        for (std::size_t at = d.find("<DataArray", point_data); at < end; at = d.find("<DataArray", at + 1)) {
-            const std::string components = xml_attribute(d, at, "NumberOfComponents");
-            arrays.emplace_back(xml_attribute(d, at, "Name"), components.empty() ? 1 : std::atoi(components.c_str()));
+        at = d.find(section, piece);
+        if (at == std::string::npos) return arrays;
+        const std::size_t open_end = d.find('>', at);
+        const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find(close, at);
+        for (std::size_t a = d.find("<DataArray", at); a < end; a = d.find("<DataArray", a + 1)) {
+            const std::string components = xml_attribute(d, a, "NumberOfComponents");
+            arrays.emplace_back(xml_attribute(d, a, "Name"), components.empty() ? 1 : std::atoi(components.c_str()));
         }
-        for (const auto& [name, components] : arrays) {
-            if (name == "level" && components == 1) {
-                const std::vector<double> level = read_array(point_data, name, np);
-                mesh.levels.resize(np);
-                for (std::uint64_t i = 0; i < np; ++i)
-                    mesh.levels[i] = level_value(src, level[i], i, false);
-                continue;
-            }
-            const std::size_t first = mesh.field_names.size();
-            if (components < 1 || components > 9) src.fail("point array '" + name + "' has a bad NumberOfComponents");
-            if (!mesh.add_field(name.empty() ? "field" : name, components)) continue;
-            const std::vector<double> values = read_array(point_data, name, np * std::uint64_t(components));
-            for (std::uint64_t i = 0; i < np; ++i)
-                for (int c = 0; c < components; ++c) {
-                    const double v = values[i * std::uint64_t(components) + std::uint64_t(c)];
-                    if (!std::isfinite(v))
-                        src.fail("point array '" + name + "': point " + std::to_string(i) + " has a non-finite value");
-                    mesh.fields[i][first + std::size_t(c)] = v;
-                }
-        }
-    }
-    // Regions (and boundaries, on triangles) from the first integer cell
-    // array of a known name: tetstream's own export, meshio's, VTK's.
-    std::vector<double> regions, elements;
-    if (const std::size_t cell_data = d.find("<CellData", piece); cell_data != std::string::npos) {
-        const std::size_t open_end = d.find('>', cell_data);
-        const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find("</CellData>", cell_data);
-        auto has = [&](const std::string& name) {
-            for (std::size_t at = d.find("<DataArray", cell_data); at < end; at = d.find("<DataArray", at + 1))
-                if (xml_attribute(d, at, "Name") == name) return true;
-            return false;
-        };
-        for (const char* name : {"region", "gmsh:physical", "medit:ref", "CellEntityIds"})
-            if (has(name)) {
-                regions = read_array(cell_data, name, nc);
-                for (std::size_t i = 0; i < regions.size(); ++i)
-                    if (regions[i] != std::floor(regions[i]) || !(std::fabs(regions[i]) < 1e18))
-                        src.fail(std::string("cell array ") + name + " value " + std::to_string(i) +
-                                 " is not a whole number");
-                break;
-            }
-        if (has("element")) {
-            elements = read_array(cell_data, "element", nc);
-            require_counts(elements, "element", 9007199254740992.0);
-        }
-    }
-    auto region_of = [&](std::uint64_t c) {
-        return regions.empty() ? 0 : tag_value(src, static_cast<long long>(regions[c]), "region");
+        return arrays;
     };
-    std::uint64_t start = 0;
-    for (std::uint64_t c = 0; c < nc; ++c) {
-        const auto end = static_cast<std::uint64_t>(offsets[c]);
-        if (end < start || end > conn.size()) src.fail("cell " + std::to_string(c) + " has bad offsets");
-        auto corners = [&](auto& v) {
-            for (std::size_t k = 0; k < v.size(); ++k) {
-                const double id = conn[start + k];
-                if (!(id >= 0 && id < double(np))) src.fail("cell " + std::to_string(c) + " refers to a missing point");
-                v[k] = static_cast<std::uint64_t>(id);
-            }
-        };
-        const std::uint64_t element = elements.empty() ? c : static_cast<std::uint64_t>(elements[c]);
-        // Quadratic (24, 22) and Lagrange (71, 69) cells list their corners
-        // first: they are kept by their corners.
-        const std::uint64_t n = end - start;
-        const auto type = static_cast<std::uint8_t>(types[c]);
-        if ((type == 10 && n == 4) || (type == 24 && n == 10) || (type == 71 && n >= 10)) {
-            std::array<std::uint64_t, 4> v;
-            corners(v);
-            mesh.add_tet(v, element, region_of(c));
-            if (type != 10) mesh.high_order[vtk_kind(type)] += 1;
-        } else if (((type == 5 && n == 3) || (type == 22 && n == 6) || (type == 69 && n >= 6)) && region_of(c)) {
-            std::array<std::uint64_t, 3> v;
-            corners(v);
-            mesh.add_triangle(v, element, region_of(c));
-            if (type != 5) mesh.high_order[vtk_kind(type)] += 1;
-        } else {
-            mesh.other[vtk_kind(type)] += 1;
-        }
-        start = end;
+    std::size_t point_data = 0, cell_data = 0;
+    g.point_arrays = arrays_of("<PointData", "</PointData>", point_data);
+    g.cell_arrays = arrays_of("<CellData", "</CellData>", cell_data);
+    g.point_array = [&](const std::string& name, std::uint64_t count) { return read_array(point_data, name, count); };
+    g.cell_array = [&](const std::string& name, std::uint64_t count) { return read_array(cell_data, name, count); };
+    add_vtk_grid(src, g, mesh);
+}
+
+/// Legacy VTK's array values (ASCII, or big-endian binary after the header
+/// line), as doubles: `count` values of `type`.
+std::vector<double> legacy_values(Source& src, bool binary, const std::string& type, std::uint64_t count,
+                                  const std::string& what) {
+    static const std::map<std::string, int> size{
+        {"unsigned_char", 1}, {"char", 1},      {"unsigned_short", 2}, {"short", 2},        {"unsigned_int", 4},
+        {"int", 4},           {"float", 4},     {"unsigned_long", 8},  {"long", 8},         {"double", 8},
+        {"vtktypeint64", 8},  {"vtkIdType", 8}, {"vtktypeuint64", 8},  {"vtktypeint32", 4}, {"vtktypeuint32", 4}};
+    const auto it = size.find(type);
+    if (it == size.end()) src.fail(what + ": data type '" + type.substr(0, 40) + "' is not supported");
+    const std::size_t bytes = std::size_t(it->second);
+    if (!binary) {
+        if (count > src.data().size()) src.fail(what + ": " + std::to_string(count) + " values exceed the file");
+        std::vector<double> out(count);
+        for (double& v : out)
+            v = src.number<double>(what.c_str());
+        return out;
     }
+    src.end_line();
+    if ((src.data().size() - std::min(src.pos, src.data().size())) / bytes < count)
+        src.fail(what + ": the file ends inside its " + std::to_string(count) + " values", true);
+    std::vector<double> out(count);
+    const bool is_float = type == "float" || type == "double";
+    const bool is_signed =
+        type.find("unsigned") == std::string::npos && type != "vtktypeuint64" && type != "vtktypeuint32";
+    for (std::uint64_t i = 0; i < count; ++i) {
+        std::uint64_t u = 0;
+        for (std::size_t b = 0; b < bytes; ++b)
+            u = u << 8 | static_cast<unsigned char>(src.data()[src.pos + i * bytes + b]);
+        if (is_float && bytes == 4) {
+            float f;
+            const auto u32 = static_cast<std::uint32_t>(u);
+            std::memcpy(&f, &u32, 4);
+            out[i] = f;
+        } else if (is_float) {
+            std::memcpy(&out[i], &u, 8);
+        } else if (is_signed && bytes < 8 && (u >> (8 * bytes - 1)) != 0) {
+            out[i] = double(static_cast<std::int64_t>(u) - (std::int64_t(1) << (8 * bytes)));
+        } else {
+            out[i] = is_signed ? double(static_cast<std::int64_t>(u)) : double(u);
+        }
+    }
+    src.pos += count * bytes;
+    return out;
+}
+
+/// A legacy array name: VTK writes a space as %20 (any byte as %XX).
+std::string legacy_name(const std::string& word) {
+    std::string name;
+    for (std::size_t i = 0; i < word.size(); ++i) {
+        if (word[i] == '%' && i + 2 < word.size() + 0 && std::isxdigit(static_cast<unsigned char>(word[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(word[i + 2]))) {
+            name += static_cast<char>(std::stoi(word.substr(i + 1, 2), nullptr, 16));
+            i += 2;
+        } else {
+            name += word[i];
+        }
+    }
+    return name;
+}
+
+/// A legacy VTK file (`# vtk DataFile Version 2.0` to 5.1, ASCII or
+/// BINARY) holding an UNSTRUCTURED_GRID: its points, cells (the old
+/// CELLS n size layout and 5.1's OFFSETS and CONNECTIVITY), cell types, and
+/// the SCALARS, VECTORS and FIELD arrays of its POINT_DATA and CELL_DATA.
+void read_legacy_vtk(Source& src, RawMesh& mesh) {
+    const std::string& d = src.data();
+    if (d.compare(0, 22, "# vtk DataFile Version") != 0) src.fail("not a legacy VTK file ('# vtk DataFile Version')");
+    src.pos = 22;
+    const double version = src.number<double>("a version");
+    src.end_line();
+    src.end_line();  // the title
+    const std::string encoding = src.word();
+    if (encoding != "ASCII" && encoding != "BINARY")
+        src.fail("expected ASCII or BINARY, found '" + encoding.substr(0, 40) + "'");
+    const bool binary = encoding == "BINARY";
+    src.expect("DATASET");
+    const std::string dataset = src.word();
+    if (dataset != "UNSTRUCTURED_GRID")
+        src.fail("DATASET " + dataset.substr(0, 40) + ": only UNSTRUCTURED_GRID holds tetrahedra");
+    VtkGrid g;
+    std::map<std::string, std::vector<double>> point_values, cell_values;
+    std::map<std::string, std::vector<double>>* values = nullptr;  // the current POINT_DATA or CELL_DATA
+    std::vector<std::pair<std::string, int>>* names = nullptr;
+    std::uint64_t tuples = 0;
+    auto count = [&](const char* what) {
+        const auto n = src.number<std::uint64_t>(what);
+        if (n > d.size()) src.fail(std::string(what) + " exceeds the file");
+        return n;
+    };
+    auto keep = [&](const std::string& name, int components, std::vector<double> v) {
+        if (!values) src.fail("array '" + name + "' outside POINT_DATA and CELL_DATA");
+        if (values->count(name)) return;  // VTK reads the first of a name
+        names->emplace_back(name, components);
+        (*values)[name] = std::move(v);
+    };
+    while (!src.at_end()) {
+        const std::string keyword = src.word();
+        if (keyword == "POINTS") {
+            g.points = count("a point count");
+            g.xyz = legacy_values(src, binary, src.word(), 3 * g.points, "POINTS");
+        } else if (keyword == "CELLS") {
+            const std::uint64_t a = count("a cell count"), b = count("a size");
+            if (version >= 5) {  // OFFSETS a values, CONNECTIVITY b values
+                src.expect("OFFSETS");
+                std::vector<double> offsets = legacy_values(src, binary, src.word(), a, "OFFSETS");
+                src.expect("CONNECTIVITY");
+                g.connectivity = legacy_values(src, binary, src.word(), b, "CONNECTIVITY");
+                g.cells = a ? a - 1 : 0;
+                g.ends.assign(offsets.begin() + (a ? 1 : 0), offsets.end());
+            } else {  // a cells, b values: each cell's point count, then its points
+                const std::vector<double> all = legacy_values(src, binary, "int", b, "CELLS");
+                g.cells = a;
+                for (std::uint64_t i = 0, c = 0; c < a; ++c) {
+                    if (i >= all.size() || !(all[i] >= 0 && all[i] <= double(all.size() - i - 1)))
+                        src.fail("CELLS: cell " + std::to_string(c) + " has a bad point count");
+                    const auto n = static_cast<std::uint64_t>(all[i]);
+                    g.connectivity.insert(g.connectivity.end(), all.begin() + std::ptrdiff_t(i + 1),
+                                          all.begin() + std::ptrdiff_t(i + 1 + n));
+                    g.ends.push_back(double(g.connectivity.size()));
+                    i += 1 + n;
+                }
+            }
+        } else if (keyword == "CELL_TYPES") {
+            g.types = legacy_values(src, binary, "int", count("a cell type count"), "CELL_TYPES");
+        } else if (keyword == "POINT_DATA" || keyword == "CELL_DATA") {
+            tuples = count("a count");
+            values = keyword == "POINT_DATA" ? &point_values : &cell_values;
+            names = keyword == "POINT_DATA" ? &g.point_arrays : &g.cell_arrays;
+        } else if (keyword == "SCALARS") {
+            const std::string name = legacy_name(src.word()), type = src.word();
+            int components = 1;
+            const std::size_t line_end = d.find('\n', src.pos);
+            src.skip_space();
+            if (src.pos < line_end && std::isdigit(static_cast<unsigned char>(d[src.pos])))
+                components = src.number<int>("a component count");
+            if (components < 1 || components > 9) src.fail("SCALARS " + name + ": bad component count");
+            src.expect("LOOKUP_TABLE");
+            src.word();
+            keep(name, components, legacy_values(src, binary, type, tuples * std::uint64_t(components), name));
+        } else if (keyword == "VECTORS" || keyword == "NORMALS") {
+            const std::string name = legacy_name(src.word()), type = src.word();
+            keep(name, 3, legacy_values(src, binary, type, 3 * tuples, name));
+        } else if (keyword == "FIELD") {
+            src.word();  // the field's name
+            const std::uint64_t arrays = count("an array count");
+            for (std::uint64_t k = 0; k < arrays; ++k) {
+                const std::string name = legacy_name(src.word());
+                const auto components = src.number<int>("a component count");
+                const std::uint64_t n = count("a tuple count");
+                const std::string type = src.word();
+                if (components < 1) src.fail("FIELD array " + name + ": bad component count");
+                std::vector<double> v = legacy_values(src, binary, type, n * std::uint64_t(components), name);
+                if (values && n == tuples) keep(name, components, std::move(v));  // else field data: not a grid's
+            }
+        } else if (keyword == "METADATA") {  // VTK 9's array information: up to a blank line
+            const std::size_t blank = d.find("\n\n", src.pos);
+            src.pos = blank == std::string::npos ? d.size() : blank + 2;
+        } else if (keyword == "LOOKUP_TABLE") {
+            src.word();
+            const std::uint64_t n = count("a table size");
+            if (binary) {
+                src.end_line();
+                src.pos += std::min<std::uint64_t>(4 * n, d.size() - src.pos);
+            } else {
+                legacy_values(src, false, "float", 4 * n, "LOOKUP_TABLE");
+            }
+        } else {
+            src.fail("legacy VTK keyword '" + keyword.substr(0, 40) + "' is not supported");
+        }
+    }
+    if (g.xyz.empty() && g.points) src.fail("no POINTS");
+    if (g.types.size() != g.cells)
+        src.fail("CELL_TYPES gives " + std::to_string(g.types.size()) + " types for " + std::to_string(g.cells) +
+                 " cells");
+    g.point_array = [&](const std::string& name, std::uint64_t n) {
+        std::vector<double>& v = point_values.at(name);
+        if (v.size() != n) src.fail("point array '" + name + "' has the wrong size");
+        return v;
+    };
+    g.cell_array = [&](const std::string& name, std::uint64_t n) {
+        std::vector<double>& v = cell_values.at(name);
+        if (v.size() != n) src.fail("cell array '" + name + "' has the wrong size");
+        return v;
+    };
+    add_vtk_grid(src, g, mesh);
 }
 
 /// The origin tags of every tetrahedron: its element and region, and each
@@ -1199,9 +1418,9 @@ ImportReport import_mesh(const ImportOptions& o) {
         throw SettingError("tetrahedra a chunk must be between 1 and " + std::to_string(kMaxChunkTets));
     const std::string ext = detail::lowercase_extension(o.input);
     const bool tetgen = ext == ".ele" || ext == ".node";
-    if (ext != ".msh" && ext != ".mesh" && ext != ".vtu" && !tetgen)
+    if (ext != ".msh" && ext != ".mesh" && ext != ".vtu" && ext != ".vtk" && !tetgen)
         throw SettingError(o.input + ": unknown input format '" + ext +
-                           "' (expected .msh, .mesh, .vtu, or TetGen's .ele or .node)");
+                           "' (expected .msh, .mesh, .vtu, .vtk, or TetGen's .ele or .node)");
     const auto start = std::chrono::steady_clock::now();
     RawMesh mesh;
     if (tetgen) {
@@ -1211,6 +1430,7 @@ ImportReport import_mesh(const ImportOptions& o) {
         if (ext == ".msh") read_msh(src, mesh);
         if (ext == ".mesh") read_medit(src, mesh);
         if (ext == ".vtu") read_vtu(src, mesh);
+        if (ext == ".vtk") read_legacy_vtk(src, mesh);
     }
     const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     {

@@ -1,5 +1,6 @@
 // Fuzz target: the mesh importers (stream/src/import_mesh.cpp). The first
-// byte picks the format (Gmsh .msh, MEDIT .mesh, VTK .vtu); the rest is the
+// byte picks the format (Gmsh .msh, MEDIT .mesh, VTK .vtu, legacy VTK .vtk);
+// the rest is the
 // file, imported to a .tets file as `tetstream import` does.
 #include "fuzz_target.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -8,8 +9,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size == 0) return 0;
-    static const char* const kExtensions[] = {".msh", ".mesh", ".vtu"};
-    tetstream::fuzz::BytesFile file(data + 1, size - 1, kExtensions[data[0] % 3]);
+    static const char* const kExtensions[] = {".msh", ".mesh", ".vtu", ".vtk"};
+    tetstream::fuzz::BytesFile file(data + 1, size - 1, kExtensions[data[0] % 4]);
     tetstream::ImportOptions o;
     o.input = file.path();
     o.output = file.sibling("imported.tets");

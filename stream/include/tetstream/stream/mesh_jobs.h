@@ -38,7 +38,8 @@ TetsSummary gen_box(const GenBoxOptions& options);
 
 struct ImportOptions {
     std::string input;   ///< .msh (Gmsh 4.1 / 2.2, ASCII or binary), .mesh (MEDIT ASCII), .vtu (ASCII, base64 or raw;
-                         ///< zlib or none), TetGen's STEM.ele or STEM.node (with STEM.node, .ele and .face)
+                         ///< zlib or none), legacy .vtk (2.0 to 5.1, ASCII or binary), TetGen's STEM.ele or
+                         ///< STEM.node (with STEM.node, .ele and .face)
     std::string output;  ///< .tets
     std::uint64_t chunk_tets = 24576;
     std::string generator;

@@ -240,6 +240,15 @@ TEST_CASE(
         }
         if (ext == ".mesh") CHECK(m.triangles == leaf_measures.triangles);  // the ball's sphere once, not twice
     }
+    // The .msh names each element's input element ($ElementData
+    // "element"), and import reads it back: the old-to-new map survives.
+    {
+        REQUIRE(test::run(cli + " import leaves.msh -o from_msh.tets --quiet").status == 0);
+        const auto back = volume_by_element((dir / "from_msh.tets").string());
+        REQUIRE(back.size() == before.size());
+        for (const auto& [element, volume] : before)
+            REQUIRE(std::fabs(back.at(element) - volume) <= 1e-12 * volume + 1e-15);
+    }
     // gmsh itself reads the .msh, physical groups and names included.
     const test::Run g = test::run("cd " + dir.string() +
                                   " && gmsh -v 2 leaves.msh -0 -o g.msh -format msh22 && grep -A7 PhysicalNames g.msh "

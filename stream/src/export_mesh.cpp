@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <unordered_map>
 
@@ -466,26 +467,29 @@ void write_tagged_elements(Output& out, Spools& s, const GmshModel& model) {
     for_each_run(tags.triangle_tags, [&](std::int32_t t, std::uint64_t n) { block(tags.triangles, 2, t, 2, 3, n); });
 }
 
-/// A $NodeData section (binary): `name`'s value at each of the `count`
-/// nodes, numbered 1.. in order, read from `spool` as T.
+/// A $NodeData or $ElementData section (binary, `section` without its $):
+/// `name`'s value at each of the `count` nodes or elements, numbered 1..
+/// in order, read from `spools` one after the other as T.
 template <class T>
-void write_node_data(Output& out, const std::string& name, std::uint64_t count, Spool& spool) {
+void write_data_section(Output& out, const std::string& section, const std::string& name, std::uint64_t count,
+                        std::initializer_list<Spool*> spools) {
     std::string quoted = name;  // a name ends at a double quote in Gmsh's files
     std::replace(quoted.begin(), quoted.end(), '"', '\'');
-    out.text("$NodeData\n1\n\"" + quoted + "\"\n1\n0.0\n3\n0\n1\n" + std::to_string(count) + "\n");
+    out.text("$" + section + "\n1\n\"" + quoted + "\"\n1\n0.0\n3\n0\n1\n" + std::to_string(count) + "\n");
     std::int32_t tag = 0;
     std::vector<unsigned char> row;
-    spool.for_each_block<T>([&](const T* values, std::size_t n) {
-        row.resize(n * 12);
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::int32_t t = ++tag;
-            const double v = static_cast<double>(values[i]);
-            std::memcpy(row.data() + 12 * i, &t, 4);
-            std::memcpy(row.data() + 12 * i + 4, &v, 8);
-        }
-        out(row.data(), row.size());
-    });
-    out.text("\n$EndNodeData\n");
+    for (Spool* spool : spools)
+        spool->for_each_block<T>([&](const T* values, std::size_t n) {
+            row.resize(n * 12);
+            for (std::size_t i = 0; i < n; ++i) {
+                const std::int32_t t = ++tag;
+                const double v = static_cast<double>(values[i]);
+                std::memcpy(row.data() + 12 * i, &t, 4);
+                std::memcpy(row.data() + 12 * i + 4, &v, 8);
+            }
+            out(row.data(), row.size());
+        });
+    out.text("\n$End" + section + "\n");
 }
 
 /// The level and every attribute as $NodeData, so that gmsh users keep
@@ -493,9 +497,21 @@ void write_node_data(Output& out, const std::string& name, std::uint64_t count, 
 /// with 32-bit ints: a mesh of more points writes none.
 void write_point_data(Output& out, const TetsHeader& header, Spools& s) {
     if (s.point_count > 0x7FFFFFFFu) return;
-    write_node_data<std::int32_t>(out, "level", s.point_count, s.levels);
+    write_data_section<std::int32_t>(out, "NodeData", "level", s.point_count, {&s.levels});
     for (std::uint32_t a = 0; a < header.attribute_count; ++a)
-        write_node_data<double>(out, attribute_name(out.path(), header, a), s.point_count, *s.attribute[a]);
+        write_data_section<double>(out, "NodeData", attribute_name(out.path(), header, a), s.point_count,
+                                   {s.attribute[a].get()});
+}
+
+/// A tagged file's input element of every tetrahedron and tagged triangle
+/// as $ElementData "element" (the old-to-new map, which import reads
+/// back), in the order $Elements numbers them; none past 2^31 - 1 elements.
+void write_element_data(Output& out, Spools& s) {
+    if (!s.tags) return;
+    TagSpools& tags = *s.tags;
+    const std::uint64_t count = s.tet_count + tags.triangle_count;
+    if (count > 0x7FFFFFFFu) return;
+    write_data_section<std::int64_t>(out, "ElementData", "element", count, {&tags.elements, &tags.triangle_elements});
 }
 
 void write_msh(const std::string& path, const TetsHeader& header, const TetsSummary& box, Spools& s) {
@@ -523,6 +539,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
         write_tagged_elements(out, s, model);
         out.text("\n$EndElements\n");
         write_point_data(out, header, s);
+        write_element_data(out, s);
         out.commit();
         return;
     }

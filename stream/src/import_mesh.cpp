@@ -364,28 +364,67 @@ std::uint32_t level_value(Source& src, double v, std::uint64_t node, bool binary
 /// counts in ASCII, then a node tag (int in binary) and its values per
 /// node. `level` gives the nodes' levels; another name is a field of 1 or
 /// 3 components; a name already read (a later time step) is skipped.
-void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& mesh) {
-    const int strings = src.number<int>("string tag count");
+/// The header of a $NodeData or $ElementData section: its name (the
+/// first string tag), the components and the count (integer tags 2 and 3).
+struct DataHeader {
     std::string name = "field";
+    int components = 1;
+    std::uint64_t count = 0;
+};
+
+DataHeader read_data_header(Source& src, const std::string& kind) {
+    DataHeader h;
+    const int strings = src.number<int>("string tag count");
     for (int i = 0; i < strings; ++i) {
         src.skip_space();
         const bool quoted = src.pos < src.data().size() && src.data()[src.pos] == '"';
-        std::string tag = quoted ? src.quoted("a $NodeData name") : src.word();
-        if (i == 0) name = tag;
+        std::string tag = quoted ? src.quoted(("a " + kind + " name").c_str()) : src.word();
+        if (i == 0) h.name = tag;
     }
     const int reals = src.number<int>("real tag count");
     for (int i = 0; i < reals; ++i)
         src.number<double>("real tag");
     const int integers = src.number<int>("integer tag count");
     if (integers < 3 || integers > 16)
-        src.fail("$NodeData '" + name + "' has " + std::to_string(integers) + " integer tags (3 to 16)");
+        src.fail(kind + " '" + h.name + "' has " + std::to_string(integers) + " integer tags (3 to 16)");
     std::vector<long long> ints(static_cast<std::size_t>(integers));
     for (auto& v : ints)
         v = src.number<long long>("integer tag");
-    if (ints.size() < 3 || ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > src.data().size())
-        src.fail("$NodeData '" + name + "': its integer tags must give the components (1..9) and the count");
-    const int components = static_cast<int>(ints[1]);
-    const auto count = static_cast<std::uint64_t>(ints[2]);
+    if (ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > src.data().size())
+        src.fail(kind + " '" + h.name + "': its integer tags must give the components (1..9) and the count");
+    h.components = static_cast<int>(ints[1]);
+    h.count = static_cast<std::uint64_t>(ints[2]);
+    return h;
+}
+
+/// An $ElementData section: the one named `element` (what export writes:
+/// each element's input element, the old-to-new map) into `element_of`,
+/// by element tag; any other is skipped.
+void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of) {
+    const DataHeader h = read_data_header(src, "$ElementData");
+    const bool kept = h.name == "element" && h.components == 1 && element_of.empty();
+    if (binary) src.end_line();
+    for (std::uint64_t i = 0; i < h.count; ++i) {
+        const std::uint64_t tag = binary ? static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"))
+                                         : src.number<std::uint64_t>("element tag");
+        for (int c = 0; c < h.components; ++c) {
+            const double v = binary ? src.binary<double>("value") : src.number<double>("value");
+            if (!kept) continue;
+            if (!(v >= 0 && v <= 9007199254740992.0 && v == std::floor(v)))
+                src.fail("$ElementData 'element': element " + std::to_string(tag) + " has " + std::to_string(v) +
+                             ", not an element number",
+                         binary);
+            element_of[tag] = static_cast<std::uint64_t>(v);
+        }
+    }
+    if (binary) src.end_line();
+}
+
+void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& mesh) {
+    const DataHeader h = read_data_header(src, "$NodeData");
+    const std::string& name = h.name;
+    const int components = h.components;
+    const std::uint64_t count = h.count;
     const std::string section = "$NodeData '" + name + "'";
     const bool seen =
         std::find(mesh.field_names.begin(), mesh.field_names.end(), name) != mesh.field_names.end() ||
@@ -433,6 +472,7 @@ void read_msh(Source& src, RawMesh& mesh) {
     src.expect("$EndMeshFormat");
     NodeIndex nodes;
     EntityPhysicals physicals;
+    std::unordered_map<std::uint64_t, std::uint64_t> element_of;  // $ElementData 'element', by element tag
     bool have_nodes = false, have_elements = false;
     while (!src.at_end()) {
         const std::string section = src.word();
@@ -444,6 +484,9 @@ void read_msh(Source& src, RawMesh& mesh) {
             if (!have_nodes) src.fail("$NodeData before $Nodes");
             read_node_data(src, binary, nodes, mesh);
             src.expect("$EndNodeData");
+        } else if (section == "$ElementData") {
+            read_element_data(src, binary, element_of);
+            src.expect("$EndElementData");
         } else if (section == "$Entities" && v4) {
             read_entities(src, binary, physicals);
             src.expect("$EndEntities");
@@ -626,6 +669,11 @@ void read_msh(Source& src, RawMesh& mesh) {
         }
     }
     if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
+    // A file export wrote names each element's input element: the leaves
+    // of a refinement keep numbering the first input's elements.
+    if (!element_of.empty())
+        for (std::uint64_t& element : mesh.tet_tags)
+            if (const auto it = element_of.find(element); it != element_of.end()) element = it->second;
 }
 
 // --- TetGen .node / .ele / .face ---------------------------------------------

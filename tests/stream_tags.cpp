@@ -215,6 +215,27 @@ TEST_CASE(
     TetsReader leaves((dir / "leaves.tets").string());
     REQUIRE(leaves.summary().tet_count > 8 * input.tetrahedra);  // 23,142 from 1,443
     test::require_verified((dir / "leaves.tets").string(), (dir / "ball.tets").string());
+    {  // verify --input checks the leaves' tags against the input's: one region changed is found
+        TetsReader in((dir / "ball.tets").string());
+        TetsWriter out((dir / "other_tags.tets").string(), in.header());
+        ChunkData c;
+        std::uint32_t changed = 0;
+        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
+            in.read_chunk(k, c);
+            if (k == 1) {
+                c.origins[5].region = c.origins[5].region == 7 ? 8 : 7;
+                changed = c.origins[5].origin;
+            }
+            out.append_chunk(c);
+        }
+        out.finish();
+        const test::Run v = test::run(cli + " verify leaves.tets --input other_tags.tets");
+        INFO(v.output);
+        CHECK(v.status != 0);
+        CHECK_THAT(v.output, Catch::Contains("other_tags.tets: input chunk 1, tetrahedron " + std::to_string(changed) +
+                                             " has element") &&
+                                 Catch::Contains("its leaves in leaf chunk"));
+    }
 
     // Every element's leaves fill exactly its volume: the old-to-new map.
     const auto before = volume_by_element((dir / "ball.tets").string());
@@ -289,6 +310,16 @@ TEST_CASE(
         CHECK(test::content_digest((dir / "ds").string()) == test::content_digest((dir / "leaves.tets").string()));
         REQUIRE(test::run(cli + " export ds -o ds.mesh --quiet").status == 0);
         require_same_measures(input, measures((dir / "ds.mesh").string()));
+        // A dataset's .vtkhdf: a partition a part, one file.
+        const test::Run hdf = test::run(cli + " export ds -o ds.vtkhdf");
+        INFO(hdf.output);
+        REQUIRE(hdf.status == 0);
+        CHECK_THAT(hdf.output,
+                   Catch::Contains(std::to_string(TetsReader((dir / "ds").string()).parts().size()) + " pieces"));
+        const Measures ds = measures((dir / "ds.vtkhdf").string());
+        require_same_measures(input, ds);
+        CHECK(ds.tetrahedra == leaf_measures.tetrahedra);
+        CHECK(ds.triangles == leaf_measures.triangles);
     }
     {  // smoothing keeps every leaf's tags
         REQUIRE(test::run(cli + " smooth leaves.tets -o smooth.tets --quiet").status == 0);

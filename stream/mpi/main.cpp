@@ -262,8 +262,10 @@ int run_export(ExportOptions& o, cli::Context& context, int rank, int ranks) {
     for (char& ch : ext)
         ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     if (ext != ".pvtu")
-        throw CLI::ValidationError("-o", "tetstream-mpi export writes a .pvtu, a piece a part written by the ranks; "
-                                         "tetstream export writes .vtu, .msh and .mesh");
+        throw CLI::ValidationError(
+            "-o",
+            "tetstream-mpi export writes a .pvtu, a piece a part written by the ranks; "
+            "tetstream export writes .vtu, .vtkhdf (one file, a partition a part), .msh and .mesh");
     if (rank != 0) context.quiet = true;
     cli::finish_export_options(o, context);
     const auto start = std::chrono::steady_clock::now();

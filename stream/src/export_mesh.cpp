@@ -77,6 +77,7 @@ struct TagSpools {
     Spool regions, elements;                            ///< Int32, Int64 a tetrahedron
     Spool triangles, triangle_tags, triangle_elements;  ///< 3 x u64 point numbers, Int32, Int64 a triangle
     std::uint64_t triangle_count = 0;
+    bool any_untagged = false;  ///< a tetrahedron of region 0 (a .msh gives it a volume entity of its own)
 };
 
 /// Points, point data and connectivity of a chunk range, numbered.
@@ -161,6 +162,7 @@ private:
             const TetRecord& t = c.tets[i];
             const OriginTags tags = tags_of(c, i);
             regions_.push_back(static_cast<std::int32_t>(tags.region));
+            s.any_untagged |= tags.region == 0;
             elements_.push_back(static_cast<std::int64_t>(tags.element));
             for (int f = 0; f < 4; ++f) {
                 if (!tags.faces[f] || (tags.twins >> f & 1u && !writes_shared_face(c, t, f))) continue;
@@ -378,13 +380,11 @@ struct GmshModel {
     std::int32_t volume_of(std::int32_t region) const { return region ? region : untagged; }
 };
 
-GmshModel gmsh_model(const TetsHeader& header, Spool& regions) {
+GmshModel gmsh_model(const TetsHeader& header, const TagSpools& tags) {
     GmshModel model;
     for (const TagName& n : header.tag_names)
         (n.dimension == 3 ? model.volumes : model.surfaces).push_back(static_cast<std::int32_t>(n.tag));
-    bool any_untagged = false;
-    for_each_run(regions, [&](std::int32_t region, std::uint64_t) { any_untagged |= region == 0; });
-    if (any_untagged) {
+    if (tags.any_untagged) {
         model.untagged = 1;  // the least positive tag no region has
         for (const std::int32_t v : model.volumes)
             if (v == model.untagged) ++model.untagged;
@@ -521,7 +521,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
     out.text("\n$EndMeshFormat\n");
     GmshModel model;
     if (s.tags) {
-        model = gmsh_model(header, s.tags->regions);
+        model = gmsh_model(header, *s.tags);
         write_gmsh_model(out, header, box, model);
     }
     out.text("$Nodes\n");

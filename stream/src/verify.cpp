@@ -120,10 +120,42 @@ private:
 
 using detail::sort3;
 
+/// The leaves of one origin tetrahedron in one leaf chunk, as the coverage
+/// takes them: their volume, and a tagged file's origin entry.
+struct CoverageRun {
+    std::uint64_t source;
+    std::uint32_t origin;
+    CompensatedSum volume;
+    std::uint64_t leaf_chunk;
+    OriginTags tags;
+    bool tagged;
+};
+
+/// "element E, region R, faces a b c d" (and the twins, where any).
+std::string describe_tags(const OriginTags& t) {
+    std::string text = "element ";
+    text += std::to_string(t.element);
+    text += ", region ";
+    text += std::to_string(t.region);
+    text += ", faces";
+    for (const std::uint32_t f : t.faces) {
+        text += ' ';
+        text += std::to_string(f);
+    }
+    if (t.twins) {
+        text += " (shared: mask ";
+        text += std::to_string(t.twins);
+        text += ')';
+    }
+    return text;
+}
+
 /// Coverage of the input by the leaves: the leaves of each input
-/// tetrahedron (their source chunk and origin) must add up to its volume.
-/// Leaves come in canonical order, so their source chunks never decrease:
-/// one input chunk's volumes are held at a time.
+/// tetrahedron (their source chunk and origin) must add up to its volume,
+/// and a tagged input's leaves must carry its tags (their origin entry is
+/// the input tetrahedron's own: element, region and face tags). Leaves
+/// come in canonical order, so their source chunks never decrease: one
+/// input chunk's volumes are held at a time.
 class Coverage {
 public:
     Coverage(TetsReader& input, std::uint64_t first, std::uint64_t end, double tolerance,
@@ -135,8 +167,11 @@ public:
           report_(report),
           seen_(input.chunk_count(), 0) {}
 
-    /// Leaves of total volume v from input chunk `source`, tetrahedron `origin`.
-    void add(std::uint64_t source, std::uint32_t origin, const CompensatedSum& v, std::uint64_t leaf_chunk) {
+    /// Leaves of total volume run.volume from input chunk run.source,
+    /// tetrahedron run.origin.
+    void add(const CoverageRun& run) {
+        const std::uint64_t source = run.source, leaf_chunk = run.leaf_chunk;
+        const std::uint32_t origin = run.origin;
         if (source != current_) start(source, leaf_chunk);
         if (!valid_) return;
         if (origin >= want_.size()) {
@@ -146,7 +181,8 @@ public:
             valid_ = false;
             return;
         }
-        got_[origin].add(v);
+        got_[origin].add(run.volume);
+        check_tags(run);
     }
 
     /// Checks the input chunk begun last (a share's last chunk it holds whole).
@@ -185,6 +221,9 @@ public:
             }
         if (missing_ > 3)
             report_(input_.path() + ": ... " + std::to_string(missing_ - 3) + " more input chunks have no leaves");
+        if (mistagged_ > 3)
+            report_(input_.path() + ": ... " + std::to_string(mistagged_ - 3) +
+                    " more input tetrahedra whose leaves have other tags");
     }
     std::uint64_t covered() const { return covered_; }
     const std::vector<std::uint8_t>& seen() const { return seen_; }
@@ -193,6 +232,26 @@ public:
 
 private:
     std::string range() const { return std::to_string(first_) + ":" + std::to_string(end_); }
+    /// The run's tags against the input tetrahedron's (chunk_ is its chunk).
+    void check_tags(const CoverageRun& run) {
+        if (run.tagged != input_.header().tagged) {
+            if (!tagging_reported_)
+                report_(input_.path() +
+                        (run.tagged ? " has no tags (format 2.0) and the leaves of chunk "
+                                    : " is tagged (format 3.0) and the leaves of chunk ") +
+                        std::to_string(run.leaf_chunk) +
+                        (run.tagged ? " have tags: not the input they were refined from"
+                                    : " have none: not the input they were refined from"));
+            tagging_reported_ = true;
+            return;
+        }
+        if (!run.tagged) return;
+        const OriginTags want = tags_of(chunk_, run.origin);
+        if (want == run.tags || ++mistagged_ > 3) return;
+        report_(input_.path() + ": input chunk " + std::to_string(run.source) + ", tetrahedron " +
+                std::to_string(run.origin) + " has " + describe_tags(want) + "; its leaves in leaf chunk " +
+                std::to_string(run.leaf_chunk) + " have " + describe_tags(run.tags));
+    }
     void start(std::uint64_t source, std::uint64_t leaf_chunk) {
         close();
         current_ = source;
@@ -227,7 +286,8 @@ private:
     ChunkData chunk_;
     std::vector<double> want_;
     std::vector<CompensatedSum> got_;
-    std::uint64_t covered_ = 0, missing_ = 0;
+    std::uint64_t covered_ = 0, missing_ = 0, mistagged_ = 0;
+    bool tagging_reported_ = false;
 };
 
 /// Twin faces name the same three keys; their corners must be the same
@@ -289,6 +349,8 @@ FaceKey face_key(const ChunkData& c, const TetRecord& t, int f, bool* odd = null
 struct OriginVolume {
     std::uint32_t origin;
     CompensatedSum volume;
+    OriginTags tags;      ///< the leaves' origin entry (a tagged file's)
+    bool tagged = false;  ///< the chunk has origin entries
 };
 
 /// The errors a check found (a chunk's, a share's): the first max_reported, and how many.
@@ -373,8 +435,10 @@ void check_leaves(const ChunkData& c, LeafChunkCheck& check, const std::string& 
         }
         check.quality.add(leaf_radius_ratio(p0, p1, p2, p3, six_volume));
         check.volume.add(v);
-        if (check.origins.empty() || check.origins.back().origin != tet.origin)
-            check.origins.push_back({tet.origin, {}});
+        if (check.origins.empty() || check.origins.back().origin != tet.origin) {
+            const OriginTags* tags = find_origin(c, tet.origin);
+            check.origins.push_back({tet.origin, {}, tags ? *tags : OriginTags{}, tags != nullptr});
+        }
         check.origins.back().volume.add(v);
     }
 }
@@ -459,15 +523,8 @@ void match_open_face(OpenFaces& open, const FaceKey& key, const OpenFace& face, 
 
 /// The leaves of one origin tetrahedron in one leaf chunk, as the coverage
 /// takes them.
-struct CoverageRun {
-    std::uint64_t source;
-    std::uint32_t origin;
-    CompensatedSum volume;
-    std::uint64_t leaf_chunk;
-};
-
 void add_run(Coverage& coverage, const CoverageRun& run) {
-    coverage.add(run.source, run.origin, run.volume, run.leaf_chunk);
+    coverage.add(run);
 }
 
 /// A share's coverage: the input chunks whose leaves all lie in the share
@@ -539,7 +596,7 @@ public:
         share_.quality.merge(check.quality);
         if (coverage_)
             for (const OriginVolume& o : check.origins)
-                coverage_->add({source_chunk, o.origin, o.volume, k});
+                coverage_->add({source_chunk, o.origin, o.volume, k, o.tags, o.tagged});
         for (const auto& [key, face] : check.open)
             match_open_face(open_, key, face, o_.input, share_.errors, o_.max_reported, share_.interior);
         share_.peak_open = std::max<std::uint64_t>(share_.peak_open, open_.size());

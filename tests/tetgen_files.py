@@ -26,20 +26,19 @@ def main(source, stem):
         f.write(f"{len(points)} 3 1 1\n")
         for i, p in enumerate(points):
             f.write(f"{i + 1}  {p[0]!r} {p[1]!r} {p[2]!r}  {p[0] + 2 * p[1]!r} 0\n")
-    with open(stem + ".ele", "w") as f:
-        f.write(f"{sum(len(d) for d, _ in tets)} 4 1\n")
+    write_cells(stem + ".ele", f"{sum(len(d) for d, _ in tets)} 4 1", tets, lambda tag: f"{float(tag)}  # region")
+    write_cells(stem + ".face", f"{sum(len(d) for d, _ in triangles)} 1", triangles, lambda tag: str(int(tag)))
+
+
+def write_cells(path, head, blocks, tag_text):
+    """Cells numbered from 1, their corners from 1, then tag_text(tag)."""
+    with open(path, "w") as f:
+        f.write(head + "\n")
         n = 0
-        for data, tags in tets:
+        for data, tags in blocks:
             for corners, tag in zip(data, tags):
                 n += 1
-                f.write(f"{n} {' '.join(str(int(c) + 1) for c in corners)} {float(tag)}  # region\n")
-    with open(stem + ".face", "w") as f:
-        f.write(f"{sum(len(d) for d, _ in triangles)} 1\n")
-        n = 0
-        for data, tags in triangles:
-            for corners, tag in zip(data, tags):
-                n += 1
-                f.write(f"{n} {' '.join(str(int(c) + 1) for c in corners)} {int(tag)}\n")
+                f.write(f"{n} {' '.join(str(int(c) + 1) for c in corners)} {tag_text(tag)}\n")
 
 
 if __name__ == "__main__":

@@ -51,32 +51,24 @@ std::string hdf5_error() {
     return text.empty() ? "no detail from HDF5" : text;
 }
 
-hid_t file_type(VtkHdfFile::Type t) {
-    switch (t) {
-        case VtkHdfFile::Type::u8:
-            return H5T_STD_U8LE;
-        case VtkHdfFile::Type::i32:
-            return H5T_STD_I32LE;
-        case VtkHdfFile::Type::i64:
-            return H5T_STD_I64LE;
-        case VtkHdfFile::Type::f64:
-            return H5T_IEEE_F64LE;
-    }
-    return H5T_IEEE_F64LE;
-}
+/// A value type's HDF5 types: in the file (little-endian, as VTK writes)
+/// and in memory.
+struct Hdf5Types {
+    hid_t file, memory;
+};
 
-hid_t memory_type(VtkHdfFile::Type t) {
+Hdf5Types hdf5_types(VtkHdfFile::Type t) {
     switch (t) {
         case VtkHdfFile::Type::u8:
-            return H5T_NATIVE_UINT8;
+            return {H5T_STD_U8LE, H5T_NATIVE_UINT8};
         case VtkHdfFile::Type::i32:
-            return H5T_NATIVE_INT32;
+            return {H5T_STD_I32LE, H5T_NATIVE_INT32};
         case VtkHdfFile::Type::i64:
-            return H5T_NATIVE_INT64;
+            return {H5T_STD_I64LE, H5T_NATIVE_INT64};
         case VtkHdfFile::Type::f64:
-            return H5T_NATIVE_DOUBLE;
+            break;
     }
-    return H5T_NATIVE_DOUBLE;
+    return {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE};
 }
 
 // Rows a chunk: at most 64 Ki (512 KiB of Int64, 1.5 MiB of points), with
@@ -166,7 +158,7 @@ std::size_t VtkHdfFile::add_dataset(const std::string& group, const std::string&
         H5Pset_chunk_cache(access.get(), 521, kChunkCacheBytes, 1.0) < 0)
         throw IoError(label_ + ": HDF5 cannot lay out " + where + ": " + hdf5_error());
     const hid_t d =
-        H5Dcreate2(loc, name.c_str(), file_type(type), space.get(), H5P_DEFAULT, create.get(), access.get());
+        H5Dcreate2(loc, name.c_str(), hdf5_types(type).file, space.get(), H5P_DEFAULT, create.get(), access.get());
     if (d < 0) throw IoError(label_ + ": HDF5 cannot create " + where + ": " + hdf5_error());
     s.datasets.push_back({Handle(d, H5Dclose), type, columns});
     return s.datasets.size() - 1;
@@ -181,9 +173,10 @@ void VtkHdfFile::append(std::size_t index, const void* values, std::uint64_t row
     bool ok = H5Dset_extent(d.id.get(), size.data()) >= 0;
     const Handle file_space(ok ? H5Dget_space(d.id.get()) : H5I_INVALID_HID, H5Sclose);
     const Handle memory_space(ok ? H5Screate_simple(rank, count.data(), nullptr) : H5I_INVALID_HID, H5Sclose);
-    ok = ok && file_space.get() >= 0 && memory_space.get() >= 0 &&
-         H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) >= 0 &&
-         H5Dwrite(d.id.get(), memory_type(d.type), memory_space.get(), file_space.get(), H5P_DEFAULT, values) >= 0;
+    ok =
+        ok && file_space.get() >= 0 && memory_space.get() >= 0 &&
+        H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) >= 0 &&
+        H5Dwrite(d.id.get(), hdf5_types(d.type).memory, memory_space.get(), file_space.get(), H5P_DEFAULT, values) >= 0;
     if (!ok) throw IoError(label_ + ": HDF5 write failed (disk full?): " + hdf5_error());
     d.rows += rows;
 }

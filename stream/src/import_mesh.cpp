@@ -1204,11 +1204,12 @@ std::vector<double> legacy_values(Source& src, bool binary, const std::string& t
     const auto it = size.find(type);
     if (it == size.end()) src.fail(what + ": data type '" + type.substr(0, 40) + "' is not supported");
     const std::size_t bytes = std::size_t(it->second);
-    if (!binary) {
+    if (!binary) {  // grown as read: a count the file cannot hold fails at its end, not in an allocation
         if (count > src.data().size()) src.fail(what + ": " + std::to_string(count) + " values exceed the file");
-        std::vector<double> out(count);
-        for (double& v : out)
-            v = src.number<double>(what.c_str());
+        std::vector<double> out;
+        out.reserve(std::min<std::uint64_t>(count, src.data().size() / 2));
+        for (std::uint64_t i = 0; i < count; ++i)
+            out.push_back(src.number<double>(what.c_str()));
         return out;
     }
     src.end_line();
@@ -1243,7 +1244,7 @@ std::vector<double> legacy_values(Source& src, bool binary, const std::string& t
 std::string legacy_name(const std::string& word) {
     std::string name;
     for (std::size_t i = 0; i < word.size(); ++i) {
-        if (word[i] == '%' && i + 2 < word.size() + 0 && std::isxdigit(static_cast<unsigned char>(word[i + 1])) &&
+        if (word[i] == '%' && i + 2 < word.size() && std::isxdigit(static_cast<unsigned char>(word[i + 1])) &&
             std::isxdigit(static_cast<unsigned char>(word[i + 2]))) {
             name += static_cast<char>(std::stoi(word.substr(i + 1, 2), nullptr, 16));
             i += 2;
@@ -1299,6 +1300,7 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
             if (version >= 5) {  // OFFSETS a values, CONNECTIVITY b values
                 src.expect("OFFSETS");
                 std::vector<double> offsets = legacy_values(src, binary, src.word(), a, "OFFSETS");
+                if (!offsets.empty() && offsets[0] != 0) src.fail("OFFSETS: the first offset is not 0");
                 src.expect("CONNECTIVITY");
                 g.connectivity = legacy_values(src, binary, src.word(), b, "CONNECTIVITY");
                 g.cells = a ? a - 1 : 0;

@@ -1100,11 +1100,16 @@ void read_vtu(Source& src, RawMesh& mesh) {
         if (encoding != "raw" && encoding != "base64")
             src.fail("appended data encoding '" + encoding + "' is not supported (raw and base64 are)");
         appended_base64 = encoding == "base64";
-        base = d.find('_', d.find('>', appended)) + 1;
+        const std::size_t underscore = d.find('_', d.find('>', appended));
+        if (underscore == std::string::npos) src.fail("<AppendedData> has no '_' before its data");
+        base = underscore + 1;
     }
     // The bytes of the binary DataArray at `at`: inline base64
     // (format="binary") or appended (raw or base64), zlib-compressed or not.
-    const std::size_t appended_end = appended == std::string::npos ? d.size() : d.find("</AppendedData", appended);
+    // A file cut inside its appended data has no closing tag: its end is the file's.
+    const std::size_t appended_end =
+        appended == std::string::npos ? d.size() : std::min(d.find("</AppendedData", appended), d.size());
+    if (base != std::string::npos && base > appended_end) src.fail("<AppendedData> has no data");
     auto binary_array_bytes = [&](std::size_t at, std::uint64_t want) -> std::string {
         const std::string format = xml_attribute(d, at, "format");
         if (format == "binary") {
@@ -1116,8 +1121,9 @@ void read_vtu(Source& src, RawMesh& mesh) {
         }
         if (format != "appended" || base == std::string::npos)
             src.fail("DataArray format " + format + " is not supported");
-        src.pos = base + count_attribute(at, "offset");
-        if (src.pos > appended_end) src.fail("a DataArray's offset lies beyond the appended data");
+        const std::uint64_t offset = count_attribute(at, "offset");
+        if (offset > appended_end - base) src.fail("a DataArray's offset lies beyond the appended data");
+        src.pos = base + offset;
         const std::string_view data = std::string_view(d).substr(src.pos, appended_end - src.pos);
         return appended_base64 ? detail::vtk_base64_array_bytes(data, header64, compressed, want)
                                : detail::vtk_array_bytes(data, header64, compressed, want);

@@ -521,12 +521,6 @@ void match_open_face(OpenFaces& open, const FaceKey& key, const OpenFace& face, 
     open.erase(it);
 }
 
-/// The leaves of one origin tetrahedron in one leaf chunk, as the coverage
-/// takes them.
-void add_run(Coverage& coverage, const CoverageRun& run) {
-    coverage.add(run);
-}
-
 /// A share's coverage: the input chunks whose leaves all lie in the share
 /// are checked here; the leaves of its first input chunk and of its last,
 /// which the shares before and after it may hold too, are kept as runs for
@@ -543,7 +537,7 @@ public:
         in_head_ = false;
         if (!tail_.empty() && tail_.front().source != run.source) {
             for (const CoverageRun& r : tail_)
-                add_run(coverage_, r);  // its leaves end before the share's
+                coverage_.add(r);  // its leaves end before the share's
             tail_.clear();
         }
         tail_.push_back(run);
@@ -644,7 +638,7 @@ void merge_coverage(const VerifyOptions& o, TetsReader& in, const std::vector<Ve
     for (const VerifyShare::State* s : shares) {
         for (const std::vector<CoverageRun>* runs : {&s->head, &s->tail})
             for (const CoverageRun& run : *runs)
-                add_run(coverage, run);
+                coverage.add(run);
         coverage.mark_seen(s->seen);
         covered += s->covered;
     }

@@ -46,6 +46,12 @@ std::string gmsh_ball(const fs::path& dir, const std::string& options) {
     return msh;
 }
 
+/// Runs tests/SCRIPT with Debian's Python (/usr/bin/python3 sees
+/// python3-meshio, python3-vtk9 and numpy; the python3 on PATH may not).
+test::Run python_script(const std::string& script, const std::string& arguments) {
+    return test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/" + script + " " + arguments);
+}
+
 /// region_measures.py's answer for a mesh file: tag: measure.
 struct Measures {
     std::map<std::string, double> volumes, areas;
@@ -54,8 +60,7 @@ struct Measures {
 };
 
 Measures measures(const std::string& mesh) {
-    const test::Run r =
-        test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/region_measures.py " + mesh);
+    const test::Run r = python_script("region_measures.py", mesh);
     INFO(r.output);
     REQUIRE(r.status == 0);
     Measures m;
@@ -420,8 +425,7 @@ TEST_CASE(
     const std::string msh = gmsh_ball(dir, "-format msh41");
     // The gmsh mesh with a linear vector field v(x) = A x + b as ASCII
     // point data to 17 digits, and the physical groups as the region array.
-    const test::Run w = test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) +
-                                  "/tests/linear_field_vtu.py " + msh + " " + (dir / "field.vtu").string());
+    const test::Run w = python_script("linear_field_vtu.py", msh + " " + (dir / "field.vtu").string());
     INFO(w.output);
     REQUIRE(w.status == 0);
     const test::Run imported = test::run(cli + " import field.vtu -o field.tets --chunk-tets 200 --quiet");
@@ -555,9 +559,7 @@ TEST_CASE(
     const auto dir = test::work_dir("vtu_encodings");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
     const std::string msh = gmsh_ball(dir, "-format msh41");
-    REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/linear_field_vtu.py " + msh +
-                      " " + (dir / "ascii.vtu").string())
-                .status == 0);
+    REQUIRE(python_script("linear_field_vtu.py", msh + " " + (dir / "ascii.vtu").string()).status == 0);
     // meshio's writer (inline base64, zlib by default) and VTK's (appended
     // base64 and zlib by default), and their other settings.
     const test::Run w =
@@ -728,9 +730,7 @@ TEST_CASE("import: second-order meshes by their corners, and TetGen's .node, .el
                    Catch::Contains("VTK cell type 24 (quadratic tetra): " + std::to_string(input.tetrahedra)));
     }
     {  // TetGen: regions from the element attribute, boundaries from .face markers, a point attribute
-        REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/tetgen_files.py " + first +
-                          " " + (dir / "tg").string())
-                    .status == 0);
+        REQUIRE(python_script("tetgen_files.py", first + " " + (dir / "tg").string()).status == 0);
         const test::Run r = test::run(cli + " import tg.ele -o tg.tets");
         INFO(r.output);
         REQUIRE(r.status == 0);

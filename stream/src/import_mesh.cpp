@@ -360,10 +360,6 @@ std::uint32_t level_value(Source& src, double v, std::uint64_t node, bool binary
     return static_cast<std::uint32_t>(v);
 }
 
-/// A $NodeData section (Gmsh 2.2 and 4.1 alike): its name, time and
-/// counts in ASCII, then a node tag (int in binary) and its values per
-/// node. `level` gives the nodes' levels; another name is a field of 1 or
-/// 3 components; a name already read (a later time step) is skipped.
 /// The header of a $NodeData or $ElementData section: its name (the
 /// first string tag), the components and the count (integer tags 2 and 3).
 struct DataHeader {
@@ -420,6 +416,10 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
     if (binary) src.end_line();
 }
 
+/// A $NodeData section (Gmsh 2.2 and 4.1 alike): its name, time and
+/// counts in ASCII, then a node tag (int in binary) and its values per
+/// node. `level` gives the nodes' levels; another name is a field of 1 or
+/// 3 components; a name already read (a later time step) is skipped.
 void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& mesh) {
     const DataHeader h = read_data_header(src, "$NodeData");
     const std::string& name = h.name;
@@ -932,7 +932,9 @@ std::string xml_attribute(const std::string& data, std::size_t tag, const std::s
     return data.substr(at + key.size(), close - at - key.size());
 }
 
-/// A value of a VTK type at `p`, as a double.
+/// A value of a VTK XML type at `p`, in the host's (little-endian) byte
+/// order, as a double: .vtu's values, and legacy .vtk's once their bytes
+/// are reversed.
 double binary_value(const std::string& type, const char* p) {
     auto as = [p](auto v) {
         std::memcpy(&v, p, sizeof v);
@@ -944,6 +946,8 @@ double binary_value(const std::string& type, const char* p) {
     if (type == "UInt64") return as(std::uint64_t{});
     if (type == "Int32") return as(std::int32_t{});
     if (type == "UInt32") return as(std::uint32_t{});
+    if (type == "Int16") return as(std::int16_t{});
+    if (type == "UInt16") return as(std::uint16_t{});
     if (type == "UInt8") return as(std::uint8_t{});
     return as(std::int8_t{});
 }
@@ -1203,13 +1207,25 @@ void read_vtu(Source& src, RawMesh& mesh) {
 /// line), as doubles: `count` values of `type`.
 std::vector<double> legacy_values(Source& src, bool binary, const std::string& type, std::uint64_t count,
                                   const std::string& what) {
-    static const std::map<std::string, int> size{
-        {"unsigned_char", 1}, {"char", 1},      {"unsigned_short", 2}, {"short", 2},        {"unsigned_int", 4},
-        {"int", 4},           {"float", 4},     {"unsigned_long", 8},  {"long", 8},         {"double", 8},
-        {"vtktypeint64", 8},  {"vtkIdType", 8}, {"vtktypeuint64", 8},  {"vtktypeint32", 4}, {"vtktypeuint32", 4}};
-    const auto it = size.find(type);
-    if (it == size.end()) src.fail(what + ": data type '" + type.substr(0, 40) + "' is not supported");
-    const std::size_t bytes = std::size_t(it->second);
+    // Each legacy type as the XML type binary_value decodes, and its size.
+    static const std::map<std::string, std::pair<std::string, std::size_t>> kinds{{"unsigned_char", {"UInt8", 1}},
+                                                                                  {"char", {"Int8", 1}},
+                                                                                  {"unsigned_short", {"UInt16", 2}},
+                                                                                  {"short", {"Int16", 2}},
+                                                                                  {"unsigned_int", {"UInt32", 4}},
+                                                                                  {"int", {"Int32", 4}},
+                                                                                  {"float", {"Float32", 4}},
+                                                                                  {"unsigned_long", {"UInt64", 8}},
+                                                                                  {"long", {"Int64", 8}},
+                                                                                  {"double", {"Float64", 8}},
+                                                                                  {"vtktypeint64", {"Int64", 8}},
+                                                                                  {"vtkIdType", {"Int64", 8}},
+                                                                                  {"vtktypeuint64", {"UInt64", 8}},
+                                                                                  {"vtktypeint32", {"Int32", 4}},
+                                                                                  {"vtktypeuint32", {"UInt32", 4}}};
+    const auto it = kinds.find(type);
+    if (it == kinds.end()) src.fail(what + ": data type '" + type.substr(0, 40) + "' is not supported");
+    const auto& [xml_type, bytes] = it->second;
     if (!binary) {  // grown as read: a count the file cannot hold fails at its end, not in an allocation
         if (count > src.data().size()) src.fail(what + ": " + std::to_string(count) + " values exceed the file");
         std::vector<double> out;
@@ -1222,25 +1238,11 @@ std::vector<double> legacy_values(Source& src, bool binary, const std::string& t
     if ((src.data().size() - std::min(src.pos, src.data().size())) / bytes < count)
         src.fail(what + ": the file ends inside its " + std::to_string(count) + " values", true);
     std::vector<double> out(count);
-    const bool is_float = type == "float" || type == "double";
-    const bool is_signed =
-        type.find("unsigned") == std::string::npos && type != "vtktypeuint64" && type != "vtktypeuint32";
-    for (std::uint64_t i = 0; i < count; ++i) {
-        std::uint64_t u = 0;
-        for (std::size_t b = 0; b < bytes; ++b)
-            u = u << 8 | static_cast<unsigned char>(src.data()[src.pos + i * bytes + b]);
-        if (is_float && bytes == 4) {
-            float f;
-            const auto u32 = static_cast<std::uint32_t>(u);
-            std::memcpy(&f, &u32, 4);
-            out[i] = f;
-        } else if (is_float) {
-            std::memcpy(&out[i], &u, 8);
-        } else if (is_signed && bytes < 8 && (u >> (8 * bytes - 1)) != 0) {
-            out[i] = double(static_cast<std::int64_t>(u) - (std::int64_t(1) << (8 * bytes)));
-        } else {
-            out[i] = is_signed ? double(static_cast<std::int64_t>(u)) : double(u);
-        }
+    const char* p = src.data().data() + src.pos;
+    char value[8];
+    for (std::uint64_t i = 0; i < count; ++i, p += bytes) {
+        std::reverse_copy(p, p + bytes, value);  // big-endian in the file
+        out[i] = binary_value(xml_type, value);
     }
     src.pos += count * bytes;
     return out;
@@ -1376,15 +1378,16 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
     if (g.types.size() != g.cells)
         src.fail("CELL_TYPES gives " + std::to_string(g.types.size()) + " types for " + std::to_string(g.cells) +
                  " cells");
+    // Each array is asked for once: handed over, not copied.
     g.point_array = [&](const std::string& name, std::uint64_t n) {
         std::vector<double>& v = point_values.at(name);
         if (v.size() != n) src.fail("point array '" + name + "' has the wrong size");
-        return v;
+        return std::move(v);
     };
     g.cell_array = [&](const std::string& name, std::uint64_t n) {
         std::vector<double>& v = cell_values.at(name);
         if (v.size() != n) src.fail("cell array '" + name + "' has the wrong size");
-        return v;
+        return std::move(v);
     };
     add_vtk_grid(src, g, mesh);
 }
@@ -1507,8 +1510,8 @@ ImportReport import_mesh(const ImportOptions& o) {
         report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
     }
     if (mesh.tets.empty()) {
-        // Name what was there: a mesh of second-order tetrahedra, say, is
-        // refused by name, not as an empty file.
+        // Name what was there: a mesh of hexahedra, say, is refused by
+        // name, not as an empty file.
         std::string kinds;
         for (const std::string& k : report.other_cell_kinds)
             kinds += (kinds.empty() ? ": " : ", ") + k;

@@ -346,7 +346,6 @@ requires std::copy_constructible<Criterion> StreamResult detail::refine_stream_a
     tbb::enumerable_thread_specific<StreamWorker<Criterion>> workers(
         [&] { return StreamWorker<Criterion>(s, prototype); });
     ProgressThrottle progress(s.progress, "refine", plan.chunks);
-    auto bytes_written = [&] { return sink.bytes_written(); };
 
     std::size_t next = 0;
     std::shared_ptr<ChunkData> current;  // the chunk the next item may be of
@@ -411,7 +410,7 @@ requires std::copy_constructible<Criterion> StreamResult detail::refine_stream_a
         result.input_blocks += w->item.end_block - w->item.first_block;
         if (w->item.last_of_chunk) {
             ++result.input_chunks;
-            progress.advance(1, bytes_written());
+            progress.advance(1, sink.bytes_written());
         }
         w->input.reset();
         TETSTREAM_HANDOFF_RELEASE(&result);
@@ -436,7 +435,7 @@ requires std::copy_constructible<Criterion> StreamResult detail::refine_stream_a
     TETSTREAM_HANDOFF_ACQUIRE(&result);
     work_pool.join();
     join_chunks();
-    progress.finish(bytes_written());
+    progress.finish(sink.bytes_written());
     for (const StreamWorker<Criterion>& w : workers) {
         TETSTREAM_HANDOFF_ACQUIRE(&w);
         result.counters.merge(w.refiner.counters());

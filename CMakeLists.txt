@@ -16,10 +16,25 @@ option(TETSTREAM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(TETSTREAM_BUILD_BENCH "Build the benchmarks" ON)
 option(TETSTREAM_PEER_VTK "Build the VTK peer benchmark when VTK is installed" ON)
 option(TETSTREAM_FUZZ "Build the libFuzzer targets (clang; tests/fuzz)" OFF)
+# Unity batches: every file of a target includes the same heavy headers
+# (OpenVDB's take 6 s a file, CLI11's and Catch2's seconds more) and
+# instantiates the same templates; batched, each batch pays once. The
+# sources stay unity-safe (no two files of a target share a name at file
+# scope). TETSTREAM_UNITY=OFF compiles each file alone: the tsan preset
+# does, so each one is checked to stand alone (the tests are batched
+# regardless, tests/CMakeLists.txt). Batched, the ci build took 309 s on
+# two cores where it took 640 s.
+option(TETSTREAM_UNITY "Compile the libraries and programs in unity batches" ON)
+set(CMAKE_UNITY_BUILD ${TETSTREAM_UNITY})
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
 
 # Warnings for the project's own targets (not for third-party headers).
 add_library(tetstream_warnings INTERFACE)
-target_compile_options(tetstream_warnings INTERFACE -Wall -Wextra -Wshadow $<$<BOOL:${TETSTREAM_WERROR}>:-Werror>)
+# -Wno-subobject-linkage: in a unity batch every .cpp is an included file,
+# where GCC takes a class of the file's own with an anonymous-namespace
+# member for a header's.
+target_compile_options(tetstream_warnings INTERFACE -Wall -Wextra -Wshadow $<$<CXX_COMPILER_ID:GNU>:-Wno-subobject-linkage>
+                                                    $<$<BOOL:${TETSTREAM_WERROR}>:-Werror>)
 
 if(TETSTREAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)

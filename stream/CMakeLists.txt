@@ -55,14 +55,6 @@ add_executable(tetstream cli/main.cpp
 target_include_directories(tetstream PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(tetstream PRIVATE tetstream_cli_common tetstream::stream CLI11::CLI11 nlohmann_json::nlohmann_json
                                         tetstream_warnings)
-# CLI11 (2.1, header-only in Debian) costs every file that includes it seconds
-# of compile time for the same code: the subcommands are compiled in two
-# unity batches (each file still stands alone: the ci build checks that with
-# TETSTREAM_UNITY_CLI=OFF).
-option(TETSTREAM_UNITY_CLI "Compile the command line's files in unity batches" ON)
-if(TETSTREAM_UNITY_CLI)
-  set_target_properties(tetstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 7)
-endif()
 
 # The MPI driver (stream/mpi/), built when MPI is found: no MPI anywhere else.
 option(TETSTREAM_MPI "Build tetstream-mpi when MPI is found" ON)

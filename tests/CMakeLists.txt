@@ -41,6 +41,9 @@ if(TARGET tetstream-mpi)
   list(APPEND TETSTREAM_TEST_SOURCES stream_mpi.cpp)
 endif()
 add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
+# The test files in unity batches in every build (CMakeLists.txt says why;
+# a file with options of its own, below, is compiled alone).
+set_target_properties(tetstream_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
 # Under the sanitizers, the test files whose own code is mostly OpenVDB's
 # templates (making and damaging grids and .vdb files, sampling them
 # through the header-only criteria) are compiled uninstrumented: they were

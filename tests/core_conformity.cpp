@@ -10,14 +10,6 @@ using namespace tetstream;
 
 namespace {
 
-struct LeafCollector {
-    std::vector<test::Leaf>* out;
-    std::uint32_t input = 0;
-    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
-        out->push_back({{a, b, c, d}, input});
-    }
-};
-
 template <class Criterion>
 test::ConformityReport refine_and_check(const test::TetMesh& mesh, Criterion criterion, std::uint32_t max_level,
                                         double min_length = 0.0, bool reverse_order = false) {
@@ -26,7 +18,7 @@ test::ConformityReport refine_and_check(const test::TetMesh& mesh, Criterion cri
     limits.min_length = min_length;
     TetRefiner refiner(limits);
     std::vector<test::Leaf> leaves;
-    LeafCollector sink{&leaves};
+    test::LeafCollector sink{&leaves};
     for (std::size_t i = 0; i < mesh.tets.size(); ++i) {
         const std::size_t t = reverse_order ? mesh.tets.size() - 1 - i : i;
         sink.input = static_cast<std::uint32_t>(t);

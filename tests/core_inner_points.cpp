@@ -80,25 +80,18 @@ struct BallInside {
     }
 };
 
-struct LeafCollector {
-    std::vector<test::Leaf>* out;
-    std::uint32_t input = 0;
-    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
-        out->push_back({{a, b, c, d}, input});
-    }
-};
-
-struct Refined {
+struct BallRefinement {
     std::vector<test::Leaf> leaves;
     InnerPointCounters inner;
     bool corners_in_key_order = true;
 };
 
-Refined refine(const test::TetMesh& mesh, const CrossingBall& ball, bool inner_points, std::uint32_t max_level = 12) {
+BallRefinement refine_ball(const test::TetMesh& mesh, const CrossingBall& ball, bool inner_points,
+                           std::uint32_t max_level = 12) {
     RefineLimits limits;
     limits.max_level = max_level;
-    Refined r;
-    LeafCollector sink{&r.leaves};
+    BallRefinement r;
+    test::LeafCollector sink{&r.leaves};
     BallInside inner{ball, ball.radius / 4, ball.radius / 16};
     TetRefiner plain(limits);
     InnerPointRefiner with_points(limits);
@@ -124,10 +117,10 @@ TEST_CASE("inner_points: a ball inside a tetrahedron, which no edge crosses, is 
     // A ball about the host's centroid, well inside it (a Kuhn cell's
     // tetrahedra have inradius about 0.05 at this size).
     const CrossingBall ball{test::corner_centroid(mesh, host, {0, 1, 2, 3}), 0.02};
-    const Refined plain = refine(mesh, ball, false);
+    const BallRefinement plain = refine_ball(mesh, ball, false);
     CHECK(plain.leaves.size() == mesh.tets.size());  // the edges see nothing
     CHECK(test::nearest_corner_to_sphere(plain.leaves, ball.center, ball.radius) > ball.radius);
-    const Refined found = refine(mesh, ball, true);
+    const BallRefinement found = refine_ball(mesh, ball, true);
     CHECK(found.inner.inner_points > 0);
     CHECK(found.leaves.size() > mesh.tets.size() + 100);
     CHECK(test::nearest_corner_to_sphere(found.leaves, ball.center, ball.radius) < ball.radius / 4);
@@ -144,9 +137,9 @@ TEST_CASE("inner_points: a ball across a face between two inputs is found from b
     // An interior face: face 0 of some tetrahedron shared with another.
     const std::size_t host = test::first_interior_face_host(mesh);
     const CrossingBall ball{test::corner_centroid(mesh, host, {1, 2, 3}), 0.015};
-    const Refined plain = refine(mesh, ball, false);
+    const BallRefinement plain = refine_ball(mesh, ball, false);
     CHECK(plain.leaves.size() == mesh.tets.size());
-    const Refined found = refine(mesh, ball, true);
+    const BallRefinement found = refine_ball(mesh, ball, true);
     CHECK(found.inner.face_points >= 2);  // once from each side
     CHECK(found.corners_in_key_order);
     CHECK(test::nearest_corner_to_sphere(found.leaves, ball.center, ball.radius) < ball.radius / 4);
@@ -159,7 +152,7 @@ TEST_CASE("inner_points: a ball across a face between two inputs is found from b
     // never by a fourth corner's, which the other side does not share.
     for (const std::uint32_t level : {1u, 2u, 3u, 5u}) {
         INFO("max level " << level);
-        test::require_conforming_and_filling(mesh, refine(mesh, ball, true, level).leaves);
+        test::require_conforming_and_filling(mesh, refine_ball(mesh, ball, true, level).leaves);
     }
 }
 

@@ -225,7 +225,7 @@ static_assert(PairDecidingCriterion<AnalyticSphereCriterion> && !PairDecidingCri
 /// The cached sphere keeping phi at each decided edge's midpoint (an
 /// EdgeValueCriterion), NaN for every third edge; sample_midpoint counts
 /// the values it is handed that are not the midpoint's own phi.
-struct KeepingSphere {
+struct AuditedKeepingSphere {
     AnalyticSphereCriterion sphere;
     std::uint64_t decided = 0, kept_used = 0, sampled = 0, wrong = 0;
     void sample(Vertex& v) const { sphere.sample(v); }
@@ -244,7 +244,7 @@ struct KeepingSphere {
         if (std::memcmp(&kept, &m.attributes[0], sizeof kept) != 0) ++wrong;
     }
 };
-static_assert(EdgeValueCriterion<KeepingSphere> && !EdgeValueCriterion<CachedSphere>);
+static_assert(EdgeValueCriterion<AuditedKeepingSphere> && !EdgeValueCriterion<CachedSphere>);
 
 /// A random edge near the sphere: one endpoint within 0.02 of its surface,
 /// the other up to 0.04 from it on each axis, both sampled, with the input
@@ -266,7 +266,7 @@ std::array<Vertex, 2> edge_near_sphere(std::mt19937_64& rng, const AnalyticSpher
     return e;
 }
 
-struct Refined {
+struct RefinedLeaves {
     std::vector<std::array<Vertex, 4>> leaves;
     RefineCounters counters;
 };
@@ -274,7 +274,8 @@ struct Refined {
 /// Every tetrahedron of `mesh` refined under `limits` with criterion x and,
 /// by a second refiner, with criterion y.
 template <class X, class Y>
-std::pair<Refined, Refined> refine_with_both(const test::TetMesh& mesh, const RefineLimits& limits, X& x, Y& y) {
+std::pair<RefinedLeaves, RefinedLeaves> refine_with_both(const test::TetMesh& mesh, const RefineLimits& limits, X& x,
+                                                         Y& y) {
     TetRefiner x_refiner(limits), y_refiner(limits);
     CollectingSink x_sink, y_sink;
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
@@ -314,7 +315,7 @@ TEST_CASE("refine: a criterion's kept value reaches the midpoint of its edge, ca
     const test::TetMesh mesh = test::kuhn_mesh(4, 0.1, 3);
     for (double max_length : {std::numeric_limits<double>::infinity(), 0.15})
         for (std::uint32_t bits : {0u, 10u}) {
-            KeepingSphere keeping{AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3)};
+            AuditedKeepingSphere keeping{AnalyticSphereCriterion({0.5, 0.5, 0.5}, 0.3)};
             CachedSphere plain{keeping.sphere};
             RefineLimits limits;
             limits.min_length = 0.02;

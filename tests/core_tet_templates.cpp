@@ -20,7 +20,7 @@ namespace {
 using Tri = std::array<int, 3>;
 
 // Oriented triangle as (sorted points, parity).
-std::pair<Tri, bool> canonical(Tri t) {
+std::pair<Tri, bool> canonical_triangle(Tri t) {
     bool odd = false;
     for (int i = 0; i < 2; ++i)
         for (int j = 0; j < 2 - i; ++j)
@@ -71,7 +71,7 @@ std::set<std::pair<Tri, bool>> prescribed(unsigned mask, const std::array<int, 6
             const int p = t.children[c][k];
             tri[k] = p < 3 ? kTetFaceCorners[f][p] : 4 + kTetFaceEdges[f][p - 3];
         }
-        out.insert(canonical(tri));
+        out.insert(canonical_triangle(tri));
     }
     return out;
 }
@@ -173,7 +173,7 @@ TEST_CASE("tet_templates: every pattern under every strict order, on several sha
                         REQUIRE(v > 0.0);
                         sum += v;
                         for (const auto& fc : kTetFaceCorners) {
-                            const auto [tri, odd] = canonical({ch[fc[0]], ch[fc[1]], ch[fc[2]]});
+                            const auto [tri, odd] = canonical_triangle({ch[fc[0]], ch[fc[1]], ch[fc[2]]});
                             faces[tri].push_back(odd);
                         }
                     }

@@ -73,16 +73,6 @@ Field dense_vector(const std::string& name, double v) {
     return field;
 }
 
-std::string make_box(const fs::path& dir, std::uint32_t n) {
-    GenBoxOptions o;
-    o.cells = {n, n, n};
-    o.jitter = 0.1;
-    o.chunk_tets = 600;
-    o.output = (dir / "box.tets").string();
-    gen_box(o);
-    return o.output;
-}
-
 RefineJobResult refine_with(const std::string& box, const std::string& out, std::shared_ptr<GridSet> grids,
                             std::vector<std::string> rules, unsigned threads = 2, double min_length = 0.0,
                             std::uint32_t max_level = 4, std::uint32_t shape_slack = RefineLimits{}.shape_slack) {
@@ -205,8 +195,9 @@ TEST_CASE("criteria: grids that do not fit are errors before any work", "[criter
                       Catch::Contains("no grid named 'density'") && Catch::Contains("phi"));
     files.load(vdb + ":phi");
     CHECK(files.fields().at(0).level_set);
-    const auto cli = test::run(test::cli() + " refine " + make_box(dir, 2) + " -o " + (dir / "x.tets").string() +
-                               " --grid " + vdb + " --split error:0.1@phi --split deform:0.1");
+    const auto cli =
+        test::run(test::cli() + " refine " + test::box_file(dir, 2, 0.1, 600) + " -o " + (dir / "x.tets").string() +
+                  " --grid " + vdb + " --split error:0.1@phi --split deform:0.1");
     CHECK(cli.status != 0);
     CHECK_THAT(cli.output, Catch::Contains("deform needs a vec3 grid") && Catch::Contains("phi (scalar)"));
     CHECK_FALSE(fs::exists(dir / "x.tets"));
@@ -343,7 +334,7 @@ TEST_CASE("criteria: the fast trilinear paths give BoxSampler's bits, cached or 
 TEST_CASE("criteria: refinement by each criterion conforms and leaves no edge the criterion would split",
           "[criteria][field]") {
     const auto dir = test::work_dir("criteria_refine");
-    const std::string box = make_box(dir, 3);
+    const std::string box = test::box_file(dir, 3, 0.1, 600);
     const double v = 1.0 / 48;
     auto grids = std::make_shared<GridSet>();
     grids->add(dense_scalar("plane", v, [](double x, double y, double) { return x + 0.5 * y - 0.61; }));
@@ -390,7 +381,7 @@ TEST_CASE("criteria: no criterion at its default limits makes a degenerate leaf,
     // the command's defaults (--min-length 0.005... here 0.01, level 30)
     // gives leaves that verify, none worse than 1e-4.
     const auto dir = test::work_dir("criteria_shape");
-    const std::string box = make_box(dir, 6);
+    const std::string box = test::box_file(dir, 6, 0.1, 600);
     auto grids = std::make_shared<GridSet>();
     grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.005, 3.0, "sphere"));
     const std::string out = (dir / "leaves.tets").string();
@@ -418,7 +409,7 @@ TEST_CASE("criteria: no criterion at its default limits makes a degenerate leaf,
 
 TEST_CASE("criteria: sampling is bit-reproducible across threads, runs and chunk orders", "[criteria][field]") {
     const auto dir = test::work_dir("criteria_reproducible");
-    const std::string box = make_box(dir, 4);
+    const std::string box = test::box_file(dir, 4, 0.1, 600);
     auto grids = std::make_shared<GridSet>();
     grids->add(make_sphere_level_set({0.45, 0.5, 0.52}, 0.28, 0.01, 3.0, "sphere"));
     grids->add(dense_scalar("quadratic", 1.0 / 40, [](double x, double y, double z) { return x * y + z * z; }));

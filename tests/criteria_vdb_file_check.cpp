@@ -53,15 +53,6 @@ std::string write(const fs::path& path, const openvdb::GridPtrVec& grids, std::u
     return path.string();
 }
 
-std::string bytes_of(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), {}};
-}
-
-void put(const std::string& path, const std::string& bytes) {
-    std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
-}
-
 /// Loading `path` either succeeds or is a GridError naming the file.
 bool loads_or_names_the_file(const std::string& path) {
     try {
@@ -130,12 +121,12 @@ TEST_CASE("vdb_file_check: grids of any number of leaves load (the delayed-load 
 TEST_CASE("vdb_file_check: a file cut anywhere is a GridError naming the file, before OpenVDB reads it",
           "[criteria][vdb]") {
     const auto dir = test::work_dir("vdb_truncated");
-    const std::string whole = bytes_of(write(dir / "whole.vdb", all_types(), openvdb::io::COMPRESS_BLOSC |
-                                                                               openvdb::io::COMPRESS_ACTIVE_MASK));
+    const std::string whole = test::file_bytes(
+        write(dir / "whole.vdb", all_types(), openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK));
     const std::string cut = (dir / "cut.vdb").string();
     std::size_t cuts = 0;
     for (std::size_t n = 0; n < whole.size(); n += 1 + n / 40) {
-        put(cut, whole.substr(0, n));
+        test::write_file(cut, whole.substr(0, n));
         INFO("cut at byte " << n << " of " << whole.size());
         CHECK_THROWS_AS(check_vdb_bytes(whole.substr(0, n), "cut"), GridError);
         CHECK_FALSE(loads_or_names_the_file(cut));
@@ -152,7 +143,7 @@ TEST_CASE("vdb_file_check: damaged lengths, counts and flags are refused by the 
     const auto dir = test::work_dir("vdb_damaged");
     const std::string path = write(dir / "f.vdb", {ball<openvdb::FloatGrid>("f", 1.f, 0.f)},
                                    openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK);
-    const std::string whole = bytes_of(path);
+    const std::string whole = test::file_bytes(path);
     // Each byte in turn set to 0xFF (a huge length, count or size where it
     // falls on one): the check refuses it or OpenVDB reads a whole grid.
     // Either way, no other exception, and nothing OpenVDB says unwrapped.
@@ -162,7 +153,7 @@ TEST_CASE("vdb_file_check: damaged lengths, counts and flags are refused by the 
         if (bad[at] == '\xFF') continue;
         bad[at] = '\xFF';
         const std::string damaged = (dir / "damaged.vdb").string();
-        put(damaged, bad);
+        test::write_file(damaged, bad);
         INFO("byte " << at);
         refused += loads_or_names_the_file(damaged) ? 0 : 1;
         ++tried;

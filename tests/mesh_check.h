@@ -154,6 +154,15 @@ struct Leaf {
     std::uint32_t input;
 };
 
+/// A refiner's sink: each leaf appended to `out`, tagged with `input`.
+struct LeafCollector {
+    std::vector<Leaf>* out;
+    std::uint32_t input = 0;
+    void operator()(const Vertex& a, const Vertex& b, const Vertex& c, const Vertex& d) {
+        out->push_back({{a, b, c, d}, input});
+    }
+};
+
 /// The centroid of the given corners of tetrahedron t.
 inline Vec3 corner_centroid(const TetMesh& m, std::size_t t, std::initializer_list<int> corners) {
     Vec3 c{0, 0, 0};

@@ -30,22 +30,13 @@ std::set<std::string> listing(const fs::path& dir) {
     return names;
 }
 
-std::string contents(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-    std::ofstream(p, std::ios::binary) << text;
-}
-
 /// A small input mesh and its leaves, made by the command line.
-struct Files {
+struct SmallJob {
     fs::path dir;
     std::string box, leaves;
 };
-Files small_job(const std::string& name) {
-    Files f{test::work_dir(name), "", ""};
+SmallJob small_job(const std::string& name) {
+    SmallJob f{test::work_dir(name), "", ""};
     f.box = (f.dir / "box.tets").string();
     f.leaves = (f.dir / "leaves.tets").string();
     REQUIRE(test::run(test::cli() + " gen box --cells 3 -o " + f.box + " --quiet").status == 0);
@@ -68,13 +59,13 @@ TEST_CASE("atomic_file: an output appears only when committed, and an uncommitte
         CHECK(fs::path(out.temporary()).parent_path() == dir);
         out.commit();
     }
-    CHECK(contents(target) == "hello");
+    CHECK(test::file_bytes(target) == "hello");
     CHECK(listing(dir) == std::set<std::string>{"out.bin"});
     {
         AtomicOutputFile out(target.string());
         out.write("partial", 7);
     }  // destroyed without commit: the old file stays, no temporary
-    CHECK(contents(target) == "hello");
+    CHECK(test::file_bytes(target) == "hello");
     CHECK(listing(dir) == std::set<std::string>{"out.bin"});
     {
         ScratchFile scratch(dir.string(), "spool");
@@ -86,7 +77,7 @@ TEST_CASE("atomic_file: an output appears only when committed, and an uncommitte
 TEST_CASE("atomic_file: a planted link is never written through, and two writers never mix",
           "[stream][atomic_file][reliability]") {
     const auto dir = test::work_dir("atomic_links");
-    write_text(dir / "precious.tets", "precious");
+    test::write_file(dir / "precious.tets", "precious");
     // The names older versions wrote to, planted as links to a precious file.
     fs::create_symlink(dir / "precious.tets", dir / "o.tets.partial");
     fs::create_symlink(dir / "precious.tets", dir / "o.tets");
@@ -95,9 +86,9 @@ TEST_CASE("atomic_file: a planted link is never written through, and two writers
         out.write("new", 3);
         out.commit();
     }
-    CHECK(contents(dir / "precious.tets") == "precious");
+    CHECK(test::file_bytes(dir / "precious.tets") == "precious");
     CHECK_FALSE(fs::is_symlink(dir / "o.tets"));  // the link was replaced, not followed
-    CHECK(contents(dir / "o.tets") == "new");
+    CHECK(test::file_bytes(dir / "o.tets") == "new");
 
     // Two writers of one target at once: each its own temporary; the target
     // is one writer's whole content.
@@ -116,7 +107,7 @@ TEST_CASE("atomic_file: a planted link is never written through, and two writers
     });
     ta.join();
     tb.join();
-    const std::string got = contents(dir / "race.bin");
+    const std::string got = test::file_bytes(dir / "race.bin");
     REQUIRE(got.size() == 8 * a.size());
     CHECK((got.find_first_not_of('a') == std::string::npos || got.find_first_not_of('b') == std::string::npos));
     CHECK(listing(dir) == std::set<std::string>{"o.tets", "o.tets.partial", "precious.tets", "race.bin"});
@@ -126,7 +117,7 @@ TEST_CASE("atomic_file: the job's files are checked by device and inode before a
           "[stream][atomic_file][reliability]") {
     const auto dir = test::work_dir("atomic_checks");
     const std::string in = (dir / "in.tets").string();
-    write_text(in, "x");
+    test::write_file(in, "x");
     fs::create_hard_link(in, dir / "hard.tets");
     fs::create_symlink(in, dir / "soft.tets");
     REQUIRE(::mkfifo((dir / "fifo.tets").c_str(), 0600) == 0);
@@ -156,13 +147,14 @@ TEST_CASE("atomic_file: the job's files are checked by device and inode before a
 
 TEST_CASE("atomic_file: no command overwrites its input, and refusals change nothing",
           "[stream][atomic_file][reliability][cli]") {
-    const Files f = small_job("atomic_cli_inputs");
+    const SmallJob f = small_job("atomic_cli_inputs");
     const std::string cli = test::cli();
-    const std::string box_before = contents(f.box), leaves_before = contents(f.leaves);
+    const std::string box_before = test::file_bytes(f.box), leaves_before = test::file_bytes(f.leaves);
     const std::set<std::string> before = listing(f.dir);
-    write_text(f.dir / "m.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n4\n0 0 0 1\n1 0 0 1\n0 1 0 1\n"
-                                 "0 0 1 1\nTetrahedra\n1\n1 2 3 4 1\nEnd\n");
-    const std::string mesh = (f.dir / "m.mesh").string(), mesh_before = contents(mesh);
+    test::write_file(f.dir / "m.mesh",
+                     "MeshVersionFormatted 2\nDimension 3\nVertices\n4\n0 0 0 1\n1 0 0 1\n0 1 0 1\n"
+                     "0 0 1 1\nTetrahedra\n1\n1 2 3 4 1\nEnd\n");
+    const std::string mesh = (f.dir / "m.mesh").string(), mesh_before = test::file_bytes(mesh);
     const struct {
         std::string command, message;
     } cases[] = {
@@ -189,9 +181,9 @@ TEST_CASE("atomic_file: no command overwrites its input, and refusals change not
         const test::Run r = test::run("cd " + f.dir.string() + " && " + cli + c.command);
         CHECK(r.status != 0);
         CHECK_THAT(r.output, Catch::Contains(c.message));
-        CHECK(contents(f.box) == box_before);
-        CHECK(contents(f.leaves) == leaves_before);
-        CHECK(contents(mesh) == mesh_before);
+        CHECK(test::file_bytes(f.box) == box_before);
+        CHECK(test::file_bytes(f.leaves) == leaves_before);
+        CHECK(test::file_bytes(mesh) == mesh_before);
     }
     std::set<std::string> after = before;
     after.insert("m.mesh");
@@ -200,7 +192,7 @@ TEST_CASE("atomic_file: no command overwrites its input, and refusals change not
 
 TEST_CASE("atomic_file: outputs that are not regular files are refused, FIFOs are not waited on",
           "[stream][atomic_file][reliability][cli]") {
-    const Files f = small_job("atomic_cli_kinds");
+    const SmallJob f = small_job("atomic_cli_kinds");
     const std::string cli = "cd " + f.dir.string() + " && timeout 20 " + test::cli();
     REQUIRE(::mkfifo((f.dir / "fifo.tets").c_str(), 0600) == 0);
     // A device node under an output's name (making one needs root, which CI is).
@@ -256,7 +248,7 @@ TEST_CASE("atomic_file: SIGTERM, SIGINT and SIGHUP leave no file behind and exit
 
 TEST_CASE("atomic_file: --chunks is parsed strictly and three-value options take three values",
           "[stream][reliability][cli]") {
-    const Files f = small_job("atomic_cli_options");
+    const SmallJob f = small_job("atomic_cli_options");
     const std::string cli = "cd " + f.dir.string() + " && " + test::cli();
     for (const std::string range : {"a:b", ":", "3:", ":3", "0:-1", "1x:3", "1:3x", "1.5:3", "1:3:5", "0x2:5",
                                     "1e3:2e3", "2:1", "1:1", " 1:2", "99999999999999999999:1"}) {
@@ -316,14 +308,14 @@ TEST_CASE("atomic_file: a .pvtu's pieces and index appear together or not at all
     REQUIRE(test::run(cli + " refine box.tets -o leaves.tets --min-length 0.2 --quiet").status == 0);
     // The last chunk damaged (a payload byte; its checksum no longer holds):
     // the pieces before it are written first, then the export fails.
-    std::string bytes = contents(dir / "leaves.tets");
+    std::string bytes = test::file_bytes(dir / "leaves.tets");
     {
         const TetsReader r((dir / "leaves.tets").string());
         REQUIRE(r.chunk_count() > 3);
         const ChunkEntry& last = r.index().back();
         bytes[last.offset + kChunkHeaderBytes + 5] = static_cast<char>(bytes[last.offset + kChunkHeaderBytes + 5] ^ 1);
     }
-    write_text(dir / "damaged.tets", bytes);
+    test::write_file(dir / "damaged.tets", bytes);
     const std::set<std::string> before = listing(dir);
     const test::Run bad = test::run(cli + " export damaged.tets -o p.pvtu --chunks-per-piece 1 --quiet");
     CHECK(bad.status == 1);

@@ -21,6 +21,18 @@
 
 namespace tetstream::test {
 
+/// The bytes of the file at `path` (empty where it cannot be read).
+inline std::string file_bytes(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+/// `bytes` written to `path`, replacing what it held; returns the path.
+inline std::string write_file(const std::filesystem::path& path, const std::string& bytes) {
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+    return path.string();
+}
+
 /// A fresh directory per test case under the build tree.
 inline std::filesystem::path work_dir(const std::string& name) {
     const std::filesystem::path dir = std::filesystem::path(TETSTREAM_TEST_WORK_DIR) / name;
@@ -145,6 +157,20 @@ inline std::string gmsh_tutorial(const std::filesystem::path& dir, const std::st
     INFO(g.output);
     REQUIRE(g.status == 0);
     return msh;
+}
+
+/// `dir`/box.tets: a box of n^3 cells (six tetrahedra each), its inner
+/// points jittered by `jitter` cells, in chunks of `chunk_tets`.
+inline std::string box_file(const std::filesystem::path& dir, std::uint32_t n, double jitter, std::uint64_t chunk_tets,
+                            std::uint64_t seed = GenBoxOptions{}.seed) {
+    GenBoxOptions o;
+    o.cells = {n, n, n};
+    o.jitter = jitter;
+    o.seed = seed;
+    o.chunk_tets = chunk_tets;
+    o.output = (dir / "box.tets").string();
+    gen_box(o);
+    return o.output;
 }
 
 /// A jittered 6^3 box in chunks of 60 tetrahedra, refined around the

@@ -22,16 +22,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Leaves = test::RefinedBox;
-Leaves refined_box(const fs::path& dir, double h = 0.03) {
-    return test::refined_box(dir, h);
-}
-
-std::string file_bytes(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 struct Seen {
     std::uint64_t tets = 0;
     std::uint64_t checksum = 0;
@@ -83,16 +73,12 @@ FaceCount match(const ChunkData& c, FaceMatchScratch& scratch, std::vector<std::
     return n;
 }
 
-void check_same(const VerifyReport& a, const VerifyReport& b) {
-    test::check_same_report(a, b);
-}
-
 }  // namespace
 
 TEST_CASE("chunk_pipeline: every chunk once, decoded as read_chunk decodes it, collected in order",
           "[stream][chunk_pipeline]") {
     const auto dir = test::work_dir("chunk_pipeline_order");
-    const Leaves files = refined_box(dir);
+    const test::RefinedBox files = test::refined_box(dir, 0.03);
     TetsReader reader(files.leaves);
     REQUIRE(reader.chunk_count() > 8);
     std::vector<ChunkData> expected(reader.chunk_count());
@@ -134,7 +120,7 @@ TEST_CASE("chunk_pipeline: every chunk once, decoded as read_chunk decodes it, c
 TEST_CASE("chunk_pipeline: an error in any stage stops it and reaches the caller, a corrupt chunk names its file",
           "[stream][chunk_pipeline]") {
     const auto dir = test::work_dir("chunk_pipeline_errors");
-    const Leaves files = refined_box(dir);
+    const test::RefinedBox files = test::refined_box(dir, 0.03);
     struct Slot {};
     for (unsigned threads : {1u, 2u}) {
         TetsReader reader(files.leaves);
@@ -203,7 +189,7 @@ TEST_CASE("face_matching: a tetrahedron sorted once gives each face sorted, with
 TEST_CASE("face_matching: the buckets find exactly the faces and pairs an ordered map finds",
           "[stream][face_matching]") {
     const auto dir = test::work_dir("face_matching_oracle");
-    const Leaves files = refined_box(dir, 0.05);
+    const test::RefinedBox files = test::refined_box(dir, 0.05);
     TetsReader reader(files.leaves);
     FaceMatchScratch scratch;  // reused over chunks of every size, shuffled and damaged
     std::mt19937 rng(11);
@@ -257,7 +243,7 @@ TEST_CASE("chunk_pipeline: verify checks a large chunk in three tasks and report
     // leaf and face checks run as three tasks; each keeps its own errors and
     // the chunk's are reported keys first, then leaves, then faces.
     const auto dir = test::work_dir("chunk_pipeline_large_chunk");
-    const Leaves files = refined_box(dir, 0.015);
+    const test::RefinedBox files = test::refined_box(dir, 0.015);
     const std::string damaged = (dir / "damaged.tets").string();
     std::uint64_t large = ~std::uint64_t(0);
     test::rewrite_chunks(files.leaves, damaged, [&](std::uint64_t k, ChunkData& c) {
@@ -292,14 +278,14 @@ TEST_CASE("chunk_pipeline: verify checks a large chunk in three tasks and report
     for (unsigned threads : {2u, 4u}) {
         INFO(threads << " threads");
         v.threads = threads;
-        check_same(verify_mesh(v), one);
+        test::check_same_report(verify_mesh(v), one);
     }
 }
 
 TEST_CASE("chunk_pipeline: verify and export give the same report and the same bytes on any thread count",
           "[stream][chunk_pipeline]") {
     const auto dir = test::work_dir("chunk_pipeline_threads");
-    const Leaves files = refined_box(dir);
+    const test::RefinedBox files = test::refined_box(dir, 0.03);
     VerifyOptions v;
     v.input = files.leaves;
     v.reference = files.box;
@@ -310,7 +296,7 @@ TEST_CASE("chunk_pipeline: verify and export give the same report and the same b
     for (unsigned threads : {2u, 3u, 0u}) {
         INFO(threads << " threads");
         v.threads = threads;
-        check_same(verify_mesh(v), one);
+        test::check_same_report(verify_mesh(v), one);
     }
     // A damaged file: the same errors, in the same order, on any thread count.
     const std::string damaged = (dir / "damaged.tets").string();
@@ -326,7 +312,7 @@ TEST_CASE("chunk_pipeline: verify and export give the same report and the same b
     for (unsigned threads : {2u, 4u}) {
         INFO(threads << " threads, damaged");
         v.threads = threads;
-        check_same(verify_mesh(v), bad_one);
+        test::check_same_report(verify_mesh(v), bad_one);
     }
     // Export: the same bytes, a single file and a .pvtu's pieces (each
     // thread count in its own directory, so the index names the same pieces).
@@ -342,13 +328,13 @@ TEST_CASE("chunk_pipeline: verify and export give the same report and the same b
             e.threads = threads;
             e.chunks_per_piece = 3;
             const ExportReport r = export_mesh(e);
-            std::string bytes = file_bytes(e.output);
+            std::string bytes = test::file_bytes(e.output);
             if (ext == ".pvtu") {
                 CHECK(r.pieces > 3);
                 for (std::uint64_t p = 0; p < r.pieces; ++p) {
                     char name[32];
                     std::snprintf(name, sizeof name, "mesh_%05llu.vtu", static_cast<unsigned long long>(p));
-                    bytes += file_bytes((out / name).string());
+                    bytes += test::file_bytes((out / name).string());
                 }
             }
             if (first.empty())

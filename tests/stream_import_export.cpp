@@ -21,7 +21,7 @@ namespace {
 /// Sorting uses positions rounded to 2^-20 of the box, so that the last-digit
 /// differences between ASCII and binary files do not reorder the list.
 using Canonical = std::vector<std::array<Vec3, 4>>;
-Canonical canonical(const std::string& tets_path) {
+Canonical canonical_mesh(const std::string& tets_path) {
     Canonical out;
     TetsReader r(tets_path);
     const TetsSummary& s = r.summary();
@@ -95,7 +95,7 @@ TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh"
     const std::string msh41 = test::gmsh_tutorial(dir, "t5", "-format msh41");
     const ImportReport r = import_file(msh41, (dir / "t5.tets").string());
     CHECK(r.tetrahedra > 5000);
-    const auto reference = canonical((dir / "t5.tets").string());
+    const auto reference = canonical_mesh((dir / "t5.tets").string());
     REQUIRE(reference.size() == r.tetrahedra);
     for (const std::string options : {"-format msh41 -bin", "-format msh22", "-format msh22 -bin", "-format mesh"}) {
         INFO(options);
@@ -108,7 +108,7 @@ TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh"
         REQUIRE(g.status == 0);
         const std::string tets = (dir / (name + ".tets")).string();
         import_file(file, tets, 777);
-        CHECK(same_mesh(canonical(tets), reference));
+        CHECK(same_mesh(canonical_mesh(tets), reference));
     }
     // A .vtu written by meshio (ASCII: tetstream reads ASCII and raw appended data).
     const std::string vtu = (dir / "t5_meshio.vtu").string();
@@ -119,7 +119,7 @@ TEST_CASE("import: every Gmsh and MEDIT flavour of one mesh gives the same mesh"
     INFO(m.output);
     REQUIRE(m.status == 0);
     import_file(vtu, (dir / "t5_meshio.tets").string());
-    CHECK(same_mesh(canonical((dir / "t5_meshio.tets").string()), reference));
+    CHECK(same_mesh(canonical_mesh((dir / "t5_meshio.tets").string()), reference));
     // The chunks follow a space-filling curve: neighbouring chunks share few vertices.
     TetsReader t((dir / "t5.tets").string());
     CHECK(double(t.summary().vertex_records) < 1.5 * double(r.vertices));
@@ -149,7 +149,7 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
 
     test::require_verified(o.output, mesh);
 
-    const auto leaves = canonical(o.output);
+    const auto leaves = canonical_mesh(o.output);
     for (const std::string ext : {".vtu", ".msh", ".mesh"}) {
         INFO(ext);
         const std::string out = (dir / ("leaves" + ext)).string();
@@ -166,7 +166,7 @@ TEST_CASE("export: gmsh and meshio read what export writes, and import reads it 
         const ImportReport r = import_file(out, back);
         CHECK(r.vertices == std::stoull(counts.substr(0, counts.find(' '))));
         CHECK(r.nodes == r.vertices);                    // no duplicate or unused points
-        CHECK(same_mesh(canonical(back), leaves, 0.0));  // 17 digits: exact
+        CHECK(same_mesh(canonical_mesh(back), leaves, 0.0));  // 17 digits: exact
     }
     // gmsh reads the .msh with the same counts.
     const auto g = test::run("gmsh -v 2 " + (dir / "leaves.msh").string() + " -0 -o " + (dir / "g.msh").string() +

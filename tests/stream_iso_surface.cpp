@@ -20,11 +20,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string bytes_of(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 Vec3 point(const SurfaceMesh& m, std::uint32_t i) {
     return {m.points[i][0], m.points[i][1], m.points[i][2]};
 }
@@ -81,7 +76,7 @@ TEST_CASE("iso_surface: the sphere cut from leaves in many chunks is closed, out
     REQUIRE(leaves.chunk_count() > 20);
     const IsoSurfaceReport one = extract(box.leaves, dir / "one.ply", 1);
     const IsoSurfaceReport two = extract(box.leaves, dir / "two.ply", 2);
-    CHECK(bytes_of(dir / "one.ply") == bytes_of(dir / "two.ply"));
+    CHECK(test::file_bytes(dir / "one.ply") == test::file_bytes(dir / "two.ply"));
     CHECK(one.leaves == leaves.summary().tet_count);
     CHECK(one.attribute_name == "phi");
     CHECK(one.shared_points > 100);  // the seams between chunks were crossed
@@ -121,7 +116,7 @@ TEST_CASE("iso_surface: a dataset of the same leaves, cut in shards, gives the s
     REQUIRE(test::content_digest((dir / "ds").string()) == test::content_digest(box.leaves));
     extract(box.leaves, dir / "file.vtp", 2);
     extract((dir / "ds").string(), dir / "dataset.vtp", 2);
-    CHECK(bytes_of(dir / "file.vtp") == bytes_of(dir / "dataset.vtp"));
+    CHECK(test::file_bytes(dir / "file.vtp") == test::file_bytes(dir / "dataset.vtp"));
 }
 
 TEST_CASE("iso_surface: a level set that leaves the box has a rim on the box, which smoothing keeps",

@@ -15,19 +15,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string make_box(const fs::path& dir, std::uint32_t n, double jitter, std::uint64_t chunk_tets) {
-    GenBoxOptions o;
-    o.cells = {n, n, n};
-    o.jitter = jitter;
-    o.seed = 7;
-    o.chunk_tets = chunk_tets;
-    o.output = (dir / "box.tets").string();
-    gen_box(o);
-    return o.output;
-}
-
-RefineJobResult refine(const std::string& in, const std::string& out, unsigned threads, double h,
-                       std::uint64_t first = 0, std::uint64_t end = ~std::uint64_t(0)) {
+RefineJobResult refine_box_job(const std::string& in, const std::string& out, unsigned threads, double h,
+                               std::uint64_t first = 0, std::uint64_t end = ~std::uint64_t(0)) {
     RefineJobOptions o;
     o.input = in;
     o.output = out;
@@ -63,7 +52,7 @@ void require_ok(const VerifyReport& r) {
 
 TEST_CASE("refine_job: a generated box conforms and refines to conforming leaves", "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_job_box");
-    const std::string box = make_box(dir, 6, 0.12, 200);
+    const std::string box = test::box_file(dir, 6, 0.12, 200, 7);
     {
         TetsReader r(box);
         CHECK(r.summary().tet_count == 6 * 216);
@@ -71,7 +60,7 @@ TEST_CASE("refine_job: a generated box conforms and refines to conforming leaves
         CHECK(r.summary().volume == Approx(1.0).epsilon(1e-14));
     }
     const std::string leaves = (dir / "leaves.tets").string();
-    const RefineJobResult result = refine(box, leaves, 2, 0.04);
+    const RefineJobResult result = refine_box_job(box, leaves, 2, 0.04);
     CHECK(result.counters.leaves > 20 * 6 * 216 / 10);
     const VerifyReport v = test::require_verified(leaves, box);  // and the independent checker agrees
     CHECK(v.leaves == result.counters.leaves);
@@ -81,16 +70,16 @@ TEST_CASE("refine_job: a generated box conforms and refines to conforming leaves
 
     // The leaves refine again (levels carry over), and still conform.
     const std::string again = (dir / "again.tets").string();
-    refine(leaves, again, 2, 0.02);
+    refine_box_job(leaves, again, 2, 0.02);
     test::require_verified(again, leaves);
 }
 
 TEST_CASE("refine_job: the content is the same for any thread count and any chunk split", "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_job_determinism");
-    const std::string box = make_box(dir, 7, 0.1, 300);
-    const auto one = refine(box, (dir / "t1.tets").string(), 1, 0.03);
-    const auto two = refine(box, (dir / "t2.tets").string(), 2, 0.03);
-    const auto four = refine(box, (dir / "t4.tets").string(), 4, 0.03);
+    const std::string box = test::box_file(dir, 7, 0.1, 300, 7);
+    const auto one = refine_box_job(box, (dir / "t1.tets").string(), 1, 0.03);
+    const auto two = refine_box_job(box, (dir / "t2.tets").string(), 2, 0.03);
+    const auto four = refine_box_job(box, (dir / "t4.tets").string(), 4, 0.03);
     CHECK(one.output.digest == two.output.digest);
     CHECK(one.output.digest == four.output.digest);
     CHECK(one.output.volume == two.output.volume);
@@ -102,8 +91,8 @@ TEST_CASE("refine_job: the content is the same for any thread count and any chun
 
     const std::uint64_t chunks = TetsReader(box).chunk_count();
     const std::uint64_t middle = chunks / 2;
-    const auto low = refine(box, (dir / "low.tets").string(), 2, 0.03, 0, middle);
-    const auto high = refine(box, (dir / "high.tets").string(), 2, 0.03, middle);
+    const auto low = refine_box_job(box, (dir / "low.tets").string(), 2, 0.03, 0, middle);
+    const auto high = refine_box_job(box, (dir / "high.tets").string(), 2, 0.03, middle);
     CHECK(low.input_chunks + high.input_chunks == chunks);
     CHECK(low.output.digest + high.output.digest == one.output.digest);
     CHECK(low.counters.leaves + high.counters.leaves == one.counters.leaves);
@@ -121,9 +110,9 @@ TEST_CASE("refine_job: the content is the same for any thread count and any chun
 TEST_CASE("refine_job: verify proves coverage and refuses two points under one key, and export refuses them too",
           "[stream][refine_job][reliability]") {
     const auto dir = test::work_dir("refine_job_coverage");
-    const std::string box = make_box(dir, 6, 0.12, 200);
+    const std::string box = test::box_file(dir, 6, 0.12, 200, 7);
     const std::string leaves = (dir / "leaves.tets").string();
-    refine(box, leaves, 2, 0.05);
+    refine_box_job(box, leaves, 2, 0.05);
     require_ok(verify(leaves, box));
     // Copies of the leaves with one change, checksums valid.
     auto copy = [&](const std::string& name, auto&& change) {
@@ -175,9 +164,9 @@ TEST_CASE("refine_job: verify proves coverage and refuses two points under one k
 TEST_CASE("refine_job: breadth-first writes the depth-first file, byte for byte, on any budget, threads and range",
           "[stream][refine_job][breadth_first]") {
     const auto dir = test::work_dir("refine_job_breadth_first");
-    const std::string box = make_box(dir, 7, 0.1, 300);
+    const std::string box = test::box_file(dir, 7, 0.1, 300, 7);
     const std::string depth_file = (dir / "depth.tets").string();
-    const auto depth = refine(box, depth_file, 2, 0.03);
+    const auto depth = refine_box_job(box, depth_file, 2, 0.03);
     const std::uint64_t chunks = TetsReader(box).chunk_count();
     for (const std::uint32_t budget : {64u, 1u << 18})
         for (const unsigned threads : {1u, 2u}) {
@@ -207,14 +196,14 @@ TEST_CASE("refine_job: breadth-first writes the depth-first file, byte for byte,
             o.first_chunk = chunks / 2;
             o.output = (dir / "half.tets").string();
             const RefineJobResult upper = run_refine_job(o);
-            const auto high = refine(box, (dir / "high.tets").string(), 1, 0.03, chunks / 2);
+            const auto high = refine_box_job(box, (dir / "high.tets").string(), 1, 0.03, chunks / 2);
             CHECK(upper.output.digest == high.output.digest);
         }
 }
 
 TEST_CASE("refine_job: one exploding tetrahedron streams out in bounded pieces", "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_job_explosion");
-    const std::string box = make_box(dir, 1, 0.0, 6);  // six tetrahedra, one per chunk
+    const std::string box = test::box_file(dir, 1, 0.0, 6, 7);  // six tetrahedra, one per chunk
     const std::string small = (dir / "small.tets").string(), big = (dir / "big.tets").string();
     RefineJobOptions o;
     o.input = box;
@@ -256,8 +245,9 @@ TEST_CASE("refine_job: bad input stops the job with a clear error and no output"
         w.finish();
     }
     const std::string out = (dir / "out.tets").string();
-    CHECK_THROWS_WITH(refine(mesh, out, 2, 0.1), Catch::Contains(mesh) && Catch::Contains("chunk 1") &&
-                                                     Catch::Contains("tetrahedron 1") && Catch::Contains("inverted"));
+    CHECK_THROWS_WITH(refine_box_job(mesh, out, 2, 0.1), Catch::Contains(mesh) && Catch::Contains("chunk 1") &&
+                                                             Catch::Contains("tetrahedron 1") &&
+                                                             Catch::Contains("inverted"));
     RefineJobOptions breadth;
     breadth.input = mesh;
     breadth.output = out;
@@ -267,12 +257,12 @@ TEST_CASE("refine_job: bad input stops the job with a clear error and no output"
                                                    Catch::Contains("tetrahedron 1") && Catch::Contains("inverted"));
     CHECK_FALSE(fs::exists(out));
     CHECK_FALSE(fs::exists(out + ".partial"));
-    CHECK_THROWS_AS(refine((dir / "missing.tets").string(), out, 1, 0.1), IoError);
+    CHECK_THROWS_AS(refine_box_job((dir / "missing.tets").string(), out, 1, 0.1), IoError);
 }
 
 TEST_CASE("refine_job: verify finds cracks, inverted leaves and lost volume", "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_job_verify_negative");
-    const std::string box = make_box(dir, 2, 0.0, 12);
+    const std::string box = test::box_file(dir, 2, 0.0, 12, 7);
     // Leaves from a box refined with two different criteria in two halves:
     // chunk 0 by one sphere, the rest by another; the shared faces crack.
     const std::string a = (dir / "a.tets").string(), b = (dir / "b.tets").string();
@@ -338,7 +328,7 @@ TEST_CASE("refine_job: --split inner finds small spheres no edge crosses, in a t
     // 384 Kuhn tetrahedra in 8 chunks. One sphere inside a tetrahedron; one
     // about the centroid of a face between tetrahedra 43 and 128, of other
     // chunks. Both are far smaller than the cells, and no edge crosses them.
-    const std::string box = make_box(dir, 4, 0.0, 96);
+    const std::string box = test::box_file(dir, 4, 0.0, 96, 7);
     REQUIRE(TetsReader(box).chunk_count() == 8);
     const Vec3 inside{0.1875, 0.125, 0.0625}, seam{1.0 / 3.0, 0.5, 5.0 / 12.0};
     auto grids = std::make_shared<GridSet>();
@@ -396,7 +386,7 @@ TEST_CASE(
     "traversal, thread count and chunk range",
     "[stream][refine_job][edge_marks]") {
     const auto dir = test::work_dir("refine_job_edge_marks");
-    const std::string box = make_box(dir, 4, 0.0, 96);
+    const std::string box = test::box_file(dir, 4, 0.0, 96, 7);
     const Vec3 inside{0.1875, 0.125, 0.0625}, seam{1.0 / 3.0, 0.5, 5.0 / 12.0};
     auto grids = std::make_shared<GridSet>();
     grids->add(make_sphere_level_set({inside[0], inside[1], inside[2]}, 0.02, 0.004, 3.0, "inside"));

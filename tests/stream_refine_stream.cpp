@@ -55,16 +55,6 @@ struct CountingPieces {
     }
 };
 
-std::string make_box(const fs::path& dir, std::uint32_t n, std::uint64_t chunk_tets = 300) {
-    tetstream::GenBoxOptions o;
-    o.cells = {n, n, n};
-    o.jitter = 0.1;
-    o.chunk_tets = chunk_tets;
-    o.output = (dir / "box.tets").string();
-    tetstream::gen_box(o);
-    return o.output;
-}
-
 tetstream::TetsHeader steep_header() {
     tetstream::TetsHeader h;
     h.kind = tetstream::TetsKind::leaves;
@@ -80,7 +70,7 @@ namespace tetstream {
 TEST_CASE("refine_stream: the docs' custom criterion streams a file: conforming, criterion satisfied, any threads",
           "[stream][refine_stream]") {
     const auto dir = test::work_dir("refine_stream_custom");
-    const std::string box = make_box(dir, 4);
+    const std::string box = tetstream::test::box_file(dir, 4, 0.1, 300);
     RefineLimits limits;
     limits.min_length = 0.05;
     // The criterion alone, without the shape rule (whose refusals the check
@@ -150,7 +140,7 @@ TEST_CASE("refine_stream: the docs' custom criterion streams a file: conforming,
 TEST_CASE("refine_stream: a sink of the caller's own, a criterion that samples nothing, a chunk range",
           "[stream][refine_stream]") {
     const auto dir = test::work_dir("refine_stream_sink");
-    const std::string box = make_box(dir, 4);
+    const std::string box = tetstream::test::box_file(dir, 4, 0.1, 300);
     TetsReader input(box);
     REQUIRE(input.chunk_count() >= 3);
     StreamSettings settings;
@@ -206,7 +196,8 @@ TEST_CASE("refine_stream: runs over any partition of the work blocks write the w
     // pieces of the whole run, byte for byte (the same checksums under the
     // same names), and together they are all of them.
     const auto dir = test::work_dir("refine_stream_blocks");
-    const std::string box = make_box(dir, 6, 1000);  // 1296 tetrahedra in chunks of up to 1000: several blocks each
+    const std::string box =
+        tetstream::test::box_file(dir, 6, 0.1, 1000);  // 1296 tetrahedra in chunks of up to 1000: several blocks each
     TetsReader input(box);
     const WorkBlocks blocks(input.index());
     const std::uint64_t n = blocks.count();
@@ -275,7 +266,7 @@ TEST_CASE("refine_stream: runs over any partition of the work blocks write the w
 TEST_CASE("refine_stream: settings out of range are SettingErrors before any work, errors share one root",
           "[stream][refine_stream]") {
     const auto dir = test::work_dir("refine_stream_settings");
-    const std::string box = make_box(dir, 2);
+    const std::string box = tetstream::test::box_file(dir, 2, 0.1, 300);
     TetsReader input(box);
     CountingPieces sink;
     StreamSettings settings;
@@ -304,7 +295,7 @@ TEST_CASE("refine_stream: settings out of range are SettingErrors before any wor
 TEST_CASE("refine_job: one prepared job runs shards and reruns with the digest of a single run",
           "[stream][refine_job]") {
     const auto dir = test::work_dir("refine_stream_prepared");
-    const std::string box = make_box(dir, 4);
+    const std::string box = tetstream::test::box_file(dir, 4, 0.1, 300);
     auto grids = std::make_shared<GridSet>();
     grids->add(make_sphere_level_set({0.5, 0.5, 0.5}, 0.3, 0.01, 3.0, "phi"));
     RefineJobOptions o;

@@ -14,11 +14,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string put(const fs::path& path, const std::string& bytes) {
-    std::ofstream(path, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
-    return path.string();
-}
-
 const char* const kTetObj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2/7 3/7 4/7\n";
 
 std::string tet_stl() {
@@ -48,7 +43,8 @@ std::string tet_ply(const std::string& extra_header = "", const std::string& fac
 TEST_CASE("surface_mesh: STL, OBJ and PLY read one closed tetrahedron", "[stream][surface]") {
     const auto dir = test::work_dir("surface_formats");
     for (const std::string& path :
-         {put(dir / "t.stl", tet_stl()), put(dir / "t.obj", kTetObj), put(dir / "t.PLY", tet_ply())}) {
+         {test::write_file(dir / "t.stl", tet_stl()), test::write_file(dir / "t.obj", kTetObj),
+          test::write_file(dir / "t.PLY", tet_ply())}) {
         INFO(path);
         const SurfaceMesh s = read_surface(path);
         CHECK(s.points.size() == 4);  // STL's twelve corners welded to four
@@ -57,7 +53,8 @@ TEST_CASE("surface_mesh: STL, OBJ and PLY read one closed tetrahedron", "[stream
         CHECK(e.open == 0);
         CHECK(e.non_manifold == 0);
     }
-    SurfaceMesh open = read_surface(put(dir / "open.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\n"));
+    SurfaceMesh open =
+        read_surface(test::write_file(dir / "open.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\n"));
     CHECK(count_unpaired_edges(open).open == 4);
 }
 
@@ -89,7 +86,7 @@ TEST_CASE("surface_mesh: bad numbers, counts and indices name the file and the p
         {"x.off", "OFF\n", "unknown surface format '.off'"},
     };
     for (const auto& c : cases) {
-        const std::string path = put(dir / c.name, c.bytes);
+        const std::string path = test::write_file(dir / c.name, c.bytes);
         INFO(c.name);
         CHECK_THROWS_AS(read_surface(path), FormatError);
         CHECK_THROWS_WITH(read_surface(path), Catch::StartsWith(path) && Catch::Contains(c.message));
@@ -98,8 +95,9 @@ TEST_CASE("surface_mesh: bad numbers, counts and indices name the file and the p
 
 TEST_CASE("surface_mesh: grid from-mesh refuses an open surface unless told, and writes nothing", "[stream][surface]") {
     const auto dir = test::work_dir("surface_cli");
-    const std::string open = put(dir / "open.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
-    const std::string closed = put(dir / "t.obj", kTetObj);
+    const std::string open =
+        test::write_file(dir / "open.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
+    const std::string closed = test::write_file(dir / "t.obj", kTetObj);
     const std::string out = (dir / "g.vdb").string();
     test::Run r = test::run(test::cli() + " grid from-mesh " + open + " --voxel 0.05 -o " + out);
     CHECK(r.status != 0);

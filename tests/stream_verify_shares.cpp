@@ -14,11 +14,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using Files = test::RefinedBox;
-
 /// Leaves in pieces of 64 KiB, so that an input chunk's leaves span several
 /// leaf chunks and shares split input chunks between them.
-Files refined_box(const fs::path& dir) {
+test::RefinedBox leaves_in_pieces(const fs::path& dir) {
     return test::refined_box(dir, 0.02, 5, 64 << 10);
 }
 
@@ -37,7 +35,7 @@ VerifyReport in_shares(const VerifyOptions& o, std::uint64_t n, bool through_byt
     return merge_verify_shares(o, shares);
 }
 
-void check_same(const VerifyReport& a, const VerifyReport& b) {
+void check_same_by_shares(const VerifyReport& a, const VerifyReport& b) {
     test::check_same_report(a, b, false);  // errors come share by share
 }
 
@@ -46,7 +44,7 @@ void check_same(const VerifyReport& a, const VerifyReport& b) {
 TEST_CASE("verify_shares: any split into shares, through bytes or not, gives one run's report",
           "[stream][verify_shares]") {
     const auto dir = test::work_dir("verify_shares_split");
-    const Files files = refined_box(dir);
+    const test::RefinedBox files = leaves_in_pieces(dir);
     const TetsReader leaves(files.leaves);
     REQUIRE(leaves.chunk_count() > 12);
     REQUIRE(leaves.summary().source_chunk_count < leaves.chunk_count());  // input chunks span leaf chunks
@@ -60,11 +58,11 @@ TEST_CASE("verify_shares: any split into shares, through bytes or not, gives one
     for (std::uint64_t n : {1u, 2u, 3u, 7u, 13u}) {
         for (bool through_bytes : {false, true}) {
             INFO(n << " shares" << (through_bytes ? ", through bytes" : ""));
-            check_same(in_shares(o, n, through_bytes), one);
+            check_same_by_shares(in_shares(o, n, through_bytes), one);
         }
     }
     // More shares than chunks: some are empty, the report the same.
-    check_same(in_shares(o, leaves.chunk_count() + 3, true), one);
+    check_same_by_shares(in_shares(o, leaves.chunk_count() + 3, true), one);
 
     // The shares' leaves add up, each about 1/n of them.
     std::uint64_t total = 0, largest = 0;
@@ -83,7 +81,7 @@ TEST_CASE("verify_shares: any split into shares, through bytes or not, gives one
 TEST_CASE("verify_shares: a damaged file fails with the same errors for any split",
           "[stream][verify_shares]") {
     const auto dir = test::work_dir("verify_shares_damaged");
-    const Files files = refined_box(dir);
+    const test::RefinedBox files = leaves_in_pieces(dir);
     const std::string damaged = (dir / "damaged.tets").string();
     test::rewrite_chunks(files.leaves, damaged, [&](std::uint64_t k, ChunkData& c) {
         if (k % 4 == 1) std::swap(c.tets[1].v[0], c.tets[1].v[1]);  // inverted, faces on the wrong side
@@ -98,14 +96,14 @@ TEST_CASE("verify_shares: a damaged file fails with the same errors for any spli
     REQUIRE(one.errors.size() == one.errors_total);
     for (std::uint64_t n : {2u, 5u}) {
         INFO(n << " shares");
-        check_same(in_shares(o, n, true), one);
+        check_same_by_shares(in_shares(o, n, true), one);
     }
 }
 
 TEST_CASE("verify_shares: shares that do not fit together, or bytes that are not a share, are refused",
           "[stream][verify_shares]") {
     const auto dir = test::work_dir("verify_shares_refused");
-    const Files files = refined_box(dir);
+    const test::RefinedBox files = leaves_in_pieces(dir);
     VerifyOptions o;
     o.input = files.leaves;
     const TetsReader leaves(files.leaves);

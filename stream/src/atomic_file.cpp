@@ -20,10 +20,6 @@
 namespace tetstream {
 namespace {
 
-std::string errno_text() {
-    return std::strerror(errno);
-}
-
 // The registry of uncommitted temporaries that the signal handler removes.
 // Fixed slots of fixed size, claimed and released with atomics: the handler
 // may run at any moment on any thread, and may call only async-signal-safe
@@ -94,7 +90,7 @@ int create_exclusive(const std::string& target, std::string& name, int access = 
 
 struct stat stat_or_throw(const std::string& path, const char* role) {
     struct stat st {};
-    if (::stat(path.c_str(), &st) != 0) throw IoError(path + ": cannot read the " + role + ": " + errno_text());
+    if (::stat(path.c_str(), &st) != 0) throw IoError(path + ": cannot read the " + role + ": " + std::strerror(errno));
     return st;
 }
 
@@ -129,7 +125,7 @@ AtomicOutputFile::AtomicOutputFile(std::string target) : target_(std::move(targe
     if (!file_) {
         ::close(fd);
         discard();
-        throw IoError(target_ + ": cannot open a stream: " + errno_text());
+        throw IoError(target_ + ": cannot open a stream: " + std::strerror(errno));
     }
 }
 
@@ -148,8 +144,8 @@ void AtomicOutputFile::discard() noexcept {
 void AtomicOutputFile::write(const void* data, std::size_t n) {
     if (!file_) throw IoError(target_ + ": write after the file was closed");
     if (n && std::fwrite(data, 1, n, file_) != n)
-        throw IoError(target_ + ": write failed at byte " + std::to_string(bytes_) + " (disk full?): " +
-                      errno_text());
+        throw IoError(target_ + ": write failed at byte " + std::to_string(bytes_) +
+                      " (disk full?): " + std::strerror(errno));
     bytes_ += n;
 }
 
@@ -157,7 +153,7 @@ void AtomicOutputFile::close_for_path_writer() {
     if (!file_) return;
     const int rc = std::fclose(file_);
     file_ = nullptr;
-    if (rc != 0) throw IoError(target_ + ": close failed: " + errno_text());
+    if (rc != 0) throw IoError(target_ + ": close failed: " + std::strerror(errno));
 }
 
 void AtomicOutputFile::commit() {
@@ -165,27 +161,28 @@ void AtomicOutputFile::commit() {
     try {
         if (file_) {
             if (std::ferror(file_)) throw IoError(target_ + ": an earlier write failed");
-            if (std::fflush(file_) != 0) throw IoError(target_ + ": flush failed (disk full?): " + errno_text());
-            if (::fsync(::fileno(file_)) != 0) throw IoError(target_ + ": fsync failed: " + errno_text());
+            if (std::fflush(file_) != 0)
+                throw IoError(target_ + ": flush failed (disk full?): " + std::strerror(errno));
+            if (::fsync(::fileno(file_)) != 0) throw IoError(target_ + ": fsync failed: " + std::strerror(errno));
             // Renamed while still open, so still locked: no clean-up of
             // abandoned temporaries can take it for one in between.
             if (::rename(temporary_.c_str(), target_.c_str()) != 0)
-                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + errno_text());
+                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + std::strerror(errno));
             committed_ = true;
             const int rc = std::fclose(file_);
             file_ = nullptr;
-            if (rc != 0) throw IoError(target_ + ": close failed after the rename: " + errno_text());
+            if (rc != 0) throw IoError(target_ + ": close failed after the rename: " + std::strerror(errno));
         } else {
             // Written by path (close_for_path_writer): make it durable too.
             const int fd = ::open(temporary_.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
             if (fd < 0 || ::fsync(fd) != 0) {
-                const std::string why = errno_text();
+                const std::string why = std::strerror(errno);
                 if (fd >= 0) ::close(fd);
                 throw IoError(target_ + ": fsync failed: " + why);
             }
             ::close(fd);
             if (::rename(temporary_.c_str(), target_.c_str()) != 0)
-                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + errno_text());
+                throw IoError(target_ + ": cannot rename " + temporary_ + " to it: " + std::strerror(errno));
         }
     } catch (...) {
         if (!committed_) discard();
@@ -235,7 +232,7 @@ ScratchFile::ScratchFile(const std::string& directory, std::string label) : labe
     file_ = ::fdopen(fd, "w+b");
     if (!file_) {
         ::close(fd);
-        throw IoError(label_ + ": cannot open a scratch file in " + directory + ": " + errno_text());
+        throw IoError(label_ + ": cannot open a scratch file in " + directory + ": " + std::strerror(errno));
     }
 }
 
@@ -296,7 +293,7 @@ void check_job_files(const JobFiles& files) {
                               ": refusing to replace it with a regular file");
             same_as_seen(out, st, "output");
         } else {
-            if (errno != ENOENT) throw IoError(out + ": cannot check the output: " + errno_text());
+            if (errno != ENOENT) throw IoError(out + ": cannot check the output: " + std::strerror(errno));
             std::error_code ec;
             const std::string canonical = std::filesystem::weakly_canonical(std::filesystem::absolute(out), ec).string();
             for (const std::string& a : absent)
@@ -311,7 +308,7 @@ void check_job_files(const JobFiles& files) {
                 throw IoError(out + ": the output would be written inside the input dataset " + d.path +
                               ": write it elsewhere");
         if (::access(dir.c_str(), W_OK | X_OK) != 0)
-            throw IoError(out + ": cannot write in the directory " + dir + ": " + errno_text());
+            throw IoError(out + ": cannot write in the directory " + dir + ": " + std::strerror(errno));
     }
 }
 

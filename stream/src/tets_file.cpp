@@ -32,10 +32,6 @@ constexpr unsigned char kTrailerMagic[8] = {'T', 'E', 'T', 'S', '-', 'E', 'N', '
 using detail::get;
 using detail::put;
 
-std::string errno_text() {
-    return std::strerror(errno);
-}
-
 /// A chunk's checksum (docs/format.md): XXH3 of its header before the
 /// checksum field and of its payload.
 std::uint64_t chunk_checksum(const unsigned char* chunk, std::uint64_t payload_bytes) {
@@ -410,7 +406,7 @@ void TetsReader::open_dataset() {
 
 void TetsReader::open_part(std::size_t p) {
     file_.reset(std::fopen(parts_[p].path.c_str(), "rb"));
-    if (!file_) throw IoError(parts_[p].path + ": cannot open: " + errno_text());
+    if (!file_) throw IoError(parts_[p].path + ": cannot open: " + std::strerror(errno));
     open_part_ = p;
     file_path_ = parts_[p].path;
     file_bytes_ = parts_[p].bytes;
@@ -418,7 +414,7 @@ void TetsReader::open_part(std::size_t p) {
 
 void TetsReader::open_file() {
     file_.reset(std::fopen(path_.c_str(), "rb"));
-    if (!file_) throw IoError(path_ + ": cannot open: " + errno_text());
+    if (!file_) throw IoError(path_ + ": cannot open: " + std::strerror(errno));
     std::error_code ec;
     file_bytes_ = std::filesystem::file_size(path_, ec);
     if (ec) throw IoError(path_ + ": cannot stat: " + ec.message());
@@ -565,7 +561,7 @@ void TetsReader::read_at(std::uint64_t offset, void* data, std::size_t n, const 
              "truncated: needs " + std::to_string(n) + " bytes, the file has " +
                  std::to_string(file_bytes_ - std::min(offset, file_bytes_)));
     if (fseeko(file_.get(), static_cast<off_t>(offset), SEEK_SET) != 0 || std::fread(data, 1, n, file_.get()) != n)
-        throw IoError(file_path_ + ": read failed at byte " + std::to_string(offset) + ": " + errno_text());
+        throw IoError(file_path_ + ": read failed at byte " + std::to_string(offset) + ": " + std::strerror(errno));
 }
 
 std::size_t TetsReader::part_of(std::uint64_t k) const {

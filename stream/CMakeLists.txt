@@ -22,6 +22,7 @@ add_library(tetstream_stream STATIC
   src/dataset_job.cpp
   src/merge.cpp
   src/import_mesh.cpp
+  src/import_bounded.cpp
   src/vtk_binary.cpp
   src/surface_mesh.cpp
   src/surface_refine.cpp

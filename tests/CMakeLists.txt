@@ -17,6 +17,7 @@ set(TETSTREAM_TEST_SOURCES
   core_inner_points.cpp
   core_edge_marks.cpp
   stream_tets_file.cpp
+  stream_external_sort.cpp
   stream_refine_job.cpp
   stream_refine_stream.cpp
   stream_dataset.cpp
@@ -24,6 +25,7 @@ set(TETSTREAM_TEST_SOURCES
   stream_verify_shares.cpp
   stream_mesh_chunker.cpp
   stream_import_export.cpp
+  stream_import_bounded.cpp
   stream_tags.cpp
   stream_atomic_file.cpp
   stream_cli.cpp

@@ -3,7 +3,7 @@
 // a documented command cannot silently break (three-value options once
 // did). Each file's commands run in order in one directory, with small
 // stand-ins for the files the docs assume the user has (part.msh,
-// part.tets, box.tets, fields.vdb, size.vdb, surface.stl).
+// huge.msh, part.tets, box.tets, fields.vdb, size.vdb, surface.stl).
 //
 // "As written" with three exceptions, to keep the suite fast: --cells
 // above 4 runs at 4, --voxel below 0.02 at 0.02 (or at a fifth of a
@@ -90,6 +90,10 @@ void make_stand_ins(const fs::path& dir) {
     REQUIRE(test::run(cli + " gen box --cells 3 -o box.tets --quiet").status == 0);
     REQUIRE(test::run(cli + " gen box --cells 3 --jitter 0.1 -o part.tets --quiet").status == 0);
     REQUIRE(test::run(cli + " export part.tets -o part.msh --quiet").status == 0);
+    // A binary MSH 4.1 mesh as Gmsh writes it, for the bounded-memory import.
+    REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/kuhn_msh.py 3 " +
+                      (dir / "huge.msh").string())
+                .status == 0);
     std::ofstream(dir / "surface.stl") << "solid t\n"
                                           "facet normal 0 0 0\nouter loop\nvertex 0.2 0.2 0.2\nvertex 0.2 0.8 0.2\n"
                                           "vertex 0.8 0.2 0.2\nendloop\nendfacet\n"

@@ -18,8 +18,14 @@ Subcommand add_import(CLI::App& app, Context& context) {
     cmd->add_option("--chunk-tets", imp->chunk_tets, "Tetrahedra per chunk (Hilbert order)")
         ->capture_default_str()
         ->check(CLI::Range(1ull, 1ull << 28));
+    auto memory_mib = std::make_shared<std::uint64_t>(0);
+    cmd->add_option("--memory-mib", *memory_mib,
+                    "Import in bounded memory: about this many MiB, plus two bits a node, whatever the mesh's size "
+                    "(binary Gmsh MSH 4.1; scratch files beside the output)")
+        ->check(CLI::Range(1ull, 1ull << 30));
     context.add_common(cmd);
-    return {cmd, [imp, &context] {
+    return {cmd, [imp, memory_mib, &context] {
+                imp->memory_bytes = *memory_mib << 20;
                 require_extension(imp->output, ".tets", "import writes .tets files");
                 check_files({import_input_files(imp->input), {imp->output}}, context.report_path);
                 imp->generator = context.generator;

@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <exception>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,13 @@ int main(int argc, char** argv) {
             if (*s.parser) return s.run();
     } catch (const CLI::Error& e) {
         return app.exit(e);
+    } catch (const std::bad_alloc&) {
+        // A memory limit (ulimit -v, a batch job's) or the machine's: the
+        // outputs were never committed, so nothing is left.
+        std::fprintf(stderr,
+                     "tetstream: error: out of memory (import --memory-mib bounds an import's memory; "
+                     "docs/guide.md, \"Memory\")\n");
+        return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "tetstream: error: %s\n", e.what());
         return 1;

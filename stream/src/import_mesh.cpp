@@ -15,9 +15,11 @@
 #include <functional>
 #include <map>
 #include <numeric>
+#include <set>
 #include <unordered_map>
 
 #include "file_extension.h"
+#include "import_rules.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/core/refine_limits.h"
@@ -63,11 +65,16 @@ public:
         return pos >= data_.size();
     }
 
+    /// A section of the file held in `data`, which begins at byte `base`
+    /// (the bounded-memory import's small sections): messages name bytes.
+    Source(std::string path, std::string data, std::uint64_t base)
+        : path_(std::move(path)), data_(std::move(data)), base_(base), window_(true) {}
+
     [[noreturn]] void fail(const std::string& raw_what, bool binary = false) const {
         // The message may quote the file's bytes: shown escaped, never raw
         // to a terminal.
         const std::string what = printable(raw_what);
-        if (binary) throw FormatError(path_ + ": byte " + std::to_string(pos) + ": " + what);
+        if (binary || window_) throw FormatError(path_ + ": byte " + std::to_string(base_ + pos) + ": " + what);
         const std::size_t line =
             1 + static_cast<std::size_t>(std::count(
                     data_.begin(), data_.begin() + static_cast<std::ptrdiff_t>(std::min(pos, data_.size())), '\n'));
@@ -158,6 +165,8 @@ private:
     Source(std::string path, int) : path_(std::move(path)) {}
     std::string path_;
     std::string data_;
+    std::uint64_t base_ = 0;
+    bool window_ = false;
 };
 
 struct RawMesh {
@@ -168,7 +177,7 @@ struct RawMesh {
     std::vector<std::array<std::uint64_t, 3>> triangles;  ///< tagged triangles (boundaries), node indices
     std::vector<std::uint32_t> triangle_tags;
     std::vector<std::uint64_t> triangle_elements;                          ///< for messages
-    std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> names;  ///< (dimension, tag): name
+    detail::TagNames names;
     std::map<std::string, std::uint64_t> other;                            ///< skipped cells by kind
     std::map<std::string, std::uint64_t> high_order;                       ///< kept by their corners, by kind
     /// Point data: at most kMaxVertexAttributes values a node, named; a
@@ -214,9 +223,7 @@ std::uint32_t tag_value(Source& src, long long v, const char* what, bool binary 
     return v > 0 ? static_cast<std::uint32_t>(v) : 0;
 }
 
-/// The physical tag of each Gmsh entity ($Entities, MSH 4.1), by (dimension,
-/// entity tag): its first physical group, 0 where it has none.
-using EntityPhysicals = std::map<std::pair<int, int>, std::uint32_t>;
+using detail::EntityPhysicals;
 
 void read_entities(Source& src, bool binary, EntityPhysicals& physicals) {
     if (binary) src.end_line();
@@ -245,7 +252,7 @@ void read_entities(Source& src, bool binary, EntityPhysicals& physicals) {
     if (binary) src.end_line();
 }
 
-void read_physical_names(Source& src, RawMesh& mesh) {
+void read_physical_names(Source& src, detail::TagNames& names) {
     const auto n = src.number<std::uint64_t>("physical name count");
     if (n > src.data().size()) src.fail("physical name count exceeds the file");
     for (std::uint64_t i = 0; i < n; ++i) {
@@ -254,9 +261,13 @@ void read_physical_names(Source& src, RawMesh& mesh) {
         std::string name = src.quoted("a physical name");
         if (name.size() > kMaxTagNameBytes)
             src.fail("physical name longer than " + std::to_string(kMaxTagNameBytes) + " bytes");
-        if ((dim == 2 || dim == 3) && tag) mesh.names[{std::uint32_t(dim), tag}] = std::move(name);
+        if ((dim == 2 || dim == 3) && tag) names[{std::uint32_t(dim), tag}] = std::move(name);
     }
 }
+
+}  // namespace
+
+namespace detail {
 
 /// The corners of a Gmsh element type import keeps: 4 for tetrahedra, 3
 /// for triangles, 0 for the others. Second- and third-order tetrahedra and
@@ -271,19 +282,6 @@ int gmsh_corners(int type) {
 bool gmsh_kept(int type, std::uint32_t physical) {
     const int corners = gmsh_corners(type);
     return corners == 4 || (corners == 3 && physical);
-}
-
-std::string gmsh_kind(int type);
-
-/// Keeps a Gmsh element gmsh_kept() takes: a tetrahedron in its region, a
-/// triangle with a physical tag as a boundary; `v` its corners.
-void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v, std::uint64_t element,
-                  std::uint32_t physical) {
-    if (gmsh_corners(type) == 4)
-        mesh.add_tet(v, element, physical);
-    else
-        mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
-    if (type != 4 && type != 2) mesh.high_order[gmsh_kind(type)] += 1;
 }
 
 /// Nodes of Gmsh element types (the ones Gmsh writes for meshes).
@@ -302,6 +300,26 @@ std::string gmsh_kind(int type) {
         {15, "point"}, {21, "triangle10"}, {29, "tetrahedron20"}};
     auto it = name.find(type);
     return "gmsh type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::gmsh_corners;
+using detail::gmsh_kept;
+using detail::gmsh_kind;
+using detail::gmsh_nodes;
+
+/// Keeps a Gmsh element gmsh_kept() takes: a tetrahedron in its region, a
+/// triangle with a physical tag as a boundary; `v` its corners.
+void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v, std::uint64_t element,
+                  std::uint32_t physical) {
+    if (gmsh_corners(type) == 4)
+        mesh.add_tet(v, element, physical);
+    else
+        mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
+    if (type != 4 && type != 2) mesh.high_order[gmsh_kind(type)] += 1;
 }
 
 std::string vtk_kind(int type) {
@@ -478,7 +496,7 @@ void read_msh(Source& src, RawMesh& mesh) {
         const std::string section = src.word();
         if (section.empty() || section[0] != '$') src.fail("expected a section, found '" + section.substr(0, 40) + "'");
         if (section == "$PhysicalNames") {
-            read_physical_names(src, mesh);
+            read_physical_names(src, mesh.names);
             src.expect("$EndPhysicalNames");
         } else if (section == "$NodeData") {
             if (!have_nodes) src.fail("$NodeData before $Nodes");
@@ -1447,21 +1465,84 @@ std::vector<OriginTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, I
     return tags;
 }
 
-/// Every tag the mesh uses and every name it gives, by (dimension, tag).
+/// Every tag the mesh uses and every name it gives.
 std::vector<TagName> tag_list(const RawMesh& mesh, const std::vector<OriginTags>& tags) {
-    std::map<std::pair<std::uint32_t, std::uint32_t>, std::string> all = mesh.names;
+    std::set<std::uint32_t> regions, boundaries;
     for (const OriginTags& t : tags) {
-        if (t.region) all.try_emplace({3u, t.region});
+        if (t.region) regions.insert(t.region);
         for (const std::uint32_t f : t.faces)
-            if (f) all.try_emplace({2u, f});
+            if (f) boundaries.insert(f);
     }
+    return detail::tag_list(mesh.names, regions, boundaries);
+}
+
+}  // namespace
+
+namespace detail {
+
+void read_gmsh_entities(const std::string& path, std::string data, std::uint64_t base, bool binary,
+                        EntityPhysicals& physicals) {
+    Source src(path, std::move(data), base);
+    read_entities(src, binary, physicals);
+}
+
+void read_gmsh_physical_names(const std::string& path, std::string data, std::uint64_t base, TagNames& names) {
+    Source src(path, std::move(data), base);
+    read_physical_names(src, names);
+}
+
+bool check_input_tet(const std::string& path, std::uint64_t element, const std::array<const Vec3*, 4>& p) {
+    // The sign from the scale-free relative volume: orient3d's own
+    // rounding is relative to the mesh's units.
+    const double relative = relative_volume(*p[0], *p[1], *p[2], *p[3]);
+    char text[200];
+    if (!(std::fabs(relative) > kDegenerateRelativeVolume)) {
+        std::snprintf(text, sizeof text,
+                      "relative volume %.3g, the floor is %.0e: its four nodes are all but "
+                      "coplanar",
+                      relative, kDegenerateRelativeVolume);
+        throw FormatError(path + ": tetrahedron (element " + std::to_string(element) + ") is degenerate: " + text);
+    }
+    if (const double six = std::fabs(orient3d(*p[0], *p[1], *p[2], *p[3])); !(six >= kSmallestInputSixVolume)) {
+        std::snprintf(text, sizeof text,
+                      "volume %.3g, below the %.0e whose leaves keep normal doubles "
+                      "(rescale the mesh)",
+                      six / 6.0, kSmallestInputSixVolume / 6.0);
+        if (six == 0.0)
+            std::snprintf(text, sizeof text, "a volume too small for a double (below %.0e: rescale the mesh)",
+                          kSmallestInputSixVolume / 6.0);
+        throw FormatError(path + ": tetrahedron (element " + std::to_string(element) + ") has " + text);
+    }
+    return relative < 0.0;
+}
+
+std::uint64_t centroid_key(const std::array<const Vec3*, 4>& p, const Vec3& lo, const Vec3& hi) {
+    std::array<std::uint32_t, 3> q{};
+    for (int a = 0; a < 3; ++a) {
+        double c = 0;
+        for (int k = 0; k < 4; ++k)
+            c += (*p[k])[a];
+        const double span = hi[a] - lo[a];
+        const double u = span > 0 ? (0.25 * c - lo[a]) / span : 0.0;
+        q[a] = static_cast<std::uint32_t>(std::clamp(u, 0.0, 1.0) * double((1u << 21) - 1));
+    }
+    return hilbert_index(q);
+}
+
+std::vector<TagName> tag_list(const TagNames& names, const std::set<std::uint32_t>& regions,
+                              const std::set<std::uint32_t>& boundaries) {
+    TagNames all = names;
+    for (const std::uint32_t r : regions)
+        all.try_emplace({3u, r});
+    for (const std::uint32_t b : boundaries)
+        all.try_emplace({2u, b});
     std::vector<TagName> list;
     for (const auto& [key, name] : all)
         list.push_back({key.first, key.second, name});
     return list;
 }
 
-}  // namespace
+}  // namespace detail
 
 std::vector<std::string> import_input_files(const std::string& input) {
     const std::string ext = detail::lowercase_extension(input);
@@ -1475,6 +1556,7 @@ std::vector<std::string> import_input_files(const std::string& input) {
 ImportReport import_mesh(const ImportOptions& o) {
     if (o.chunk_tets == 0 || o.chunk_tets > kMaxChunkTets)
         throw SettingError("tetrahedra a chunk must be between 1 and " + std::to_string(kMaxChunkTets));
+    if (o.memory_bytes) return detail::import_mesh_bounded(o);
     const std::string ext = detail::lowercase_extension(o.input);
     const bool tetgen = ext == ".ele" || ext == ".node";
     if (ext != ".msh" && ext != ".mesh" && ext != ".vtu" && ext != ".vtk" && !tetgen)
@@ -1522,26 +1604,8 @@ ImportReport import_mesh(const ImportOptions& o) {
     // Orientation: flip negative tetrahedra, refuse degenerate ones.
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
         auto& v = mesh.tets[t];
-        // The sign from the scale-free relative volume: orient3d's own
-        // rounding is relative to the mesh's units.
-        const Vec3 &p0 = mesh.nodes[v[0]], &p1 = mesh.nodes[v[1]], &p2 = mesh.nodes[v[2]], &p3 = mesh.nodes[v[3]];
-        const double relative = relative_volume(p0, p1, p2, p3);
-        char text[200];
-        if (!(std::fabs(relative) > kDegenerateRelativeVolume)) {
-            std::snprintf(text, sizeof text, "relative volume %.3g, the floor is %.0e: its four nodes are all but "
-                          "coplanar", relative, kDegenerateRelativeVolume);
-            throw FormatError(o.input + ": tetrahedron (element " + std::to_string(mesh.tet_tags[t]) +
-                              ") is degenerate: " + text);
-        }
-        if (const double six = std::fabs(orient3d(p0, p1, p2, p3)); !(six >= kSmallestInputSixVolume)) {
-            std::snprintf(text, sizeof text, "volume %.3g, below the %.0e whose leaves keep normal doubles "
-                          "(rescale the mesh)", six / 6.0, kSmallestInputSixVolume / 6.0);
-            if (six == 0.0)
-                std::snprintf(text, sizeof text, "a volume too small for a double (below %.0e: rescale the mesh)",
-                              kSmallestInputSixVolume / 6.0);
-            throw FormatError(o.input + ": tetrahedron (element " + std::to_string(mesh.tet_tags[t]) + ") has " + text);
-        }
-        if (relative < 0.0) {
+        if (detail::check_input_tet(o.input, mesh.tet_tags[t],
+                                    {&mesh.nodes[v[0]], &mesh.nodes[v[1]], &mesh.nodes[v[2]], &mesh.nodes[v[3]]})) {
             std::swap(v[2], v[3]);
             ++report.reoriented;
         }
@@ -1565,16 +1629,10 @@ ImportReport import_mesh(const ImportOptions& o) {
         }
     std::vector<std::pair<std::uint64_t, std::uint64_t>> order(mesh.tets.size());
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-        std::array<std::uint32_t, 3> q{};
-        for (int a = 0; a < 3; ++a) {
-            double c = 0;
-            for (int k = 0; k < 4; ++k)
-                c += mesh.nodes[mesh.tets[t][k]][a];
-            const double span = hi[a] - lo[a];
-            const double u = span > 0 ? (0.25 * c - lo[a]) / span : 0.0;
-            q[a] = static_cast<std::uint32_t>(std::clamp(u, 0.0, 1.0) * double((1u << 21) - 1));
-        }
-        order[t] = {hilbert_index(q), t};
+        const auto& v = mesh.tets[t];
+        order[t] = {
+            detail::centroid_key({&mesh.nodes[v[0]], &mesh.nodes[v[1]], &mesh.nodes[v[2]], &mesh.nodes[v[3]]}, lo, hi),
+            t};
     }
     std::sort(order.begin(), order.end());
 

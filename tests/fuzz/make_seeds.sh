@@ -43,12 +43,17 @@ payload_seed "$w/tagged_leaves.tets" 1 "$out/payload/tagged_leaves" tagged
 "$tetstream" export "$w/one.tets" -o "$w/one.msh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null
-# The importer's format byte: 0 .msh, 1 .mesh, 2 .vtu, 3 .vtk (fuzz_import.cpp).
+# The importer's format byte: 0 .msh, 1 .mesh, 2 .vtu, 3 .vtk, 4 TetGen's .node, .ele and .face cut at zero
+# bytes, 5 .msh in bounded memory (fuzz_import.cpp).
 { printf '\x00'; cat "$w/one.msh"; } >"$out/import/binary.msh"
+/usr/bin/python3 "$(dirname "$0")/../kuhn_msh.py" 2 "$w/kuhn.msh"
+{ printf '\x05'; cat "$w/kuhn.msh"; } >"$out/import/bounded.msh"
 { printf '\x01'; cat "$w/one.mesh"; } >"$out/import/ascii.mesh"
 { printf '\x02'; cat "$w/one.vtu"; } >"$out/import/raw.vtu"
 { printf '\x03'; printf '# vtk DataFile Version 5.1\nlegacy\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 double\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 2 4\nOFFSETS vtktypeint64\n0 4\nCONNECTIVITY vtktypeint64\n0 1 2 3\nCELL_TYPES 1\n10\nCELL_DATA 1\nSCALARS region int 1\nLOOKUP_TABLE default\n3\nPOINT_DATA 4\nSCALARS f double\nLOOKUP_TABLE default\n0 1 2 3\n'; } >"$out/import/legacy51.vtk"
 { printf '\x03'; printf '# vtk DataFile Version 4.2\nlegacy\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\nPOINT_DATA 4\nFIELD FieldData 1\nlevel 1 4 int\n0 0 1 2\n'; } >"$out/import/legacy42.vtk"
+{ printf '\x04# a comment\n4 3 1 1\n1 0 0 0 5 0\n2 1 0 0 6 0\n3 0 1 0 7 0\n4 0 0 1 8 1\n\0'
+  printf '1 4 1\n1 1 2 3 4 9\n\0'; printf '1 1\n1 1 2 3 4\n'; } >"$out/import/tetgen"
 { printf '\x00'; printf '$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 4 1 4\n3 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n$EndNodes\n$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 4\n$EndElements\n'; } >"$out/import/ascii.msh"
 { printf '\x00'; printf '$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n4\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n$EndNodes\n$Elements\n1\n1 4 2 0 1 1 2 3 4\n$EndElements\n'; } >"$out/import/v22.msh"
 # Physical groups and names, a tagged triangle and point data.

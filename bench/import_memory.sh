@@ -1,0 +1,55 @@
+#!/bin/sh
+# tetstream: import in memory and in bounded memory (--memory-mib), whole
+# commands, start-up included:
+#
+#   bench/import_memory.sh [TETSTREAM] [CLMAX] [KUHN_CELLS]
+#
+# 1. The gmsh box with an inner ball (tests/box_ball.geo; two regions, four
+#    boundary tags) meshed at cell size CLMAX (default 0.012: 5.2 million
+#    tetrahedra, 239 MB of binary MSH 4.1; gmsh takes about 6 minutes on one
+#    core; CLMAX "none" skips this part): import in memory, and in 256, 64
+#    and 32 MiB. Wall time, peak
+#    resident memory (/usr/bin/time), the content digests (all the same).
+# 2. The Kuhn cube of tests/kuhn_msh.py (KUHN_CELLS^3 x 6 tetrahedra, default
+#    70: 2.06 million) under `ulimit -v 256000`: the in-memory import runs out
+#    of memory, the bounded one writes the unlimited import's file.
+# Work files go to a temporary directory, removed at exit.
+set -eu
+tetstream=$(realpath "${1:-build/ci/stream/tetstream}")
+here=$(realpath "$(dirname "$0")")
+clmax=${2:-0.012}
+cells=${3:-70}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT INT TERM
+cd "$work"
+timed() {
+    label=$1
+    shift
+    /usr/bin/time -f "%e %M" -o time "$@" --quiet > out 2>&1 || true
+    # The last line: a failed command's status comes first.
+    read -r wall rss <<EOF
+$(tail -n 1 time)
+EOF
+    printf '%-28s %7.2f s %6d MiB   %s\n' "$label" "$wall" $((rss / 1024)) "$(head -n 1 out)"
+}
+digest() {
+    "$tetstream" info "$1" | sed -n 's/.*content digest \([0-9a-f]*\).*/\1/p'
+}
+echo "import memory: $(nproc) cores, $(date -u +%Y-%m-%d)"
+if [ "$clmax" != none ]; then
+echo "== gmsh box with a ball, -clmax $clmax"
+gmsh -3 -v 1 "$here/../tests/box_ball.geo" -clmax "$clmax" -format msh41 -bin -nt 1 -o ball.msh
+echo "ball.msh: $(stat -c %s ball.msh) bytes"
+timed "in memory" "$tetstream" import ball.msh -o memory.tets
+for m in 256 64 32; do
+    timed "--memory-mib $m" "$tetstream" import ball.msh -o "m$m.tets" --memory-mib "$m"
+done
+echo "digests: $(digest memory.tets) $(digest m256.tets) $(digest m64.tets) $(digest m32.tets)"
+rm -f ball.msh memory.tets m*.tets
+fi
+echo "== Kuhn cube, $cells^3 x 6, under ulimit -v 256000"
+/usr/bin/python3 "$here/../tests/kuhn_msh.py" "$cells" kuhn.msh
+"$tetstream" import kuhn.msh -o unlimited.tets --quiet > /dev/null
+timed "in memory, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.msh -o limited.tets \"\$@\"" sh
+timed "--memory-mib 32, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.msh -o bounded.tets --memory-mib 32 \"\$@\"" sh
+echo "digests: unlimited $(digest unlimited.tets), bounded $(digest bounded.tets); limited in memory: $(test -e limited.tets && echo written || echo 'no file')"

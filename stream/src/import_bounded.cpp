@@ -1,0 +1,707 @@
+// tetstream import in bounded memory: a binary Gmsh MSH 4.1 file larger than
+// memory into the .tets file the in-memory import (import_mesh.cpp) makes of
+// it, byte for byte where the file's node tags ascend through it (Gmsh's).
+//
+// The file is read once, in order. Node coordinates go to a scratch node
+// store by tag; tetrahedra and tagged triangles to scratch files. Every
+// tetrahedron's corners are then fetched through a bounded cache of node
+// blocks (Gmsh's node order is spatially coherent), checked and oriented by
+// the in-memory import's rule, and keyed by its centroid on the Hilbert
+// curve. Boundary tags come from a sort-merge join of the tagged triangles
+// with the tetrahedra's faces, both sorted by their corners; the
+// tetrahedra, with their tags, are sorted by key externally
+// (external_sort.h) and cut into chunks, whose vertices come through the
+// cache again. Memory: the budget (the sorts and the cache), two bits a
+// node (which nodes are defined, then which are used, and their ranks),
+// and one chunk.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <algorithm>
+
+#include <unistd.h>
+#include <cctype>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+#include <tuple>
+
+#include "file_extension.h"
+#include "import_rules.h"
+#include "spool.h"
+#include "tetstream/core/geometry.h"
+#include "tetstream/core/printable.h"
+#include "tetstream/core/topology.h"
+#include "tetstream/stream/atomic_file.h"
+#include "tetstream/stream/external_sort.h"
+#include "tetstream/stream/mesh_chunker.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/progress.h"
+
+namespace tetstream {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A file read in order through a buffer, knowing the byte it is at for
+/// messages.
+class StreamReader {
+public:
+    explicit StreamReader(const std::string& path) : path_(path), buffer_(1 << 20) {
+        file_ = std::fopen(path.c_str(), "rb");
+        if (!file_) throw IoError(path + ": cannot open: " + std::strerror(errno));
+        struct stat st {};
+        if (::fstat(::fileno(file_), &st) == 0) size_on_disk_ = static_cast<std::uint64_t>(st.st_size);
+    }
+    ~StreamReader() { std::fclose(file_); }
+    StreamReader(const StreamReader&) = delete;
+    StreamReader& operator=(const StreamReader&) = delete;
+
+    const std::string& path() const { return path_; }
+    std::uint64_t offset() const { return base_ + at_; }
+    /// Fails unless `count` items of `bytes` each fit in what is left of
+    /// the file: a damaged count is named, never allocated or skipped.
+    void require_room(std::uint64_t count, std::uint64_t bytes, const std::string& what) const {
+        if (count > (size_on_disk_ - std::min(size_on_disk_, offset())) / std::max<std::uint64_t>(bytes, 1))
+            fail(what + " of " + std::to_string(count) + " exceeds the file");
+    }
+    [[noreturn]] void fail(const std::string& what) const { fail_at(offset(), what); }
+    [[noreturn]] void fail_at(std::uint64_t byte, const std::string& what) const {
+        throw FormatError(path_ + ": byte " + std::to_string(byte) + ": " + printable(what));
+    }
+
+    void read(void* out, std::size_t n, const char* what) {
+        auto* p = static_cast<char*>(out);
+        while (n) {
+            if (at_ == size_ && !fill()) fail(std::string("the file ends reading ") + what);
+            const std::size_t k = std::min(n, size_ - at_);
+            std::memcpy(p, buffer_.data() + at_, k);
+            at_ += k, p += k, n -= k;
+        }
+    }
+    template <class T>
+    T binary(const char* what) {
+        T v;
+        read(&v, sizeof v, what);
+        return v;
+    }
+    void skip(std::uint64_t n, const char* what) {
+        while (n) {
+            if (at_ == size_ && !fill()) fail(std::string("the file ends inside ") + what);
+            const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(n, size_ - at_));
+            at_ += k, n -= k;
+        }
+    }
+    /// The next line that is not blank, without its end (at most 200 bytes:
+    /// a section's name or an ASCII header); empty at the file's end.
+    std::string line() {
+        std::string s;
+        while (true) {
+            if (at_ == size_ && !fill()) return s;
+            const char c = buffer_[at_++];
+            if (c == '\n') {
+                while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back())))
+                    s.pop_back();
+                if (!s.empty()) return s;
+                continue;
+            }
+            if (s.empty() && std::isspace(static_cast<unsigned char>(c))) continue;
+            if (s.size() == 200) fail("expected a line of at most 200 bytes");
+            s += c;
+        }
+    }
+    /// The bytes up to the line `end` (consumed, not returned); at most
+    /// `limit` of them kept (0: none, the section skipped).
+    std::string until_line(const std::string& end, std::size_t limit) {
+        const std::string mark = "\n" + end;
+        std::string kept;
+        std::size_t matched = 1;  // the section's name line ended with a '\n'
+        while (true) {
+            if (at_ == size_ && !fill()) fail("missing '" + end + "'");
+            const char c = buffer_[at_++];
+            if (limit) {
+                if (kept.size() == limit)
+                    fail("a section of more than " + std::to_string(limit) + " bytes before '" + end + "'");
+                kept += c;
+            }
+            matched = c == mark[matched] ? matched + 1 : c == '\n' ? 1 : 0;
+            if (matched == mark.size()) {
+                if (limit) kept.resize(kept.size() - end.size());
+                return kept;
+            }
+        }
+    }
+
+private:
+    bool fill() {
+        base_ += size_;
+        at_ = 0;
+        size_ = std::fread(buffer_.data(), 1, buffer_.size(), file_);
+        if (size_ == 0 && std::ferror(file_)) throw IoError(path_ + ": read failed: " + std::strerror(errno));
+        return size_ > 0;
+    }
+
+    std::string path_;
+    std::FILE* file_ = nullptr;
+    std::vector<char> buffer_;
+    std::size_t at_ = 0, size_ = 0;
+    std::uint64_t base_ = 0, size_on_disk_ = 0;
+};
+
+/// Reads fixed-size values of a file from a byte on, by pread through a
+/// buffer of its own: the node tags of a block, read beside the block's
+/// coordinates that follow them.
+class ValueCursor {
+public:
+    ValueCursor(const std::string& path, std::uint64_t offset) : path_(path), offset_(offset), buffer_(1 << 16) {
+        fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+        if (fd_ < 0) throw IoError(path + ": cannot open: " + std::strerror(errno));
+    }
+    ~ValueCursor() { ::close(fd_); }
+    ValueCursor(const ValueCursor&) = delete;
+    ValueCursor& operator=(const ValueCursor&) = delete;
+    std::uint64_t next() {
+        if (at_ == count_) {
+            const ::ssize_t got = ::pread(fd_, buffer_.data(), buffer_.size() * 8, static_cast<::off_t>(offset_));
+            if (got < 8) throw IoError(path_ + ": read failed at byte " + std::to_string(offset_));
+            count_ = static_cast<std::size_t>(got) / 8;
+            offset_ += count_ * 8;
+            at_ = 0;
+        }
+        return buffer_[at_++];
+    }
+
+private:
+    std::string path_;
+    int fd_ = -1;
+    std::uint64_t offset_;
+    std::vector<std::uint64_t> buffer_;
+    std::size_t at_ = 0, count_ = 0;
+};
+
+/// The nodes' coordinates by index, on disk, read through a direct-mapped
+/// cache of blocks of 2048 nodes within a memory budget.
+class NodeStore {
+public:
+    NodeStore(const std::string& directory, const std::string& label, std::uint64_t count, std::size_t memory)
+        : scratch_(directory, label + " (nodes)"), label_(label), count_(count) {
+        slots_.resize(std::max<std::size_t>(4, memory / (kBlock * sizeof(Vec3))));
+    }
+    /// Writes nodes [first, first + n) (any order of calls).
+    void write(std::uint64_t first, const Vec3* x, std::size_t n) {
+        if (::pwrite(fd(), x, n * sizeof(Vec3), static_cast<::off_t>(first * sizeof(Vec3))) !=
+            static_cast<::ssize_t>(n * sizeof(Vec3)))
+            fail("write");
+    }
+    /// Node i's coordinates, valid until the next call (which may evict
+    /// its block).
+    const Vec3& at(std::uint64_t i) {
+        const std::uint64_t block = i / kBlock;
+        Slot& s = slots_[block % slots_.size()];
+        if (s.block != block) {
+            const std::uint64_t first = block * kBlock;
+            const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, count_ - first));
+            s.nodes.resize(n);
+            if (::pread(fd(), s.nodes.data(), n * sizeof(Vec3), static_cast<::off_t>(first * sizeof(Vec3))) !=
+                static_cast<::ssize_t>(n * sizeof(Vec3)))
+                fail("read");
+            s.block = block;
+        }
+        return s.nodes[i % kBlock];
+    }
+
+private:
+    static constexpr std::size_t kBlock = 2048;
+    struct Slot {
+        std::uint64_t block = ~std::uint64_t(0);
+        std::vector<Vec3> nodes;
+    };
+    int fd() { return ::fileno(scratch_.stream()); }
+    [[noreturn]] void fail(const char* what) {
+        throw IoError(label_ + ": cannot " + what + " the scratch node store (disk full?): " + std::strerror(errno));
+    }
+    ScratchFile scratch_;
+    std::string label_;
+    std::uint64_t count_;
+    std::vector<Slot> slots_;
+};
+
+/// One bit a node, then each set bit's rank: which nodes are defined, then
+/// which the tetrahedra use and their numbers (used nodes in node order, as
+/// the in-memory import numbers them).
+class NodeBits {
+public:
+    explicit NodeBits(std::uint64_t count) : words_((count + 63) / 64, 0) {}
+    /// Sets bit i; false if it was set.
+    bool set(std::uint64_t i) {
+        const std::uint64_t bit = std::uint64_t(1) << (i % 64);
+        const bool was = words_[i / 64] & bit;
+        words_[i / 64] |= bit;
+        return !was;
+    }
+    void clear() { std::fill(words_.begin(), words_.end(), 0); }
+    /// Ranks from here on: call once every bit is set.
+    std::uint64_t rank_all() {
+        ranks_.resize(words_.size() / 8 + 1);
+        std::uint64_t n = 0;
+        for (std::size_t w = 0; w < words_.size(); ++w) {
+            if (w % 8 == 0) ranks_[w / 8] = n;
+            n += static_cast<std::uint64_t>(__builtin_popcountll(words_[w]));
+        }
+        return n;
+    }
+    /// Set bits below i.
+    std::uint64_t rank(std::uint64_t i) const {
+        const std::size_t w = static_cast<std::size_t>(i / 64);
+        std::uint64_t n = ranks_[w / 8];
+        for (std::size_t k = w / 8 * 8; k < w; ++k)
+            n += static_cast<std::uint64_t>(__builtin_popcountll(words_[k]));
+        return n + static_cast<std::uint64_t>(__builtin_popcountll(words_[w] & ((std::uint64_t(1) << (i % 64)) - 1)));
+    }
+
+private:
+    std::vector<std::uint64_t> words_, ranks_;
+};
+
+// The records the passes write and sort.
+struct FileTet {  // as the file gives it: node indices, its element and region
+    std::array<std::uint64_t, 4> corners;
+    std::uint64_t element;
+    std::uint32_t region;
+};
+struct KeyedTet {  // oriented, with its place on the curve
+    std::uint64_t key;
+    std::array<std::uint64_t, 4> corners;
+    std::uint64_t element;
+    std::uint32_t region;
+};
+struct Corners3 {  // a triangle's or face's nodes, ascending
+    std::array<std::uint64_t, 3> v;
+};
+struct TriangleRecord {
+    Corners3 nodes;
+    std::uint64_t index, element;
+    std::uint32_t tag;
+};
+struct FaceRecord {
+    Corners3 nodes;
+    std::uint64_t tet;
+    std::uint32_t face;
+};
+struct FaceTag {
+    std::uint64_t tet;
+    std::uint32_t face, tag;
+    std::uint32_t twin;
+};
+struct SortedTet {  // what a chunk is cut from
+    std::uint64_t key, index;
+    std::array<std::uint64_t, 4> corners;
+    OriginTags tags;
+};
+
+struct TriangleOrder {
+    bool operator()(const TriangleRecord& a, const TriangleRecord& b) const {
+        return std::tie(a.nodes.v, a.index) < std::tie(b.nodes.v, b.index);
+    }
+};
+struct FaceOrder {
+    bool operator()(const FaceRecord& a, const FaceRecord& b) const {
+        return std::tie(a.nodes.v, a.tet, a.face) < std::tie(b.nodes.v, b.tet, b.face);
+    }
+};
+struct FaceTagOrder {
+    bool operator()(const FaceTag& a, const FaceTag& b) const {
+        return std::tie(a.tet, a.face) < std::tie(b.tet, b.face);
+    }
+};
+struct CurveOrder {
+    bool operator()(const SortedTet& a, const SortedTet& b) const {
+        return std::tie(a.key, a.index) < std::tie(b.key, b.index);
+    }
+};
+
+Corners3 ascending(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+    Corners3 t{{a, b, c}};
+    std::sort(t.v.begin(), t.v.end());
+    return t;
+}
+
+/// What the file gives, read in one pass.
+struct ReadMesh {
+    std::uint64_t nodes = 0, first_tag = 0, tets = 0, triangles = 0;
+    Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+    detail::TagNames names;
+    std::map<std::string, std::uint64_t> other, high_order;
+};
+
+class BoundedImport {
+public:
+    BoundedImport(const ImportOptions& o)
+        : o_(o),
+          directory_(scratch_directory(o.output)),
+          share_(std::max<std::size_t>(o.memory_bytes / 6, 1 << 16)),
+          tets_(directory_, o.input + " (tetrahedra)"),
+          triangles_(std::make_unique<ExternalSorter<TriangleRecord, TriangleOrder>>(
+              directory_, o.input + " (triangles)", share_)) {}
+
+    ImportReport run();
+
+private:
+    static std::string scratch_directory(const std::string& output) {
+        const fs::path dir = fs::path(output).parent_path();
+        return dir.empty() ? "." : dir.string();
+    }
+    void read_file();
+    void read_header(StreamReader& in);
+    void read_nodes(StreamReader& in);
+    void read_elements(StreamReader& in, const detail::EntityPhysicals& physicals);
+    void orient_and_key(detail::Spool& keyed, ExternalSorter<FaceRecord, FaceOrder>* faces, ImportReport& report);
+    void join_faces(ExternalSorter<FaceRecord, FaceOrder>& faces, ExternalSorter<FaceTag, FaceTagOrder>& tags,
+                    ImportReport& report);
+    void write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, const TetsHeader& header, ImportReport& report);
+
+    const ImportOptions& o_;
+    std::string directory_;
+    // The budget: half for the node cache, whose reads are random; a sixth
+    // for each sort, whose reads are in order (three at most hold memory at
+    // once: the triangles' and the faces' merges and the face tags').
+    std::size_t share_;
+    ReadMesh mesh_;
+    std::unique_ptr<NodeStore> store_;
+    std::unique_ptr<NodeBits> bits_;
+    detail::Spool tets_;
+    std::unique_ptr<ExternalSorter<TriangleRecord, TriangleOrder>> triangles_;
+};
+
+void BoundedImport::read_header(StreamReader& in) {
+    if (in.line() != "$MeshFormat") in.fail("expected '$MeshFormat'");
+    const std::uint64_t at = in.offset();
+    const std::string format = in.line();
+    if (format != "4.1 1 8")
+        in.fail_at(at, "'" + format.substr(0, 40) +
+                           "': an import in bounded memory reads binary MSH 4.1 files "
+                           "('4.1 1 8'; import without a memory bound reads the others)");
+    if (in.binary<std::int32_t>("the endianness check") != 1) in.fail("a binary file of the other endianness");
+    if (in.line() != "$EndMeshFormat") in.fail("expected '$EndMeshFormat'");
+}
+
+void BoundedImport::read_nodes(StreamReader& in) {
+    const auto blocks = in.binary<std::uint64_t>("the node block count");
+    const auto count = in.binary<std::uint64_t>("the node count");
+    const auto min_tag = in.binary<std::uint64_t>("the least node tag");
+    const auto max_tag = in.binary<std::uint64_t>("the largest node tag");
+    if (count && (max_tag < min_tag || max_tag - min_tag != count - 1))
+        in.fail("node tags " + std::to_string(min_tag) + " to " + std::to_string(max_tag) + " for " +
+                std::to_string(count) +
+                " nodes: an import in bounded memory needs consecutive node tags (Gmsh's "
+                "own numbering; import without a memory bound takes any)");
+    in.require_room(count, 32, "a node count");
+    mesh_.nodes = count;
+    mesh_.first_tag = min_tag;
+    store_ = std::make_unique<NodeStore>(directory_, o_.input, count, 3 * share_);
+    bits_ = std::make_unique<NodeBits>(count);
+    std::vector<Vec3> run;
+    std::uint64_t run_first = 0, seen = 0;
+    auto flush = [&] {
+        store_->write(run_first, run.data(), run.size());
+        run.clear();
+    };
+    for (std::uint64_t b = 0; b < blocks; ++b) {
+        const int dim = in.binary<std::int32_t>("an entity dimension");
+        in.binary<std::int32_t>("an entity tag");
+        const int parametric = in.binary<std::int32_t>("the parametric flag");
+        const auto n = in.binary<std::uint64_t>("the nodes in a block");
+        if (n > count - seen) in.fail("a node block of " + std::to_string(n) + " nodes, beyond the node count");
+        ValueCursor tags(in.path(), in.offset());
+        in.skip(n * 8, "a node block's tags");
+        const int extra = parametric ? std::max(0, std::min(dim, 3)) : 0;
+        for (std::uint64_t i = 0; i < n; ++i) {
+            const std::uint64_t at = in.offset();
+            const std::uint64_t tag = tags.next();
+            Vec3 x;
+            in.read(x.data(), sizeof x, "a coordinate");
+            in.skip(std::uint64_t(extra) * 8, "a node's parameters");
+            if (tag < min_tag || tag > max_tag)
+                in.fail_at(at, "node " + std::to_string(tag) + " is outside the section's tags " +
+                                   std::to_string(min_tag) + " to " + std::to_string(max_tag));
+            const std::uint64_t index = tag - min_tag;
+            if (!bits_->set(index)) in.fail_at(at, "node tag " + std::to_string(tag) + " appears twice");
+            for (int a = 0; a < 3; ++a) {
+                if (!is_coordinate_in_range(x[a]))
+                    in.fail_at(at, "node " + std::to_string(tag) + " has coordinate " + std::to_string(x[a]) +
+                                       ", beyond the coordinates tetstream takes (rescale the mesh)");
+                mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
+                mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
+            }
+            if (!run.empty() && (index != run_first + run.size() || run.size() == 8192)) flush();
+            if (run.empty()) run_first = index;
+            run.push_back(x);
+        }
+        seen += n;
+    }
+    if (!run.empty()) flush();
+    if (seen != count)
+        in.fail("the node blocks hold " + std::to_string(seen) + " nodes, the section says " + std::to_string(count));
+    bits_->clear();  // from here on: which nodes the tetrahedra use
+}
+
+void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysicals& physicals) {
+    const auto blocks = in.binary<std::uint64_t>("the element block count");
+    in.skip(24, "the element counts");
+    for (std::uint64_t b = 0; b < blocks; ++b) {
+        const int dim = in.binary<std::int32_t>("an entity dimension");
+        const int entity = in.binary<std::int32_t>("an entity tag");
+        const int type = in.binary<std::int32_t>("an element type");
+        const auto n = in.binary<std::uint64_t>("the elements in a block");
+        const auto physical = physicals.find({dim, entity});
+        const std::uint32_t region = physical == physicals.end() ? 0 : physical->second;
+        const int per = detail::gmsh_nodes(type);
+        if (per < 0) in.fail("unknown element type " + std::to_string(type));
+        in.require_room(n, std::uint64_t(per + 1) * 8, "an element block");
+        if (!detail::gmsh_kept(type, region)) {
+            mesh_.other[detail::gmsh_kind(type)] += n;
+            in.skip(n * std::uint64_t(per + 1) * 8, "an element block");
+            continue;
+        }
+        if (type != 4 && type != 2) mesh_.high_order[detail::gmsh_kind(type)] += n;
+        const bool tet = detail::gmsh_corners(type) == 4;
+        std::vector<std::uint64_t> nodes(static_cast<std::size_t>(per) + 1);
+        for (std::uint64_t e = 0; e < n; ++e) {
+            const std::uint64_t at = in.offset();
+            in.read(nodes.data(), nodes.size() * 8, "an element");
+            const std::uint64_t element = nodes[0];
+            for (int k = 1; k <= (tet ? 4 : 3); ++k) {
+                if (nodes[k] < mesh_.first_tag || nodes[k] - mesh_.first_tag >= mesh_.nodes)
+                    in.fail_at(at, "element " + std::to_string(element) + " refers to node " +
+                                       std::to_string(nodes[k]) + ", which is not defined");
+                nodes[k] -= mesh_.first_tag;
+            }
+            if (tet) {
+                tets_.put(FileTet{{nodes[1], nodes[2], nodes[3], nodes[4]}, element, region});
+                ++mesh_.tets;
+            } else {
+                triangles_->push({ascending(nodes[1], nodes[2], nodes[3]), mesh_.triangles++, element, region});
+            }
+        }
+    }
+}
+
+void BoundedImport::read_file() {
+    StreamReader in(o_.input);
+    read_header(in);
+    detail::EntityPhysicals physicals;
+    bool have_nodes = false, have_elements = false;
+    for (std::string section = in.line(); !section.empty(); section = in.line()) {
+        const std::uint64_t at = in.offset();
+        if (section[0] != '$') in.fail_at(at, "expected a section, found '" + section.substr(0, 40) + "'");
+        const std::string end = "$End" + section.substr(1);
+        if (section == "$PhysicalNames") {
+            // The section's data as the in-memory reader meets it: after
+            // its name, from the name line's end.
+            detail::read_gmsh_physical_names(o_.input, "\n" + in.until_line(end, 64 << 20), at - 1, mesh_.names);
+        } else if (section == "$Entities") {
+            detail::read_gmsh_entities(o_.input, "\n" + in.until_line(end, 256 << 20), at - 1, true, physicals);
+        } else if (section == "$Nodes") {
+            if (have_nodes) in.fail("a second $Nodes section");
+            read_nodes(in);
+            if (in.line() != end) in.fail("expected '" + end + "'");
+            have_nodes = true;
+        } else if (section == "$Elements") {
+            if (!have_nodes) in.fail("$Elements before $Nodes");
+            read_elements(in, physicals);
+            if (in.line() != end) in.fail("expected '" + end + "'");
+            have_elements = true;
+        } else if (section == "$NodeData" || section == "$ElementData") {
+            in.fail_at(at, section +
+                               ": an import in bounded memory carries no point or element data yet (import "
+                               "without a memory bound carries them)");
+        } else {
+            in.until_line(end, 0);
+        }
+    }
+    if (!have_nodes || !have_elements) in.fail("no $Nodes or no $Elements section");
+}
+
+/// Each tetrahedron oriented, its nodes marked used and its key on the curve;
+/// its faces for the join where there are tagged triangles.
+void BoundedImport::orient_and_key(detail::Spool& keyed, ExternalSorter<FaceRecord, FaceOrder>* faces,
+                                   ImportReport& report) {
+    std::uint64_t t = 0;
+    tets_.for_each_block<FileTet>([&](const FileTet* records, std::size_t n) {
+        for (std::size_t i = 0; i < n; ++i, ++t) {
+            KeyedTet k{0, records[i].corners, records[i].element, records[i].region};
+            std::array<Vec3, 4> p;  // copies: a cache read may evict an earlier corner's block
+            for (int c = 0; c < 4; ++c)
+                p[c] = store_->at(k.corners[c]);
+            if (detail::check_input_tet(o_.input, k.element, {&p[0], &p[1], &p[2], &p[3]})) {
+                std::swap(k.corners[2], k.corners[3]);
+                ++report.reoriented;
+                k.key = detail::centroid_key({&p[0], &p[1], &p[3], &p[2]}, mesh_.lo, mesh_.hi);
+            } else {
+                k.key = detail::centroid_key({&p[0], &p[1], &p[2], &p[3]}, mesh_.lo, mesh_.hi);
+            }
+            for (const std::uint64_t c : k.corners)
+                bits_->set(c);
+            keyed.put(k);
+            if (faces)
+                for (std::uint32_t f = 0; f < 4; ++f) {
+                    const auto& c = kTetFaceCorners[f];
+                    faces->push({ascending(k.corners[c[0]], k.corners[c[1]], k.corners[c[2]]), t, f});
+                }
+        }
+    });
+}
+
+/// The tagged triangles met with the faces, both sorted by their nodes: a
+/// triangle's tag on the one or two faces it is (two: an interior surface,
+/// a twin on each side); the first of repeated triangles wins.
+void BoundedImport::join_faces(ExternalSorter<FaceRecord, FaceOrder>& faces,
+                               ExternalSorter<FaceTag, FaceTagOrder>& tags, ImportReport& report) {
+    TriangleRecord tri;
+    FaceRecord face;
+    bool have_face = faces.next(face);
+    bool have_tri = triangles_->next(tri);
+    std::vector<FaceRecord> hits;
+    while (have_tri) {
+        const TriangleRecord first = tri;
+        while ((have_tri = triangles_->next(tri)) && tri.nodes.v == first.nodes.v)
+            ++report.duplicate_triangles;
+        while (have_face && face.nodes.v < first.nodes.v)
+            have_face = faces.next(face);
+        hits.clear();
+        while (have_face && face.nodes.v == first.nodes.v) {
+            hits.push_back(face);
+            have_face = faces.next(face);
+        }
+        if (hits.size() > 2)
+            throw FormatError(o_.input + ": triangle (element " + std::to_string(first.element) +
+                              ") is a face of more than two tetrahedra: the mesh does not conform");
+        if (hits.empty())
+            ++report.unmatched_triangles;
+        else
+            ++report.boundary_triangles;
+        for (const FaceRecord& h : hits)
+            tags.push({h.tet, h.face, first.tag, hits.size() == 2 ? 1u : 0u});
+    }
+}
+
+void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, const TetsHeader& header,
+                                 ImportReport& report) {
+    MeshChunkWriter out(o_.output, header, (mesh_.tets + o_.chunk_tets - 1) / o_.chunk_tets, o_.progress, "import");
+    SortedTet s;
+    bool more = sorted.next(s);
+    while (more) {
+        out.begin_chunk();
+        for (std::uint64_t i = 0; i < o_.chunk_tets && more; ++i, more = sorted.next(s)) {
+            std::array<std::uint32_t, 4> local{};
+            for (int c = 0; c < 4; ++c) {
+                const std::uint64_t node = s.corners[c];
+                local[c] = out.intern(node, [&] { return make_input_vertex(store_->at(node), bits_->rank(node), 0); });
+            }
+            out.add_tet(local, s.tags);
+        }
+        out.end_chunk();
+    }
+    report.summary = out.finish();
+}
+
+ImportReport BoundedImport::run() {
+    const auto start = std::chrono::steady_clock::now();
+    read_file();
+    const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    {
+        char text[160];
+        std::snprintf(text, sizeof text, "read %llu nodes and %llu tetrahedra in %.1f s",
+                      static_cast<unsigned long long>(mesh_.nodes), static_cast<unsigned long long>(mesh_.tets),
+                      read_seconds);
+        ProgressThrottle(o_.progress, "import", 0).note(text, read_seconds);
+    }
+    ImportReport report;
+    report.nodes = mesh_.nodes;
+    report.tetrahedra = mesh_.tets;
+    for (const auto& [kind, count] : mesh_.other) {
+        report.other_cells += count;
+        report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
+    }
+    for (const auto& [kind, count] : mesh_.high_order) {
+        report.high_order_cells += count;
+        report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
+    }
+    if (mesh_.tets == 0) {
+        std::string kinds;
+        for (const std::string& k : report.other_cell_kinds)
+            kinds += (kinds.empty() ? ": " : ", ") + k;
+        throw FormatError(o_.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells" + kinds +
+                          ")");
+    }
+    triangles_->finish();
+    detail::Spool keyed(directory_, o_.input + " (keyed tetrahedra)");
+    ExternalSorter<FaceTag, FaceTagOrder> face_tags(directory_, o_.input + " (face tags)", share_);
+    {
+        std::unique_ptr<ExternalSorter<FaceRecord, FaceOrder>> faces;
+        if (mesh_.triangles)
+            faces = std::make_unique<ExternalSorter<FaceRecord, FaceOrder>>(directory_, o_.input + " (faces)", share_);
+        orient_and_key(keyed, faces.get(), report);
+        if (faces) {
+            faces->finish();
+            join_faces(*faces, face_tags, report);
+        }
+        triangles_.reset();
+    }
+    face_tags.finish();
+    report.vertices = bits_->rank_all();
+
+    // Each tetrahedron with its tags, onto the curve.
+    ExternalSorter<SortedTet, CurveOrder> sorted(directory_, o_.input + " (curve order)", share_);
+    std::set<std::uint32_t> regions, boundaries;
+    FaceTag ft;
+    bool have_tag = face_tags.next(ft);
+    std::uint64_t t = 0;
+    keyed.for_each_block<KeyedTet>([&](const KeyedTet* records, std::size_t n) {
+        for (std::size_t i = 0; i < n; ++i, ++t) {
+            SortedTet s{records[i].key, t, records[i].corners, {}};
+            s.tags.element = records[i].element;
+            s.tags.region = records[i].region;
+            if (s.tags.region) regions.insert(s.tags.region);
+            for (; have_tag && ft.tet == t; have_tag = face_tags.next(ft)) {
+                s.tags.faces[ft.face] = ft.tag;
+                if (ft.twin) s.tags.twins = static_cast<std::uint8_t>(s.tags.twins | 1u << ft.face);
+                boundaries.insert(ft.tag);
+            }
+            sorted.push(s);
+        }
+    });
+    sorted.finish();
+
+    TetsHeader header;
+    header.generator = o_.generator;
+    header.tagged = true;
+    header.tag_names = detail::tag_list(mesh_.names, regions, boundaries);
+    for (const TagName& name : header.tag_names)
+        (name.dimension == 3 ? report.regions : report.boundaries) += 1;
+    write_chunks(sorted, header, report);
+    return report;
+}
+
+}  // namespace
+
+namespace detail {
+
+ImportReport import_mesh_bounded(const ImportOptions& o) {
+    if (lowercase_extension(o.input) != ".msh")
+        throw SettingError(o.input +
+                           ": an import in bounded memory reads binary Gmsh MSH 4.1 files (.msh); import "
+                           "without a memory bound reads the others");
+    if (o.memory_bytes < (std::uint64_t(1) << 20))
+        throw SettingError("an import's memory bound must be at least 1 MiB, not " + std::to_string(o.memory_bytes) +
+                           " bytes");
+    return BoundedImport(o).run();
+}
+
+}  // namespace detail
+}  // namespace tetstream

@@ -1,0 +1,64 @@
+// tetstream import: what the in-memory import (import_mesh.cpp) and the
+// bounded-memory one (import_bounded.cpp) share, so that both make the same
+// .tets file of the same mesh: Gmsh's element tables and small sections,
+// the rule every input tetrahedron must pass, its place on the Hilbert
+// curve, and the list of tags.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tetstream/core/vertex.h"
+#include "tetstream/stream/mesh_jobs.h"
+#include "tetstream/stream/tets_file.h"
+
+namespace tetstream::detail {
+
+/// A tag's name, by (dimension, tag): Gmsh's $PhysicalNames.
+using TagNames = std::map<std::pair<std::uint32_t, std::uint32_t>, std::string>;
+/// The physical tag of each Gmsh entity ($Entities, MSH 4.1), by (dimension,
+/// entity tag): its first physical group, 0 where it has none.
+using EntityPhysicals = std::map<std::pair<int, int>, std::uint32_t>;
+
+/// Nodes of a Gmsh element type; -1 for a type Gmsh does not write.
+int gmsh_nodes(int type);
+/// The corners import keeps of a Gmsh element type: 4 for tetrahedra, 3
+/// for triangles (of any order: corners come first), 0 for the others.
+int gmsh_corners(int type);
+/// Whether import keeps a Gmsh element: every tetrahedron, a triangle with
+/// a physical tag.
+bool gmsh_kept(int type, std::uint32_t physical);
+/// "gmsh type 11 (tetrahedron10)", for reports.
+std::string gmsh_kind(int type);
+
+/// $Entities and $PhysicalNames of `path`: `data` is the section after its
+/// name's line, from byte `base` of the file, up to its end line. Failures
+/// name the byte.
+void read_gmsh_entities(const std::string& path, std::string data, std::uint64_t base, bool binary,
+                        EntityPhysicals& physicals);
+void read_gmsh_physical_names(const std::string& path, std::string data, std::uint64_t base, TagNames& names);
+
+/// The rule every input tetrahedron passes: a FormatError naming `path`
+/// and `element` where it is degenerate or too small for its leaves to keep
+/// normal doubles. Returns true where it is negatively oriented (the caller
+/// swaps its corners 2 and 3).
+bool check_input_tet(const std::string& path, std::uint64_t element, const std::array<const Vec3*, 4>& corners);
+
+/// The tetrahedron's place on the Hilbert curve: its centroid within the
+/// bounding box [lo, hi] of the file's nodes, 21 bits an axis.
+std::uint64_t centroid_key(const std::array<const Vec3*, 4>& corners, const Vec3& lo, const Vec3& hi);
+
+/// The header's tags: every name given, and every region and boundary tag
+/// used, by (dimension, tag).
+std::vector<TagName> tag_list(const TagNames& names, const std::set<std::uint32_t>& regions,
+                              const std::set<std::uint32_t>& boundaries);
+
+/// import_mesh with a memory bound (import_bounded.cpp).
+ImportReport import_mesh_bounded(const ImportOptions& options);
+
+}  // namespace tetstream::detail

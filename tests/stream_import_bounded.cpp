@@ -1,0 +1,160 @@
+// The bounded-memory import (import_bounded.cpp): the in-memory import's
+// bytes from a budget far below the mesh, under a memory limit the
+// in-memory import cannot meet, and clear refusals.
+#include <catch2/catch.hpp>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+#include "stream_check.h"
+#include "tetstream/stream/mesh_jobs.h"
+
+using namespace tetstream;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// `dir`/NAME.msh, the unit cube in n^3 Kuhn cells, binary MSH 4.1 with two
+/// tagged volumes and a tagged face (tests/kuhn_msh.py).
+std::string kuhn_msh(const fs::path& dir, int n) {
+    const std::string out = (dir / ("kuhn" + std::to_string(n) + ".msh")).string();
+    const test::Run r = test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/kuhn_msh.py " +
+                                  std::to_string(n) + " " + out);
+    REQUIRE(r.status == 0);
+    return out;
+}
+
+/// tests/box_ball.geo meshed by gmsh as binary MSH 4.1, of order 1 or 2.
+std::string box_ball_msh(const fs::path& dir, int order) {
+    const std::string out = (dir / ("box_ball" + std::to_string(order) + ".msh")).string();
+    const test::Run r =
+        test::run("gmsh -3 -v 1 " + std::string(TETSTREAM_SOURCE_DIR) +
+                  "/tests/box_ball.geo -clmax 0.15 -format msh41 -bin -order " + std::to_string(order) + " -o " + out);
+    REQUIRE(r.status == 0);
+    return out;
+}
+
+ImportReport import_to(const std::string& in, const std::string& out, std::uint64_t memory_bytes) {
+    ImportOptions o;
+    o.input = in;
+    o.output = out;
+    o.generator = "tetstream test";  // the same header for both imports
+    o.chunk_tets = 500;
+    o.memory_bytes = memory_bytes;
+    return import_mesh(o);
+}
+
+}  // namespace
+
+TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's bytes and report",
+          "[stream][import][import_bounded]") {
+    const fs::path dir = test::work_dir("import_bounded_bytes");
+    // Gmsh's box with a ball (tags on two volumes and four surfaces, one
+    // between the volumes), first and second order; the Kuhn cube (half its
+    // tetrahedra negatively oriented, its nodes in one block).
+    for (const std::string& msh : {box_ball_msh(dir, 1), box_ball_msh(dir, 2), kuhn_msh(dir, 30)}) {
+        INFO(msh);
+        const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
+        const ImportReport bounded = import_to(msh, (dir / "bounded.tets").string(), 1 << 20);
+        CHECK(test::file_bytes(dir / "bounded.tets") == test::file_bytes(dir / "memory.tets"));
+        CHECK(bounded.tetrahedra == memory.tetrahedra);
+        CHECK(bounded.nodes == memory.nodes);
+        CHECK(bounded.vertices == memory.vertices);
+        CHECK(bounded.reoriented == memory.reoriented);
+        CHECK(bounded.regions == memory.regions);
+        CHECK(bounded.boundaries == memory.boundaries);
+        CHECK(bounded.boundary_triangles == memory.boundary_triangles);
+        CHECK(bounded.unmatched_triangles == memory.unmatched_triangles);
+        CHECK(bounded.duplicate_triangles == memory.duplicate_triangles);
+        CHECK(bounded.high_order_cells == memory.high_order_cells);
+        CHECK(bounded.high_order_kinds == memory.high_order_kinds);
+        CHECK(bounded.other_cells == memory.other_cells);
+        CHECK(bounded.other_cell_kinds == memory.other_cell_kinds);
+        CHECK(memory.boundary_triangles > 0);
+        // The scratch files were unlinked when made.
+        CHECK(test::files_named(dir, "scratch") == 0);
+    }
+}
+
+// ASan and TSan reserve terabytes of address space: no `ulimit -v` there.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+TEST_CASE(
+    "import_bounded: under a 256 MB memory limit the in-memory import cannot meet, the bounded one writes its file",
+    "[stream][import][import_bounded]") {
+    const fs::path dir = test::work_dir("import_bounded_limit");
+    // 2,058,000 tetrahedra, 94 MB of file: the in-memory import needs about
+    // 370 MB of address space, the bounded one about 150 in 32 MiB.
+    const std::string msh = kuhn_msh(dir, 70);
+    const std::string limited = "ulimit -v 256000 && ";
+    const std::string unlimited = (dir / "unlimited.tets").string(), bounded = (dir / "bounded.tets").string(),
+                      refused = (dir / "refused.tets").string();
+    REQUIRE(test::run(test::cli() + " import " + msh + " -o " + unlimited + " --quiet").status == 0);
+    const test::Run memory = test::run(limited + test::cli() + " import " + msh + " -o " + refused + " --quiet");
+    CHECK(memory.status != 0);
+    CHECK_THAT(memory.output, Catch::Contains("out of memory") && Catch::Contains("--memory-mib"));
+    CHECK_FALSE(fs::exists(refused));
+    const test::Run run =
+        test::run(limited + test::cli() + " import " + msh + " -o " + bounded + " --memory-mib 32 --quiet");
+    REQUIRE(run.status == 0);
+    CHECK(test::content_digest(bounded) == test::content_digest(unlimited));
+    CHECK(test::files_named(dir, "scratch") == 0);
+}
+#endif
+
+TEST_CASE("import_bounded: what it does not read is refused by name, and damage by its byte",
+          "[stream][import][import_bounded]") {
+    const fs::path dir = test::work_dir("import_bounded_refusals");
+    const std::string out = (dir / "out.tets").string();
+    auto refusal = [&](const std::string& in) {
+        try {
+            import_to(in, out, 1 << 20);
+        } catch (const Error& e) {
+            CHECK_FALSE(fs::exists(out));
+            return std::string(e.what());
+        }
+        FAIL("no refusal");
+        return std::string();
+    };
+    // ASCII MSH 4.1 and MSH 2.2: the format named.
+    const std::string ascii =
+        test::write_file(dir / "ascii.msh",
+                         "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 4 1 4\n3 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n"
+                         "0 1 0\n0 0 1\n$EndNodes\n$Elements\n1 1 1 1\n3 1 4 1\n1 1 2 3 4\n$EndElements\n");
+    CHECK_THAT(refusal(ascii),
+               Catch::Contains("ascii.msh") && Catch::Contains("'4.1 0 8'") && Catch::Contains("binary MSH 4.1"));
+    // Another format.
+    CHECK_THAT(refusal(test::write_file(dir / "x.vtu", "<VTKFile/>")),
+               Catch::Contains("x.vtu") && Catch::Contains("binary Gmsh MSH 4.1"));
+    // A budget below 1 MiB.
+    CHECK_THROWS_WITH(import_to(kuhn_msh(dir, 2), out, 1000), Catch::Contains("at least 1 MiB"));
+
+    const std::string good = test::file_bytes(kuhn_msh(dir, 2));
+    // Cut inside the elements: the block that does not fit, before a byte
+    // of it is read; cut inside the section names: where the file ends.
+    CHECK_THAT(refusal(test::write_file(dir / "short.msh", good.substr(0, good.size() - 40))),
+               Catch::Contains("short.msh: byte ") && Catch::Contains("an element block of 24 exceeds the file"));
+    CHECK_THAT(refusal(test::write_file(dir / "shorter.msh", good.substr(0, good.find("$Nodes") + 20))),
+               Catch::Contains("shorter.msh: byte ") && Catch::Contains("the file ends reading the node count"));
+    // Node tags with a gap: the tags named.
+    std::string gap = good;
+    const std::size_t nodes = gap.find("$Nodes\n") + 7;
+    std::uint64_t max_tag;
+    std::memcpy(&max_tag, gap.data() + nodes + 24, 8);
+    ++max_tag;
+    std::memcpy(gap.data() + nodes + 24, &max_tag, 8);
+    CHECK_THAT(refusal(test::write_file(dir / "gap.msh", gap)), Catch::Contains("gap.msh: byte ") &&
+                                                                    Catch::Contains("node tags 1 to 28 for 27 nodes") &&
+                                                                    Catch::Contains("consecutive"));
+    // An element naming a node past the last: the element and the node.
+    std::string bad = good;
+    const std::uint64_t missing = 99;
+    std::memcpy(bad.data() + bad.size() - std::string("\n$EndElements\n").size() - 8, &missing, 8);
+    CHECK_THAT(refusal(test::write_file(dir / "bad.msh", bad)),
+               Catch::Contains("bad.msh: byte ") && Catch::Contains("refers to node 99, which is not defined"));
+    // Point data, which it does not carry yet.
+    std::string data = good + "$NodeData\n1\n\"f\"\n1\n0.0\n3\n0\n1\n0\n$EndNodeData\n";
+    CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)), Catch::Contains("data.msh: byte ") &&
+                                                                      Catch::Contains("$NodeData") &&
+                                                                      Catch::Contains("without a memory bound"));
+}

@@ -2,13 +2,18 @@
 import's test (tests/stream_import_bounded.cpp); run with /usr/bin/python3
 (Debian's numpy).
 
-    kuhn_msh.py N OUT.msh
+    kuhn_msh.py N OUT.msh [--data]
 
 writes the unit cube cut into N^3 cells of six tetrahedra each (Kuhn's
 subdivision, every tetrahedron along the cell's main diagonal), as Gmsh
 writes a mesh: $Entities with two volumes, x < 1/2 (physical 1) and the
 rest (physical 2), and a surface, the face x = 0 (physical 3), its
-triangles tagged; nodes numbered from 1 in x-fastest order, in one block.
+triangles tagged; nodes numbered from 1 in x-fastest order, in one block;
+half the tetrahedra negatively oriented, as some writers give them. With
+--data, point and element data as export writes them, and more: $NodeData
+"level" (the node's x cell modulo 3), "f" (x + 2y, a scalar), "u" (a
+vector, (x, y, z) times 10), a second time step of "f" (to be skipped), and
+$ElementData "element" (each element tag times 10, plus 7).
 """
 import struct
 import sys
@@ -33,7 +38,23 @@ def element_block(dim, entity, kind, first_tag, nodes):
     return struct.pack("<iiiQ", dim, entity, kind, len(nodes)) + np.hstack([tags, nodes]).astype("<u8").tobytes()
 
 
-def main(n, path):
+def node_data(name, tags, values):
+    """A binary $NodeData section: int tags, then the values of each node."""
+    components = values.shape[1]
+    head = f'$NodeData\n1\n"{name}"\n1\n0.0\n3\n0\n{components}\n{len(tags)}\n'.encode()
+    rows = np.zeros(len(tags), dtype=[("tag", "<i4"), ("v", "<f8", (components,))])
+    rows["tag"], rows["v"] = tags, values
+    return head + rows.tobytes() + b"\n$EndNodeData\n"
+
+
+def element_data(tags, values):
+    head = f'$ElementData\n1\n"element"\n1\n0.0\n3\n0\n1\n{len(tags)}\n'.encode()
+    rows = np.zeros(len(tags), dtype=[("tag", "<i4"), ("v", "<f8")])
+    rows["tag"], rows["v"] = tags, values
+    return head + rows.tobytes() + b"\n$EndElementData\n"
+
+
+def main(n, path, data=False):
     n1 = n + 1
     g = np.arange(n1, dtype=np.float64) / n
     z, y, x = np.meshgrid(g, g, g, indexing="ij")
@@ -69,7 +90,16 @@ def main(n, path):
             f.write(element_block(dim, entity, kind, first, nodes))
             first += len(nodes)
         f.write(b"\n$EndElements\n")
+        if data:
+            tags = np.arange(1, count + 1)
+            cell = np.rint(points[:, 0] * n).astype(np.int64)
+            f.write(node_data("level", tags, (cell % 3).astype(np.float64)[:, None]))
+            f.write(node_data("f", tags, (points[:, 0] + 2 * points[:, 1])[:, None]))
+            f.write(node_data("u", tags, 10 * points))
+            f.write(node_data("f", tags, np.zeros((count, 1))))
+            elements = np.arange(1, first)
+            f.write(element_data(elements, 10.0 * elements + 7))
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), sys.argv[2])
+    main(int(sys.argv[1]), sys.argv[2], "--data" in sys.argv[3:])

@@ -15,12 +15,13 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// `dir`/NAME.msh, the unit cube in n^3 Kuhn cells, binary MSH 4.1 with two
-/// tagged volumes and a tagged face (tests/kuhn_msh.py).
-std::string kuhn_msh(const fs::path& dir, int n) {
-    const std::string out = (dir / ("kuhn" + std::to_string(n) + ".msh")).string();
+/// `dir`/kuhnN.msh, the unit cube in n^3 Kuhn cells, binary MSH 4.1 with two
+/// tagged volumes and a tagged face, and with `data` point and element data
+/// (tests/kuhn_msh.py).
+std::string kuhn_msh(const fs::path& dir, int n, bool data = false) {
+    const std::string out = (dir / ("kuhn" + std::to_string(n) + (data ? "_data" : "") + ".msh")).string();
     const test::Run r = test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/kuhn_msh.py " +
-                                  std::to_string(n) + " " + out);
+                                  std::to_string(n) + " " + out + (data ? " --data" : ""));
     REQUIRE(r.status == 0);
     return out;
 }
@@ -52,8 +53,16 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
     const fs::path dir = test::work_dir("import_bounded_bytes");
     // Gmsh's box with a ball (tags on two volumes and four surfaces, one
     // between the volumes), first and second order; the Kuhn cube (half its
-    // tetrahedra negatively oriented, its nodes in one block).
-    for (const std::string& msh : {box_ball_msh(dir, 1), box_ball_msh(dir, 2), kuhn_msh(dir, 30)}) {
+    // tetrahedra negatively oriented, its nodes in one block), with point
+    // data (levels, a scalar and a vector field, a second time step) and
+    // element data; a refinement of the plain cube exported by tetstream
+    // (its levels and input elements as point and element data).
+    const std::string cube = kuhn_msh(dir, 12, true), exported = (dir / "exported.msh").string();
+    const std::string in = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(in + " import " + kuhn_msh(dir, 8) + " -o cube.tets --quiet").status == 0);
+    REQUIRE(test::run(in + " refine cube.tets -o leaves.tets --max-level 1 --quiet").status == 0);
+    REQUIRE(test::run(in + " export leaves.tets -o " + exported + " --quiet").status == 0);
+    for (const std::string& msh : {box_ball_msh(dir, 1), box_ball_msh(dir, 2), kuhn_msh(dir, 30), cube, exported}) {
         INFO(msh);
         const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
         const ImportReport bounded = import_to(msh, (dir / "bounded.tets").string(), 1 << 20);
@@ -71,6 +80,9 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
         CHECK(bounded.high_order_kinds == memory.high_order_kinds);
         CHECK(bounded.other_cells == memory.other_cells);
         CHECK(bounded.other_cell_kinds == memory.other_cell_kinds);
+        CHECK(bounded.fields == memory.fields);
+        CHECK(bounded.dropped_fields == memory.dropped_fields);
+        CHECK(bounded.levels == memory.levels);
         CHECK(memory.boundary_triangles > 0);
         // The scratch files were unlinked when made.
         CHECK(test::files_named(dir, "scratch") == 0);
@@ -152,9 +164,18 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     std::memcpy(bad.data() + bad.size() - std::string("\n$EndElements\n").size() - 8, &missing, 8);
     CHECK_THAT(refusal(test::write_file(dir / "bad.msh", bad)),
                Catch::Contains("bad.msh: byte ") && Catch::Contains("refers to node 99, which is not defined"));
-    // Point data, which it does not carry yet.
-    std::string data = good + "$NodeData\n1\n\"f\"\n1\n0.0\n3\n0\n1\n0\n$EndNodeData\n";
-    CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)), Catch::Contains("data.msh: byte ") &&
-                                                                      Catch::Contains("$NodeData") &&
-                                                                      Catch::Contains("without a memory bound"));
+    // Point data for a node that is not there; element data before the
+    // elements.
+    std::string data = good + "$NodeData\n1\n\"f\"\n1\n0.0\n3\n0\n1\n1\n";
+    const std::int32_t node = 28;
+    const double value = 1.5;
+    data.append(reinterpret_cast<const char*>(&node), 4).append(reinterpret_cast<const char*>(&value), 8);
+    data += "\n$EndNodeData\n";
+    CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)),
+               Catch::Contains("data.msh: byte ") &&
+                   Catch::Contains("$NodeData 'f' gives a value for node 28, which is not defined"));
+    std::string early = good;
+    early.insert(early.find("$Elements"), "$ElementData\n1\n\"element\"\n1\n0.0\n3\n0\n1\n0\n\n$EndElementData\n");
+    CHECK_THAT(refusal(test::write_file(dir / "early.msh", early)),
+               Catch::Contains("early.msh: byte ") && Catch::Contains("$ElementData before $Elements"));
 }

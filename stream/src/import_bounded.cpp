@@ -2,16 +2,17 @@
 // memory into the .tets file the in-memory import (import_mesh.cpp) makes of
 // it, byte for byte where the file's node tags ascend through it (Gmsh's).
 //
-// The file is read once, in order. Node coordinates go to a scratch node
-// store by tag; tetrahedra and tagged triangles to scratch files. Every
-// tetrahedron's corners are then fetched through a bounded cache of node
-// blocks (Gmsh's node order is spatially coherent), checked and oriented by
-// the in-memory import's rule, and keyed by its centroid on the Hilbert
-// curve. Boundary tags come from a sort-merge join of the tagged triangles
-// with the tetrahedra's faces, both sorted by their corners; the
-// tetrahedra, with their tags, are sorted by key externally
+// The file is read once, in order. Node coordinates, and each $NodeData
+// section's values, go to scratch arrays by node tag; the $ElementData
+// element map to one by element tag; tetrahedra and tagged triangles to
+// scratch files. Every tetrahedron's corners are then fetched through a
+// bounded cache of node blocks (Gmsh's node order is spatially coherent),
+// checked and oriented by the in-memory import's rule, and keyed by its
+// centroid on the Hilbert curve. Boundary tags come from a sort-merge join
+// of the tagged triangles with the tetrahedra's faces, both sorted by their
+// corners; the tetrahedra, with their tags, are sorted by key externally
 // (external_sort.h) and cut into chunks, whose vertices come through the
-// cache again. Memory: the budget (the sorts and the cache), two bits a
+// caches again. Memory: the budget (the sorts and the caches), two bits a
 // node (which nodes are defined, then which are used, and their ranks),
 // and one chunk.
 #include <fcntl.h>
@@ -41,7 +42,6 @@
 #include "tetstream/stream/external_sort.h"
 #include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
-#include "tetstream/stream/progress.h"
 
 namespace tetstream {
 namespace {
@@ -64,11 +64,14 @@ public:
 
     const std::string& path() const { return path_; }
     std::uint64_t offset() const { return base_ + at_; }
+    /// Items of `bytes` each that what is left of the file could hold.
+    std::uint64_t room(std::uint64_t bytes) const {
+        return (size_on_disk_ - std::min(size_on_disk_, offset())) / std::max<std::uint64_t>(bytes, 1);
+    }
     /// Fails unless `count` items of `bytes` each fit in what is left of
     /// the file: a damaged count is named, never allocated or skipped.
     void require_room(std::uint64_t count, std::uint64_t bytes, const std::string& what) const {
-        if (count > (size_on_disk_ - std::min(size_on_disk_, offset())) / std::max<std::uint64_t>(bytes, 1))
-            fail(what + " of " + std::to_string(count) + " exceeds the file");
+        if (count > room(bytes)) fail(what + " of " + std::to_string(count) + " exceeds the file");
     }
     [[noreturn]] void fail(const std::string& what) const { fail_at(offset(), what); }
     [[noreturn]] void fail_at(std::uint64_t byte, const std::string& what) const {
@@ -184,51 +187,78 @@ private:
     std::size_t at_ = 0, count_ = 0;
 };
 
-/// The nodes' coordinates by index, on disk, read through a direct-mapped
-/// cache of blocks of 2048 nodes within a memory budget.
-class NodeStore {
+/// Records of T by index on disk (a scratch file, sparse where nothing was
+/// written: zeros), read through a direct-mapped cache of blocks of 2048:
+/// the nodes' coordinates, their point data, the element map.
+template <class T>
+class ScratchArray {
 public:
-    NodeStore(const std::string& directory, const std::string& label, std::uint64_t count, std::size_t memory)
-        : scratch_(directory, label + " (nodes)"), label_(label), count_(count) {
-        slots_.resize(std::max<std::size_t>(4, memory / (kBlock * sizeof(Vec3))));
+    ScratchArray(const std::string& directory, std::string label, std::uint64_t count)
+        : scratch_(directory, label), label_(std::move(label)), count_(count) {
+        if (::ftruncate(fd(), static_cast<::off_t>(count * sizeof(T))) != 0) fail("size");
     }
-    /// Writes nodes [first, first + n) (any order of calls).
-    void write(std::uint64_t first, const Vec3* x, std::size_t n) {
-        if (::pwrite(fd(), x, n * sizeof(Vec3), static_cast<::off_t>(first * sizeof(Vec3))) !=
-            static_cast<::ssize_t>(n * sizeof(Vec3)))
+    /// The cache: blocks within `memory` bytes (at least four), allocated
+    /// as they are first read.
+    void set_cache(std::size_t memory) { slots_.resize(std::max<std::size_t>(4, memory / (kBlock * sizeof(T)))); }
+    /// Writes records [first, first + n) (any order of calls, before any read).
+    void write(std::uint64_t first, const T* x, std::size_t n) {
+        if (::pwrite(fd(), x, n * sizeof(T), static_cast<::off_t>(first * sizeof(T))) !=
+            static_cast<::ssize_t>(n * sizeof(T)))
             fail("write");
     }
-    /// Node i's coordinates, valid until the next call (which may evict
-    /// its block).
-    const Vec3& at(std::uint64_t i) {
+    /// Record i, valid until the next call (which may evict its block).
+    const T& at(std::uint64_t i) {
+        if (slots_.empty()) set_cache(0);
         const std::uint64_t block = i / kBlock;
         Slot& s = slots_[block % slots_.size()];
         if (s.block != block) {
             const std::uint64_t first = block * kBlock;
             const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, count_ - first));
-            s.nodes.resize(n);
-            if (::pread(fd(), s.nodes.data(), n * sizeof(Vec3), static_cast<::off_t>(first * sizeof(Vec3))) !=
-                static_cast<::ssize_t>(n * sizeof(Vec3)))
+            s.records.resize(n);
+            if (::pread(fd(), s.records.data(), n * sizeof(T), static_cast<::off_t>(first * sizeof(T))) !=
+                static_cast<::ssize_t>(n * sizeof(T)))
                 fail("read");
             s.block = block;
         }
-        return s.nodes[i % kBlock];
+        return s.records[i % kBlock];
     }
 
 private:
     static constexpr std::size_t kBlock = 2048;
     struct Slot {
         std::uint64_t block = ~std::uint64_t(0);
-        std::vector<Vec3> nodes;
+        std::vector<T> records;
     };
     int fd() { return ::fileno(scratch_.stream()); }
     [[noreturn]] void fail(const char* what) {
-        throw IoError(label_ + ": cannot " + what + " the scratch node store (disk full?): " + std::strerror(errno));
+        throw IoError(label_ + ": cannot " + what + " a scratch file (disk full?): " + std::strerror(errno));
     }
     ScratchFile scratch_;
     std::string label_;
     std::uint64_t count_;
     std::vector<Slot> slots_;
+};
+
+/// Records given by index, written to a ScratchArray a run of consecutive
+/// indices at a time (flush() after the last).
+template <class T>
+class RunWriter {
+public:
+    explicit RunWriter(ScratchArray<T>& array) : array_(array) {}
+    void put(std::uint64_t index, const T& record) {
+        if (!run_.empty() && (index != first_ + run_.size() || run_.size() == 8192)) flush();
+        if (run_.empty()) first_ = index;
+        run_.push_back(record);
+    }
+    void flush() {
+        if (!run_.empty()) array_.write(first_, run_.data(), run_.size());
+        run_.clear();
+    }
+
+private:
+    ScratchArray<T>& array_;
+    std::vector<T> run_;
+    std::uint64_t first_ = 0;
 };
 
 /// One bit a node, then each set bit's rank: which nodes are defined, then
@@ -334,14 +364,25 @@ Corners3 ascending(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
 /// What the file gives, read in one pass.
 struct ReadMesh {
     std::uint64_t nodes = 0, first_tag = 0, tets = 0, triangles = 0;
+    std::uint64_t elements = 0, least_element = 0, largest_element = 0;  // the $Elements section's header
     Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
     detail::TagNames names;
     std::map<std::string, std::uint64_t> other, high_order;
+    std::vector<std::string> field_names, dropped_fields;
+};
+
+/// A $NodeData section kept: its values by node, and where they go among a
+/// vertex's attributes (the level where `level`).
+struct PointData {
+    bool level = false;
+    std::size_t first = 0;  // attribute
+    int components = 1;
+    std::unique_ptr<ScratchArray<std::array<double, 3>>> values;
 };
 
 class BoundedImport {
 public:
-    BoundedImport(const ImportOptions& o)
+    explicit BoundedImport(const ImportOptions& o)
         : o_(o),
           directory_(scratch_directory(o.output)),
           share_(std::max<std::size_t>(o.memory_bytes / 6, 1 << 16)),
@@ -360,7 +401,18 @@ private:
     void read_header(StreamReader& in);
     void read_nodes(StreamReader& in);
     void read_elements(StreamReader& in, const detail::EntityPhysicals& physicals);
+    detail::GmshDataHeader read_data_header(StreamReader& in, const std::string& kind);
+    void read_node_data(StreamReader& in);
+    void read_element_data(StreamReader& in);
+    std::uint64_t input_element(std::uint64_t element);
+    Vertex input_vertex(std::uint64_t node);
     void orient_and_key(detail::Spool& keyed, ExternalSorter<FaceRecord, FaceOrder>* faces, ImportReport& report);
+    void orient_and_tag(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags, ImportReport& report);
+    void sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags,
+                          ExternalSorter<SortedTet, CurveOrder>& sorted, std::set<std::uint32_t>& regions,
+                          std::set<std::uint32_t>& boundaries);
+    TetsHeader header(const std::set<std::uint32_t>& regions, const std::set<std::uint32_t>& boundaries,
+                      ImportReport& report) const;
     void join_faces(ExternalSorter<FaceRecord, FaceOrder>& faces, ExternalSorter<FaceTag, FaceTagOrder>& tags,
                     ImportReport& report);
     void write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, const TetsHeader& header, ImportReport& report);
@@ -372,7 +424,9 @@ private:
     // once: the triangles' and the faces' merges and the face tags').
     std::size_t share_;
     ReadMesh mesh_;
-    std::unique_ptr<NodeStore> store_;
+    std::unique_ptr<ScratchArray<Vec3>> store_;
+    std::vector<PointData> point_data_;
+    std::unique_ptr<ScratchArray<std::uint64_t>> element_of_;  // by element tag: 1 + the element named, 0 none
     std::unique_ptr<NodeBits> bits_;
     detail::Spool tets_;
     std::unique_ptr<ExternalSorter<TriangleRecord, TriangleOrder>> triangles_;
@@ -403,14 +457,11 @@ void BoundedImport::read_nodes(StreamReader& in) {
     in.require_room(count, 32, "a node count");
     mesh_.nodes = count;
     mesh_.first_tag = min_tag;
-    store_ = std::make_unique<NodeStore>(directory_, o_.input, count, 3 * share_);
+    store_ = std::make_unique<ScratchArray<Vec3>>(directory_, o_.input + " (nodes)", count);
+    store_->set_cache(3 * share_);
     bits_ = std::make_unique<NodeBits>(count);
-    std::vector<Vec3> run;
-    std::uint64_t run_first = 0, seen = 0;
-    auto flush = [&] {
-        store_->write(run_first, run.data(), run.size());
-        run.clear();
-    };
+    RunWriter<Vec3> writer(*store_);
+    std::uint64_t seen = 0;
     for (std::uint64_t b = 0; b < blocks; ++b) {
         const int dim = in.binary<std::int32_t>("an entity dimension");
         in.binary<std::int32_t>("an entity tag");
@@ -438,13 +489,11 @@ void BoundedImport::read_nodes(StreamReader& in) {
                 mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
                 mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
             }
-            if (!run.empty() && (index != run_first + run.size() || run.size() == 8192)) flush();
-            if (run.empty()) run_first = index;
-            run.push_back(x);
+            writer.put(index, x);
         }
         seen += n;
     }
-    if (!run.empty()) flush();
+    writer.flush();
     if (seen != count)
         in.fail("the node blocks hold " + std::to_string(seen) + " nodes, the section says " + std::to_string(count));
     bits_->clear();  // from here on: which nodes the tetrahedra use
@@ -452,7 +501,9 @@ void BoundedImport::read_nodes(StreamReader& in) {
 
 void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysicals& physicals) {
     const auto blocks = in.binary<std::uint64_t>("the element block count");
-    in.skip(24, "the element counts");
+    mesh_.elements = in.binary<std::uint64_t>("the element count");
+    mesh_.least_element = in.binary<std::uint64_t>("the least element tag");
+    mesh_.largest_element = in.binary<std::uint64_t>("the largest element tag");
     for (std::uint64_t b = 0; b < blocks; ++b) {
         const int dim = in.binary<std::int32_t>("an entity dimension");
         const int entity = in.binary<std::int32_t>("an entity tag");
@@ -491,6 +542,123 @@ void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysical
     }
 }
 
+/// The ASCII header of a data section, its lines gathered for the
+/// in-memory import's parser (string, real and integer tags, each list
+/// after its count).
+detail::GmshDataHeader BoundedImport::read_data_header(StreamReader& in, const std::string& kind) {
+    const std::uint64_t at = in.offset();
+    std::string text = "\n";
+    for (int list = 0; list < 3; ++list) {
+        const std::string count = in.line();
+        text += count + "\n";
+        const long n = std::strtol(count.c_str(), nullptr, 10);
+        if (n < 0 || n > 16) in.fail(kind + ": a tag count of " + count.substr(0, 20) + " (0 to 16)");
+        for (long i = 0; i < n; ++i)
+            text += in.line() + "\n";
+    }
+    return detail::read_gmsh_data_header(o_.input, std::move(text), at - 1, kind, in.room(12));
+}
+
+/// A $NodeData section: `level` the nodes' levels, another name a field of
+/// 1 or 3 components, a name already read (a later time step) skipped, as
+/// the in-memory import reads it.
+void BoundedImport::read_node_data(StreamReader& in) {
+    const detail::GmshDataHeader h = read_data_header(in, "$NodeData");
+    const std::string section = "$NodeData '" + h.name + "'";
+    const auto& names = mesh_.field_names;
+    bool seen = std::find(names.begin(), names.end(), h.name) != names.end() ||
+                std::find(names.begin(), names.end(), h.name + ".x") != names.end();
+    for (const PointData& d : point_data_)
+        seen = seen || (d.level && h.name == "level");
+    const bool is_level = h.name == "level" && h.components == 1;
+    const std::size_t first = mesh_.field_names.size();
+    const bool kept =
+        !seen && (is_level || detail::claim_field(mesh_.field_names, mesh_.dropped_fields, h.name, h.components));
+    const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
+    in.require_room(h.count, record, section);
+    if (!kept) {
+        in.skip(h.count * record, section.c_str());
+        return;
+    }
+    PointData d{
+        is_level, first, h.components,
+        std::make_unique<ScratchArray<std::array<double, 3>>>(directory_, o_.input + " (point data)", mesh_.nodes)};
+    RunWriter<std::array<double, 3>> writer(*d.values);
+    for (std::uint64_t i = 0; i < h.count; ++i) {
+        const std::uint64_t at = in.offset();
+        const auto tag = static_cast<std::uint64_t>(in.binary<std::int32_t>("a node tag"));
+        std::array<double, 3> v{};
+        in.read(v.data(), 8 * std::size_t(h.components), "a value");
+        if (tag < mesh_.first_tag || tag - mesh_.first_tag >= mesh_.nodes)
+            in.fail_at(at, section + " gives a value for node " + std::to_string(tag) + ", which is not defined");
+        for (int c = 0; c < h.components; ++c) {
+            if (!std::isfinite(v[std::size_t(c)]))
+                in.fail_at(at, section + ": node " + std::to_string(tag) + " has a non-finite value");
+            if (is_level)
+                if (const std::string problem = detail::level_problem(v[0], tag); !problem.empty())
+                    in.fail_at(at, problem);
+        }
+        writer.put(tag - mesh_.first_tag, v);
+    }
+    writer.flush();
+    point_data_.push_back(std::move(d));
+}
+
+/// An $ElementData section: the one named `element` (what export writes:
+/// each element's input element) by element tag, for the tetrahedra's
+/// element numbers; any other skipped.
+void BoundedImport::read_element_data(StreamReader& in) {
+    const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
+    const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
+    in.require_room(h.count, record, "$ElementData '" + h.name + "'");
+    if (h.name != "element" || h.components != 1 || element_of_) {
+        in.skip(h.count * record, "$ElementData");
+        return;
+    }
+    // A map by element tag: the tags must be about as many as the elements.
+    const std::uint64_t span = mesh_.largest_element - std::min(mesh_.least_element, mesh_.largest_element);
+    if (span > 2 * mesh_.elements + (1u << 20))
+        in.fail("$ElementData 'element': element tags " + std::to_string(mesh_.least_element) + " to " +
+                std::to_string(mesh_.largest_element) + " for " + std::to_string(mesh_.elements) +
+                " elements are too sparse for an import in bounded memory (import without a memory bound maps "
+                "any)");
+    element_of_ = std::make_unique<ScratchArray<std::uint64_t>>(directory_, o_.input + " (element map)", span + 1);
+    RunWriter<std::uint64_t> writer(*element_of_);
+    for (std::uint64_t i = 0; i < h.count; ++i) {
+        const std::uint64_t at = in.offset();
+        const auto tag = static_cast<std::uint64_t>(in.binary<std::int32_t>("an element tag"));
+        const double v = in.binary<double>("a value");
+        if (!(v >= 0 && v <= 9007199254740992.0 && v == std::floor(v)))
+            in.fail_at(at, "$ElementData 'element': element " + std::to_string(tag) + " has " + std::to_string(v) +
+                               ", not an element number");
+        if (tag >= mesh_.least_element && tag <= mesh_.largest_element)
+            writer.put(tag - mesh_.least_element, static_cast<std::uint64_t>(v) + 1);
+    }
+    writer.flush();
+}
+
+/// A tetrahedron's element number: its tag, or what $ElementData names.
+std::uint64_t BoundedImport::input_element(std::uint64_t element) {
+    if (!element_of_ || element < mesh_.least_element || element > mesh_.largest_element) return element;
+    const std::uint64_t named = element_of_->at(element - mesh_.least_element);
+    return named ? named - 1 : element;
+}
+
+/// Node `node` as an input vertex: its position, number, level and fields.
+Vertex BoundedImport::input_vertex(std::uint64_t node) {
+    const Vec3 x = store_->at(node);
+    Vertex v = make_input_vertex(x, bits_->rank(node), 0);
+    for (PointData& d : point_data_) {
+        const std::array<double, 3>& values = d.values->at(node);
+        if (d.level)
+            v.level = static_cast<std::uint32_t>(values[0]);
+        else
+            for (int c = 0; c < d.components; ++c)
+                v.attributes[d.first + std::size_t(c)] = values[std::size_t(c)];
+    }
+    return v;
+}
+
 void BoundedImport::read_file() {
     StreamReader in(o_.input);
     read_header(in);
@@ -516,10 +684,17 @@ void BoundedImport::read_file() {
             read_elements(in, physicals);
             if (in.line() != end) in.fail("expected '" + end + "'");
             have_elements = true;
-        } else if (section == "$NodeData" || section == "$ElementData") {
-            in.fail_at(at, section +
-                               ": an import in bounded memory carries no point or element data yet (import "
-                               "without a memory bound carries them)");
+        } else if (section == "$NodeData") {
+            if (!have_nodes) in.fail("$NodeData before $Nodes");
+            read_node_data(in);
+            if (in.line() != end) in.fail("expected '" + end + "'");
+        } else if (section == "$ElementData") {
+            if (!have_elements)
+                in.fail(
+                    "$ElementData before $Elements: an import in bounded memory reads it after them (import "
+                    "without a memory bound reads it anywhere)");
+            read_element_data(in);
+            if (in.line() != end) in.fail("expected '" + end + "'");
         } else {
             in.until_line(end, 0);
         }
@@ -601,7 +776,7 @@ void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, 
             std::array<std::uint32_t, 4> local{};
             for (int c = 0; c < 4; ++c) {
                 const std::uint64_t node = s.corners[c];
-                local[c] = out.intern(node, [&] { return make_input_vertex(store_->at(node), bits_->rank(node), 0); });
+                local[c] = out.intern(node, [&] { return input_vertex(node); });
             }
             out.add_tet(local, s.tags);
         }
@@ -610,62 +785,36 @@ void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, 
     report.summary = out.finish();
 }
 
-ImportReport BoundedImport::run() {
-    const auto start = std::chrono::steady_clock::now();
-    read_file();
-    const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    {
-        char text[160];
-        std::snprintf(text, sizeof text, "read %llu nodes and %llu tetrahedra in %.1f s",
-                      static_cast<unsigned long long>(mesh_.nodes), static_cast<unsigned long long>(mesh_.tets),
-                      read_seconds);
-        ProgressThrottle(o_.progress, "import", 0).note(text, read_seconds);
-    }
-    ImportReport report;
-    report.nodes = mesh_.nodes;
-    report.tetrahedra = mesh_.tets;
-    for (const auto& [kind, count] : mesh_.other) {
-        report.other_cells += count;
-        report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
-    }
-    for (const auto& [kind, count] : mesh_.high_order) {
-        report.high_order_cells += count;
-        report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
-    }
-    if (mesh_.tets == 0) {
-        std::string kinds;
-        for (const std::string& k : report.other_cell_kinds)
-            kinds += (kinds.empty() ? ": " : ", ") + k;
-        throw FormatError(o_.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells" + kinds +
-                          ")");
-    }
+/// Pass 2: every tetrahedron oriented and keyed (to `keyed`), and where
+/// there are tagged triangles, its faces joined with them (to `face_tags`).
+void BoundedImport::orient_and_tag(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags,
+                                   ImportReport& report) {
     triangles_->finish();
-    detail::Spool keyed(directory_, o_.input + " (keyed tetrahedra)");
-    ExternalSorter<FaceTag, FaceTagOrder> face_tags(directory_, o_.input + " (face tags)", share_);
-    {
-        std::unique_ptr<ExternalSorter<FaceRecord, FaceOrder>> faces;
-        if (mesh_.triangles)
-            faces = std::make_unique<ExternalSorter<FaceRecord, FaceOrder>>(directory_, o_.input + " (faces)", share_);
-        orient_and_key(keyed, faces.get(), report);
-        if (faces) {
-            faces->finish();
-            join_faces(*faces, face_tags, report);
-        }
-        triangles_.reset();
+    std::unique_ptr<ExternalSorter<FaceRecord, FaceOrder>> faces;
+    if (mesh_.triangles)
+        faces = std::make_unique<ExternalSorter<FaceRecord, FaceOrder>>(directory_, o_.input + " (faces)", share_);
+    orient_and_key(keyed, faces.get(), report);
+    if (faces) {
+        faces->finish();
+        join_faces(*faces, face_tags, report);
     }
+    triangles_.reset();
     face_tags.finish();
-    report.vertices = bits_->rank_all();
+}
 
-    // Each tetrahedron with its tags, onto the curve.
-    ExternalSorter<SortedTet, CurveOrder> sorted(directory_, o_.input + " (curve order)", share_);
-    std::set<std::uint32_t> regions, boundaries;
+/// Pass 3: each tetrahedron with its tags, onto the curve; the tags used.
+void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags,
+                                     ExternalSorter<SortedTet, CurveOrder>& sorted, std::set<std::uint32_t>& regions,
+                                     std::set<std::uint32_t>& boundaries) {
+    // The element map's cache has the share the faces' sort held.
+    if (element_of_) element_of_->set_cache(share_);
     FaceTag ft;
     bool have_tag = face_tags.next(ft);
     std::uint64_t t = 0;
     keyed.for_each_block<KeyedTet>([&](const KeyedTet* records, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i, ++t) {
             SortedTet s{records[i].key, t, records[i].corners, {}};
-            s.tags.element = records[i].element;
+            s.tags.element = input_element(records[i].element);
             s.tags.region = records[i].region;
             if (s.tags.region) regions.insert(s.tags.region);
             for (; have_tag && ft.tet == t; have_tag = face_tags.next(ft)) {
@@ -677,14 +826,45 @@ ImportReport BoundedImport::run() {
         }
     });
     sorted.finish();
+}
 
+/// The output's header: its fields and tags (and the report's).
+TetsHeader BoundedImport::header(const std::set<std::uint32_t>& regions, const std::set<std::uint32_t>& boundaries,
+                                 ImportReport& report) const {
     TetsHeader header;
     header.generator = o_.generator;
     header.tagged = true;
+    header.attribute_count = static_cast<std::uint32_t>(mesh_.field_names.size());
+    for (std::size_t a = 0; a < mesh_.field_names.size(); ++a)
+        header.attribute_names[a] = mesh_.field_names[a];
     header.tag_names = detail::tag_list(mesh_.names, regions, boundaries);
+    report.fields = mesh_.field_names;
+    report.dropped_fields = mesh_.dropped_fields;
+    for (const PointData& d : point_data_)
+        report.levels = report.levels || d.level;
     for (const TagName& name : header.tag_names)
         (name.dimension == 3 ? report.regions : report.boundaries) += 1;
-    write_chunks(sorted, header, report);
+    return header;
+}
+
+ImportReport BoundedImport::run() {
+    const auto start = std::chrono::steady_clock::now();
+    read_file();
+    ImportReport report;
+    detail::report_read(o_, mesh_.nodes, mesh_.tets, mesh_.other, mesh_.high_order,
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
+    detail::Spool keyed(directory_, o_.input + " (keyed tetrahedra)");
+    ExternalSorter<FaceTag, FaceTagOrder> face_tags(directory_, o_.input + " (face tags)", share_);
+    orient_and_tag(keyed, face_tags, report);
+    report.vertices = bits_->rank_all();
+    ExternalSorter<SortedTet, CurveOrder> sorted(directory_, o_.input + " (curve order)", share_);
+    std::set<std::uint32_t> regions, boundaries;
+    sort_along_curve(keyed, face_tags, sorted, regions, boundaries);
+    const TetsHeader h = header(regions, boundaries, report);
+    // The point data's caches share what the sorts no longer hold.
+    for (PointData& d : point_data_)
+        d.values->set_cache(2 * share_ / point_data_.size());
+    write_chunks(sorted, h, report);
     return report;
 }
 

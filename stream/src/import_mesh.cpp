@@ -190,16 +190,7 @@ struct RawMesh {
     /// Room for `components` more values a node, named `name` (with .x, .y,
     /// .z for three); false (and the name noted) if a vertex cannot hold them.
     bool add_field(const std::string& name, int components) {
-        const std::size_t bytes = name.size() + (components == 3 ? 2 : 0);
-        const bool taken = std::find(field_names.begin(), field_names.end(), components == 3 ? name + ".x" : name) !=
-                           field_names.end();
-        if (field_names.size() + std::size_t(components) > kMaxVertexAttributes ||
-            (components != 1 && components != 3) || bytes > std::size_t(kMaxAttributeNameBytes) || taken) {
-            dropped_fields.push_back(name);
-            return false;
-        }
-        for (int c = 0; c < components; ++c)
-            field_names.push_back(components == 1 ? name : name + "." + "xyz"[c]);
+        if (!detail::claim_field(field_names, dropped_fields, name, components)) return false;
         fields.resize(nodes.size());
         return true;
     }
@@ -371,22 +362,15 @@ private:
 
 /// Whole numbers a level can be, or a failure naming the node.
 std::uint32_t level_value(Source& src, double v, std::uint64_t node, bool binary) {
-    if (!(v >= 0 && v <= kLevelCeiling && v == std::floor(v)))
-        src.fail("node " + std::to_string(node) + " has level " + std::to_string(v) + " (a whole number in 0.." +
-                     std::to_string(kLevelCeiling) + ")",
-                 binary);
+    if (const std::string problem = detail::level_problem(v, node); !problem.empty()) src.fail(problem, binary);
     return static_cast<std::uint32_t>(v);
 }
 
-/// The header of a $NodeData or $ElementData section: its name (the
-/// first string tag), the components and the count (integer tags 2 and 3).
-struct DataHeader {
-    std::string name = "field";
-    int components = 1;
-    std::uint64_t count = 0;
-};
+using DataHeader = detail::GmshDataHeader;
 
-DataHeader read_data_header(Source& src, const std::string& kind) {
+/// The header of a $NodeData or $ElementData section; a count above
+/// `most` (what the file could hold) is refused.
+DataHeader read_data_header(Source& src, const std::string& kind, std::uint64_t most) {
     DataHeader h;
     const int strings = src.number<int>("string tag count");
     for (int i = 0; i < strings; ++i) {
@@ -404,7 +388,7 @@ DataHeader read_data_header(Source& src, const std::string& kind) {
     std::vector<long long> ints(static_cast<std::size_t>(integers));
     for (auto& v : ints)
         v = src.number<long long>("integer tag");
-    if (ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > src.data().size())
+    if (ints[1] < 1 || ints[1] > 9 || ints[2] < 0 || std::uint64_t(ints[2]) > most)
         src.fail(kind + " '" + h.name + "': its integer tags must give the components (1..9) and the count");
     h.components = static_cast<int>(ints[1]);
     h.count = static_cast<std::uint64_t>(ints[2]);
@@ -415,7 +399,7 @@ DataHeader read_data_header(Source& src, const std::string& kind) {
 /// each element's input element, the old-to-new map) into `element_of`,
 /// by element tag; any other is skipped.
 void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of) {
-    const DataHeader h = read_data_header(src, "$ElementData");
+    const DataHeader h = read_data_header(src, "$ElementData", src.data().size());
     const bool kept = h.name == "element" && h.components == 1 && element_of.empty();
     if (binary) src.end_line();
     for (std::uint64_t i = 0; i < h.count; ++i) {
@@ -439,7 +423,7 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
 /// node. `level` gives the nodes' levels; another name is a field of 1 or
 /// 3 components; a name already read (a later time step) is skipped.
 void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& mesh) {
-    const DataHeader h = read_data_header(src, "$NodeData");
+    const DataHeader h = read_data_header(src, "$NodeData", src.data().size());
     const std::string& name = h.name;
     const int components = h.components;
     const std::uint64_t count = h.count;
@@ -1491,6 +1475,60 @@ void read_gmsh_physical_names(const std::string& path, std::string data, std::ui
     read_physical_names(src, names);
 }
 
+GmshDataHeader read_gmsh_data_header(const std::string& path, std::string data, std::uint64_t base,
+                                     const std::string& kind, std::uint64_t most) {
+    Source src(path, std::move(data), base);
+    return read_data_header(src, kind, most);
+}
+
+bool claim_field(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                 int components) {
+    const std::size_t bytes = name.size() + (components == 3 ? 2 : 0);
+    const bool taken = std::find(names.begin(), names.end(), components == 3 ? name + ".x" : name) != names.end();
+    if (names.size() + std::size_t(components) > kMaxVertexAttributes || (components != 1 && components != 3) ||
+        bytes > std::size_t(kMaxAttributeNameBytes) || taken) {
+        dropped.push_back(name);
+        return false;
+    }
+    for (int c = 0; c < components; ++c)
+        names.push_back(components == 1 ? name : name + "." + "xyz"[c]);
+    return true;
+}
+
+std::string level_problem(double v, std::uint64_t node) {
+    if (v >= 0 && v <= kLevelCeiling && v == std::floor(v)) return {};
+    return "node " + std::to_string(node) + " has level " + std::to_string(v) + " (a whole number in 0.." +
+           std::to_string(kLevelCeiling) + ")";
+}
+
+void report_read(const ImportOptions& o, std::uint64_t nodes, std::uint64_t tets,
+                 const std::map<std::string, std::uint64_t>& other,
+                 const std::map<std::string, std::uint64_t>& high_order, double seconds, ImportReport& report) {
+    char text[160];
+    std::snprintf(text, sizeof text, "read %llu nodes and %llu tetrahedra in %.1f s",
+                  static_cast<unsigned long long>(nodes), static_cast<unsigned long long>(tets), seconds);
+    ProgressThrottle(o.progress, "import", 0).note(text, seconds);
+    report.nodes = nodes;
+    report.tetrahedra = tets;
+    for (const auto& [kind, count] : other) {
+        report.other_cells += count;
+        report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
+    }
+    for (const auto& [kind, count] : high_order) {
+        report.high_order_cells += count;
+        report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
+    }
+    if (tets == 0) {
+        // Name what was there: a mesh of hexahedra, say, is refused by
+        // name, not as an empty file.
+        std::string kinds;
+        for (const std::string& k : report.other_cell_kinds)
+            kinds += (kinds.empty() ? ": " : ", ") + k;
+        throw FormatError(o.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells" + kinds +
+                          ")");
+    }
+}
+
 bool check_input_tet(const std::string& path, std::uint64_t element, const std::array<const Vec3*, 4>& p) {
     // The sign from the scale-free relative volume: orient3d's own
     // rounding is relative to the mesh's units.
@@ -1573,33 +1611,9 @@ ImportReport import_mesh(const ImportOptions& o) {
         if (ext == ".vtu") read_vtu(src, mesh);
         if (ext == ".vtk") read_legacy_vtk(src, mesh);
     }
-    const double read_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    {
-        char text[160];
-        std::snprintf(text, sizeof text, "read %zu nodes and %zu tetrahedra in %.1f s", mesh.nodes.size(),
-                      mesh.tets.size(), read_seconds);
-        ProgressThrottle(o.progress, "import", 0).note(text, read_seconds);
-    }
     ImportReport report;
-    report.nodes = mesh.nodes.size();
-    report.tetrahedra = mesh.tets.size();
-    for (const auto& [kind, count] : mesh.other) {
-        report.other_cells += count;
-        report.other_cell_kinds.push_back(kind + ": " + std::to_string(count));
-    }
-    for (const auto& [kind, count] : mesh.high_order) {
-        report.high_order_cells += count;
-        report.high_order_kinds.push_back(kind + ": " + std::to_string(count));
-    }
-    if (mesh.tets.empty()) {
-        // Name what was there: a mesh of hexahedra, say, is refused by
-        // name, not as an empty file.
-        std::string kinds;
-        for (const std::string& k : report.other_cell_kinds)
-            kinds += (kinds.empty() ? ": " : ", ") + k;
-        throw FormatError(o.input + ": no tetrahedra (" + std::to_string(report.other_cells) + " other cells" + kinds +
-                          ")");
-    }
+    detail::report_read(o, mesh.nodes.size(), mesh.tets.size(), mesh.other, mesh.high_order,
+                        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
 
     // Orientation: flip negative tetrahedra, refuse degenerate ones.
     for (std::size_t t = 0; t < mesh.tets.size(); ++t) {

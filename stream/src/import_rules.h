@@ -43,6 +43,36 @@ void read_gmsh_entities(const std::string& path, std::string data, std::uint64_t
                         EntityPhysicals& physicals);
 void read_gmsh_physical_names(const std::string& path, std::string data, std::uint64_t base, TagNames& names);
 
+/// The header of a $NodeData or $ElementData section: its name (the first
+/// string tag), the components and the count (integer tags 2 and 3).
+struct GmshDataHeader {
+    std::string name = "field";
+    int components = 1;
+    std::uint64_t count = 0;
+};
+/// The ASCII header of a `kind` section in `data` (from after its name's
+/// line to where its values begin), from byte `base` of `path`; a count
+/// above `most` (what the file could hold) is refused.
+GmshDataHeader read_gmsh_data_header(const std::string& path, std::string data, std::uint64_t base,
+                                     const std::string& kind, std::uint64_t most);
+
+/// Room for a point data array of `components` (1 or 3) values named
+/// `name` (NAME.x, .y, .z for three) among the vertices' attributes:
+/// appended to `names`, or false with `name` appended to `dropped` where
+/// a vertex cannot hold it (at most four values, names of at most 31
+/// bytes, each once).
+bool claim_field(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                 int components);
+
+/// Why `v` cannot be node `node`'s level (empty where it can).
+std::string level_problem(double v, std::uint64_t node);
+
+/// The report's counts of what was read, and progress's note of it; a
+/// FormatError naming the other cells where there is no tetrahedron.
+void report_read(const ImportOptions& options, std::uint64_t nodes, std::uint64_t tets,
+                 const std::map<std::string, std::uint64_t>& other,
+                 const std::map<std::string, std::uint64_t>& high_order, double seconds, ImportReport& report);
+
 /// The rule every input tetrahedron passes: a FormatError naming `path`
 /// and `element` where it is degenerate or too small for its leaves to keep
 /// normal doubles. Returns true where it is negatively oriented (the caller

@@ -46,8 +46,9 @@ struct ImportOptions {
     ProgressCallback progress;             ///< empty: silent (progress.h)
     /// 0: the mesh is read into memory. Otherwise the import holds about
     /// this many bytes (at least 1 MiB), plus two bits a node and one chunk,
-    /// whatever the mesh's size: binary Gmsh MSH 4.1 with consecutive node
-    /// tags, no point or element data; scratch files beside the output.
+    /// whatever the mesh's size, and writes the same file: binary Gmsh MSH
+    /// 4.1 with consecutive node tags (import_bounded.cpp); scratch files
+    /// beside the output.
     std::uint64_t memory_bytes = 0;
 };
 

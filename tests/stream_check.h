@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <unordered_map>
 
@@ -56,6 +57,21 @@ inline Run run(const std::string& command) {
         out.append(buf, n);
     const int rc = pclose(pipe);
     return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, out};
+}
+
+/// tests/box_ball.geo meshed by gmsh (OpenCASCADE) at cell size 0.2, with
+/// gmsh's `options` (format, order): a box [0, 2] x [0, 1]^2 with a ball of
+/// radius 0.3 inside; regions "ball" (7) and "shell" (8), the sphere
+/// between them tagged 21, the ends 22 and 23, the floor and roof 24; the
+/// sides y = 0 and y = 1 untagged.
+inline std::string gmsh_ball(const std::filesystem::path& dir, const std::string& options) {
+    const std::string msh =
+        (dir / ("ball" + std::to_string(std::hash<std::string>()(options) % 1000) + ".msh")).string();
+    const Run g = run("gmsh -3 -v 1 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/box_ball.geo -clmax 0.2 -o " + msh +
+                      " " + options);
+    INFO(g.output);
+    REQUIRE(g.status == 0);
+    return msh;
 }
 
 /// The tetstream program built with the tests.

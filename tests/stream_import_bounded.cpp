@@ -26,16 +26,6 @@ std::string kuhn_msh(const fs::path& dir, int n, bool data = false) {
     return out;
 }
 
-/// tests/box_ball.geo meshed by gmsh as binary MSH 4.1, of order 1 or 2.
-std::string box_ball_msh(const fs::path& dir, int order) {
-    const std::string out = (dir / ("box_ball" + std::to_string(order) + ".msh")).string();
-    const test::Run r =
-        test::run("gmsh -3 -v 1 " + std::string(TETSTREAM_SOURCE_DIR) +
-                  "/tests/box_ball.geo -clmax 0.15 -format msh41 -bin -order " + std::to_string(order) + " -o " + out);
-    REQUIRE(r.status == 0);
-    return out;
-}
-
 ImportReport import_to(const std::string& in, const std::string& out, std::uint64_t memory_bytes) {
     ImportOptions o;
     o.input = in;
@@ -62,7 +52,9 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
     REQUIRE(test::run(in + " import " + kuhn_msh(dir, 8) + " -o cube.tets --quiet").status == 0);
     REQUIRE(test::run(in + " refine cube.tets -o leaves.tets --max-level 1 --quiet").status == 0);
     REQUIRE(test::run(in + " export leaves.tets -o " + exported + " --quiet").status == 0);
-    for (const std::string& msh : {box_ball_msh(dir, 1), box_ball_msh(dir, 2), kuhn_msh(dir, 30), cube, exported}) {
+    for (const std::string& msh :
+         {test::gmsh_ball(dir, "-format msh41 -bin"), test::gmsh_ball(dir, "-format msh41 -bin -order 2"),
+          kuhn_msh(dir, 30), cube, exported}) {
         INFO(msh);
         const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
         const ImportReport bounded = import_to(msh, (dir / "bounded.tets").string(), 1 << 20);

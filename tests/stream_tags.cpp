@@ -32,20 +32,6 @@ ChunkData two_tets() {
     return c;
 }
 
-/// tests/box_ball.geo meshed by gmsh (OpenCASCADE) at cell size 0.2: a box
-/// [0, 2] x [0, 1]^2 with a ball of radius 0.3 inside; regions "ball" (7)
-/// and "shell" (8), the sphere between them tagged 21, the ends 22 and 23,
-/// the floor and roof 24; the sides y = 0 and y = 1 untagged.
-std::string gmsh_ball(const fs::path& dir, const std::string& options) {
-    const std::string msh =
-        (dir / ("ball" + std::to_string(std::hash<std::string>()(options) % 1000) + ".msh")).string();
-    const test::Run g = test::run("gmsh -3 -v 1 " + std::string(TETSTREAM_SOURCE_DIR) +
-                                  "/tests/box_ball.geo -clmax 0.2 -o " + msh + " " + options);
-    INFO(g.output);
-    REQUIRE(g.status == 0);
-    return msh;
-}
-
 /// Runs tests/SCRIPT with Debian's Python (/usr/bin/python3 sees
 /// python3-meshio, python3-vtk9 and numpy; the python3 on PATH may not).
 test::Run python_script(const std::string& script, const std::string& arguments) {
@@ -198,7 +184,7 @@ TEST_CASE(
     "[stream][tags][import][export][cli]") {
     const auto dir = test::work_dir("tags_gmsh_ball");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
-    const std::string msh = gmsh_ball(dir, "-format msh41");
+    const std::string msh = test::gmsh_ball(dir, "-format msh41");
     const Measures input = measures(msh);
     REQUIRE(input.volumes.size() == 2);
     REQUIRE(input.areas.size() == 4);
@@ -340,11 +326,11 @@ TEST_CASE(
 
 TEST_CASE("tags: every flavour of the gmsh mesh imports the same tags", "[stream][tags][import]") {
     const auto dir = test::work_dir("tags_flavours");
-    const Measures reference = measures(gmsh_ball(dir, "-format msh41"));
+    const Measures reference = measures(test::gmsh_ball(dir, "-format msh41"));
     for (const std::string options : {"-format msh41 -bin", "-format msh22", "-format msh22 -bin",
                                       "-format mesh -setnumber Mesh.SaveElementTagType 2"}) {
         INFO(options);
-        const std::string file = gmsh_ball(dir, options);
+        const std::string file = test::gmsh_ball(dir, options);
         std::string input = file;
         const bool medit = options.find("mesh ") != std::string::npos;  // references: the physical tags
         if (medit) {
@@ -422,7 +408,7 @@ TEST_CASE(
     "[stream][tags][fields][import][export]") {
     const auto dir = test::work_dir("fields_linear");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
-    const std::string msh = gmsh_ball(dir, "-format msh41");
+    const std::string msh = test::gmsh_ball(dir, "-format msh41");
     // The gmsh mesh with a linear vector field v(x) = A x + b as ASCII
     // point data to 17 digits, and the physical groups as the region array.
     const test::Run w = python_script("linear_field_vtu.py", msh + " " + (dir / "field.vtu").string());
@@ -558,7 +544,7 @@ TEST_CASE(
     "[stream][tags][fields][import]") {
     const auto dir = test::work_dir("vtu_encodings");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
-    const std::string msh = gmsh_ball(dir, "-format msh41");
+    const std::string msh = test::gmsh_ball(dir, "-format msh41");
     REQUIRE(python_script("linear_field_vtu.py", msh + " " + (dir / "ascii.vtu").string()).status == 0);
     // meshio's writer (inline base64, zlib by default) and VTK's (appended
     // base64 and zlib by default), and their other settings.
@@ -699,7 +685,7 @@ TEST_CASE("import: second-order meshes by their corners, and TetGen's .node, .el
           "[stream][tags][import]") {
     const auto dir = test::work_dir("tags_other_inputs");
     const std::string cli = "cd " + dir.string() + " && " + test::cli();
-    const std::string first = gmsh_ball(dir, "-format msh41");
+    const std::string first = test::gmsh_ball(dir, "-format msh41");
     const Measures input = measures(first);
     const auto digest_of = [&](const std::string& in) {
         const test::Run r = test::run(cli + " import " + in + " -o " + in + ".tets --quiet");
@@ -708,7 +694,7 @@ TEST_CASE("import: second-order meshes by their corners, and TetGen's .node, .el
         return std::pair{test::content_digest((dir / (in + ".tets")).string()), r.output};
     };
     {  // gmsh's second-order mesh (tetrahedron10, triangle6) is its first-order mesh and a note
-        const std::string second = gmsh_ball(dir, "-format msh41 -order 2");
+        const std::string second = test::gmsh_ball(dir, "-format msh41 -order 2");
         const auto [a, note] = digest_of(fs::path(second).filename().string());
         CHECK(a == digest_of(fs::path(first).filename().string()).first);
         CHECK_THAT(note, Catch::Contains(std::to_string(input.tetrahedra + input.triangles) +

@@ -240,6 +240,29 @@ ScratchFile::~ScratchFile() {
     if (file_) std::fclose(file_);
 }
 
+void ScratchFile::write_at(const void* data, std::size_t bytes, std::uint64_t offset) {
+    transfer(const_cast<void*>(data), bytes, offset, true);
+}
+
+void ScratchFile::read_at(void* data, std::size_t bytes, std::uint64_t offset) {
+    transfer(data, bytes, offset, false);
+}
+
+void ScratchFile::transfer(void* data, std::size_t bytes, std::uint64_t offset, bool writing) {
+    const int fd = ::fileno(file_);
+    auto* p = static_cast<char*>(data);
+    auto at = static_cast<off_t>(offset);
+    while (bytes) {
+        const ssize_t done = writing ? ::pwrite(fd, p, bytes, at) : ::pread(fd, p, bytes, at);
+        if (done <= 0)
+            throw IoError(label_ + (writing ? ": write failed (disk full?): " : ": read failed: ") +
+                          std::strerror(done < 0 ? errno : EIO));
+        p += done;
+        at += done;
+        bytes -= std::size_t(done);
+    }
+}
+
 // ---------------------------------------------------------------------------
 
 void remove_temporaries_on_signals() {

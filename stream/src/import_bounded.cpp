@@ -194,17 +194,16 @@ template <class T>
 class ScratchArray {
 public:
     ScratchArray(const std::string& directory, std::string label, std::uint64_t count)
-        : scratch_(directory, label), label_(std::move(label)), count_(count) {
-        if (::ftruncate(fd(), static_cast<::off_t>(count * sizeof(T))) != 0) fail("size");
+        : scratch_(directory, std::move(label)), count_(count) {
+        if (::ftruncate(::fileno(scratch_.stream()), static_cast<::off_t>(count * sizeof(T))) != 0)
+            throw IoError(scratch_.label() + ": cannot size a scratch file (disk full?): " + std::strerror(errno));
     }
     /// The cache: blocks within `memory` bytes (at least four), allocated
     /// as they are first read.
     void set_cache(std::size_t memory) { slots_.resize(std::max<std::size_t>(4, memory / (kBlock * sizeof(T)))); }
     /// Writes records [first, first + n) (any order of calls, before any read).
     void write(std::uint64_t first, const T* x, std::size_t n) {
-        if (::pwrite(fd(), x, n * sizeof(T), static_cast<::off_t>(first * sizeof(T))) !=
-            static_cast<::ssize_t>(n * sizeof(T)))
-            fail("write");
+        scratch_.write_at(x, n * sizeof(T), first * sizeof(T));
     }
     /// Record i, valid until the next call (which may evict its block).
     const T& at(std::uint64_t i) {
@@ -215,9 +214,7 @@ public:
             const std::uint64_t first = block * kBlock;
             const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(kBlock, count_ - first));
             s.records.resize(n);
-            if (::pread(fd(), s.records.data(), n * sizeof(T), static_cast<::off_t>(first * sizeof(T))) !=
-                static_cast<::ssize_t>(n * sizeof(T)))
-                fail("read");
+            scratch_.read_at(s.records.data(), n * sizeof(T), first * sizeof(T));
             s.block = block;
         }
         return s.records[i % kBlock];
@@ -229,12 +226,7 @@ private:
         std::uint64_t block = ~std::uint64_t(0);
         std::vector<T> records;
     };
-    int fd() { return ::fileno(scratch_.stream()); }
-    [[noreturn]] void fail(const char* what) {
-        throw IoError(label_ + ": cannot " + what + " a scratch file (disk full?): " + std::strerror(errno));
-    }
     ScratchFile scratch_;
-    std::string label_;
     std::uint64_t count_;
     std::vector<Slot> slots_;
 };
@@ -715,11 +707,10 @@ void BoundedImport::orient_and_key(detail::Spool& keyed, ExternalSorter<FaceReco
                 p[c] = store_->at(k.corners[c]);
             if (detail::check_input_tet(o_.input, k.element, {&p[0], &p[1], &p[2], &p[3]})) {
                 std::swap(k.corners[2], k.corners[3]);
+                std::swap(p[2], p[3]);
                 ++report.reoriented;
-                k.key = detail::centroid_key({&p[0], &p[1], &p[3], &p[2]}, mesh_.lo, mesh_.hi);
-            } else {
-                k.key = detail::centroid_key({&p[0], &p[1], &p[2], &p[3]}, mesh_.lo, mesh_.hi);
             }
+            k.key = detail::centroid_key({&p[0], &p[1], &p[2], &p[3]}, mesh_.lo, mesh_.hi);
             for (const std::uint64_t c : k.corners)
                 bits_->set(c);
             keyed.put(k);

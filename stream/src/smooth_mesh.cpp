@@ -102,28 +102,15 @@ template <class T>
 class RecordFile {
 public:
     RecordFile(const std::string& directory, const std::string& label) : file_(directory, label) {}
-    void write(std::uint64_t record, const std::vector<T>& v) { io(record, const_cast<T*>(v.data()), v.size(), true); }
+    void write(std::uint64_t record, const std::vector<T>& v) {
+        file_.write_at(v.data(), v.size() * sizeof(T), record * sizeof(T));
+    }
     void read(std::uint64_t record, std::vector<T>& v, std::size_t n) {
         v.resize(n);
-        io(record, v.data(), n, false);
+        file_.read_at(v.data(), n * sizeof(T), record * sizeof(T));
     }
 
 private:
-    void io(std::uint64_t record, T* p, std::size_t n, bool writing) {
-        const int fd = ::fileno(file_.stream());
-        auto* bytes = reinterpret_cast<char*>(p);
-        std::size_t left = n * sizeof(T);
-        auto at = static_cast<off_t>(record * sizeof(T));
-        while (left) {
-            const ssize_t done = writing ? ::pwrite(fd, bytes, left, at) : ::pread(fd, bytes, left, at);
-            if (done <= 0)
-                throw IoError(file_.label() + (writing ? ": write failed (disk full?): " : ": read failed: ") +
-                              std::strerror(done < 0 ? errno : EIO));
-            bytes += done;
-            at += done;
-            left -= std::size_t(done);
-        }
-    }
     ScratchFile file_;
 };
 

@@ -77,8 +77,15 @@ public:
     ScratchFile& operator=(const ScratchFile&) = delete;
     std::FILE* stream() { return file_; }
     const std::string& label() const { return label_; }
+    /// `bytes` bytes at byte `offset`, written or read whole by the file
+    /// descriptor (pwrite, pread: apart from the stream's buffer, which the
+    /// caller flushes first where it wrote through it); an IoError naming
+    /// the label otherwise, a read past the end included.
+    void write_at(const void* data, std::size_t bytes, std::uint64_t offset);
+    void read_at(void* data, std::size_t bytes, std::uint64_t offset);
 
 private:
+    void transfer(void* data, std::size_t bytes, std::uint64_t offset, bool writing);
     std::string label_;
     std::FILE* file_ = nullptr;
 };

@@ -13,7 +13,6 @@
 // however the process ends.
 #pragma once
 
-#include <unistd.h>
 #include <algorithm>
 
 #include <cerrno>
@@ -226,18 +225,7 @@ bool ExternalSorter<T, Less>::refill(RunReader& r) {
     if (r.run.count == 0) return false;
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(r.run.count, block_records_));
     r.block.resize(n);
-    const int fd = ::fileno(runs_file_->stream());
-    std::size_t done = 0;
-    const std::size_t bytes = n * sizeof(T);
-    while (done < bytes) {
-        const ::ssize_t got = ::pread(fd, reinterpret_cast<char*>(r.block.data()) + done, bytes - done,
-                                      static_cast<::off_t>(r.run.offset * sizeof(T) + done));
-        if (got <= 0) {
-            if (got == 0) errno = EIO;
-            fail("cannot read a sorted run");
-        }
-        done += static_cast<std::size_t>(got);
-    }
+    runs_file_->read_at(r.block.data(), n * sizeof(T), r.run.offset * sizeof(T));
     r.run.offset += n;
     r.run.count -= n;
     r.at = 0;

@@ -7,12 +7,15 @@
 # 1. The gmsh box with an inner ball (tests/box_ball.geo; two regions, four
 #    boundary tags) meshed at cell size CLMAX (default 0.012: 5.2 million
 #    tetrahedra, 239 MB of binary MSH 4.1; gmsh takes about 6 minutes on one
-#    core; CLMAX "none" skips this part): import in memory, and in 256, 64
-#    and 32 MiB. Wall time, peak
-#    resident memory (/usr/bin/time), the content digests (all the same).
+#    core; CLMAX "none" skips this part, a path to a .msh uses that mesh):
+#    import in memory, and in 256, 64 and 32 MiB; then the same for the
+#    mesh as `export` writes it to .vtu (raw appended) and as VTK's writer
+#    rewrites that in raw appended zlib blocks. Wall time, peak resident
+#    memory (/usr/bin/time), the content digests (the same for each file).
 # 2. The Kuhn cube of tests/kuhn_msh.py (KUHN_CELLS^3 x 6 tetrahedra, default
 #    70: 2.06 million) under `ulimit -v 256000`: the in-memory import runs out
-#    of memory, the bounded one writes the unlimited import's file.
+#    of memory, the bounded one writes the unlimited import's file; then
+#    the same for the cube exported to .vtu.
 # Work files go to a temporary directory, removed at exit.
 set -eu
 tetstream=$(realpath "${1:-build/ci/stream/tetstream}")
@@ -37,19 +40,44 @@ digest() {
 }
 echo "import memory: $(nproc) cores, $(date -u +%Y-%m-%d)"
 if [ "$clmax" != none ]; then
-echo "== gmsh box with a ball, -clmax $clmax"
-gmsh -3 -v 1 "$here/../tests/box_ball.geo" -clmax "$clmax" -format msh41 -bin -nt 1 -o ball.msh
-echo "ball.msh: $(stat -c %s ball.msh) bytes"
-timed "in memory" "$tetstream" import ball.msh -o memory.tets
-for m in 256 64 32; do
-    timed "--memory-mib $m" "$tetstream" import ball.msh -o "m$m.tets" --memory-mib "$m"
-done
-echo "digests: $(digest memory.tets) $(digest m256.tets) $(digest m64.tets) $(digest m32.tets)"
+if [ -f "$clmax" ]; then
+    echo "== $clmax"
+    ln -s "$(realpath "$clmax")" ball.msh
+else
+    echo "== gmsh box with a ball, -clmax $clmax"
+    gmsh -3 -v 1 "$here/../tests/box_ball.geo" -clmax "$clmax" -format msh41 -bin -nt 1 -o ball.msh
+fi
+in_memory_and_bounded() {
+    echo "$1: $(stat -L -c %s "$1") bytes"
+    timed "in memory" "$tetstream" import "$1" -o memory.tets
+    for m in 256 64 32; do
+        timed "--memory-mib $m" "$tetstream" import "$1" -o "m$m.tets" --memory-mib "$m"
+    done
+    echo "digests: $(digest memory.tets) $(digest m256.tets) $(digest m64.tets) $(digest m32.tets)"
+}
+in_memory_and_bounded ball.msh
+"$tetstream" export memory.tets -o ball.vtu --quiet > /dev/null
 rm -f ball.msh memory.tets m*.tets
+in_memory_and_bounded ball.vtu
+/usr/bin/python3 -c "import sys, vtk
+r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update()
+w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(sys.argv[2])
+w.SetEncodeAppendedData(0); assert w.Write() == 1" ball.vtu ball_zlib.vtu
+rm -f ball.vtu memory.tets m*.tets
+in_memory_and_bounded ball_zlib.vtu
+rm -f ball_zlib.vtu memory.tets m*.tets
 fi
 echo "== Kuhn cube, $cells^3 x 6, under ulimit -v 256000"
 /usr/bin/python3 "$here/../tests/kuhn_msh.py" "$cells" kuhn.msh
 "$tetstream" import kuhn.msh -o unlimited.tets --quiet > /dev/null
 timed "in memory, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.msh -o limited.tets \"\$@\"" sh
 timed "--memory-mib 32, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.msh -o bounded.tets --memory-mib 32 \"\$@\"" sh
+echo "digests: unlimited $(digest unlimited.tets), bounded $(digest bounded.tets); limited in memory: $(test -e limited.tets && echo written || echo 'no file')"
+echo "== the cube as .vtu, under ulimit -v 256000"
+"$tetstream" export unlimited.tets -o kuhn.vtu --quiet > /dev/null
+rm -f kuhn.msh unlimited.tets bounded.tets
+echo "kuhn.vtu: $(stat -c %s kuhn.vtu) bytes"
+timed "in memory, unlimited" "$tetstream" import kuhn.vtu -o unlimited.tets
+timed "in memory, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.vtu -o limited.tets \"\$@\"" sh
+timed "--memory-mib 32, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.vtu -o bounded.tets --memory-mib 32 \"\$@\"" sh
 echo "digests: unlimited $(digest unlimited.tets), bounded $(digest bounded.tets); limited in memory: $(test -e limited.tets && echo written || echo 'no file')"

@@ -23,6 +23,7 @@ add_library(tetstream_stream STATIC
   src/merge.cpp
   src/import_mesh.cpp
   src/import_bounded.cpp
+  src/vtu_arrays.cpp
   src/vtk_binary.cpp
   src/surface_mesh.cpp
   src/surface_refine.cpp

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "stream_check.h"
 #include "tetstream/stream/mesh_jobs.h"
@@ -38,6 +39,35 @@ ImportReport import_to(const std::string& in, const std::string& out, std::uint6
 
 }  // namespace
 
+/// `vtu` as VTK 9's XML writer and meshio write it, in `dir`: raw appended
+/// data, uncompressed with UInt32 headers and in zlib blocks of 4096 bytes;
+/// VTK's default (appended base64, zlib); inline base64, uncompressed;
+/// meshio's default (inline base64, zlib). In that order.
+std::vector<std::string> vtu_rewrites(const fs::path& dir, const std::string& vtu) {
+    const test::Run r =
+        test::run("cd " + dir.string() +
+                  " && /usr/bin/python3 -c \"import meshio, vtk\n"
+                  "r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName('" +
+                  vtu +
+                  "'); r.Update()\n"
+                  "def write(name, setup):\n"
+                  "    w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(name)\n"
+                  "    setup(w); assert w.Write() == 1\n"
+                  "write('vtk_raw.vtu', lambda w: (w.SetEncodeAppendedData(0), w.SetCompressorTypeToNone(), "
+                  "w.SetHeaderTypeToUInt32()))\n"
+                  "write('vtk_zlib.vtu', lambda w: (w.SetEncodeAppendedData(0), w.SetBlockSize(4096)))\n"
+                  "write('vtk_default.vtu', lambda w: w.SetBlockSize(4096))\n"
+                  "write('vtk_inline.vtu', lambda w: (w.SetDataModeToBinary(), w.SetCompressorTypeToNone()))\n"
+                  "meshio.write('meshio.vtu', meshio.read('" +
+                  vtu + "'))\n\"");
+    INFO(r.output);
+    REQUIRE(r.status == 0);
+    std::vector<std::string> files;
+    for (const char* name : {"vtk_raw", "vtk_zlib", "vtk_default", "vtk_inline", "meshio"})
+        files.push_back((dir / (std::string(name) + ".vtu")).string());
+    return files;
+}
+
 TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's bytes and report",
           "[stream][import][import_bounded]") {
     const fs::path dir = test::work_dir("import_bounded_bytes");
@@ -52,9 +82,26 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
     REQUIRE(test::run(in + " import " + kuhn_msh(dir, 8) + " -o cube.tets --quiet").status == 0);
     REQUIRE(test::run(in + " refine cube.tets -o leaves.tets --max-level 1 --quiet").status == 0);
     REQUIRE(test::run(in + " export leaves.tets -o " + exported + " --quiet").status == 0);
-    for (const std::string& msh :
-         {test::gmsh_ball(dir, "-format msh41 -bin"), test::gmsh_ball(dir, "-format msh41 -bin -order 2"),
-          kuhn_msh(dir, 30), cube, exported}) {
+    // And .vtu: tetstream's export of the refined cube (levels, regions,
+    // input elements, tagged triangles) and of the cube with its fields;
+    // the ball with a vector field and Gmsh's regions, as VTK's and meshio's
+    // writers put it: raw and base64, appended and inline, zlib or not.
+    REQUIRE(test::run(in + " export leaves.tets -o leaves.vtu --quiet").status == 0);
+    REQUIRE(test::run(in + " import " + cube + " -o fields.tets --quiet").status == 0);
+    REQUIRE(test::run(in + " export fields.tets -o fields.vtu --quiet").status == 0);
+    REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/linear_field_vtu.py " +
+                      test::gmsh_ball(dir, "-format msh41") + " " + (dir / "ball.vtu").string())
+                .status == 0);
+    std::vector<std::string> meshes = {test::gmsh_ball(dir, "-format msh41 -bin"),
+                                       test::gmsh_ball(dir, "-format msh41 -bin -order 2"),
+                                       kuhn_msh(dir, 30),
+                                       cube,
+                                       exported,
+                                       (dir / "leaves.vtu").string(),
+                                       (dir / "fields.vtu").string()};
+    for (const std::string& vtu : vtu_rewrites(dir, "ball.vtu"))
+        meshes.push_back(vtu);
+    for (const std::string& msh : meshes) {
         INFO(msh);
         const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
         const ImportReport bounded = import_to(msh, (dir / "bounded.tets").string(), 1 << 20);
@@ -84,7 +131,8 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
 // ASan and TSan reserve terabytes of address space: no `ulimit -v` there.
 #if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 TEST_CASE(
-    "import_bounded: under a 256 MB memory limit the in-memory import cannot meet, the bounded one writes its file",
+    "import_bounded: under a 256 MB memory limit the in-memory import cannot meet, the bounded one writes its file "
+    "(.msh and .vtu)",
     "[stream][import][import_bounded]") {
     const fs::path dir = test::work_dir("import_bounded_limit");
     // 2,058,000 tetrahedra, 94 MB of file: the in-memory import needs about
@@ -102,6 +150,19 @@ TEST_CASE(
         test::run(limited + test::cli() + " import " + msh + " -o " + bounded + " --memory-mib 32 --quiet");
     REQUIRE(run.status == 0);
     CHECK(test::content_digest(bounded) == test::content_digest(unlimited));
+    // The same mesh as tetstream's .vtu (118 MB): in memory it needs about
+    // 1 GB, in 32 MiB about 80 MB.
+    const std::string vtu = (dir / "cube.vtu").string(), from_vtu = (dir / "from_vtu.tets").string();
+    REQUIRE(test::run(test::cli() + " export " + unlimited + " -o " + vtu + " --quiet").status == 0);
+    REQUIRE(test::run(test::cli() + " import " + vtu + " -o " + from_vtu + " --quiet").status == 0);
+    const test::Run vtu_memory = test::run(limited + test::cli() + " import " + vtu + " -o " + refused + " --quiet");
+    CHECK(vtu_memory.status != 0);
+    CHECK_THAT(vtu_memory.output, Catch::Contains("out of memory"));
+    CHECK_FALSE(fs::exists(refused));
+    const test::Run vtu_bounded =
+        test::run(limited + test::cli() + " import " + vtu + " -o " + bounded + " --memory-mib 32 --quiet");
+    REQUIRE(vtu_bounded.status == 0);
+    CHECK(test::content_digest(bounded) == test::content_digest(from_vtu));
     CHECK(test::files_named(dir, "scratch") == 0);
 }
 #endif
@@ -128,8 +189,8 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     CHECK_THAT(refusal(ascii),
                Catch::Contains("ascii.msh") && Catch::Contains("'4.1 0 8'") && Catch::Contains("binary MSH 4.1"));
     // Another format.
-    CHECK_THAT(refusal(test::write_file(dir / "x.vtu", "<VTKFile/>")),
-               Catch::Contains("x.vtu") && Catch::Contains("binary Gmsh MSH 4.1"));
+    CHECK_THAT(refusal(test::write_file(dir / "x.vtk", "# vtk DataFile Version 2.0\n")),
+               Catch::Contains("x.vtk") && Catch::Contains("binary Gmsh MSH 4.1") && Catch::Contains(".vtu"));
     // A budget below 1 MiB.
     CHECK_THROWS_WITH(import_to(kuhn_msh(dir, 2), out, 1000), Catch::Contains("at least 1 MiB"));
 
@@ -170,4 +231,73 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     early.insert(early.find("$Elements"), "$ElementData\n1\n\"element\"\n1\n0.0\n3\n0\n1\n0\n\n$EndElementData\n");
     CHECK_THAT(refusal(test::write_file(dir / "early.msh", early)),
                Catch::Contains("early.msh: byte ") && Catch::Contains("$ElementData before $Elements"));
+}
+
+TEST_CASE("import_bounded: a .vtu it does not read is refused by name, and damage by its byte",
+          "[stream][import][import_bounded]") {
+    const fs::path dir = test::work_dir("import_bounded_vtu_refusals");
+    const std::string out = (dir / "out.tets").string();
+    auto refusal = [&](const std::string& name, const std::string& bytes) {
+        try {
+            import_to(test::write_file(dir / name, bytes), out, 1 << 20);
+        } catch (const Error& e) {
+            CHECK_FALSE(fs::exists(out));
+            return std::string(e.what());
+        }
+        FAIL("no refusal");
+        return std::string();
+    };
+    const std::string in = "cd " + dir.string() + " && " + test::cli();
+    REQUIRE(test::run(in + " import " + kuhn_msh(dir, 4) + " -o cube.tets --quiet").status == 0);
+    REQUIRE(test::run(in + " export cube.tets -o cube.vtu --quiet").status == 0);
+    const std::string good = test::file_bytes(dir / "cube.vtu");
+    const std::vector<std::string> rewrites = vtu_rewrites(dir, "cube.vtu");
+    const std::string zlib = test::file_bytes(rewrites[1]), inline64 = test::file_bytes(rewrites[3]);
+    // What it does not read: ASCII arrays, an unknown encoding, LZ4; and
+    // appended arrays without their data.
+    CHECK_THAT(refusal("cut.vtu", good.substr(0, good.find("<AppendedData"))),
+               Catch::Contains("cut.vtu: byte ") && Catch::Contains("the file has no <AppendedData>"));
+    std::string hex = good;
+    hex.replace(hex.find("encoding=\"raw\""), 14, "encoding=\"hex\"");
+    CHECK_THAT(refusal("hex.vtu", hex),
+               Catch::Contains("hex.vtu: byte ") && Catch::Contains("encoding 'hex' is not supported"));
+    std::string lz4 = zlib;
+    lz4.replace(lz4.find("vtkZLibDataCompressor"), 21, "vtkLZ4DataCompressor ");
+    CHECK_THAT(refusal("lz4.vtu", lz4), Catch::Contains("lz4.vtu: byte ") && Catch::Contains("vtkLZ4DataCompressor") &&
+                                            Catch::Contains("not supported"));
+    std::string mixed = good;
+    mixed.replace(mixed.find("format=\"appended\""), 17, "format=\"ascii\"   ");
+    CHECK_THAT(refusal("mixed.vtu", mixed),  // an ASCII array
+               Catch::Contains("mixed.vtu: byte ") && Catch::Contains("is format=\"ascii\""));
+    // Cut inside the last array (uncompressed: its byte count exceeds the
+    // file; compressed: a block runs past its end); a byte count that is not the array's; a
+    // damaged zlib block; a node past the last.
+    CHECK_THAT(refusal("short.vtu", good.substr(0, good.size() - 300)), Catch::Contains("short.vtu: byte ") &&
+                                                                            Catch::Contains("DataArray element of") &&
+                                                                            Catch::Contains("bytes exceeds the file"));
+    CHECK_THAT(refusal("short_zlib.vtu", zlib.substr(0, zlib.size() - 40)),
+               Catch::Contains("short_zlib.vtu: byte ") && Catch::Contains("the file ends inside DataArray"));
+    std::string size = good;
+    const std::size_t base = size.find('_', size.find("<AppendedData")) + 1;
+    size[base] ^= 8;  // the first array's byte count
+    CHECK_THAT(refusal("size.vtu", size),
+               Catch::Contains("size.vtu: byte " + std::to_string(base)) && Catch::Contains("has the wrong size"));
+    std::string damaged = zlib;
+    damaged[damaged.size() - 200] ^= 0x5A;
+    CHECK_THAT(refusal("damaged.vtu", damaged),
+               Catch::Contains("damaged.vtu: byte ") && Catch::Contains("is damaged (zlib)"));
+    std::string bad64 = inline64;
+    const std::size_t text = bad64.find('>', bad64.find("<DataArray")) + 1;
+    bad64[bad64.find_first_not_of(" \n", text) + 5] = '*';
+    CHECK_THAT(refusal("bad64.vtu", bad64),
+               Catch::Contains("bad64.vtu: byte ") && Catch::Contains("'*' where base64 was expected"));
+    std::string node = good;
+    const std::size_t connectivity =
+        std::stoull(node.substr(node.find("offset=\"", node.find("Name=\"connectivity\"")) + 8));
+    const std::int64_t past = 1 << 20;
+    std::memcpy(node.data() + base + connectivity + 8, &past, 8);
+    CHECK_THAT(refusal("node.vtu", node),
+               Catch::Contains("node.vtu: byte " + std::to_string(base + connectivity + 8)) &&
+                   Catch::Contains("DataArray connectivity value 0 is not a whole number"));
+    CHECK(test::files_named(dir, "scratch") == 0);
 }

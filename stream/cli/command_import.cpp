@@ -21,7 +21,7 @@ Subcommand add_import(CLI::App& app, Context& context) {
     auto memory_mib = std::make_shared<std::uint64_t>(0);
     cmd->add_option("--memory-mib", *memory_mib,
                     "Import in bounded memory: about this many MiB, plus two bits a node, whatever the mesh's size "
-                    "(binary Gmsh MSH 4.1; scratch files beside the output)")
+                    "(binary Gmsh MSH 4.1, or .vtu with binary arrays; scratch files beside the output)")
         ->check(CLI::Range(1ull, 1ull << 30));
     context.add_common(cmd);
     return {cmd, [imp, memory_mib, &context] {

@@ -1,11 +1,14 @@
-// tetstream import in bounded memory: a binary Gmsh MSH 4.1 file larger than
-// memory into the .tets file the in-memory import (import_mesh.cpp) makes of
-// it, byte for byte where the file's node tags ascend through it (Gmsh's).
+// tetstream import in bounded memory: a binary Gmsh MSH 4.1 file, or a .vtu
+// whose arrays are binary, larger than memory into the .tets file the
+// in-memory import (import_mesh.cpp) makes of it, byte for byte (for .msh,
+// where the file's node tags ascend through it, as Gmsh writes them).
 //
-// The file is read once, in order. Node coordinates, and each $NodeData
-// section's values, go to scratch arrays by node tag; the $ElementData
-// element map to one by element tag; tetrahedra and tagged triangles to
-// scratch files. Every tetrahedron's corners are then fetched through a
+// The file is read once, in order (a .vtu: its XML, then each array from
+// its place in the file by a reader of its own, side by side, decoding
+// base64 and inflating zlib blocks as it goes). Node coordinates, and each
+// $NodeData section's or point array's values, go to scratch arrays by
+// node; the $ElementData element map to one by element tag; tetrahedra and
+// tagged triangles to scratch files. Every tetrahedron's corners are then fetched through a
 // bounded cache of node blocks (Gmsh's node order is spatially coherent),
 // checked and oriented by the in-memory import's rule, and keyed by its
 // centroid on the Hilbert curve. Boundary tags come from a sort-merge join
@@ -15,12 +18,9 @@
 // caches again. Memory: the budget (the sorts and the caches), two bits a
 // node (which nodes are defined, then which are used, and their ranks),
 // and one chunk.
-#include <fcntl.h>
-#include <sys/stat.h>
 #include <algorithm>
 
 #include <unistd.h>
-#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -35,6 +35,7 @@
 #include "file_extension.h"
 #include "import_rules.h"
 #include "spool.h"
+#include "stream_reader.h"
 #include "tetstream/core/geometry.h"
 #include "tetstream/core/printable.h"
 #include "tetstream/core/topology.h"
@@ -42,150 +43,18 @@
 #include "tetstream/stream/external_sort.h"
 #include "tetstream/stream/mesh_chunker.h"
 #include "tetstream/stream/mesh_jobs.h"
+#include "vtu_arrays.h"
 
 namespace tetstream {
 namespace {
 
 namespace fs = std::filesystem;
-
-/// A file read in order through a buffer, knowing the byte it is at for
-/// messages.
-class StreamReader {
-public:
-    explicit StreamReader(const std::string& path) : path_(path), buffer_(1 << 20) {
-        file_ = std::fopen(path.c_str(), "rb");
-        if (!file_) throw IoError(path + ": cannot open: " + std::strerror(errno));
-        struct stat st {};
-        if (::fstat(::fileno(file_), &st) == 0) size_on_disk_ = static_cast<std::uint64_t>(st.st_size);
-    }
-    ~StreamReader() { std::fclose(file_); }
-    StreamReader(const StreamReader&) = delete;
-    StreamReader& operator=(const StreamReader&) = delete;
-
-    const std::string& path() const { return path_; }
-    std::uint64_t offset() const { return base_ + at_; }
-    /// Items of `bytes` each that what is left of the file could hold.
-    std::uint64_t room(std::uint64_t bytes) const {
-        return (size_on_disk_ - std::min(size_on_disk_, offset())) / std::max<std::uint64_t>(bytes, 1);
-    }
-    /// Fails unless `count` items of `bytes` each fit in what is left of
-    /// the file: a damaged count is named, never allocated or skipped.
-    void require_room(std::uint64_t count, std::uint64_t bytes, const std::string& what) const {
-        if (count > room(bytes)) fail(what + " of " + std::to_string(count) + " exceeds the file");
-    }
-    [[noreturn]] void fail(const std::string& what) const { fail_at(offset(), what); }
-    [[noreturn]] void fail_at(std::uint64_t byte, const std::string& what) const {
-        throw FormatError(path_ + ": byte " + std::to_string(byte) + ": " + printable(what));
-    }
-
-    void read(void* out, std::size_t n, const char* what) {
-        auto* p = static_cast<char*>(out);
-        while (n) {
-            if (at_ == size_ && !fill()) fail(std::string("the file ends reading ") + what);
-            const std::size_t k = std::min(n, size_ - at_);
-            std::memcpy(p, buffer_.data() + at_, k);
-            at_ += k, p += k, n -= k;
-        }
-    }
-    template <class T>
-    T binary(const char* what) {
-        T v;
-        read(&v, sizeof v, what);
-        return v;
-    }
-    void skip(std::uint64_t n, const char* what) {
-        while (n) {
-            if (at_ == size_ && !fill()) fail(std::string("the file ends inside ") + what);
-            const std::size_t k = static_cast<std::size_t>(std::min<std::uint64_t>(n, size_ - at_));
-            at_ += k, n -= k;
-        }
-    }
-    /// The next line that is not blank, without its end (at most 200 bytes:
-    /// a section's name or an ASCII header); empty at the file's end.
-    std::string line() {
-        std::string s;
-        while (true) {
-            if (at_ == size_ && !fill()) return s;
-            const char c = buffer_[at_++];
-            if (c == '\n') {
-                while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back())))
-                    s.pop_back();
-                if (!s.empty()) return s;
-                continue;
-            }
-            if (s.empty() && std::isspace(static_cast<unsigned char>(c))) continue;
-            if (s.size() == 200) fail("expected a line of at most 200 bytes");
-            s += c;
-        }
-    }
-    /// The bytes up to the line `end` (consumed, not returned); at most
-    /// `limit` of them kept (0: none, the section skipped).
-    std::string until_line(const std::string& end, std::size_t limit) {
-        const std::string mark = "\n" + end;
-        std::string kept;
-        std::size_t matched = 1;  // the section's name line ended with a '\n'
-        while (true) {
-            if (at_ == size_ && !fill()) fail("missing '" + end + "'");
-            const char c = buffer_[at_++];
-            if (limit) {
-                if (kept.size() == limit)
-                    fail("a section of more than " + std::to_string(limit) + " bytes before '" + end + "'");
-                kept += c;
-            }
-            matched = c == mark[matched] ? matched + 1 : c == '\n' ? 1 : 0;
-            if (matched == mark.size()) {
-                if (limit) kept.resize(kept.size() - end.size());
-                return kept;
-            }
-        }
-    }
-
-private:
-    bool fill() {
-        base_ += size_;
-        at_ = 0;
-        size_ = std::fread(buffer_.data(), 1, buffer_.size(), file_);
-        if (size_ == 0 && std::ferror(file_)) throw IoError(path_ + ": read failed: " + std::strerror(errno));
-        return size_ > 0;
-    }
-
-    std::string path_;
-    std::FILE* file_ = nullptr;
-    std::vector<char> buffer_;
-    std::size_t at_ = 0, size_ = 0;
-    std::uint64_t base_ = 0, size_on_disk_ = 0;
-};
-
-/// Reads fixed-size values of a file from a byte on, by pread through a
-/// buffer of its own: the node tags of a block, read beside the block's
-/// coordinates that follow them.
-class ValueCursor {
-public:
-    ValueCursor(const std::string& path, std::uint64_t offset) : path_(path), offset_(offset), buffer_(1 << 16) {
-        fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-        if (fd_ < 0) throw IoError(path + ": cannot open: " + std::strerror(errno));
-    }
-    ~ValueCursor() { ::close(fd_); }
-    ValueCursor(const ValueCursor&) = delete;
-    ValueCursor& operator=(const ValueCursor&) = delete;
-    std::uint64_t next() {
-        if (at_ == count_) {
-            const ::ssize_t got = ::pread(fd_, buffer_.data(), buffer_.size() * 8, static_cast<::off_t>(offset_));
-            if (got < 8) throw IoError(path_ + ": read failed at byte " + std::to_string(offset_));
-            count_ = static_cast<std::size_t>(got) / 8;
-            offset_ += count_ * 8;
-            at_ = 0;
-        }
-        return buffer_[at_++];
-    }
-
-private:
-    std::string path_;
-    int fd_ = -1;
-    std::uint64_t offset_;
-    std::vector<std::uint64_t> buffer_;
-    std::size_t at_ = 0, count_ = 0;
-};
+using detail::ByteCursor;
+using detail::fail_at;
+using detail::StreamReader;
+using detail::VtuArray;
+using detail::VtuHead;
+using detail::VtuValues;
 
 /// Records of T by index on disk (a scratch file, sparse where nothing was
 /// written: zeros), read through a direct-mapped cache of blocks of 2048:
@@ -372,6 +241,17 @@ struct PointData {
     std::unique_ptr<ScratchArray<std::array<double, 3>>> values;
 };
 
+/// A cell's region: a whole number below 10^18, 0 or below none; above
+/// 2^31 - 1 refused on a cell import keeps (the in-memory import's rule).
+std::uint32_t vtu_region(VtuValues& regions, bool kept) {
+    const std::uint64_t at = regions.offset();
+    const double r = regions.next();
+    if (r != std::floor(r) || !(std::fabs(r) < 1e18)) regions.fail(at, "(cell array): a value is not a whole number");
+    if (kept && r > 2147483647.0)
+        regions.fail(at, "(cell array): region " + std::to_string(static_cast<long long>(r)) + " is above 2^31 - 1");
+    return r > 0 ? static_cast<std::uint32_t>(r) : 0;
+}
+
 class BoundedImport {
 public:
     explicit BoundedImport(const ImportOptions& o)
@@ -389,7 +269,12 @@ private:
         const fs::path dir = fs::path(output).parent_path();
         return dir.empty() ? "." : dir.string();
     }
-    void read_file();
+    void read_msh();
+    void read_vtu();
+    void make_node_store(std::uint64_t count);
+    void read_vtu_points(const VtuHead& h);
+    void read_vtu_point_data(const VtuHead& h);
+    void read_vtu_cells(const VtuHead& h);
     void read_header(StreamReader& in);
     void read_nodes(StreamReader& in);
     void read_elements(StreamReader& in, const detail::EntityPhysicals& physicals);
@@ -447,11 +332,8 @@ void BoundedImport::read_nodes(StreamReader& in) {
                 " nodes: an import in bounded memory needs consecutive node tags (Gmsh's "
                 "own numbering; import without a memory bound takes any)");
     in.require_room(count, 32, "a node count");
-    mesh_.nodes = count;
     mesh_.first_tag = min_tag;
-    store_ = std::make_unique<ScratchArray<Vec3>>(directory_, o_.input + " (nodes)", count);
-    store_->set_cache(3 * share_);
-    bits_ = std::make_unique<NodeBits>(count);
+    make_node_store(count);
     RunWriter<Vec3> writer(*store_);
     std::uint64_t seen = 0;
     for (std::uint64_t b = 0; b < blocks; ++b) {
@@ -460,12 +342,12 @@ void BoundedImport::read_nodes(StreamReader& in) {
         const int parametric = in.binary<std::int32_t>("the parametric flag");
         const auto n = in.binary<std::uint64_t>("the nodes in a block");
         if (n > count - seen) in.fail("a node block of " + std::to_string(n) + " nodes, beyond the node count");
-        ValueCursor tags(in.path(), in.offset());
+        ByteCursor tags(in.path(), in.offset());
         in.skip(n * 8, "a node block's tags");
         const int extra = parametric ? std::max(0, std::min(dim, 3)) : 0;
         for (std::uint64_t i = 0; i < n; ++i) {
             const std::uint64_t at = in.offset();
-            const std::uint64_t tag = tags.next();
+            const std::uint64_t tag = tags.value<std::uint64_t>("a node block's tags");
             Vec3 x;
             in.read(x.data(), sizeof x, "a coordinate");
             in.skip(std::uint64_t(extra) * 8, "a node's parameters");
@@ -489,6 +371,14 @@ void BoundedImport::read_nodes(StreamReader& in) {
     if (seen != count)
         in.fail("the node blocks hold " + std::to_string(seen) + " nodes, the section says " + std::to_string(count));
     bits_->clear();  // from here on: which nodes the tetrahedra use
+}
+
+/// The scratch array of `count` nodes' coordinates, and their bits.
+void BoundedImport::make_node_store(std::uint64_t count) {
+    mesh_.nodes = count;
+    store_ = std::make_unique<ScratchArray<Vec3>>(directory_, o_.input + " (nodes)", count);
+    store_->set_cache(3 * share_);
+    bits_ = std::make_unique<NodeBits>(count);
 }
 
 void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysicals& physicals) {
@@ -651,7 +541,7 @@ Vertex BoundedImport::input_vertex(std::uint64_t node) {
     return v;
 }
 
-void BoundedImport::read_file() {
+void BoundedImport::read_msh() {
     StreamReader in(o_.input);
     read_header(in);
     detail::EntityPhysicals physicals;
@@ -692,6 +582,118 @@ void BoundedImport::read_file() {
         }
     }
     if (!have_nodes || !have_elements) in.fail("no $Nodes or no $Elements section");
+}
+
+/// A .vtu file, read as the in-memory import reads it (add_vtk_grid):
+/// the points, then each point data array, then the cells, each array
+/// from its place in the appended data.
+void BoundedImport::read_vtu() {
+    const VtuHead h = detail::read_vtu_head(o_.input);
+    read_vtu_points(h);
+    read_vtu_point_data(h);
+    read_vtu_cells(h);
+}
+
+void BoundedImport::read_vtu_points(const VtuHead& h) {
+    make_node_store(h.points);
+    VtuValues xyz(o_.input, h, h.coordinates, 3 * h.points);
+    RunWriter<Vec3> writer(*store_);
+    for (std::uint64_t i = 0; i < h.points; ++i) {
+        const std::uint64_t at = xyz.offset();
+        Vec3 x;
+        for (int a = 0; a < 3; ++a) {
+            x[a] = xyz.next();
+            if (!is_coordinate_in_range(x[a]))
+                xyz.fail(at, "point " + std::to_string(i) + " has coordinate " + std::to_string(x[a]) +
+                                 ", beyond the coordinates tetstream takes (rescale the mesh)");
+            mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
+            mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
+        }
+        writer.put(i, x);
+    }
+    writer.flush();
+}
+
+/// Point data: `level` the points' levels, every other array of 1 or 3
+/// components a field (claim_field), as the in-memory import takes them.
+void BoundedImport::read_vtu_point_data(const VtuHead& h) {
+    for (const VtuArray& a : h.point_data) {
+        const bool is_level = a.name == "level" && a.components == 1;
+        const std::size_t first = mesh_.field_names.size();
+        if (!is_level) {
+            if (a.components < 1 || a.components > 9)
+                fail_at(o_.input, a.tag, "point array '" + a.name + "' has a bad number of components");
+            if (!detail::claim_field(mesh_.field_names, mesh_.dropped_fields, a.name.empty() ? "field" : a.name,
+                                     a.components))
+                continue;
+        }
+        VtuValues values(o_.input, h, a, h.points * std::uint64_t(a.components));
+        PointData d{
+            is_level, first, a.components,
+            std::make_unique<ScratchArray<std::array<double, 3>>>(directory_, o_.input + " (point data)", h.points)};
+        RunWriter<std::array<double, 3>> writer(*d.values);
+        for (std::uint64_t i = 0; i < h.points; ++i) {
+            const std::uint64_t at = values.offset();
+            std::array<double, 3> v{};
+            for (int c = 0; c < a.components; ++c) {
+                v[std::size_t(c)] = values.next();
+                if (!std::isfinite(v[std::size_t(c)]))
+                    values.fail(at, "(point data): point " + std::to_string(i) + " has a non-finite value");
+            }
+            if (is_level)
+                if (const std::string problem = detail::level_problem(v[0], i); !problem.empty())
+                    values.fail(at, "(point data): " + problem);
+            writer.put(i, v);
+        }
+        writer.flush();
+        point_data_.push_back(std::move(d));
+    }
+}
+
+/// The cells: tetrahedra (by their corners, of any order) in their regions,
+/// triangles with a region as boundaries; regions from the first cell
+/// array of kVtkRegionArrays, element numbers from `element` or the index.
+void BoundedImport::read_vtu_cells(const VtuHead& h) {
+    VtuValues offsets(o_.input, h, h.offsets, h.cells), types(o_.input, h, h.types, h.cells);
+    VtuValues connectivity(o_.input, h, h.connectivity, 0);
+    if (h.points == 0 && connectivity.count())
+        connectivity.fail(connectivity.offset(), "refers to points, and there are none");
+    std::unique_ptr<VtuValues> regions, elements;
+    for (const char* name : detail::kVtkRegionArrays) {
+        const auto a =
+            std::find_if(h.cell_data.begin(), h.cell_data.end(), [&](const VtuArray& x) { return x.name == name; });
+        if (a != h.cell_data.end() && !regions) regions = std::make_unique<VtuValues>(o_.input, h, *a, h.cells);
+    }
+    for (const VtuArray& a : h.cell_data)
+        if (a.name == "element" && !elements) elements = std::make_unique<VtuValues>(o_.input, h, a, h.cells);
+    std::uint64_t start = 0;
+    std::array<std::uint64_t, 4> v{};
+    for (std::uint64_t c = 0; c < h.cells; ++c) {
+        const std::uint64_t at = offsets.offset();
+        const std::uint64_t end = offsets.whole(double(connectivity.count()));
+        if (end < start) offsets.fail(at, "cell " + std::to_string(c) + " has bad offsets");
+        const auto type = static_cast<int>(types.whole(255));
+        const int kept = detail::vtk_corners(type, end - start);
+        const std::uint32_t region = regions ? vtu_region(*regions, kept != 0) : 0;
+        const std::uint64_t element = elements ? elements->whole(9007199254740992.0) : c;
+        for (std::uint64_t k = 0; k < end - start; ++k) {
+            const std::uint64_t node = connectivity.whole(double(h.points ? h.points - 1 : 0));
+            if (k < 4) v[k] = node;
+        }
+        if (kept == 4) {
+            tets_.put(FileTet{v, element, region});
+            ++mesh_.tets;
+        } else if (kept == 3 && region) {
+            triangles_->push({ascending(v[0], v[1], v[2]), mesh_.triangles++, element, region});
+        } else {
+            mesh_.other[detail::vtk_kind(type)] += 1;
+        }
+        if (kept && (kept != 3 || region) && type != 10 && type != 5) mesh_.high_order[detail::vtk_kind(type)] += 1;
+        start = end;
+    }
+    if (start != connectivity.count())
+        connectivity.fail(connectivity.offset(), "has the wrong size: " + std::to_string(connectivity.count()) +
+                                                     " values, the last offset is " + std::to_string(start));
 }
 
 /// Each tetrahedron oriented, its nodes marked used and its key on the curve;
@@ -840,7 +842,10 @@ TetsHeader BoundedImport::header(const std::set<std::uint32_t>& regions, const s
 
 ImportReport BoundedImport::run() {
     const auto start = std::chrono::steady_clock::now();
-    read_file();
+    if (detail::lowercase_extension(o_.input) == ".vtu")
+        read_vtu();
+    else
+        read_msh();
     ImportReport report;
     detail::report_read(o_, mesh_.nodes, mesh_.tets, mesh_.other, mesh_.high_order,
                         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), report);
@@ -864,10 +869,11 @@ ImportReport BoundedImport::run() {
 namespace detail {
 
 ImportReport import_mesh_bounded(const ImportOptions& o) {
-    if (lowercase_extension(o.input) != ".msh")
+    const std::string extension = lowercase_extension(o.input);
+    if (extension != ".msh" && extension != ".vtu")
         throw SettingError(o.input +
-                           ": an import in bounded memory reads binary Gmsh MSH 4.1 files (.msh); import "
-                           "without a memory bound reads the others");
+                           ": an import in bounded memory reads binary Gmsh MSH 4.1 files (.msh) and .vtu files "
+                           "with binary arrays; import without a memory bound reads the others");
     if (o.memory_bytes < (std::uint64_t(1) << 20))
         throw SettingError("an import's memory bound must be at least 1 MiB, not " + std::to_string(o.memory_bytes) +
                            " bytes");

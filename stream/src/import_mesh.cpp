@@ -293,6 +293,61 @@ std::string gmsh_kind(int type) {
     return "gmsh type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
 }
 
+std::string vtk_kind(int type) {
+    static const std::map<int, std::string> name{{1, "vertex"},
+                                                 {3, "line"},
+                                                 {5, "triangle"},
+                                                 {9, "quad"},
+                                                 {10, "tetra"},
+                                                 {12, "hexahedron"},
+                                                 {13, "wedge"},
+                                                 {14, "pyramid"},
+                                                 {22, "quadratic triangle"},
+                                                 {24, "quadratic tetra"},
+                                                 {25, "quadratic hexahedron"},
+                                                 {69, "Lagrange triangle"},
+                                                 {71, "Lagrange tetrahedron"}};
+    auto it = name.find(type);
+    return "VTK cell type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
+}
+
+int vtk_corners(int type, std::uint64_t nodes) {
+    // Quadratic (24, 22) and Lagrange (71, 69) cells list their corners
+    // first: they are kept by their corners.
+    if ((type == 10 && nodes == 4) || (type == 24 && nodes == 10) || (type == 71 && nodes >= 10)) return 4;
+    if ((type == 5 && nodes == 3) || (type == 22 && nodes == 6) || (type == 69 && nodes >= 6)) return 3;
+    return 0;
+}
+
+std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name) {
+    const std::size_t end = data.find('>', tag);
+    const std::string key = " " + name + "=\"";
+    const std::size_t at = data.find(key, tag);
+    if (at == std::string::npos || at > end) return "";
+    const std::size_t close = data.find('"', at + key.size());
+    return data.substr(at + key.size(), close - at - key.size());
+}
+
+namespace {
+template <class T>
+double vtk_as(const char* p) {
+    T v;
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+}
+}  // namespace
+
+VtkType vtk_type(const std::string& name) {
+    static const std::map<std::string, VtkType> types{
+        {"Float64", {8, vtk_as<double>}},     {"Float32", {4, vtk_as<float>}},
+        {"Int64", {8, vtk_as<std::int64_t>}}, {"UInt64", {8, vtk_as<std::uint64_t>}},
+        {"Int32", {4, vtk_as<std::int32_t>}}, {"UInt32", {4, vtk_as<std::uint32_t>}},
+        {"Int16", {2, vtk_as<std::int16_t>}}, {"UInt16", {2, vtk_as<std::uint16_t>}},
+        {"Int8", {1, vtk_as<std::int8_t>}},   {"UInt8", {1, vtk_as<std::uint8_t>}}};
+    const auto it = types.find(name);
+    return it == types.end() ? VtkType{} : it->second;
+}
+
 }  // namespace detail
 
 namespace {
@@ -311,24 +366,6 @@ void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v
     else
         mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
     if (type != 4 && type != 2) mesh.high_order[gmsh_kind(type)] += 1;
-}
-
-std::string vtk_kind(int type) {
-    static const std::map<int, std::string> name{{1, "vertex"},
-                                                 {3, "line"},
-                                                 {5, "triangle"},
-                                                 {9, "quad"},
-                                                 {10, "tetra"},
-                                                 {12, "hexahedron"},
-                                                 {13, "wedge"},
-                                                 {14, "pyramid"},
-                                                 {22, "quadratic triangle"},
-                                                 {24, "quadratic tetra"},
-                                                 {25, "quadratic hexahedron"},
-                                                 {69, "Lagrange triangle"},
-                                                 {71, "Lagrange tetrahedron"}};
-    auto it = name.find(type);
-    return "VTK cell type " + std::to_string(type) + (it == name.end() ? "" : " (" + it->second + ")");
 }
 
 class NodeIndex {
@@ -924,36 +961,6 @@ void read_medit(Source& src, RawMesh& mesh) {
     if (!have_vertices) src.fail("no Vertices section");
 }
 
-/// Value of attribute `name` in the XML tag that starts at `tag`, or "".
-std::string xml_attribute(const std::string& data, std::size_t tag, const std::string& name) {
-    const std::size_t end = data.find('>', tag);
-    const std::string key = " " + name + "=\"";
-    const std::size_t at = data.find(key, tag);
-    if (at == std::string::npos || at > end) return "";
-    const std::size_t close = data.find('"', at + key.size());
-    return data.substr(at + key.size(), close - at - key.size());
-}
-
-/// A value of a VTK XML type at `p`, in the host's (little-endian) byte
-/// order, as a double: .vtu's values, and legacy .vtk's once their bytes
-/// are reversed.
-double binary_value(const std::string& type, const char* p) {
-    auto as = [p](auto v) {
-        std::memcpy(&v, p, sizeof v);
-        return static_cast<double>(v);
-    };
-    if (type == "Float64") return as(double{});
-    if (type == "Float32") return as(float{});
-    if (type == "Int64") return as(std::int64_t{});
-    if (type == "UInt64") return as(std::uint64_t{});
-    if (type == "Int32") return as(std::int32_t{});
-    if (type == "UInt32") return as(std::uint32_t{});
-    if (type == "Int16") return as(std::int16_t{});
-    if (type == "UInt16") return as(std::uint16_t{});
-    if (type == "UInt8") return as(std::uint8_t{});
-    return as(std::int8_t{});
-}
-
 // --- VTK unstructured grids: .vtu and legacy .vtk ----------------------------
 
 /// Integer arrays read as doubles: a fraction, a sign or a value past `most`
@@ -1022,7 +1029,7 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
         return std::any_of(g.cell_arrays.begin(), g.cell_arrays.end(), [&](const auto& a) { return a.first == name; });
     };
     std::vector<double> regions, elements;
-    for (const char* name : {"region", "gmsh:physical", "medit:ref", "CellEntityIds"})
+    for (const char* name : detail::kVtkRegionArrays)
         if (has(name)) {
             regions = g.cell_array(name, nc);
             for (std::size_t i = 0; i < regions.size(); ++i)
@@ -1047,22 +1054,20 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
                 v[k] = static_cast<std::uint64_t>(g.connectivity[start + k]);
         };
         const std::uint64_t element = elements.empty() ? c : static_cast<std::uint64_t>(elements[c]);
-        // Quadratic (24, 22) and Lagrange (71, 69) cells list their corners
-        // first: they are kept by their corners.
-        const std::uint64_t n = end - start;
         const auto type = static_cast<std::uint8_t>(g.types[c]);
-        if ((type == 10 && n == 4) || (type == 24 && n == 10) || (type == 71 && n >= 10)) {
+        const int kept = detail::vtk_corners(type, end - start);
+        if (kept == 4) {
             std::array<std::uint64_t, 4> v;
             corners(v);
             mesh.add_tet(v, element, region_of(c));
-            if (type != 10) mesh.high_order[vtk_kind(type)] += 1;
-        } else if (((type == 5 && n == 3) || (type == 22 && n == 6) || (type == 69 && n >= 6)) && region_of(c)) {
+            if (type != 10) mesh.high_order[detail::vtk_kind(type)] += 1;
+        } else if (kept == 3 && region_of(c)) {
             std::array<std::uint64_t, 3> v;
             corners(v);
             mesh.add_triangle(v, element, region_of(c));
-            if (type != 5) mesh.high_order[vtk_kind(type)] += 1;
+            if (type != 5) mesh.high_order[detail::vtk_kind(type)] += 1;
         } else {
-            mesh.other[vtk_kind(type)] += 1;
+            mesh.other[detail::vtk_kind(type)] += 1;
         }
         start = end;
     }
@@ -1072,22 +1077,24 @@ void read_vtu(Source& src, RawMesh& mesh) {
     const std::string& d = src.data();
     const std::size_t file = d.find("<VTKFile");
     if (file == std::string::npos) src.fail("not a VTK XML file");
-    if (xml_attribute(d, file, "type") != "UnstructuredGrid") src.fail("not an UnstructuredGrid .vtu file");
+    if (detail::xml_attribute_value(d, file, "type") != "UnstructuredGrid")
+        src.fail("not an UnstructuredGrid .vtu file");
     // VTK's and meshio's default writers compress with zlib; VTK's LZ4 and
     // LZMA compressors are named and refused.
-    const std::string compressor = xml_attribute(d, file, "compressor");
+    const std::string compressor = detail::xml_attribute_value(d, file, "compressor");
     const bool compressed = !compressor.empty();
     if (compressed && compressor != "vtkZLibDataCompressor")
         src.fail("compressor " + compressor +
                  " is not supported (vtkZLibDataCompressor is: write the file with zlib "
                  "or uncompressed)");
-    const bool header64 = xml_attribute(d, file, "header_type") == "UInt64";
-    if (xml_attribute(d, file, "byte_order") == "BigEndian") src.fail("big-endian .vtu files are not supported");
+    const bool header64 = detail::xml_attribute_value(d, file, "header_type") == "UInt64";
+    if (detail::xml_attribute_value(d, file, "byte_order") == "BigEndian")
+        src.fail("big-endian .vtu files are not supported");
     const std::size_t piece = d.find("<Piece");
     if (piece == std::string::npos) src.fail("no <Piece>");
     if (d.find("<Piece", piece + 1) != std::string::npos) src.fail("more than one <Piece> is not supported");
     auto count_attribute = [&](std::size_t tag, const char* name) {
-        const std::string v = xml_attribute(d, tag, name);
+        const std::string v = detail::xml_attribute_value(d, tag, name);
         std::uint64_t n = 0;
         auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), n);
         src.pos = tag;
@@ -1102,7 +1109,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
     std::size_t base = std::string::npos;
     bool appended_base64 = false;
     if (appended != std::string::npos) {
-        const std::string encoding = xml_attribute(d, appended, "encoding");
+        const std::string encoding = detail::xml_attribute_value(d, appended, "encoding");
         if (encoding != "raw" && encoding != "base64")
             src.fail("appended data encoding '" + encoding + "' is not supported (raw and base64 are)");
         appended_base64 = encoding == "base64";
@@ -1117,7 +1124,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
         appended == std::string::npos ? d.size() : std::min(d.find("</AppendedData", appended), d.size());
     if (base != std::string::npos && base > appended_end) src.fail("<AppendedData> has no data");
     auto binary_array_bytes = [&](std::size_t at, std::uint64_t want) -> std::string {
-        const std::string format = xml_attribute(d, at, "format");
+        const std::string format = detail::xml_attribute_value(d, at, "format");
         if (format == "binary") {
             const std::size_t open = d.find('>', at) + 1;
             const std::size_t close = d.find("</DataArray", open);
@@ -1141,11 +1148,11 @@ void read_vtu(Source& src, RawMesh& mesh) {
             at = d.find("<DataArray", at);
             if (at == std::string::npos || (appended != std::string::npos && at > appended))
                 src.fail("no DataArray " + name);
-            if (name.empty() || xml_attribute(d, at, "Name") == name) break;
+            if (name.empty() || detail::xml_attribute_value(d, at, "Name") == name) break;
             ++at;
         }
-        const std::string type = xml_attribute(d, at, "type");
-        const std::string format = xml_attribute(d, at, "format");
+        const std::string type = detail::xml_attribute_value(d, at, "type");
+        const std::string format = detail::xml_attribute_value(d, at, "format");
         std::vector<double> out;
         out.reserve(std::min<std::uint64_t>(count, d.size()));  // a count the file cannot hold fails below
         if (format == "ascii") {
@@ -1154,11 +1161,9 @@ void read_vtu(Source& src, RawMesh& mesh) {
                 out.push_back(src.number<double>(("value of " + name).c_str()));
             return out;
         }
-        const std::map<std::string, int> size{{"Float64", 8}, {"Float32", 4}, {"Int64", 8}, {"UInt64", 8},
-                                              {"Int32", 4},   {"UInt32", 4},  {"UInt8", 1}, {"Int8", 1}};
-        auto it = size.find(type);
-        if (it == size.end()) src.fail("DataArray " + name + ": type " + type + " is not supported");
-        const std::uint64_t want = count * std::uint64_t(it->second);
+        const detail::VtkType value = detail::vtk_type(type);
+        if (!value.bytes) src.fail("DataArray " + name + ": type " + type + " is not supported");
+        const std::uint64_t want = count * std::uint64_t(value.bytes);
         std::string bytes;
         try {
             bytes = binary_array_bytes(at, want);
@@ -1167,7 +1172,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
         }
         if (bytes.size() != want) src.fail("DataArray " + name + " has the wrong size", format == "appended");
         for (std::uint64_t i = 0; i < count; ++i)
-            out.push_back(binary_value(type, bytes.data() + i * std::uint64_t(it->second)));
+            out.push_back(value.value(bytes.data() + i * std::uint64_t(value.bytes)));
         return out;
     };
     const std::size_t points = d.find("<Points", piece);
@@ -1192,8 +1197,9 @@ void read_vtu(Source& src, RawMesh& mesh) {
         const std::size_t open_end = d.find('>', at);
         const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find(close, at);
         for (std::size_t a = d.find("<DataArray", at); a < end; a = d.find("<DataArray", a + 1)) {
-            const std::string components = xml_attribute(d, a, "NumberOfComponents");
-            arrays.emplace_back(xml_attribute(d, a, "Name"), components.empty() ? 1 : std::atoi(components.c_str()));
+            const std::string components = detail::xml_attribute_value(d, a, "NumberOfComponents");
+            arrays.emplace_back(detail::xml_attribute_value(d, a, "Name"),
+                                components.empty() ? 1 : std::atoi(components.c_str()));
         }
         return arrays;
     };
@@ -1209,7 +1215,7 @@ void read_vtu(Source& src, RawMesh& mesh) {
 /// line), as doubles: `count` values of `type`.
 std::vector<double> legacy_values(Source& src, bool binary, const std::string& type, std::uint64_t count,
                                   const std::string& what) {
-    // Each legacy type as the XML type binary_value decodes, and its size.
+    // Each legacy type as the XML type vtk_type decodes, and its size.
     static const std::map<std::string, std::pair<std::string, std::size_t>> kinds{{"unsigned_char", {"UInt8", 1}},
                                                                                   {"char", {"Int8", 1}},
                                                                                   {"unsigned_short", {"UInt16", 2}},
@@ -1242,9 +1248,10 @@ std::vector<double> legacy_values(Source& src, bool binary, const std::string& t
     std::vector<double> out(count);
     const char* p = src.data().data() + src.pos;
     char value[8];
+    const detail::VtkType decode = detail::vtk_type(xml_type);
     for (std::uint64_t i = 0; i < count; ++i, p += bytes) {
         std::reverse_copy(p, p + bytes, value);  // big-endian in the file
-        out[i] = binary_value(xml_type, value);
+        out[i] = decode.value(value);
     }
     src.pos += count * bytes;
     return out;

@@ -36,6 +36,26 @@ bool gmsh_kept(int type, std::uint32_t physical);
 /// "gmsh type 11 (tetrahedron10)", for reports.
 std::string gmsh_kind(int type);
 
+/// "VTK cell type 24 (quadratic tetra)", for reports.
+std::string vtk_kind(int type);
+/// The corners import keeps of a VTK cell of `type` with `nodes` nodes: 4
+/// for a tetrahedron, 3 for a triangle (linear, quadratic or Lagrange:
+/// corners come first), 0 for the others.
+int vtk_corners(int type, std::uint64_t nodes);
+/// The cell arrays a VTK grid's regions are read from, the first present
+/// (tetstream's export, meshio's Gmsh and MEDIT tags, VTK's readers).
+inline constexpr const char* kVtkRegionArrays[] = {"region", "gmsh:physical", "medit:ref", "CellEntityIds"};
+/// Value of attribute `name` in the XML tag that starts at byte `tag` of
+/// `data`, or "".
+std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name);
+/// A VTK XML data type ("Float32", "Int64", ...): its bytes (0 for a type
+/// import does not read) and its value at `p`, little-endian, as a double.
+struct VtkType {
+    int bytes = 0;
+    double (*value)(const char* p) = nullptr;
+};
+VtkType vtk_type(const std::string& name);
+
 /// $Entities and $PhysicalNames of `path`: `data` is the section after its
 /// name's line, from byte `base` of the file, up to its end line. Failures
 /// name the byte.

@@ -67,30 +67,34 @@ std::uint64_t header_value(std::string_view bytes, std::size_t i, bool header64)
     return v;
 }
 
-/// The zlib header's counts: blocks, their size, the last's, the sum of
-/// the compressed sizes; checked against `most_bytes` before anything is
-/// allocated.
-struct Blocks {
-    std::uint64_t count = 0, size = 0, last = 0, compressed = 0, total = 0;
-};
-Blocks read_blocks(std::string_view bytes, bool header64, std::uint64_t most_bytes) {
-    Blocks b;
-    b.count = header_value(bytes, 0, header64);
-    b.size = header_value(bytes, 1, header64);
-    b.last = header_value(bytes, 2, header64);
+}  // namespace
+
+VtkBlocks vtk_blocks(std::string_view header, bool header64, std::uint64_t most_bytes) {
+    VtkBlocks b;
+    b.count = header_value(header, 0, header64);
+    b.size = header_value(header, 1, header64);
+    b.last = header_value(header, 2, header64);
     if (b.count > most_bytes + 1 || (b.count && b.size == 0) || b.last > b.size)
         throw VtkBinaryError{"its compressed blocks' header is not consistent"};
+    if (b.count > 1 && b.count - 1 > most_bytes / b.size)  // before the product can wrap
+        throw VtkBinaryError{"it holds more bytes than the array's count"};
     b.total = b.count ? (b.count - 1) * b.size + (b.last ? b.last : b.size) : 0;
     if (b.count > 1 && b.size > most_bytes) throw VtkBinaryError{"its blocks are larger than the array"};
     if (b.total > most_bytes) throw VtkBinaryError{"it holds more bytes than the array's count"};
     return b;
 }
 
-std::size_t header_bytes(const Blocks& b, bool header64) {
-    return std::size_t(3 + b.count) * (header64 ? 8 : 4);
+void vtk_inflate_block(std::string_view compressed, char* out, std::uint64_t expected, std::uint64_t index) {
+    uLongf written = static_cast<uLongf>(expected);
+    if (uncompress(reinterpret_cast<Bytef*>(out), &written, reinterpret_cast<const Bytef*>(compressed.data()),
+                   static_cast<uLong>(compressed.size())) != Z_OK ||
+        written != expected)
+        throw VtkBinaryError{"compressed block " + std::to_string(index) + " is damaged (zlib)"};
 }
 
-}  // namespace
+int base64_digit(char c) {
+    return kBase64Value[static_cast<unsigned char>(c)];
+}
 
 std::string decode_base64(std::string_view text) {
     return decode_prefix(text, std::string_view::npos);
@@ -104,22 +108,16 @@ std::string vtk_array_bytes(std::string_view data, bool header64, bool compresse
             throw VtkBinaryError{"its byte count is beyond the array or the file"};
         return std::string(data.substr(h, n));
     }
-    const Blocks b = read_blocks(data, header64, most_bytes);
-    const std::size_t first = header_bytes(b, header64);
+    const VtkBlocks b = vtk_blocks(data, header64, most_bytes);
     std::string out;
     out.reserve(b.total);
-    std::size_t at = first;
+    std::size_t at = b.header_bytes(header64);
     for (std::uint64_t i = 0; i < b.count; ++i) {
         const std::uint64_t size = header_value(data, 3 + i, header64);
         if (at > data.size() || size > data.size() - at) throw VtkBinaryError{"a compressed block runs past the file"};
-        uLongf expected = static_cast<uLongf>(i + 1 == b.count && b.last ? b.last : b.size);
         const std::size_t offset = out.size();
-        out.resize(offset + expected);
-        uLongf written = expected;
-        if (uncompress(reinterpret_cast<Bytef*>(out.data() + offset), &written,
-                       reinterpret_cast<const Bytef*>(data.data() + at), static_cast<uLong>(size)) != Z_OK ||
-            written != expected)
-            throw VtkBinaryError{"compressed block " + std::to_string(i) + " is damaged (zlib)"};
+        out.resize(offset + b.block_bytes(i));
+        vtk_inflate_block(data.substr(at, size), out.data() + offset, b.block_bytes(i), i);
         at += size;
     }
     return out;
@@ -133,8 +131,8 @@ std::string vtk_base64_array_bytes(std::string_view text, bool header64, bool co
         return decode_prefix(text, h + n).substr(h);
     }
     const std::string counts = decode_prefix(text, 3 * h);
-    const Blocks b = read_blocks(counts, header64, most_bytes);
-    const std::string header = decode_prefix(text, header_bytes(b, header64));
+    const VtkBlocks b = vtk_blocks(counts, header64, most_bytes);
+    const std::string header = decode_prefix(text, b.header_bytes(header64));
     std::uint64_t compressed_bytes = 0;
     for (std::uint64_t i = 0; i < b.count; ++i) {
         compressed_bytes += header_value(header, 3 + i, header64);

@@ -32,11 +32,30 @@ struct VtkBinaryError {
 /// VtkBinaryError on a character outside the alphabet or a cut group.
 std::string decode_base64(std::string_view text);
 
+/// The value of base64 character `c` (0 to 63), or -1 for a character
+/// outside the alphabet ('=' included).
+int base64_digit(char c);
+
 /// The decoded bytes a base64 text of `bytes` bytes takes: 4 characters for
 /// each 3 bytes or part of them.
 inline std::size_t base64_chars(std::size_t bytes) {
     return (bytes + 2) / 3 * 4;
 }
+
+/// A compressed array's blocks, from the first three values of its header:
+/// their count, their size, the last one's (0: a full block) and the bytes
+/// they hold. The compressed sizes follow, one a block, then the blocks.
+struct VtkBlocks {
+    std::uint64_t count = 0, size = 0, last = 0, total = 0;
+    std::uint64_t block_bytes(std::uint64_t i) const { return i + 1 == count && last ? last : size; }
+    std::size_t header_bytes(bool header64) const { return std::size_t(3 + count) * (header64 ? 8 : 4); }
+};
+/// The blocks `header` (at least three header values) names, checked to
+/// hold at most `most_bytes`. Throws VtkBinaryError.
+VtkBlocks vtk_blocks(std::string_view header, bool header64, std::uint64_t most_bytes);
+/// Inflates compressed block `index` into the `expected` bytes at `out`.
+/// Throws VtkBinaryError where zlib fails or the size differs.
+void vtk_inflate_block(std::string_view compressed, char* out, std::uint64_t expected, std::uint64_t index);
 
 /// The bytes of an array whose binary data (header first) is `data`:
 /// `compressed` with zlib, or not. At most `most_bytes`.

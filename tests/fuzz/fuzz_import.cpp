@@ -1,7 +1,7 @@
 // Fuzz target: the mesh importers (stream/src/import_mesh.cpp). The first
 // byte picks the format (Gmsh .msh, MEDIT .mesh, VTK .vtu, legacy VTK .vtk,
-// TetGen, and .msh again through the bounded-memory import, in 1 MiB:
-// import_bounded.cpp); the rest is the file, imported to a .tets file as `tetstream
+// TetGen, and .msh and .vtu again through the bounded-memory import, in
+// 1 MiB: import_bounded.cpp); the rest is the file, imported to a .tets file as `tetstream
 // import` does. TetGen's mesh is two or three files: the rest is cut at its
 // first two zero bytes into .node, .ele and (where there is a third part)
 // .face.
@@ -38,17 +38,17 @@ std::string tetgen_files(const std::uint8_t* data, std::size_t size,
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (size == 0) return 0;
-    static const char* const kExtensions[] = {".msh", ".mesh", ".vtu", ".vtk"};
+    static const char* const kExtensions[] = {".msh", ".mesh", ".vtu", ".vtk", "", ".msh", ".vtu"};
     std::vector<std::unique_ptr<tetstream::fuzz::BytesFile>> files;
     tetstream::ImportOptions o;
-    const int format = data[0] % 6;
+    const int format = data[0] % 7;
     if (format == 4) {
         o.input = tetgen_files(data + 1, size - 1, files);
     } else {
-        files.push_back(std::make_unique<tetstream::fuzz::BytesFile>(data + 1, size - 1, kExtensions[format % 5]));
+        files.push_back(std::make_unique<tetstream::fuzz::BytesFile>(data + 1, size - 1, kExtensions[format]));
         o.input = files.front()->path();
     }
-    if (format == 5) o.memory_bytes = 1 << 20;
+    if (format >= 5) o.memory_bytes = 1 << 20;
     o.output = files.front()->sibling("imported.tets");
     o.chunk_tets = 64;
     try {

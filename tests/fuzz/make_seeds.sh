@@ -44,12 +44,28 @@ payload_seed "$w/tagged_leaves.tets" 1 "$out/payload/tagged_leaves" tagged
 "$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null
 # The importer's format byte: 0 .msh, 1 .mesh, 2 .vtu, 3 .vtk, 4 TetGen's .node, .ele and .face cut at zero
-# bytes, 5 .msh in bounded memory (fuzz_import.cpp).
+# bytes, 5 .msh and 6 .vtu in bounded memory (fuzz_import.cpp).
 { printf '\x00'; cat "$w/one.msh"; } >"$out/import/binary.msh"
 /usr/bin/python3 "$(dirname "$0")/../kuhn_msh.py" 2 "$w/kuhn.msh"
 { printf '\x05'; cat "$w/kuhn.msh"; } >"$out/import/bounded.msh"
+# The cube as VTK writes it in zlib blocks of 512 bytes: raw appended,
+# base64 appended (VTK's default) and inline base64.
+"$tetstream" import "$w/kuhn.msh" -o "$w/kuhn.tets" --quiet >/dev/null
+"$tetstream" export "$w/kuhn.tets" -o "$w/kuhn.vtu" --quiet >/dev/null
+/usr/bin/python3 -c "import sys, vtk
+r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update()
+def write(name, setup):
+    w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(sys.argv[2] + name)
+    w.SetBlockSize(512); setup(w); assert w.Write() == 1
+write('_zlib.vtu', lambda w: w.SetEncodeAppendedData(0))
+write('_base64.vtu', lambda w: None)
+write('_inline.vtu', lambda w: w.SetDataModeToBinary())" "$w/kuhn.vtu" "$w/kuhn"
+for v in zlib base64 inline; do
+    { printf '\x06'; cat "$w/kuhn_$v.vtu"; } >"$out/import/bounded_$v.vtu"
+done
 { printf '\x01'; cat "$w/one.mesh"; } >"$out/import/ascii.mesh"
 { printf '\x02'; cat "$w/one.vtu"; } >"$out/import/raw.vtu"
+{ printf '\x06'; cat "$w/one.vtu"; } >"$out/import/bounded.vtu"
 { printf '\x03'; printf '# vtk DataFile Version 5.1\nlegacy\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 double\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 2 4\nOFFSETS vtktypeint64\n0 4\nCONNECTIVITY vtktypeint64\n0 1 2 3\nCELL_TYPES 1\n10\nCELL_DATA 1\nSCALARS region int 1\nLOOKUP_TABLE default\n3\nPOINT_DATA 4\nSCALARS f double\nLOOKUP_TABLE default\n0 1 2 3\n'; } >"$out/import/legacy51.vtk"
 { printf '\x03'; printf '# vtk DataFile Version 4.2\nlegacy\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 float\n0 0 0 1 0 0 0 1 0 0 0 1\nCELLS 1 5\n4 0 1 2 3\nCELL_TYPES 1\n10\nPOINT_DATA 4\nFIELD FieldData 1\nlevel 1 4 int\n0 0 1 2\n'; } >"$out/import/legacy42.vtk"
 { printf '\x04# a comment\n4 3 1 1\n1 0 0 0 5 0\n2 1 0 0 6 0\n3 0 1 0 7 0\n4 0 0 1 8 1\n\0'

@@ -10,8 +10,10 @@
 #    core; CLMAX "none" skips this part, a path to a .msh uses that mesh):
 #    import in memory, and in 256, 64 and 32 MiB; then the same for the
 #    mesh as `export` writes it to .vtu (raw appended) and as VTK's writer
-#    rewrites that in raw appended zlib blocks. Wall time, peak resident
-#    memory (/usr/bin/time), the content digests (the same for each file).
+#    rewrites that (raw appended zlib blocks; its default, appended base64
+#    zlib) and meshio's (its default, inline base64 zlib). Wall time, peak
+#    resident memory (/usr/bin/time), the content digests (the same for
+#    each file).
 # 2. The Kuhn cube of tests/kuhn_msh.py (KUHN_CELLS^3 x 6 tetrahedra, default
 #    70: 2.06 million) under `ulimit -v 256000`: the in-memory import runs out
 #    of memory, the bounded one writes the unlimited import's file; then
@@ -59,13 +61,19 @@ in_memory_and_bounded ball.msh
 "$tetstream" export memory.tets -o ball.vtu --quiet > /dev/null
 rm -f ball.msh memory.tets m*.tets
 in_memory_and_bounded ball.vtu
-/usr/bin/python3 -c "import sys, vtk
+/usr/bin/python3 -c "import sys, meshio, vtk
 r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName(sys.argv[1]); r.Update()
-w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(sys.argv[2])
-w.SetEncodeAppendedData(0); assert w.Write() == 1" ball.vtu ball_zlib.vtu
+def write(name, setup):
+    w = vtk.vtkXMLUnstructuredGridWriter(); w.SetInputData(r.GetOutput()); w.SetFileName(name)
+    setup(w); assert w.Write() == 1
+write('ball_zlib.vtu', lambda w: w.SetEncodeAppendedData(0))
+write('ball_vtk_default.vtu', lambda w: None)
+meshio.write('ball_meshio.vtu', meshio.read(sys.argv[1]))" ball.vtu
 rm -f ball.vtu memory.tets m*.tets
-in_memory_and_bounded ball_zlib.vtu
-rm -f ball_zlib.vtu memory.tets m*.tets
+for v in zlib vtk_default meshio; do
+    in_memory_and_bounded "ball_$v.vtu"
+    rm -f "ball_$v.vtu" memory.tets m*.tets
+done
 fi
 echo "== Kuhn cube, $cells^3 x 6, under ulimit -v 256000"
 /usr/bin/python3 "$here/../tests/kuhn_msh.py" "$cells" kuhn.msh

@@ -235,6 +235,20 @@ struct ReadMesh {
 /// A $NodeData section kept: its values by node, and where they go among a
 /// vertex's attributes (the level where `level`).
 struct PointData {
+    PointData(bool is_level, std::size_t first_attribute, int values_a_node, const std::string& directory,
+              const std::string& input, std::uint64_t nodes)
+        : level(is_level),
+          first(first_attribute),
+          components(values_a_node),
+          values(std::make_unique<ScratchArray<std::array<double, 3>>>(directory, input + " (point data)", nodes)) {}
+    /// Why `v` cannot be node `node`'s values (empty where it can): the
+    /// in-memory import's rules.
+    std::string problem(const std::array<double, 3>& v, std::uint64_t node) const {
+        for (int c = 0; c < components; ++c)
+            if (!std::isfinite(v[std::size_t(c)])) return "node " + std::to_string(node) + " has a non-finite value";
+        return level ? detail::level_problem(v[0], node) : std::string();
+    }
+
     bool level = false;
     std::size_t first = 0;  // attribute
     int components = 1;
@@ -272,6 +286,7 @@ private:
     void read_msh();
     void read_vtu();
     void make_node_store(std::uint64_t count);
+    std::string grow_box(const Vec3& x);
     void read_vtu_points(const VtuHead& h);
     void read_vtu_point_data(const VtuHead& h);
     void read_vtu_cells(const VtuHead& h);
@@ -356,13 +371,8 @@ void BoundedImport::read_nodes(StreamReader& in) {
                                    std::to_string(min_tag) + " to " + std::to_string(max_tag));
             const std::uint64_t index = tag - min_tag;
             if (!bits_->set(index)) in.fail_at(at, "node tag " + std::to_string(tag) + " appears twice");
-            for (int a = 0; a < 3; ++a) {
-                if (!is_coordinate_in_range(x[a]))
-                    in.fail_at(at, "node " + std::to_string(tag) + " has coordinate " + std::to_string(x[a]) +
-                                       ", beyond the coordinates tetstream takes (rescale the mesh)");
-                mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
-                mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
-            }
+            if (const std::string problem = grow_box(x); !problem.empty())
+                in.fail_at(at, "node " + std::to_string(tag) + problem);
             writer.put(index, x);
         }
         seen += n;
@@ -371,6 +381,20 @@ void BoundedImport::read_nodes(StreamReader& in) {
     if (seen != count)
         in.fail("the node blocks hold " + std::to_string(seen) + " nodes, the section says " + std::to_string(count));
     bits_->clear();  // from here on: which nodes the tetrahedra use
+}
+
+/// Grows the nodes' box by `x`; empty, or why `x` is not a position
+/// tetstream takes.
+std::string BoundedImport::grow_box(const Vec3& x) {
+    for (int a = 0; a < 3; ++a)
+        if (!is_coordinate_in_range(x[a]))
+            return " has coordinate " + std::to_string(x[a]) +
+                   ", beyond the coordinates tetstream takes (rescale the mesh)";
+    for (int a = 0; a < 3; ++a) {
+        mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
+        mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
+    }
+    return {};
 }
 
 /// The scratch array of `count` nodes' coordinates, and their bits.
@@ -462,9 +486,7 @@ void BoundedImport::read_node_data(StreamReader& in) {
         in.skip(h.count * record, section.c_str());
         return;
     }
-    PointData d{
-        is_level, first, h.components,
-        std::make_unique<ScratchArray<std::array<double, 3>>>(directory_, o_.input + " (point data)", mesh_.nodes)};
+    PointData d(is_level, first, h.components, directory_, o_.input, mesh_.nodes);
     RunWriter<std::array<double, 3>> writer(*d.values);
     for (std::uint64_t i = 0; i < h.count; ++i) {
         const std::uint64_t at = in.offset();
@@ -473,13 +495,7 @@ void BoundedImport::read_node_data(StreamReader& in) {
         in.read(v.data(), 8 * std::size_t(h.components), "a value");
         if (tag < mesh_.first_tag || tag - mesh_.first_tag >= mesh_.nodes)
             in.fail_at(at, section + " gives a value for node " + std::to_string(tag) + ", which is not defined");
-        for (int c = 0; c < h.components; ++c) {
-            if (!std::isfinite(v[std::size_t(c)]))
-                in.fail_at(at, section + ": node " + std::to_string(tag) + " has a non-finite value");
-            if (is_level)
-                if (const std::string problem = detail::level_problem(v[0], tag); !problem.empty())
-                    in.fail_at(at, problem);
-        }
+        if (const std::string problem = d.problem(v, tag); !problem.empty()) in.fail_at(at, section + ": " + problem);
         writer.put(tag - mesh_.first_tag, v);
     }
     writer.flush();
@@ -601,14 +617,10 @@ void BoundedImport::read_vtu_points(const VtuHead& h) {
     for (std::uint64_t i = 0; i < h.points; ++i) {
         const std::uint64_t at = xyz.offset();
         Vec3 x;
-        for (int a = 0; a < 3; ++a) {
-            x[a] = xyz.next();
-            if (!is_coordinate_in_range(x[a]))
-                xyz.fail(at, "point " + std::to_string(i) + " has coordinate " + std::to_string(x[a]) +
-                                 ", beyond the coordinates tetstream takes (rescale the mesh)");
-            mesh_.lo[a] = std::min(mesh_.lo[a], x[a]);
-            mesh_.hi[a] = std::max(mesh_.hi[a], x[a]);
-        }
+        for (double& c : x)
+            c = xyz.next();
+        if (const std::string problem = grow_box(x); !problem.empty())
+            xyz.fail(at, "point " + std::to_string(i) + problem);
         writer.put(i, x);
     }
     writer.flush();
@@ -628,21 +640,15 @@ void BoundedImport::read_vtu_point_data(const VtuHead& h) {
                 continue;
         }
         VtuValues values(o_.input, h, a, h.points * std::uint64_t(a.components));
-        PointData d{
-            is_level, first, a.components,
-            std::make_unique<ScratchArray<std::array<double, 3>>>(directory_, o_.input + " (point data)", h.points)};
+        PointData d(is_level, first, a.components, directory_, o_.input, h.points);
         RunWriter<std::array<double, 3>> writer(*d.values);
         for (std::uint64_t i = 0; i < h.points; ++i) {
             const std::uint64_t at = values.offset();
             std::array<double, 3> v{};
-            for (int c = 0; c < a.components; ++c) {
+            for (int c = 0; c < a.components; ++c)
                 v[std::size_t(c)] = values.next();
-                if (!std::isfinite(v[std::size_t(c)]))
-                    values.fail(at, "(point data): point " + std::to_string(i) + " has a non-finite value");
-            }
-            if (is_level)
-                if (const std::string problem = detail::level_problem(v[0], i); !problem.empty())
-                    values.fail(at, "(point data): " + problem);
+            if (const std::string problem = d.problem(v, i); !problem.empty())
+                values.fail(at, "(point data): " + problem);
             writer.put(i, v);
         }
         writer.flush();

@@ -170,6 +170,11 @@ public:
             at_ += k, p += k, n -= k;
         }
     }
+    /// The next byte.
+    char byte(const std::string& what) {
+        if (at_ == size_) fill(what);
+        return buffer_[at_++];
+    }
     template <class T>
     T value(const std::string& what) {
         T v;

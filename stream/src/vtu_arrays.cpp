@@ -199,7 +199,7 @@ void ArrayBytes::decode_group() {
     for (int i = 0; i < 4; ++i) {
         char c;
         do
-            file_.read(&c, 1, what_);
+            c = file_.byte(what_);
         while (std::isspace(static_cast<unsigned char>(c)));
         digits[i] = c == '=' ? 0 : base64_digit(c);
         if (c == '=' ? i < 2 : digits[i] < 0 || pad)

@@ -299,5 +299,21 @@ TEST_CASE("import_bounded: a .vtu it does not read is refused by name, and damag
     CHECK_THAT(refusal("node.vtu", node),
                Catch::Contains("node.vtu: byte " + std::to_string(base + connectivity + 8)) &&
                    Catch::Contains("DataArray connectivity value 0 is not a whole number"));
+    // A region past 2^31 - 1 is refused on a tetrahedron, not on a cell
+    // import does not keep (meshio's .vtu: inline base64, zlib).
+    const test::Run w = test::run("cd " + dir.string() +
+                                  " && /usr/bin/python3 -c \"import meshio\n"
+                                  "p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+                                  "for name, r in (('line', [1, 5000000000]), ('tet', [5000000000, 1])):\n"
+                                  "    meshio.write(name + '.vtu', meshio.Mesh(p, [('tetra', [[0, 1, 2, 3]]), "
+                                  "('line', [[0, 1]])], cell_data={'region': [[r[0]], [r[1]]]}))\n\"");
+    INFO(w.output);
+    REQUIRE(w.status == 0);
+    const ImportReport line = import_to((dir / "line.vtu").string(), out, 1 << 20);
+    CHECK(line.tetrahedra == 1);
+    CHECK(line.other_cells == 1);
+    fs::remove(out);
+    CHECK_THAT(refusal("tet.vtu", test::file_bytes(dir / "tet.vtu")),
+               Catch::Contains("tet.vtu: byte ") && Catch::Contains("region 5000000000 is above 2^31 - 1"));
     CHECK(test::files_named(dir, "scratch") == 0);
 }

@@ -263,7 +263,7 @@ std::uint32_t vtu_region(VtuValues& regions, bool kept) {
     if (r != std::floor(r) || !(std::fabs(r) < 1e18)) regions.fail(at, "(cell array): a value is not a whole number");
     if (kept && r > 2147483647.0)
         regions.fail(at, "(cell array): region " + std::to_string(static_cast<long long>(r)) + " is above 2^31 - 1");
-    return r > 0 ? static_cast<std::uint32_t>(r) : 0;
+    return kept && r > 0 ? static_cast<std::uint32_t>(r) : 0;
 }
 
 class BoundedImport {

@@ -1,6 +1,7 @@
 // tetstream — the binary encodings of VTK XML data arrays, as import reads
-// them (import_mesh.cpp): base64 (RFC 4648) and zlib-compressed blocks, the
-// forms VTK's and meshio's writers produce by default.
+// them (import_mesh.cpp whole, vtu_arrays.cpp a block at a time): base64
+// (RFC 4648) and zlib-compressed blocks, the forms VTK's and meshio's
+// writers produce by default.
 //
 // An array's binary data starts with a header of header_type integers
 // (UInt32 by default, UInt64 with header_type="UInt64"):

@@ -121,6 +121,7 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
         CHECK(bounded.other_cell_kinds == memory.other_cell_kinds);
         CHECK(bounded.fields == memory.fields);
         CHECK(bounded.dropped_fields == memory.dropped_fields);
+        CHECK(bounded.dropped_cell_data == memory.dropped_cell_data);
         CHECK(bounded.levels == memory.levels);
         CHECK(memory.boundary_triangles > 0);
         // The scratch files were unlinked when made.
@@ -227,6 +228,15 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)),
                Catch::Contains("data.msh: byte ") &&
                    Catch::Contains("$NodeData 'f' gives a value for node 28, which is not defined"));
+    // Element data import does not carry is named, by both imports.
+    std::string pressure = good + "$ElementData\n1\n\"pressure\"\n1\n0.0\n3\n0\n1\n1\n";
+    const std::int32_t element = 1;
+    pressure.append(reinterpret_cast<const char*>(&element), 4).append(reinterpret_cast<const char*>(&value), 8);
+    pressure += "\n$EndElementData\n";
+    const std::string with_pressure = test::write_file(dir / "pressure.msh", pressure);
+    CHECK(import_to(with_pressure, out, 1 << 20).dropped_cell_data == std::vector<std::string>{"pressure"});
+    CHECK(import_to(with_pressure, out, 0).dropped_cell_data == std::vector<std::string>{"pressure"});
+    fs::remove(out);
     std::string early = good;
     early.insert(early.find("$Elements"), "$ElementData\n1\n\"element\"\n1\n0.0\n3\n0\n1\n0\n\n$EndElementData\n");
     CHECK_THAT(refusal(test::write_file(dir / "early.msh", early)),
@@ -300,18 +310,25 @@ TEST_CASE("import_bounded: a .vtu it does not read is refused by name, and damag
                Catch::Contains("node.vtu: byte " + std::to_string(base + connectivity + 8)) &&
                    Catch::Contains("DataArray connectivity value 0 is not a whole number"));
     // A region past 2^31 - 1 is refused on a tetrahedron, not on a cell
-    // import does not keep (meshio's .vtu: inline base64, zlib).
-    const test::Run w = test::run("cd " + dir.string() +
-                                  " && /usr/bin/python3 -c \"import meshio\n"
-                                  "p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
-                                  "for name, r in (('line', [1, 5000000000]), ('tet', [5000000000, 1])):\n"
-                                  "    meshio.write(name + '.vtu', meshio.Mesh(p, [('tetra', [[0, 1, 2, 3]]), "
-                                  "('line', [[0, 1]])], cell_data={'region': [[r[0]], [r[1]]]}))\n\"");
+    // import does not keep (meshio's .vtu: inline base64, zlib); a cell
+    // array import does not carry is named, by both imports.
+    const test::Run w =
+        test::run("cd " + dir.string() +
+                  " && /usr/bin/python3 -c \"import meshio\n"
+                  "p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+                  "for name, r in (('line', [1, 5000000000]), ('tet', [5000000000, 1])):\n"
+                  "    meshio.write(name + '.vtu', meshio.Mesh(p, [('tetra', [[0, 1, 2, 3]]), "
+                  "('line', [[0, 1]])], cell_data={'region': [[r[0]], [r[1]]], 'density': [[0.5], [0.25]]}))\n\"");
     INFO(w.output);
     REQUIRE(w.status == 0);
     const ImportReport line = import_to((dir / "line.vtu").string(), out, 1 << 20);
     CHECK(line.tetrahedra == 1);
     CHECK(line.other_cells == 1);
+    CHECK(line.dropped_cell_data == std::vector<std::string>{"density"});
+    CHECK(import_to((dir / "line.vtu").string(), out, 0).dropped_cell_data == line.dropped_cell_data);
+    const test::Run note = test::run(in + " import line.vtu -o line.tets --memory-mib 1");
+    CHECK(note.status == 0);
+    CHECK_THAT(note.output, Catch::Contains("line.vtu: cell data 'density' is not carried"));
     fs::remove(out);
     CHECK_THAT(refusal("tet.vtu", test::file_bytes(dir / "tet.vtu")),
                Catch::Contains("tet.vtu: byte ") && Catch::Contains("region 5000000000 is above 2^31 - 1"));

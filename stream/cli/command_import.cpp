@@ -53,6 +53,12 @@ Subcommand add_import(CLI::App& app, Context& context) {
                                  "tetstream import: %s: point data '%s' is not carried (a vertex holds 4 values "
                                  "of 1- or 3-component arrays, names of at most 31 bytes, each once)\n",
                                  imp->input.c_str(), f.c_str());
+                for (const std::string& c : r.dropped_cell_data)
+                    std::fprintf(stderr,
+                                 "tetstream import: %s: cell data '%s' is not carried (refinement carries each cell's "
+                                 "region and input element: the leaves' 'element' array maps them to the input's "
+                                 "cells)\n",
+                                 imp->input.c_str(), c.c_str());
                 if (r.unmatched_triangles)
                     std::fprintf(stderr,
                                  "tetstream import: %s: %llu tagged triangles lie on no tetrahedron's face: "

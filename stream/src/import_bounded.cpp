@@ -229,7 +229,7 @@ struct ReadMesh {
     Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
     detail::TagNames names;
     std::map<std::string, std::uint64_t> other, high_order;
-    std::vector<std::string> field_names, dropped_fields;
+    std::vector<std::string> field_names, dropped_fields, dropped_cell_data;
 };
 
 /// A $NodeData section kept: its values by node, and where they go among a
@@ -507,6 +507,7 @@ void BoundedImport::read_node_data(StreamReader& in) {
 /// element numbers; any other skipped.
 void BoundedImport::read_element_data(StreamReader& in) {
     const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
+    detail::drop_cell_data(mesh_.dropped_cell_data, h.name);
     const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
     in.require_room(h.count, record, "$ElementData '" + h.name + "'");
     if (h.name != "element" || h.components != 1 || element_of_) {
@@ -664,6 +665,10 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
     VtuValues connectivity(o_.input, h, h.connectivity, 0);
     if (h.points == 0 && connectivity.count())
         connectivity.fail(connectivity.offset(), "refers to points, and there are none");
+    std::vector<std::string> cell_names;
+    for (const VtuArray& a : h.cell_data)
+        cell_names.push_back(a.name);
+    mesh_.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
     std::unique_ptr<VtuValues> regions, elements;
     for (const char* name : detail::kVtkRegionArrays) {
         const auto a =
@@ -839,6 +844,7 @@ TetsHeader BoundedImport::header(const std::set<std::uint32_t>& regions, const s
     header.tag_names = detail::tag_list(mesh_.names, regions, boundaries);
     report.fields = mesh_.field_names;
     report.dropped_fields = mesh_.dropped_fields;
+    report.dropped_cell_data = mesh_.dropped_cell_data;
     for (const PointData& d : point_data_)
         report.levels = report.levels || d.level;
     for (const TagName& name : header.tag_names)

@@ -185,6 +185,7 @@ struct RawMesh {
     std::vector<std::string> field_names;
     std::vector<std::array<double, kMaxVertexAttributes>> fields;  ///< a node's values (empty: no fields)
     std::vector<std::string> dropped_fields;                       ///< beyond the values a vertex holds
+    std::vector<std::string> dropped_cell_data;                    ///< cell arrays and element data not carried
     std::vector<std::uint32_t> levels;                             ///< a node's level (empty: all 0)
 
     /// Room for `components` more values a node, named `name` (with .x, .y,
@@ -319,6 +320,20 @@ int vtk_corners(int type, std::uint64_t nodes) {
     return 0;
 }
 
+void drop_cell_data(std::vector<std::string>& dropped, const std::string& name) {
+    if (name != "element" && std::find(dropped.begin(), dropped.end(), name) == dropped.end()) dropped.push_back(name);
+}
+
+std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names) {
+    std::string region;
+    for (const char* r : kVtkRegionArrays)
+        if (region.empty() && std::find(names.begin(), names.end(), r) != names.end()) region = r;
+    std::vector<std::string> dropped;
+    for (const std::string& name : names)
+        if (name != region) drop_cell_data(dropped, name);
+    return dropped;
+}
+
 std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name) {
     const std::size_t end = data.find('>', tag);
     const std::string key = " " + name + "=\"";
@@ -435,9 +450,11 @@ DataHeader read_data_header(Source& src, const std::string& kind, std::uint64_t 
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element, the old-to-new map) into `element_of`,
 /// by element tag; any other is skipped.
-void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of) {
+void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of,
+                       std::vector<std::string>& dropped) {
     const DataHeader h = read_data_header(src, "$ElementData", src.data().size());
     const bool kept = h.name == "element" && h.components == 1 && element_of.empty();
+    detail::drop_cell_data(dropped, h.name);
     if (binary) src.end_line();
     for (std::uint64_t i = 0; i < h.count; ++i) {
         const std::uint64_t tag = binary ? static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"))
@@ -524,7 +541,7 @@ void read_msh(Source& src, RawMesh& mesh) {
             read_node_data(src, binary, nodes, mesh);
             src.expect("$EndNodeData");
         } else if (section == "$ElementData") {
-            read_element_data(src, binary, element_of);
+            read_element_data(src, binary, element_of, mesh.dropped_cell_data);
             src.expect("$EndElementData");
         } else if (section == "$Entities" && v4) {
             read_entities(src, binary, physicals);
@@ -1028,6 +1045,10 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
     auto has = [&](const std::string& name) {
         return std::any_of(g.cell_arrays.begin(), g.cell_arrays.end(), [&](const auto& a) { return a.first == name; });
     };
+    std::vector<std::string> cell_names;
+    for (const auto& a : g.cell_arrays)
+        cell_names.push_back(a.first);
+    mesh.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
     std::vector<double> regions, elements;
     for (const char* name : detail::kVtkRegionArrays)
         if (has(name)) {
@@ -1670,6 +1691,7 @@ ImportReport import_mesh(const ImportOptions& o) {
         header.attribute_names[a] = mesh.field_names[a];
     report.fields = mesh.field_names;
     report.dropped_fields = mesh.dropped_fields;
+    report.dropped_cell_data = mesh.dropped_cell_data;
     report.levels = !mesh.levels.empty();
     MeshChunkWriter out(o.output, header, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress, "import");
     auto input_vertex = [&](std::uint64_t n) {

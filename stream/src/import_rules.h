@@ -45,6 +45,14 @@ int vtk_corners(int type, std::uint64_t nodes);
 /// The cell arrays a VTK grid's regions are read from, the first present
 /// (tetstream's export, meshio's Gmsh and MEDIT tags, VTK's readers).
 inline constexpr const char* kVtkRegionArrays[] = {"region", "gmsh:physical", "medit:ref", "CellEntityIds"};
+/// Notes cell data import does not carry: `name` appended to `dropped`
+/// unless it is `element` (the input elements, carried) or already there
+/// (a later time step).
+void drop_cell_data(std::vector<std::string>& dropped, const std::string& name);
+/// The cell arrays of a VTK grid, by name in file order, that import does
+/// not carry: all but the region array (the first of kVtkRegionArrays
+/// present) and `element`.
+std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names);
 /// Value of attribute `name` in the XML tag that starts at byte `tag` of
 /// `data`, or "".
 std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name);

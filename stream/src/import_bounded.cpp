@@ -670,13 +670,12 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
         cell_names.push_back(a.name);
     mesh_.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
     std::unique_ptr<VtuValues> regions, elements;
-    for (const char* name : detail::kVtkRegionArrays) {
-        const auto a =
-            std::find_if(h.cell_data.begin(), h.cell_data.end(), [&](const VtuArray& x) { return x.name == name; });
-        if (a != h.cell_data.end() && !regions) regions = std::make_unique<VtuValues>(o_.input, h, *a, h.cells);
-    }
-    for (const VtuArray& a : h.cell_data)
+    const std::string region_name = detail::vtk_region_array(cell_names);
+    for (const VtuArray& a : h.cell_data) {
+        if (!region_name.empty() && a.name == region_name && !regions)
+            regions = std::make_unique<VtuValues>(o_.input, h, a, h.cells);
         if (a.name == "element" && !elements) elements = std::make_unique<VtuValues>(o_.input, h, a, h.cells);
+    }
     std::uint64_t start = 0;
     std::array<std::uint64_t, 4> v{};
     for (std::uint64_t c = 0; c < h.cells; ++c) {

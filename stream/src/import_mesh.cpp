@@ -324,10 +324,14 @@ void drop_cell_data(std::vector<std::string>& dropped, const std::string& name) 
     if (name != "element" && std::find(dropped.begin(), dropped.end(), name) == dropped.end()) dropped.push_back(name);
 }
 
-std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names) {
-    std::string region;
+std::string vtk_region_array(const std::vector<std::string>& names) {
     for (const char* r : kVtkRegionArrays)
-        if (region.empty() && std::find(names.begin(), names.end(), r) != names.end()) region = r;
+        if (std::find(names.begin(), names.end(), r) != names.end()) return r;
+    return "";
+}
+
+std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names) {
+    const std::string region = vtk_region_array(names);
     std::vector<std::string> dropped;
     for (const std::string& name : names)
         if (name != region) drop_cell_data(dropped, name);
@@ -1050,15 +1054,12 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
         cell_names.push_back(a.first);
     mesh.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
     std::vector<double> regions, elements;
-    for (const char* name : detail::kVtkRegionArrays)
-        if (has(name)) {
-            regions = g.cell_array(name, nc);
-            for (std::size_t i = 0; i < regions.size(); ++i)
-                if (regions[i] != std::floor(regions[i]) || !(std::fabs(regions[i]) < 1e18))
-                    src.fail(std::string("cell array ") + name + " value " + std::to_string(i) +
-                             " is not a whole number");
-            break;
-        }
+    if (const std::string name = detail::vtk_region_array(cell_names); !name.empty()) {
+        regions = g.cell_array(name, nc);
+        for (std::size_t i = 0; i < regions.size(); ++i)
+            if (regions[i] != std::floor(regions[i]) || !(std::fabs(regions[i]) < 1e18))
+                src.fail("cell array " + name + " value " + std::to_string(i) + " is not a whole number");
+    }
     if (has("element")) {
         elements = g.cell_array("element", nc);
         require_whole(src, elements, "element", 9007199254740992.0);

@@ -45,6 +45,9 @@ int vtk_corners(int type, std::uint64_t nodes);
 /// The cell arrays a VTK grid's regions are read from, the first present
 /// (tetstream's export, meshio's Gmsh and MEDIT tags, VTK's readers).
 inline constexpr const char* kVtkRegionArrays[] = {"region", "gmsh:physical", "medit:ref", "CellEntityIds"};
+/// The region array of a VTK grid whose cell arrays are `names`: the
+/// first of kVtkRegionArrays there is, or "" for none.
+std::string vtk_region_array(const std::vector<std::string>& names);
 /// Notes cell data import does not carry: `name` appended to `dropped`
 /// unless it is `element` (the input elements, carried) or already there
 /// (a later time step).

@@ -53,9 +53,7 @@ public:
         if (count > room(bytes)) fail(what + " of " + std::to_string(count) + " exceeds the file");
     }
     [[noreturn]] void fail(const std::string& what) const { fail_at(offset(), what); }
-    [[noreturn]] void fail_at(std::uint64_t byte, const std::string& what) const {
-        throw FormatError(path_ + ": byte " + std::to_string(byte) + ": " + printable(what));
-    }
+    [[noreturn]] void fail_at(std::uint64_t byte, const std::string& what) const { detail::fail_at(path_, byte, what); }
 
     void read(void* out, std::size_t n, const char* what) {
         auto* p = static_cast<char*>(out);
@@ -187,8 +185,7 @@ private:
         const ::ssize_t got = ::pread(fd_, buffer_.data(), buffer_.size(), static_cast<::off_t>(next_));
         if (got < 0)
             throw IoError(path_ + ": read failed at byte " + std::to_string(next_) + ": " + std::strerror(errno));
-        if (got == 0)
-            throw FormatError(path_ + ": byte " + std::to_string(next_) + ": the file ends inside " + printable(what));
+        if (got == 0) detail::fail_at(path_, next_, "the file ends inside " + what);
         next_ += static_cast<std::uint64_t>(got);
         size_ = static_cast<std::size_t>(got);
         at_ = 0;

@@ -12,8 +12,11 @@ triangles tagged; nodes numbered from 1 in x-fastest order, in one block;
 half the tetrahedra negatively oriented, as some writers give them. With
 --data, point and element data as export writes them, and more: $NodeData
 "level" (the node's x cell modulo 3), "f" (x + 2y, a scalar), "u" (a
-vector, (x, y, z) times 10), a second time step of "f" (to be skipped), and
-$ElementData "element" (each element tag times 10, plus 7).
+vector, (x, y, z) times 10), a second time step of "f" (to be skipped),
+$ElementData "element" (each element tag times 10, plus 7), and cell data:
+$ElementData "pressure" (the tag over 3, every second element), "stress"
+(a vector: the tag, its negative, its square) and a second time step of
+"pressure" (to be skipped).
 """
 import struct
 import sys
@@ -47,9 +50,12 @@ def node_data(name, tags, values):
     return head + rows.tobytes() + b"\n$EndNodeData\n"
 
 
-def element_data(tags, values):
-    head = f'$ElementData\n1\n"element"\n1\n0.0\n3\n0\n1\n{len(tags)}\n'.encode()
-    rows = np.zeros(len(tags), dtype=[("tag", "<i4"), ("v", "<f8")])
+def element_data(tags, values, name="element"):
+    """A binary $ElementData section: int tags, then the values of each element."""
+    components = values.shape[1] if values.ndim == 2 else 1
+    head = f'$ElementData\n1\n"{name}"\n1\n0.0\n3\n0\n{components}\n{len(tags)}\n'.encode()
+    rows = np.zeros(len(tags), dtype=[("tag", "<i4"), ("v", "<f8", (components,))] if components > 1
+                    else [("tag", "<i4"), ("v", "<f8")])
     rows["tag"], rows["v"] = tags, values
     return head + rows.tobytes() + b"\n$EndElementData\n"
 
@@ -99,6 +105,10 @@ def main(n, path, data=False):
             f.write(node_data("f", tags, np.zeros((count, 1))))
             elements = np.arange(1, first)
             f.write(element_data(elements, 10.0 * elements + 7))
+            f.write(element_data(elements[::2], elements[::2] / 3.0, "pressure"))
+            e = elements.astype(np.float64)
+            f.write(element_data(elements, np.stack([e, -e, e * e], axis=1), "stress"))
+            f.write(element_data(elements, np.zeros(len(elements)), "pressure"))
 
 
 if __name__ == "__main__":

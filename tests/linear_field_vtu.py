@@ -5,8 +5,10 @@ tests/stream_tags.cpp; run with /usr/bin/python3 (Debian's meshio, numpy).
     linear_field_vtu.py IN.msh OUT.vtu
 
 The tetrahedra and triangles of IN, their Gmsh physical groups as the cell
-array `region`, and v(x) = (1.5 x - 2 y + 0.25, 3 z + 1000, -x + y + z - 7)
-as the point array `v` (tests/stream_tags.cpp computes the same).
+array `region`, v(x) = (1.5 x - 2 y + 0.25, 3 z + 1000, -x + y + z - 7)
+as the point array `v`, and for cell i the cell arrays `density`
+(0.5 + i / 3) and `w` (i, -i / 7, 1000 + i / 9), as
+tests/stream_tags.cpp computes them.
 """
 import sys
 
@@ -48,7 +50,10 @@ def main(source, target):
         out.write("<Cells>\n" + array("Int64", "connectivity", connectivity) + array("Int64", "offsets", offsets)
                   + array("UInt8", "types", types) + "</Cells>\n")
         out.write("<PointData>\n" + array("Float64", "v", field(points).reshape(-1), 3) + "</PointData>\n")
-        out.write("<CellData>\n" + array("Int32", "region", regions) + "</CellData>\n")
+        i = np.arange(len(types), dtype=np.float64)
+        w = np.stack([i, -i / 7, 1e3 + i / 9], axis=1)
+        out.write("<CellData>\n" + array("Int32", "region", regions) + array("Float64", "density", 0.5 + i / 3)
+                  + array("Float64", "w", w.reshape(-1), 3) + "</CellData>\n")
         out.write("</Piece>\n</UnstructuredGrid>\n</VTKFile>\n")
 
 

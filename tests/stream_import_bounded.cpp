@@ -228,14 +228,35 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)),
                Catch::Contains("data.msh: byte ") &&
                    Catch::Contains("$NodeData 'f' gives a value for node 28, which is not defined"));
-    // Element data import does not carry is named, by both imports.
+    // Element data is carried as cell values, and what import does not
+    // carry (two components) is named, by both imports alike.
     std::string pressure = good + "$ElementData\n1\n\"pressure\"\n1\n0.0\n3\n0\n1\n1\n";
-    const std::int32_t element = 1;
+    const std::int32_t element = 9;  // the first tetrahedron (tests/kuhn_msh.py: 8 triangles first)
     pressure.append(reinterpret_cast<const char*>(&element), 4).append(reinterpret_cast<const char*>(&value), 8);
-    pressure += "\n$EndElementData\n";
+    pressure += "\n$EndElementData\n$ElementData\n1\n\"uv\"\n1\n0.0\n3\n0\n2\n1\n";
+    pressure.append(reinterpret_cast<const char*>(&element), 4).append(reinterpret_cast<const char*>(&value), 8);
+    pressure.append(reinterpret_cast<const char*>(&value), 8) += "\n$EndElementData\n";
     const std::string with_pressure = test::write_file(dir / "pressure.msh", pressure);
-    CHECK(import_to(with_pressure, out, 1 << 20).dropped_cell_data == std::vector<std::string>{"pressure"});
-    CHECK(import_to(with_pressure, out, 0).dropped_cell_data == std::vector<std::string>{"pressure"});
+    for (const std::uint64_t memory : {std::uint64_t(1) << 20, std::uint64_t(0)}) {
+        INFO("memory " << memory);
+        const ImportReport r = import_to(with_pressure, out, memory);
+        CHECK(r.cell_values == std::vector<std::string>{"pressure"});
+        CHECK(r.dropped_cell_data == std::vector<std::string>{"uv"});
+        // Element 9 has 1.5, the others 0.
+        TetsReader t(out);
+        CHECK(t.header().cell_names == r.cell_values);
+        ChunkData c;
+        std::uint64_t ones = 0, zeros = 0;
+        for (std::uint64_t k = 0; k < t.chunk_count(); ++k) {
+            t.read_chunk(k, c);
+            for (const OriginTags& o : c.origins) {
+                ones += o.element == 9 && o.cells[0] == 1.5;
+                zeros += o.element != 9 && o.cells[0] == 0;
+            }
+        }
+        CHECK(ones == 1);
+        CHECK(ones + zeros == t.summary().tet_count);
+    }
     fs::remove(out);
     std::string early = good;
     early.insert(early.find("$Elements"), "$ElementData\n1\n\"element\"\n1\n0.0\n3\n0\n1\n0\n\n$EndElementData\n");
@@ -318,17 +339,24 @@ TEST_CASE("import_bounded: a .vtu it does not read is refused by name, and damag
                   "p = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
                   "for name, r in (('line', [1, 5000000000]), ('tet', [5000000000, 1])):\n"
                   "    meshio.write(name + '.vtu', meshio.Mesh(p, [('tetra', [[0, 1, 2, 3]]), "
-                  "('line', [[0, 1]])], cell_data={'region': [[r[0]], [r[1]]], 'density': [[0.5], [0.25]]}))\n\"");
+                  "('line', [[0, 1]])], cell_data={'region': [[r[0]], [r[1]]], 'density': [[0.5], [0.25]], "
+                  "'uv': [[[1, 2]], [[3, 4]]]}))\n\"");
     INFO(w.output);
     REQUIRE(w.status == 0);
     const ImportReport line = import_to((dir / "line.vtu").string(), out, 1 << 20);
     CHECK(line.tetrahedra == 1);
     CHECK(line.other_cells == 1);
-    CHECK(line.dropped_cell_data == std::vector<std::string>{"density"});
-    CHECK(import_to((dir / "line.vtu").string(), out, 0).dropped_cell_data == line.dropped_cell_data);
+    CHECK(line.cell_values == std::vector<std::string>{"density"});
+    CHECK(line.dropped_cell_data == std::vector<std::string>{"uv"});
+    const std::string bounded = test::content_digest(out);
+    const ImportReport in_memory = import_to((dir / "line.vtu").string(), out, 0);
+    CHECK(in_memory.cell_values == line.cell_values);
+    CHECK(in_memory.dropped_cell_data == line.dropped_cell_data);
+    CHECK(test::content_digest(out) == bounded);
     const test::Run note = test::run(in + " import line.vtu -o line.tets --memory-mib 1");
     CHECK(note.status == 0);
-    CHECK_THAT(note.output, Catch::Contains("line.vtu: cell data 'density' is not carried"));
+    CHECK_THAT(note.output,
+               Catch::Contains("cell data: density") && Catch::Contains("line.vtu: cell data 'uv' is not carried"));
     fs::remove(out);
     CHECK_THAT(refusal("tet.vtu", test::file_bytes(dir / "tet.vtu")),
                Catch::Contains("tet.vtu: byte ") && Catch::Contains("region 5000000000 is above 2^31 - 1"));

@@ -169,6 +169,51 @@ TEST_CASE("tags: a tagged chunk and its tag list round-trip, and the format refu
         old.version_major = 1;
         CHECK_THROWS_WITH(TetsWriter((dir / "bad.tets").string(), old), Catch::Contains("version 3"));
     }
+    SECTION("cell values: version 3.1, each entry's bit for bit; non-finite, too many or repeated refused") {
+        TetsHeader with = h;
+        with.cell_names = {"density", "w.x", "w.y", "w.z", "e", "f", "g", "h"};
+        c.origins[0].cells = {0.1, -1e300, 5e-324, 0, 1, 2, 3, 4};  // subnormal, huge, zero
+        c.origins[1].cells = {1.0 / 3, 7, 8, 9, 10, 11, 12, -0.0};
+        const std::string cells = (dir / "cells.tets").string();
+        {
+            TetsWriter w(cells, with);
+            w.append_chunk(c);
+            w.finish();
+        }
+        TetsReader rc(cells);
+        CHECK(rc.header().version_major == 3);
+        CHECK(rc.header().version_minor == 1);
+        CHECK(rc.header().cell_names == with.cell_names);
+        rc.read_chunk(0, back);
+        REQUIRE(back.origins.size() == 2);
+        CHECK(std::memcmp(back.origins[0].cells.data(), c.origins[0].cells.data(), sizeof(double) * 8) == 0);
+        CHECK(std::memcmp(back.origins[1].cells.data(), c.origins[1].cells.data(), sizeof(double) * 8) == 0);
+        CHECK(tags_of(back, 1).cells == c.origins[1].cells);  // what a refinement hands to the leaves
+        CHECK_THAT(describe(cells, false), Catch::Contains("format 3.1") && Catch::Contains("cell values    8"));
+        {  // a value not finite, or one past the names, is refused by the writer
+            TetsWriter w((dir / "bad.tets").string(), with);
+            c.origins[1].cells[2] = std::nan("");
+            CHECK_THROWS_WITH(w.append_chunk(c), Catch::Contains("cell value 2 not finite"));
+            TetsHeader fewer = with;
+            fewer.cell_names.resize(2);
+            TetsWriter few((dir / "bad.tets").string(), fewer);
+            c.origins[1].cells[2] = 8;
+            CHECK_THROWS_WITH(few.append_chunk(c), Catch::Contains("cell value 2 past the file's 2"));
+        }
+        for (const std::vector<std::string>& names :
+             std::vector<std::vector<std::string>>{{"a", "b", "c", "d", "e", "f", "g", "h", "i"}, {"a", "a"}, {""}}) {
+            TetsHeader bad = h;
+            bad.cell_names = names;
+            CHECK_THROWS_AS(TetsWriter((dir / "bad.tets").string(), bad), SettingError);
+        }
+        TetsHeader untagged;
+        untagged.cell_names = {"density"};
+        CHECK_THROWS_WITH(TetsWriter((dir / "bad.tets").string(), untagged), Catch::Contains("tagged"));
+        // A 3.0 file is read without cell values; the values of every entry
+        // are in the chunk's size bounds.
+        CHECK(TetsReader(file).header().cell_names.empty());
+        CHECK(std::filesystem::file_size(cells) > std::filesystem::file_size(file) + 2 * 8 * 8);
+    }
     SECTION("a damaged tag list is refused by name") {
         std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
         f.seekp(512 + 20);  // inside the first name
@@ -538,6 +583,127 @@ TEST_CASE(
     }
 }
 
+namespace {
+
+/// linear_field_vtu.py's cell data of input cell e: density, w.x, w.y, w.z.
+std::array<double, 4> cell_data_of(std::uint64_t e) {
+    const double x = static_cast<double>(e);
+    return {0.5 + x / 3, x, -x / 7, 1e3 + x / 9};
+}
+
+/// The tetrahedra of a tagged file whose cell values are not their input
+/// cell's (by the element they name), and the tetrahedra checked.
+std::pair<std::uint64_t, std::uint64_t> wrong_cell_values(const std::string& path) {
+    TetsReader r(path);
+    REQUIRE(r.header().cell_names == std::vector<std::string>{"density", "w.x", "w.y", "w.z"});
+    ChunkData c;
+    std::uint64_t wrong = 0, checked = 0;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (std::size_t t = 0; t < c.tets.size(); ++t, ++checked) {
+            const OriginTags tags = tags_of(c, t);
+            const std::array<double, 4> want = cell_data_of(tags.element);
+            wrong += std::memcmp(tags.cells.data(), want.data(), sizeof want) != 0 || tags.cells[4] != 0;
+        }
+    }
+    return {wrong, checked};
+}
+
+}  // namespace
+
+TEST_CASE(
+    "cell data: every leaf has its input cell's values, bit for bit, through a second refinement, shards, "
+    "smoothing, every export and import again",
+    "[stream][tags][fields][import][export]") {
+    const auto dir = test::work_dir("cell_data");
+    const std::string cli = "cd " + dir.string() + " && " + test::cli();
+    const std::string msh = test::gmsh_ball(dir, "-format msh41");
+    const test::Run w = python_script("linear_field_vtu.py", msh + " " + (dir / "cells.vtu").string());
+    INFO(w.output);
+    REQUIRE(w.status == 0);
+    const test::Run imported = test::run(cli + " import cells.vtu -o cells.tets --chunk-tets 200");
+    INFO(imported.output);
+    REQUIRE(imported.status == 0);
+    CHECK_THAT(imported.output, Catch::Contains("cell data: density, w.x, w.y, w.z"));
+    CHECK_THAT(imported.output, !Catch::Contains("not carried"));
+    CHECK_THAT(test::run(cli + " info cells.tets").output,
+               Catch::Contains("format 3.1") && Catch::Contains("cell values    4 (density, w.x, w.y, w.z)"));
+    REQUIRE(test::run(cli + " grid sphere --center 1 0.5 0.5 --radius 0.3 --voxel 0.01 -o ball.vdb").status == 0);
+    const std::string refine = " --grid ball.vdb --split crossing --min-length 0.02 --threads 2 --quiet";
+    REQUIRE(test::run(cli + " refine cells.tets -o leaves.tets" + refine).status == 0);
+    // Again with the same grid (sampled again, not carried: four values a vertex).
+    REQUIRE(test::run(cli + " refine leaves.tets -o again.tets --grid ball.vdb --split crossing --min-length 0.01 "
+                            "--threads 2 --quiet")
+                .status == 0);
+    for (const std::string shard : {"0/2", "1/2"})
+        REQUIRE(test::run(cli + " refine cells.tets -o ds" + refine + " --shard " + shard).status == 0);
+    REQUIRE(test::run(cli + " smooth leaves.tets -o smooth.tets --quiet").status == 0);
+    const std::uint64_t inputs = TetsReader((dir / "cells.tets").string()).summary().tet_count;
+    for (const std::string file : {"cells.tets", "leaves.tets", "again.tets", "ds", "smooth.tets"}) {
+        INFO(file);
+        const auto [wrong, checked] = wrong_cell_values((dir / file).string());
+        CHECK(wrong == 0);
+        CHECK(checked >= inputs);
+    }
+    CHECK(test::content_digest((dir / "ds").string()) == test::content_digest((dir / "leaves.tets").string()));
+    test::require_verified((dir / "again.tets").string(), (dir / "leaves.tets").string());
+    {  // verify --input finds one cell value changed in the input
+        TetsReader in((dir / "cells.tets").string());
+        TetsWriter out((dir / "other.tets").string(), in.header());
+        ChunkData c;
+        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
+            in.read_chunk(k, c);
+            if (k == 2) c.origins[7].cells[3] += 1;
+            out.append_chunk(c);
+        }
+        out.finish();
+        const test::Run v = test::run(cli + " verify leaves.tets --input other.tets");
+        INFO(v.output);
+        CHECK(v.status != 0);
+        CHECK_THAT(v.output,
+                   Catch::Contains("other.tets: input chunk 2, tetrahedron ") && Catch::Contains(", cell values "));
+    }
+
+    // Every export writes them as cell data, one array a value, on the
+    // tetrahedra and the tagged triangles (the leaf's each bounds); VTK and
+    // meshio read them, and import reads them back.
+    REQUIRE(test::run(cli + " export again.tets -o out.pvtu --chunks-per-piece 3 --quiet").status == 0);
+    for (const std::string file : {"out.vtu", "out.msh", "out.vtkhdf", "out.pvtu"}) {
+        INFO(file);
+        if (file != "out.pvtu") REQUIRE(test::run(cli + " export again.tets -o " + file + " --quiet").status == 0);
+        const std::string read = file == "out.msh"
+                                     ? "import meshio; m = meshio.read('out.msh')\n"
+                                       "c = lambda name: np.concatenate(m.cell_data[name])\n"
+                                     : "from vtkmodules.util.numpy_support import vtk_to_numpy as n\n"
+                                       "r = vtk." +
+                                           std::string(file == "out.pvtu"     ? "vtkXMLPUnstructuredGridReader"
+                                                       : file == "out.vtkhdf" ? "vtkHDFReader"
+                                                                              : "vtkXMLUnstructuredGridReader") +
+                                           "(); r.SetFileName('" + file +
+                                           "'); r.Update(); d = r.GetOutput().GetCellData()\n"
+                                           "c = lambda name: n(d.GetArray(name))\n";
+        const test::Run v =
+            test::run("cd " + dir.string() + " && /usr/bin/python3 -c \"import numpy as np, vtk\n" + read +
+                      "e = c('element').astype(np.float64)\n"
+                      "wrong = np.sum(c('density') != 0.5 + e / 3) + np.sum(c('w.x') != e) + "
+                      "np.sum(c('w.y') != -e / 7) + np.sum(c('w.z') != 1e3 + e / 9)\n"
+                      "print('cells', len(e), 'wrong', wrong)\"");
+        INFO(v.output);
+        REQUIRE(v.status == 0);
+        const TetsSummary again = TetsReader((dir / "again.tets").string()).summary();
+        std::istringstream words(v.output.substr(v.output.find("cells")));
+        std::string word;
+        std::uint64_t cells = 0, wrong = 1;
+        words >> word >> cells >> word >> wrong;
+        CHECK(cells > again.tet_count);  // and the tagged triangles
+        CHECK(wrong == 0);
+        if (file == "out.vtu" || file == "out.msh") {
+            REQUIRE(test::run(cli + " import " + file + " -o back.tets --quiet").status == 0);
+            CHECK(wrong_cell_values((dir / "back.tets").string()) == std::make_pair(std::uint64_t(0), again.tet_count));
+        }
+    }
+}
+
 TEST_CASE(
     "import: the .vtu and legacy .vtk files meshio and VTK write (base64, appended, zlib, binary, ASCII) give the same "
     "tagged mesh",
@@ -586,7 +752,8 @@ TEST_CASE(
         const test::Run r = test::run(cli + " import " + name + " -o " + name + ".tets --quiet");
         INFO(r.output);
         REQUIRE(r.status == 0);
-        CHECK_THAT(r.output, Catch::Contains("2 regions") && Catch::Contains("point data: v.x, v.y, v.z"));
+        CHECK_THAT(r.output, Catch::Contains("2 regions") && Catch::Contains("point data: v.x, v.y, v.z") &&
+                                 Catch::Contains("cell data: density, w.x, w.y, w.z"));
         // The same tetrahedra, elements, regions, faces, positions and
         // field values, bit for bit.
         CHECK(test::content_digest((dir / (name + ".tets")).string()) == reference);

@@ -48,6 +48,12 @@ Subcommand add_import(CLI::App& app, Context& context) {
                     std::printf("  point data: %s%s%s\n", fields.empty() ? "" : fields.c_str(),
                                 fields.empty() || !r.levels ? "" : "; ", r.levels ? "the vertices' levels" : "");
                 }
+                if (!r.cell_values.empty()) {
+                    std::string values;
+                    for (const std::string& c : r.cell_values)
+                        values += (values.empty() ? "" : ", ") + c;
+                    std::printf("  cell data: %s\n", values.c_str());
+                }
                 for (const std::string& f : r.dropped_fields)
                     std::fprintf(stderr,
                                  "tetstream import: %s: point data '%s' is not carried (a vertex holds 4 values "
@@ -55,9 +61,9 @@ Subcommand add_import(CLI::App& app, Context& context) {
                                  imp->input.c_str(), f.c_str());
                 for (const std::string& c : r.dropped_cell_data)
                     std::fprintf(stderr,
-                                 "tetstream import: %s: cell data '%s' is not carried (refinement carries each cell's "
-                                 "region and input element: the leaves' 'element' array maps them to the input's "
-                                 "cells)\n",
+                                 "tetstream import: %s: cell data '%s' is not carried (a cell holds 8 values of "
+                                 "numeric 1- or 3-component arrays, names of at most 31 bytes, each once; the "
+                                 "leaves' 'element' array maps them to the input's cells)\n",
                                  imp->input.c_str(), c.c_str());
                 if (r.unmatched_triangles)
                     std::fprintf(stderr,

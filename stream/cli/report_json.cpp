@@ -37,6 +37,7 @@ json import_report_json(const ImportOptions& o, const ImportReport& r) {
             {"duplicate_triangles", r.duplicate_triangles},
             {"fields", r.fields},
             {"dropped_fields", r.dropped_fields},
+            {"cell_values", r.cell_values},
             {"dropped_cell_data", r.dropped_cell_data},
             {"levels", r.levels},
             {"file", summary_json(r.summary)}};

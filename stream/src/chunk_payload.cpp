@@ -82,6 +82,12 @@ public:
         }
         fail(std::string(what) + " is a varint longer than 64 bits");
     }
+    double f64(const char* what) {
+        if (end_ - p_ < 8) fail(std::string("the payload ends inside ") + what);
+        const double v = get<double>(p_);
+        p_ += 8;
+        return v;
+    }
     [[noreturn]] void fail(const std::string& what) const { throw PayloadError{offset(), what}; }
 
 private:
@@ -116,7 +122,7 @@ std::uint64_t encode_v1(std::uint32_t attributes, const ChunkData& c, unsigned c
     return std::uint64_t(p - start);
 }
 
-unsigned char* encode_origins(const ChunkData& c, unsigned char* p) {
+unsigned char* encode_origins(const ChunkData& c, std::uint32_t cells, unsigned char* p) {
     p = put_varint(p, static_cast<std::uint32_t>(c.origins.size()));
     std::uint32_t previous = 0;
     for (const OriginTags& o : c.origins) {
@@ -129,12 +135,15 @@ unsigned char* encode_origins(const ChunkData& c, unsigned char* p) {
         *p++ = static_cast<unsigned char>(mask);
         for (int g = 0; g < 4; ++g)
             if (o.faces[g]) p = put_varint(p, o.faces[g]);
+        for (std::uint32_t i = 0; i < cells; ++i, p += 8)
+            put<double>(p, o.cells[i]);
         previous = o.origin;
     }
     return p;
 }
 
-std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned char* p, bool tagged) {
+std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned char* p, bool tagged,
+                        std::uint32_t cells) {
     unsigned char* start = p;
     for (const Vertex& v : c.vertices) {
         std::memcpy(p, v.position.data(), 24);
@@ -169,7 +178,7 @@ std::uint64_t encode_v2(std::uint32_t attributes, const ChunkData& c, unsigned c
             p = put_varint(p, zigzag_step(previous.v[k], t.v[k]));
         previous = t;
     }
-    if (tagged) p = encode_origins(c, p);
+    if (tagged) p = encode_origins(c, cells, p);
     return std::uint64_t(p - start);
 }
 
@@ -234,7 +243,7 @@ void decode_v1(std::uint32_t attributes, const unsigned char* payload, ChunkData
 /// Version 3's origin table: strictly increasing origins, tags only where
 /// marked, twins only on tagged faces, and an entry for every origin a
 /// record names.
-void decode_origins(Cursor& at, ChunkData& out) {
+void decode_origins(Cursor& at, std::uint32_t cells, ChunkData& out) {
     const std::uint32_t n = at.varint("the origin count");
     if (n > out.tets.size())
         at.fail(std::to_string(n) + " origin entries for " + std::to_string(out.tets.size()) + " tetrahedra");
@@ -254,13 +263,19 @@ void decode_origins(Cursor& at, ChunkData& out) {
             o.faces[g] = mask >> g & 1u ? at.varint("a face tag") : 0;
             if (mask >> g & 1u && o.faces[g] == 0) at.fail("origin entry " + std::to_string(i) + " has face tag 0");
         }
+        o.cells = {};
+        for (std::uint32_t c = 0; c < cells; ++c) {
+            o.cells[c] = at.f64("a cell value");
+            if (!std::isfinite(o.cells[c]))
+                at.fail("origin entry " + std::to_string(i) + " has a non-finite cell value");
+        }
         previous = o.origin;
     }
-    if (const std::string fault = origin_table_fault(out); !fault.empty()) at.fail(fault);
+    if (const std::string fault = origin_table_fault(out, cells); !fault.empty()) at.fail(fault);
 }
 
-void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes, ChunkData& out,
-               bool tagged) {
+void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes, ChunkData& out, bool tagged,
+               std::uint32_t cells) {
     const std::uint64_t vc = out.vertices.size();
     const unsigned char* p = payload;
     for (std::uint64_t i = 0; i < vc; ++i, p += 24)
@@ -308,16 +323,21 @@ void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint
         previous = t;
     }
     out.origins.clear();
-    if (tagged) decode_origins(at, out);
+    if (tagged) decode_origins(at, cells, out);
     if (!at.done()) at.fail(std::to_string(bytes - at.offset()) + " bytes are left after the last tetrahedron");
 }
 
 }  // namespace
 
-std::string origin_table_fault(const ChunkData& chunk) {
+std::string origin_table_fault(const ChunkData& chunk, std::uint32_t cells) {
     const auto& table = chunk.origins;
     for (std::size_t i = 1; i < table.size(); ++i)
         if (table[i].origin <= table[i - 1].origin) return "origin entry " + std::to_string(i) + " is out of order";
+    for (std::size_t i = 0; i < table.size(); ++i)
+        for (std::uint32_t c = 0; c < std::uint32_t(kMaxCellValues); ++c)
+            if (c < cells ? !std::isfinite(table[i].cells[c]) : table[i].cells[c] != 0)
+                return "origin entry " + std::to_string(i) + " has cell value " + std::to_string(c) +
+                       (c < cells ? " not finite" : " past the file's " + std::to_string(cells));
     // Records name their origins in runs, mostly in order: a cursor that
     // moves with them, and a search where one jumps back.
     std::size_t at = 0;
@@ -335,31 +355,31 @@ std::string origin_table_fault(const ChunkData& chunk) {
 }
 
 std::uint64_t payload_most_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
-                                 std::uint64_t tets) {
+                                 std::uint64_t tets, std::uint32_t cells) {
     if (major == 1) return vertices * vertex_record_bytes(attributes) + tets * kTetRecordBytes;
-    const std::uint64_t table = major == 3 ? 5 + tets * kMostOriginBytes : 0;
+    const std::uint64_t table = major == 3 ? 5 + tets * (kMostOriginBytes + 8 * std::uint64_t(cells)) : 0;
     return vertices * (40 + 8 * std::uint64_t(attributes) + kMostLevelBytes) + tets * kMostTetBytes + table;
 }
 
 std::uint64_t payload_least_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
-                                  std::uint64_t tets) {
+                                  std::uint64_t tets, std::uint32_t cells) {
     if (major == 1) return payload_most_bytes(1, attributes, vertices, tets);
-    const std::uint64_t table = major == 3 ? 1 + (tets ? kLeastOriginBytes : 0) : 0;
+    const std::uint64_t table = major == 3 ? 1 + (tets ? kLeastOriginBytes + 8 * std::uint64_t(cells) : 0) : 0;
     return vertices * (40 + 8 * std::uint64_t(attributes) + 1) + tets * kLeastTetBytes + table;
 }
 
-std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk,
-                             unsigned char* out) {
-    return major == 1 ? encode_v1(attributes, chunk, out) : encode_v2(attributes, chunk, out, major == 3);
+std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk, unsigned char* out,
+                             std::uint32_t cells) {
+    return major == 1 ? encode_v1(attributes, chunk, out) : encode_v2(attributes, chunk, out, major == 3, cells);
 }
 
 void decode_payload(std::uint32_t major, std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes,
-                    ChunkData& out) {
+                    ChunkData& out, std::uint32_t cells) {
     if (major == 1) {
         decode_v1(attributes, payload, out);
         out.origins.clear();
     } else {
-        decode_v2(attributes, payload, bytes, out, major == 3);
+        decode_v2(attributes, payload, bytes, out, major == 3, cells);
     }
 }
 

@@ -20,6 +20,7 @@
 //   zigzag step from the previous entry's, the region, the element (a
 //   64-bit varint), a byte (bits 0..3: faces with a tag; bits 4..7: those
 //   shared with a second input tetrahedron) and each tag in face order.
+// Version 3.1: each entry then holds the file's C cell values, C x f64.
 // Varints are LEB128 (7 bits a byte, low first), at most 5 bytes for 32 bits.
 //
 // Decoding checks everything against the chunk's counts and bytes before it
@@ -42,25 +43,27 @@ struct PayloadError {
     std::string what;
 };
 
-/// What is wrong with a chunk's origin table (version 3), or "": entries
-/// out of order, or a record whose origin has none.
-std::string origin_table_fault(const ChunkData& chunk);
+/// What is wrong with a chunk's origin table (version 3, with `cells` cell
+/// values an entry), or "": entries out of order, a record whose origin
+/// has none, a cell value not finite or one past `cells` not 0.
+std::string origin_table_fault(const ChunkData& chunk, std::uint32_t cells = 0);
 
-/// The most bytes a payload of V vertices and T tetrahedra takes.
+/// The most bytes a payload of V vertices and T tetrahedra takes, with
+/// `cells` cell values an origin entry (version 3 only).
 std::uint64_t payload_most_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
-                                 std::uint64_t tets);
+                                 std::uint64_t tets, std::uint32_t cells = 0);
 /// The fewest.
 std::uint64_t payload_least_bytes(std::uint32_t major, std::uint32_t attributes, std::uint64_t vertices,
-                                  std::uint64_t tets);
+                                  std::uint64_t tets, std::uint32_t cells = 0);
 
 /// Encodes `chunk` (indices already checked against its vertex count) into
 /// out, which holds payload_most_bytes; returns the bytes written.
-std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk,
-                             unsigned char* out);
+std::uint64_t encode_payload(std::uint32_t major, std::uint32_t attributes, const ChunkData& chunk, unsigned char* out,
+                             std::uint32_t cells = 0);
 
 /// Decodes a payload of `bytes` bytes into out.vertices and out.tets (their
 /// sizes set to the counts). Throws PayloadError.
 void decode_payload(std::uint32_t major, std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes,
-                    ChunkData& out);
+                    ChunkData& out, std::uint32_t cells = 0);
 
 }  // namespace tetstream::detail

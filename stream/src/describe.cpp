@@ -19,7 +19,9 @@ std::string describe(const std::string& path, bool check_chunks) {
     std::ostringstream out;
     out.precision(10);
     // The newest minor version this reader knows of the file's major one.
-    const std::uint32_t known_minor = h.version_major >= kTetsVersionMajor ? kTetsVersionMinor : 0;
+    const std::uint32_t known_minor = h.version_major == kTetsTaggedVersionMajor ? kTetsCellValuesVersionMinor
+                                      : h.version_major >= kTetsVersionMajor     ? kTetsVersionMinor
+                                                                                 : 0;
     out << path << ": tetstream chunked tetrahedra, format " << h.version_major << "." << h.version_minor
         << (h.version_minor > known_minor
                 ? " (a newer minor version than this reader's " + std::to_string(h.version_major) + "." +
@@ -54,6 +56,10 @@ std::string describe(const std::string& path, bool check_chunks) {
                 }
             out << (any ? "" : "none") << "\n";
         }
+        out << "  cell values    " << h.cell_names.size();
+        for (std::size_t i = 0; i < h.cell_names.size(); ++i)
+            out << (i ? ", " : " (") << h.cell_names[i] << (i + 1 == h.cell_names.size() ? ")" : "");
+        out << (h.cell_names.empty() ? "" : ", the input cell's, on every tetrahedron") << "\n";
         out << "  provenance     every tetrahedron names the input element it came from\n";
     }
     out << "  content digest " << hex_digest(s.digest) << "\n";

@@ -68,14 +68,23 @@ private:
 /// element, and the tagged triangles (the leaves' faces on tagged faces of
 /// the input), each with its tag and the element of the leaf it bounds.
 struct TagSpools {
-    TagSpools(const std::string& directory, const std::string& output)
+    TagSpools(const std::string& directory, const std::string& output, std::size_t cell_values)
         : regions(directory, output + " (regions spool)"),
           elements(directory, output + " (elements spool)"),
           triangles(directory, output + " (triangles spool)"),
           triangle_tags(directory, output + " (triangle tags spool)"),
-          triangle_elements(directory, output + " (triangle elements spool)") {}
+          triangle_elements(directory, output + " (triangle elements spool)") {
+        for (std::size_t i = 0; i < cell_values; ++i) {
+            const std::string which = " (cell value " + std::to_string(i);
+            cells.push_back(std::make_unique<Spool>(directory, output + which + " spool)"));
+            triangle_cells.push_back(std::make_unique<Spool>(directory, output + which + " of triangles spool)"));
+        }
+    }
     Spool regions, elements;                            ///< Int32, Int64 a tetrahedron
     Spool triangles, triangle_tags, triangle_elements;  ///< 3 x u64 point numbers, Int32, Int64 a triangle
+    /// Cell value i (Float64) of each tetrahedron, and of each triangle
+    /// (the leaf's it bounds, as its element).
+    std::vector<std::unique_ptr<Spool>> cells, triangle_cells;
     std::uint64_t triangle_count = 0;
     bool any_untagged = false;  ///< a tetrahedron of region 0 (a .msh gives it a volume entity of its own)
 };
@@ -83,14 +92,14 @@ struct TagSpools {
 /// Points, point data and connectivity of a chunk range, numbered.
 struct Spools {
     /// Scratch files in `directory`, named after `output` in messages.
-    Spools(const std::string& directory, const std::string& output, std::uint32_t attributes, bool tagged)
+    Spools(const std::string& directory, const std::string& output, const TetsHeader& header)
         : points(directory, output + " (points spool)"),
           levels(directory, output + " (levels spool)"),
           connectivity(directory, output + " (cells spool)") {
-        for (std::uint32_t a = 0; a < attributes; ++a)
+        for (std::uint32_t a = 0; a < header.attribute_count; ++a)
             attribute.push_back(
                 std::make_unique<Spool>(directory, output + " (attribute " + std::to_string(a) + " spool)"));
-        if (tagged) tags = std::make_unique<TagSpools>(directory, output);
+        if (header.tagged) tags = std::make_unique<TagSpools>(directory, output, header.cell_names.size());
     }
     Spool points, levels, connectivity;
     std::vector<std::unique_ptr<Spool>> attribute;
@@ -158,19 +167,34 @@ private:
         triangles_.clear();
         triangle_tags_.clear();
         triangle_elements_.clear();
+        const std::size_t values = s.cells.size();
+        cells_.resize(values);
+        triangle_cells_.resize(values);
+        for (std::size_t v = 0; v < values; ++v) {
+            cells_[v].clear();
+            triangle_cells_[v].clear();
+        }
         for (std::size_t i = 0; i < c.tets.size(); ++i) {
             const TetRecord& t = c.tets[i];
             const OriginTags tags = tags_of(c, i);
             regions_.push_back(static_cast<std::int32_t>(tags.region));
             s.any_untagged |= tags.region == 0;
             elements_.push_back(static_cast<std::int64_t>(tags.element));
+            for (std::size_t v = 0; v < values; ++v)
+                cells_[v].push_back(tags.cells[v]);
             for (int f = 0; f < 4; ++f) {
                 if (!tags.faces[f] || (tags.twins >> f & 1u && !writes_shared_face(c, t, f))) continue;
                 for (const std::uint8_t corner : kTetFaceCorners[f])
                     triangles_.push_back(global_[t.v[corner]]);
                 triangle_tags_.push_back(static_cast<std::int32_t>(tags.faces[f]));
                 triangle_elements_.push_back(static_cast<std::int64_t>(tags.element));
+                for (std::size_t v = 0; v < values; ++v)
+                    triangle_cells_[v].push_back(tags.cells[v]);
             }
+        }
+        for (std::size_t v = 0; v < values; ++v) {
+            s.cells[v]->write(cells_[v].data(), cells_[v].size() * 8);
+            s.triangle_cells[v]->write(triangle_cells_[v].data(), triangle_cells_[v].size() * 8);
         }
         s.regions.write(regions_.data(), regions_.size() * 4);
         s.elements.write(elements_.data(), elements_.size() * 8);
@@ -187,6 +211,7 @@ private:
     std::vector<double> points_;
     std::vector<std::int32_t> levels_;
     std::vector<std::vector<double>> attributes_;
+    std::vector<std::vector<double>> cells_, triangle_cells_;
 };
 
 /// Numbers and spools the chunks of each range (consecutive, together the
@@ -247,6 +272,21 @@ std::string attribute_name(const std::string& file, const TetsHeader& header, st
 /// The same, escaped for XML.
 std::string attribute_array_name(const std::string& file, const TetsHeader& header, std::uint32_t a) {
     return xml_attribute(attribute_name(file, header, a));
+}
+
+/// The cell-data name of cell value v: its own, unless it is one of the
+/// arrays export writes beside it.
+std::string cell_value_name(const std::string& file, const TetsHeader& header, std::size_t v) {
+    const std::string& name = header.cell_names[v];
+    if (name == "region" || name == "element")
+        throw FormatError(file + ": cell value " + std::to_string(v) + " is named '" + name +
+                          "', the name of a cell array export writes");
+    return name;
+}
+
+/// The same, escaped for XML.
+std::string cell_value_array_name(const std::string& file, const TetsHeader& header, std::size_t v) {
+    return xml_attribute(cell_value_name(file, header, v));
 }
 
 /// Writes `count` values of `value(i)` (T) to `out`, a block at a time.
@@ -310,6 +350,12 @@ void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
                               tags->elements.copy_to(o);
                               tags->triangle_elements.copy_to(o);
                           }});
+        for (std::size_t v = 0; v < tags->cells.size(); ++v)
+            arrays.push_back({cell_value_array_name(path, header, v), "Float64", 1, 8 * cell_count, Part::cell_data,
+                              [tags, v](Output& o) {
+                                  tags->cells[v]->copy_to(o);
+                                  tags->triangle_cells[v]->copy_to(o);
+                              }});
     }
     std::vector<std::uint64_t> offset(arrays.size());
     std::uint64_t at = 0;
@@ -505,13 +551,17 @@ void write_point_data(Output& out, const TetsHeader& header, Spools& s) {
 
 /// A tagged file's input element of every tetrahedron and tagged triangle
 /// as $ElementData "element" (the old-to-new map, which import reads
-/// back), in the order $Elements numbers them; none past 2^31 - 1 elements.
-void write_element_data(Output& out, Spools& s) {
+/// back), then each cell value as $ElementData of its name, in the order
+/// $Elements numbers them; none past 2^31 - 1 elements.
+void write_element_data(Output& out, const TetsHeader& header, Spools& s) {
     if (!s.tags) return;
     TagSpools& tags = *s.tags;
     const std::uint64_t count = s.tet_count + tags.triangle_count;
     if (count > 0x7FFFFFFFu) return;
     write_data_section<std::int64_t>(out, "ElementData", "element", count, {&tags.elements, &tags.triangle_elements});
+    for (std::size_t v = 0; v < tags.cells.size(); ++v)
+        write_data_section<double>(out, "ElementData", cell_value_name(out.path(), header, v), count,
+                                   {tags.cells[v].get(), tags.triangle_cells[v].get()});
 }
 
 void write_msh(const std::string& path, const TetsHeader& header, const TetsSummary& box, Spools& s) {
@@ -539,7 +589,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
         write_tagged_elements(out, s, model);
         out.text("\n$EndElements\n");
         write_point_data(out, header, s);
-        write_element_data(out, s);
+        write_element_data(out, header, s);
         out.commit();
         return;
     }
@@ -654,10 +704,12 @@ struct VtkHdfArrays {
         if (header.tagged) {
             region = f.add_dataset("CellData", "region", T::i32, 1, tets);
             element = f.add_dataset("CellData", "element", T::i64, 1, tets);
+            for (std::size_t v = 0; v < header.cell_names.size(); ++v)
+                cells.push_back(f.add_dataset("CellData", cell_value_name(input, header, v), T::f64, 1, tets));
         }
     }
     std::size_t point_counts, cell_counts, connectivity_counts, points, types, offsets, connectivity, level;
-    std::vector<std::size_t> attributes;
+    std::vector<std::size_t> attributes, cells;
     std::size_t region = 0, element = 0;  ///< tagged files only
 };
 
@@ -700,6 +752,10 @@ void append_partition(VtkHdfFile& f, const VtkHdfArrays& a, Spools& s) {
     append_spool<std::int32_t>(f, a.region, tags->triangle_tags);
     append_spool<std::int64_t>(f, a.element, tags->elements);
     append_spool<std::int64_t>(f, a.element, tags->triangle_elements);
+    for (std::size_t v = 0; v < a.cells.size(); ++v) {
+        append_spool<double>(f, a.cells[v], *tags->cells[v]);
+        append_spool<double>(f, a.cells[v], *tags->triangle_cells[v]);
+    }
 }
 
 /// The chunk ranges of a .pvtu's pieces: a dataset's parts (so ParaView
@@ -747,10 +803,15 @@ PvtuPlan plan_pieces(const TetsReader& in, const ExportOptions& o) {
     for (std::uint32_t a = 0; a < in.header().attribute_count; ++a)
         plan.index += "<PDataArray type=\"Float64\" Name=\"" + attribute_array_name(o.input, in.header(), a) + "\"/>\n";
     plan.index += "</PPointData>\n";
-    if (in.header().tagged)
+    if (in.header().tagged) {
         plan.index +=
             "<PCellData>\n<PDataArray type=\"Int32\" Name=\"region\"/>\n"
-            "<PDataArray type=\"Int64\" Name=\"element\"/>\n</PCellData>\n";
+            "<PDataArray type=\"Int64\" Name=\"element\"/>\n";
+        for (std::size_t v = 0; v < in.header().cell_names.size(); ++v)
+            plan.index +=
+                "<PDataArray type=\"Float64\" Name=\"" + cell_value_array_name(o.input, in.header(), v) + "\"/>\n";
+        plan.index += "</PCellData>\n";
+    }
     plan.index += "<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n";
     for (const std::string& name : plan.names)
         plan.index += "<Piece Source=\"" + xml_attribute(name) + "\"/>\n";
@@ -775,10 +836,7 @@ PvtuShare write_pieces(TetsReader& in, const ExportOptions& o, const PvtuPlan& p
     ProgressThrottle progress(o.progress, "export", ranges.back().second - ranges.front().first);
     spool_ranges(
         in, ranges,
-        [&](std::size_t p) {
-            return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header().attribute_count,
-                                            in.header().tagged);
-        },
+        [&](std::size_t p) { return std::make_unique<Spools>(directory_of(o.output), piece_path(p), in.header()); },
         [&](std::size_t p, Spools& sp) {
             share.report.points += sp.point_count;
             share.report.tetrahedra += sp.tet_count;
@@ -804,10 +862,7 @@ ExportReport export_vtkhdf(TetsReader& in, const ExportOptions& o) {
     ProgressThrottle progress(o.progress, "export", in.chunk_count());
     spool_ranges(
         in, ranges,
-        [&](std::size_t) {
-            return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count,
-                                            in.header().tagged);
-        },
+        [&](std::size_t) { return std::make_unique<Spools>(directory_of(o.output), o.output, in.header()); },
         [&](std::size_t, Spools& s) {
             report.points += s.point_count;
             report.tetrahedra += s.tet_count;
@@ -835,10 +890,7 @@ ExportReport export_mesh(const ExportOptions& o) {
         ProgressThrottle progress(o.progress, "export", in.chunk_count());
         spool_ranges(
             in, {{0, in.chunk_count()}},
-            [&](std::size_t) {
-                return std::make_unique<Spools>(directory_of(o.output), o.output, in.header().attribute_count,
-                                                in.header().tagged);
-            },
+            [&](std::size_t) { return std::make_unique<Spools>(directory_of(o.output), o.output, in.header()); },
             [&](std::size_t, Spools& s) {
                 report.points = s.point_count;
                 report.tetrahedra = s.tet_count;

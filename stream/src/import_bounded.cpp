@@ -189,10 +189,13 @@ struct FaceTag {
     std::uint32_t face, tag;
     std::uint32_t twin;
 };
-struct SortedTet {  // what a chunk is cut from
+struct SortedTet {  // what a chunk is cut from: its tags but the cell values (by index, apart)
     std::uint64_t key, index;
     std::array<std::uint64_t, 4> corners;
-    OriginTags tags;
+    std::uint64_t element;
+    std::array<std::uint32_t, 4> faces;
+    std::uint32_t region;
+    std::uint8_t twins;
 };
 
 struct TriangleOrder {
@@ -229,7 +232,17 @@ struct ReadMesh {
     Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
     detail::TagNames names;
     std::map<std::string, std::uint64_t> other, high_order;
-    std::vector<std::string> field_names, dropped_fields, dropped_cell_data;
+    std::vector<std::string> field_names, dropped_fields, dropped_cell_data, cell_names;
+};
+
+using CellValues = std::array<double, kMaxCellValues>;
+
+/// An $ElementData section carried as cell values: its values by element
+/// tag, and the first cell value they fill.
+struct ElementDataColumn {
+    std::size_t first = 0;
+    int components = 1;
+    std::unique_ptr<ScratchArray<std::array<double, 3>>> values;  // by element tag: 0 where not listed
 };
 
 /// A $NodeData section kept: its values by node, and where they go among a
@@ -296,7 +309,11 @@ private:
     detail::GmshDataHeader read_data_header(StreamReader& in, const std::string& kind);
     void read_node_data(StreamReader& in);
     void read_element_data(StreamReader& in);
+    void read_element_column(StreamReader& in, const detail::GmshDataHeader& h, std::size_t first);
+    std::uint64_t element_span(StreamReader& in, const std::string& section) const;
+    void read_vtu_cell_values(const VtuHead& h, std::vector<std::unique_ptr<VtuValues>>& readers);
     std::uint64_t input_element(std::uint64_t element);
+    CellValues element_cells(std::uint64_t element);
     Vertex input_vertex(std::uint64_t node);
     void orient_and_key(detail::Spool& keyed, ExternalSorter<FaceRecord, FaceOrder>* faces, ImportReport& report);
     void orient_and_tag(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags, ImportReport& report);
@@ -319,6 +336,8 @@ private:
     std::unique_ptr<ScratchArray<Vec3>> store_;
     std::vector<PointData> point_data_;
     std::unique_ptr<ScratchArray<std::uint64_t>> element_of_;  // by element tag: 1 + the element named, 0 none
+    std::vector<ElementDataColumn> columns_;                   // the $ElementData carried
+    std::unique_ptr<ScratchArray<CellValues>> cells_;          // by tetrahedron, in file order
     std::unique_ptr<NodeBits> bits_;
     detail::Spool tets_;
     std::unique_ptr<ExternalSorter<TriangleRecord, TriangleOrder>> triangles_;
@@ -502,25 +521,35 @@ void BoundedImport::read_node_data(StreamReader& in) {
     point_data_.push_back(std::move(d));
 }
 
-/// An $ElementData section: the one named `element` (what export writes:
-/// each element's input element) by element tag, for the tetrahedra's
-/// element numbers; any other skipped.
-void BoundedImport::read_element_data(StreamReader& in) {
-    const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
-    detail::drop_cell_data(mesh_.dropped_cell_data, h.name);
-    const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
-    in.require_room(h.count, record, "$ElementData '" + h.name + "'");
-    if (h.name != "element" || h.components != 1 || element_of_) {
-        in.skip(h.count * record, "$ElementData");
-        return;
-    }
-    // A map by element tag: the tags must be about as many as the elements.
+/// The span of the element tags, checked to be about as many as the
+/// elements: a map by tag must fit the disk.
+std::uint64_t BoundedImport::element_span(StreamReader& in, const std::string& section) const {
     const std::uint64_t span = mesh_.largest_element - std::min(mesh_.least_element, mesh_.largest_element);
     if (span > 2 * mesh_.elements + (1u << 20))
-        in.fail("$ElementData 'element': element tags " + std::to_string(mesh_.least_element) + " to " +
+        in.fail(section + ": element tags " + std::to_string(mesh_.least_element) + " to " +
                 std::to_string(mesh_.largest_element) + " for " + std::to_string(mesh_.elements) +
                 " elements are too sparse for an import in bounded memory (import without a memory bound maps "
                 "any)");
+    return span;
+}
+
+/// An $ElementData section: the one named `element` (what export writes:
+/// each element's input element) by element tag, for the tetrahedra's
+/// element numbers; one carried as cell values (claim_element_data) by
+/// element tag too; any other skipped.
+void BoundedImport::read_element_data(StreamReader& in) {
+    const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
+    const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
+    in.require_room(h.count, record, "$ElementData '" + h.name + "'");
+    const bool is_element = h.name == "element" && h.components == 1 && !element_of_;
+    const std::size_t first = mesh_.cell_names.size();
+    if (!is_element && detail::claim_element_data(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components))
+        return read_element_column(in, h, first);
+    if (!is_element) {
+        in.skip(h.count * record, "$ElementData");
+        return;
+    }
+    const std::uint64_t span = element_span(in, "$ElementData 'element'");
     element_of_ = std::make_unique<ScratchArray<std::uint64_t>>(directory_, o_.input + " (element map)", span + 1);
     RunWriter<std::uint64_t> writer(*element_of_);
     for (std::uint64_t i = 0; i < h.count; ++i) {
@@ -536,11 +565,50 @@ void BoundedImport::read_element_data(StreamReader& in) {
     writer.flush();
 }
 
+/// An $ElementData section carried as cell values `first`.. : its values
+/// by element tag (the in-memory import's rules: finite; a tag given twice,
+/// its last values).
+void BoundedImport::read_element_column(StreamReader& in, const detail::GmshDataHeader& h, std::size_t first) {
+    const std::string section = "$ElementData '" + h.name + "'";
+    const std::uint64_t span = element_span(in, section);
+    ElementDataColumn& column = columns_.emplace_back();
+    column.first = first;
+    column.components = h.components;
+    column.values =
+        std::make_unique<ScratchArray<std::array<double, 3>>>(directory_, o_.input + " (" + section + ")", span + 1);
+    RunWriter<std::array<double, 3>> writer(*column.values);
+    for (std::uint64_t i = 0; i < h.count; ++i) {
+        const std::uint64_t at = in.offset();
+        const auto tag = static_cast<std::uint64_t>(in.binary<std::int32_t>("an element tag"));
+        std::array<double, 3> v{};
+        for (int c = 0; c < h.components; ++c)
+            v[std::size_t(c)] = in.binary<double>("a value");
+        for (int c = 0; c < h.components; ++c)
+            if (!std::isfinite(v[std::size_t(c)]))
+                in.fail_at(at, section + ": element " + std::to_string(tag) + " has a non-finite value");
+        if (tag >= mesh_.least_element && tag <= mesh_.largest_element) writer.put(tag - mesh_.least_element, v);
+    }
+    writer.flush();
+}
+
 /// A tetrahedron's element number: its tag, or what $ElementData names.
 std::uint64_t BoundedImport::input_element(std::uint64_t element) {
     if (!element_of_ || element < mesh_.least_element || element > mesh_.largest_element) return element;
     const std::uint64_t named = element_of_->at(element - mesh_.least_element);
     return named ? named - 1 : element;
+}
+
+/// The cell values $ElementData gives element tag `element` (0 where a
+/// section does not list it).
+CellValues BoundedImport::element_cells(std::uint64_t element) {
+    CellValues cell{};
+    if (element < mesh_.least_element || element > mesh_.largest_element) return cell;
+    for (ElementDataColumn& column : columns_) {
+        const std::array<double, 3>& v = column.values->at(element - mesh_.least_element);
+        for (int c = 0; c < column.components; ++c)
+            cell[column.first + std::size_t(c)] = v[std::size_t(c)];
+    }
+    return cell;
 }
 
 /// Node `node` as an input vertex: its position, number, level and fields.
@@ -668,7 +736,10 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
     std::vector<std::string> cell_names;
     for (const VtuArray& a : h.cell_data)
         cell_names.push_back(a.name);
-    mesh_.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
+    std::vector<std::unique_ptr<VtuValues>> values;
+    read_vtu_cell_values(h, values);
+    std::unique_ptr<RunWriter<CellValues>> cell_writer;
+    if (cells_) cell_writer = std::make_unique<RunWriter<CellValues>>(*cells_);
     std::unique_ptr<VtuValues> regions, elements;
     const std::string region_name = detail::vtk_region_array(cell_names);
     for (const VtuArray& a : h.cell_data) {
@@ -690,7 +761,16 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
             const std::uint64_t node = connectivity.whole(double(h.points ? h.points - 1 : 0));
             if (k < 4) v[k] = node;
         }
+        CellValues cell{};
+        for (std::size_t k = 0, i = 0; k < values.size(); ++k)
+            for (std::uint64_t j = 0; j < values[k]->count() / h.cells; ++j, ++i) {
+                const std::uint64_t value_at = values[k]->offset();
+                cell[i] = values[k]->next();
+                if (!std::isfinite(cell[i]))
+                    values[k]->fail(value_at, "(cell array): cell " + std::to_string(c) + " has a non-finite value");
+            }
         if (kept == 4) {
+            if (cell_writer) cell_writer->put(mesh_.tets, cell);
             tets_.put(FileTet{v, element, region});
             ++mesh_.tets;
         } else if (kept == 3 && region) {
@@ -704,6 +784,26 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
     if (start != connectivity.count())
         connectivity.fail(connectivity.offset(), "has the wrong size: " + std::to_string(connectivity.count()) +
                                                      " values, the last offset is " + std::to_string(start));
+    if (cell_writer) cell_writer->flush();
+}
+
+/// The cell arrays carried (detail::vtk_carried_cell_arrays: the in-memory
+/// import's rule), a reader each, and the scratch array of the
+/// tetrahedra's cell values they fill.
+void BoundedImport::read_vtu_cell_values(const VtuHead& h, std::vector<std::unique_ptr<VtuValues>>& readers) {
+    std::vector<std::pair<std::string, int>> arrays;
+    for (const VtuArray& a : h.cell_data)  // a type the reader cannot read: 0 components, not carried
+        arrays.emplace_back(a.name, detail::vtk_type(a.type).bytes ? a.components : 0);
+    for (const detail::CarriedCellArray& carried :
+         detail::vtk_carried_cell_arrays(arrays, mesh_.cell_names, mesh_.dropped_cell_data))
+        for (const VtuArray& a : h.cell_data)
+            if (a.name == carried.name) {
+                readers.push_back(
+                    std::make_unique<VtuValues>(o_.input, h, a, h.cells * std::uint64_t(carried.components)));
+                break;
+            }
+    if (!readers.empty())
+        cells_ = std::make_unique<ScratchArray<CellValues>>(directory_, o_.input + " (cell values)", h.cells);
 }
 
 /// Each tetrahedron oriented, its nodes marked used and its key on the curve;
@@ -781,7 +881,13 @@ void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, 
                 const std::uint64_t node = s.corners[c];
                 local[c] = out.intern(node, [&] { return input_vertex(node); });
             }
-            out.add_tet(local, s.tags);
+            OriginTags tags;
+            tags.element = s.element;
+            tags.region = s.region;
+            tags.faces = s.faces;
+            tags.twins = s.twins;
+            if (cells_) tags.cells = cells_->at(s.index);
+            out.add_tet(local, tags);
         }
         out.end_chunk();
     }
@@ -810,24 +916,33 @@ void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTa
                                      ExternalSorter<SortedTet, CurveOrder>& sorted, std::set<std::uint32_t>& regions,
                                      std::set<std::uint32_t>& boundaries) {
     // The element map's cache has the share the faces' sort held.
-    if (element_of_) element_of_->set_cache(share_);
+    // The element map's and the $ElementData's caches have the share the
+    // faces' sort held.
+    if (element_of_) element_of_->set_cache(share_ / (1 + columns_.size()));
+    for (ElementDataColumn& column : columns_)
+        column.values->set_cache(share_ / (1 + columns_.size()));
+    if (!columns_.empty())
+        cells_ = std::make_unique<ScratchArray<CellValues>>(directory_, o_.input + " (cell values)", mesh_.tets);
+    std::unique_ptr<RunWriter<CellValues>> cell_writer;
+    if (!columns_.empty()) cell_writer = std::make_unique<RunWriter<CellValues>>(*cells_);
     FaceTag ft;
     bool have_tag = face_tags.next(ft);
     std::uint64_t t = 0;
     keyed.for_each_block<KeyedTet>([&](const KeyedTet* records, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i, ++t) {
-            SortedTet s{records[i].key, t, records[i].corners, {}};
-            s.tags.element = input_element(records[i].element);
-            s.tags.region = records[i].region;
-            if (s.tags.region) regions.insert(s.tags.region);
+            SortedTet s{records[i].key,    t, records[i].corners, input_element(records[i].element), {},
+                        records[i].region, 0};
+            if (s.region) regions.insert(s.region);
             for (; have_tag && ft.tet == t; have_tag = face_tags.next(ft)) {
-                s.tags.faces[ft.face] = ft.tag;
-                if (ft.twin) s.tags.twins = static_cast<std::uint8_t>(s.tags.twins | 1u << ft.face);
+                s.faces[ft.face] = ft.tag;
+                if (ft.twin) s.twins = static_cast<std::uint8_t>(s.twins | 1u << ft.face);
                 boundaries.insert(ft.tag);
             }
+            if (cell_writer) cell_writer->put(t, element_cells(records[i].element));
             sorted.push(s);
         }
     });
+    if (cell_writer) cell_writer->flush();
     sorted.finish();
 }
 
@@ -841,6 +956,8 @@ TetsHeader BoundedImport::header(const std::set<std::uint32_t>& regions, const s
     for (std::size_t a = 0; a < mesh_.field_names.size(); ++a)
         header.attribute_names[a] = mesh_.field_names[a];
     header.tag_names = detail::tag_list(mesh_.names, regions, boundaries);
+    header.cell_names = mesh_.cell_names;
+    report.cell_values = mesh_.cell_names;
     report.fields = mesh_.field_names;
     report.dropped_fields = mesh_.dropped_fields;
     report.dropped_cell_data = mesh_.dropped_cell_data;
@@ -869,8 +986,10 @@ ImportReport BoundedImport::run() {
     sort_along_curve(keyed, face_tags, sorted, regions, boundaries);
     const TetsHeader h = header(regions, boundaries, report);
     // The point data's caches share what the sorts no longer hold.
+    const std::size_t caches = point_data_.size() + (cells_ ? 1 : 0);
     for (PointData& d : point_data_)
-        d.values->set_cache(2 * share_ / point_data_.size());
+        d.values->set_cache(2 * share_ / caches);
+    if (cells_) cells_->set_cache(2 * share_ / caches);
     write_chunks(sorted, h, report);
     return report;
 }

@@ -186,6 +186,10 @@ struct RawMesh {
     std::vector<std::array<double, kMaxVertexAttributes>> fields;  ///< a node's values (empty: no fields)
     std::vector<std::string> dropped_fields;                       ///< beyond the values a vertex holds
     std::vector<std::string> dropped_cell_data;                    ///< cell arrays and element data not carried
+    /// Cell data: at most kMaxCellValues values a tetrahedron, named as
+    /// the fields are; a tetrahedron's values (empty: no cell data).
+    std::vector<std::string> cell_names;
+    std::vector<std::array<double, kMaxCellValues>> cell_values;
     std::vector<std::uint32_t> levels;                             ///< a node's level (empty: all 0)
 
     /// Room for `components` more values a node, named `name` (with .x, .y,
@@ -320,22 +324,10 @@ int vtk_corners(int type, std::uint64_t nodes) {
     return 0;
 }
 
-void drop_cell_data(std::vector<std::string>& dropped, const std::string& name) {
-    if (name != "element" && std::find(dropped.begin(), dropped.end(), name) == dropped.end()) dropped.push_back(name);
-}
-
 std::string vtk_region_array(const std::vector<std::string>& names) {
     for (const char* r : kVtkRegionArrays)
         if (std::find(names.begin(), names.end(), r) != names.end()) return r;
     return "";
-}
-
-std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names) {
-    const std::string region = vtk_region_array(names);
-    std::vector<std::string> dropped;
-    for (const std::string& name : names)
-        if (name != region) drop_cell_data(dropped, name);
-    return dropped;
 }
 
 std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name) {
@@ -451,21 +443,40 @@ DataHeader read_data_header(Source& src, const std::string& kind, std::uint64_t 
     return h;
 }
 
+/// A $ElementData section carried as cell values: its values by element
+/// tag, the first cell value they fill and their components.
+struct ElementColumn {
+    std::size_t first = 0;
+    int components = 1;
+    std::unordered_map<std::uint64_t, std::array<double, 3>> values;
+};
+
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element, the old-to-new map) into `element_of`,
-/// by element tag; any other is skipped.
+/// by element tag; one of 1 or 3 components that a cell has room for
+/// (detail::claim_element_data) into `columns`; any other is skipped.
 void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of,
-                       std::vector<std::string>& dropped) {
+                       std::vector<ElementColumn>& columns, RawMesh& mesh) {
     const DataHeader h = read_data_header(src, "$ElementData", src.data().size());
-    const bool kept = h.name == "element" && h.components == 1 && element_of.empty();
-    detail::drop_cell_data(dropped, h.name);
+    const bool is_element = h.name == "element" && h.components == 1 && element_of.empty();
+    const std::size_t first = mesh.cell_names.size();
+    const bool is_value =
+        !is_element && detail::claim_element_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components);
+    ElementColumn* column = nullptr;
+    if (is_value) column = &columns.emplace_back(ElementColumn{first, h.components, {}});
+    const std::string section = "$ElementData '" + h.name + "'";
     if (binary) src.end_line();
     for (std::uint64_t i = 0; i < h.count; ++i) {
         const std::uint64_t tag = binary ? static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"))
                                          : src.number<std::uint64_t>("element tag");
         for (int c = 0; c < h.components; ++c) {
             const double v = binary ? src.binary<double>("value") : src.number<double>("value");
-            if (!kept) continue;
+            if (column) {
+                if (!std::isfinite(v))
+                    src.fail(section + ": element " + std::to_string(tag) + " has a non-finite value", binary);
+                column->values[tag][std::size_t(c)] = v;
+            }
+            if (!is_element) continue;
             if (!(v >= 0 && v <= 9007199254740992.0 && v == std::floor(v)))
                 src.fail("$ElementData 'element': element " + std::to_string(tag) + " has " + std::to_string(v) +
                              ", not an element number",
@@ -474,6 +485,18 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
         }
     }
     if (binary) src.end_line();
+}
+
+/// Each tetrahedron's cell values from the $ElementData columns, by its
+/// element tag (0 where a section does not list it).
+void join_element_columns(const std::vector<ElementColumn>& columns, RawMesh& mesh) {
+    if (columns.empty()) return;
+    mesh.cell_values.assign(mesh.tets.size(), {});
+    for (const ElementColumn& column : columns)
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+            if (const auto it = column.values.find(mesh.tet_tags[t]); it != column.values.end())
+                for (int c = 0; c < column.components; ++c)
+                    mesh.cell_values[t][column.first + std::size_t(c)] = it->second[std::size_t(c)];
 }
 
 /// A $NodeData section (Gmsh 2.2 and 4.1 alike): its name, time and
@@ -533,6 +556,7 @@ void read_msh(Source& src, RawMesh& mesh) {
     NodeIndex nodes;
     EntityPhysicals physicals;
     std::unordered_map<std::uint64_t, std::uint64_t> element_of;  // $ElementData 'element', by element tag
+    std::vector<ElementColumn> columns;                           // the other $ElementData carried
     bool have_nodes = false, have_elements = false;
     while (!src.at_end()) {
         const std::string section = src.word();
@@ -545,7 +569,7 @@ void read_msh(Source& src, RawMesh& mesh) {
             read_node_data(src, binary, nodes, mesh);
             src.expect("$EndNodeData");
         } else if (section == "$ElementData") {
-            read_element_data(src, binary, element_of, mesh.dropped_cell_data);
+            read_element_data(src, binary, element_of, columns, mesh);
             src.expect("$EndElementData");
         } else if (section == "$Entities" && v4) {
             read_entities(src, binary, physicals);
@@ -729,6 +753,7 @@ void read_msh(Source& src, RawMesh& mesh) {
         }
     }
     if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
+    join_element_columns(columns, mesh);  // by the file's tags, before `element` renumbers them
     // A file export wrote names each element's input element: the leaves
     // of a refinement keep numbering the first input's elements.
     if (!element_of.empty())
@@ -1029,6 +1054,40 @@ void add_vtk_point_data(Source& src, const VtkGrid& g, RawMesh& mesh) {
     }
 }
 
+/// A VTK cell array carried: its components and values, cell by cell.
+struct CellArrayValues {
+    std::size_t components = 1;
+    std::vector<double> values;
+};
+
+/// The cell arrays import carries (detail::vtk_carried_cell_arrays), read
+/// and checked finite, in mesh.cell_names' order; the rest named in
+/// mesh.dropped_cell_data.
+std::vector<CellArrayValues> read_vtk_cell_values(Source& src, const VtkGrid& g, RawMesh& mesh) {
+    std::vector<CellArrayValues> arrays;
+    for (const detail::CarriedCellArray& a :
+         detail::vtk_carried_cell_arrays(g.cell_arrays, mesh.cell_names, mesh.dropped_cell_data)) {
+        CellArrayValues& out = arrays.emplace_back();
+        out.components = std::size_t(a.components);
+        out.values = g.cell_array(a.name, g.cells * out.components);
+        for (std::size_t i = 0; i < out.values.size(); ++i)
+            if (!std::isfinite(out.values[i]))
+                src.fail("cell array '" + a.name + "': cell " + std::to_string(i / out.components) +
+                         " has a non-finite value");
+    }
+    return arrays;
+}
+
+/// The values of VTK cell c in `arrays`, as the cell values of the
+/// tetrahedron added last.
+void add_cell_values(const std::vector<CellArrayValues>& arrays, std::uint64_t c, RawMesh& mesh) {
+    std::array<double, kMaxCellValues>& out = mesh.cell_values.emplace_back();
+    std::size_t k = 0;
+    for (const CellArrayValues& a : arrays)
+        for (std::size_t i = 0; i < a.components; ++i)
+            out[k++] = a.values[c * a.components + i];
+}
+
 /// Adds a VTK grid's points, point data, tetrahedra and tagged triangles:
 /// regions (and boundaries, on triangles) from the first integer cell array
 /// of a known name (tetstream's own export, meshio's, VTK's), element
@@ -1052,7 +1111,7 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
     std::vector<std::string> cell_names;
     for (const auto& a : g.cell_arrays)
         cell_names.push_back(a.first);
-    mesh.dropped_cell_data = detail::vtk_dropped_cell_arrays(cell_names);
+    const std::vector<CellArrayValues> carried = read_vtk_cell_values(src, g, mesh);
     std::vector<double> regions, elements;
     if (const std::string name = detail::vtk_region_array(cell_names); !name.empty()) {
         regions = g.cell_array(name, nc);
@@ -1082,6 +1141,7 @@ void add_vtk_grid(Source& src, const VtkGrid& g, RawMesh& mesh) {
             std::array<std::uint64_t, 4> v;
             corners(v);
             mesh.add_tet(v, element, region_of(c));
+            if (!carried.empty()) add_cell_values(carried, c, mesh);
             if (type != 10) mesh.high_order[detail::vtk_kind(type)] += 1;
         } else if (kept == 3 && region_of(c)) {
             std::array<std::uint64_t, 3> v;
@@ -1212,16 +1272,23 @@ void read_vtu(Source& src, RawMesh& mesh) {
         src.fail("the last offset, " + std::to_string(conn_count) + ", asks for more connectivity than the file holds");
     g.connectivity = read_array(cells, "connectivity", conn_count);
     // The arrays of <PointData> and <CellData>, read when asked for.
+    // A cell array of a type import cannot read (String) is listed with 0
+    // components: not carried, and named as such.
     auto arrays_of = [&](const char* section, const char* close, std::size_t& at) {
         std::vector<std::pair<std::string, int>> arrays;
         at = d.find(section, piece);
         if (at == std::string::npos) return arrays;
         const std::size_t open_end = d.find('>', at);
         const std::size_t end = d[open_end - 1] == '/' ? open_end : d.find(close, at);
+        const bool cell = std::string_view(section) == "<CellData";
         for (std::size_t a = d.find("<DataArray", at); a < end; a = d.find("<DataArray", a + 1)) {
             const std::string components = detail::xml_attribute_value(d, a, "NumberOfComponents");
-            arrays.emplace_back(detail::xml_attribute_value(d, a, "Name"),
-                                components.empty() ? 1 : std::atoi(components.c_str()));
+            const bool readable = detail::xml_attribute_value(d, a, "format") == "ascii" ||
+                                  detail::vtk_type(detail::xml_attribute_value(d, a, "type")).bytes > 0;
+            arrays.emplace_back(detail::xml_attribute_value(d, a, "Name"), cell && !readable ? 0
+                                                                           : components.empty()
+                                                                               ? 1
+                                                                               : std::atoi(components.c_str()));
         }
         return arrays;
     };
@@ -1329,6 +1396,10 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
         names->emplace_back(name, components);
         (*values)[name] = std::move(v);
     };
+    auto skip_metadata = [&] {  // VTK 9's array information: up to a blank line
+        const std::size_t blank = d.find("\n\n", src.pos);
+        src.pos = blank == std::string::npos ? d.size() : blank + 2;
+    };
     while (!src.at_end()) {
         const std::string keyword = src.word();
         if (keyword == "POINTS") {
@@ -1381,7 +1452,12 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
             src.word();  // the field's name
             const std::uint64_t arrays = count("an array count");
             for (std::uint64_t k = 0; k < arrays; ++k) {
-                const std::string name = legacy_name(src.word());
+                std::string word = src.word();
+                while (word == "METADATA") {  // VTK 9 writes one after each array of a FIELD
+                    skip_metadata();
+                    word = src.word();
+                }
+                const std::string name = legacy_name(word);
                 const auto components = src.number<int>("a component count");
                 const std::uint64_t n = count("a tuple count");
                 const std::string type = src.word();
@@ -1389,9 +1465,8 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
                 std::vector<double> v = legacy_values(src, binary, type, n * std::uint64_t(components), name);
                 if (values && n == tuples) keep(name, components, std::move(v));  // else field data: not a grid's
             }
-        } else if (keyword == "METADATA") {  // VTK 9's array information: up to a blank line
-            const std::size_t blank = d.find("\n\n", src.pos);
-            src.pos = blank == std::string::npos ? d.size() : blank + 2;
+        } else if (keyword == "METADATA") {
+            skip_metadata();
         } else if (keyword == "LOOKUP_TABLE") {
             src.word();
             const std::uint64_t n = count("a table size");
@@ -1434,6 +1509,7 @@ std::vector<OriginTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, I
     for (std::size_t t = 0; t < tags.size(); ++t) {
         tags[t].element = mesh.tet_tags[t];
         tags[t].region = mesh.tet_regions[t];
+        if (!mesh.cell_values.empty()) tags[t].cells = mesh.cell_values[t];
     }
     using Face = std::array<std::uint64_t, 3>;
     auto sorted = [](Face f) {
@@ -1510,18 +1586,62 @@ GmshDataHeader read_gmsh_data_header(const std::string& path, std::string data, 
     return read_data_header(src, kind, most);
 }
 
-bool claim_field(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
-                 int components) {
+namespace {
+/// claim_field's rule, for at most `most` values.
+bool claim_values(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                  int components, std::size_t most) {
     const std::size_t bytes = name.size() + (components == 3 ? 2 : 0);
     const bool taken = std::find(names.begin(), names.end(), components == 3 ? name + ".x" : name) != names.end();
-    if (names.size() + std::size_t(components) > kMaxVertexAttributes || (components != 1 && components != 3) ||
-        bytes > std::size_t(kMaxAttributeNameBytes) || taken) {
+    if (names.size() + std::size_t(components) > most || (components != 1 && components != 3) ||
+        bytes > std::size_t(kMaxAttributeNameBytes) || name.empty() || taken) {
         dropped.push_back(name);
         return false;
     }
     for (int c = 0; c < components; ++c)
         names.push_back(components == 1 ? name : name + "." + "xyz"[c]);
     return true;
+}
+}  // namespace
+
+bool claim_field(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                 int components) {
+    return claim_values(names, dropped, name, components, kMaxVertexAttributes);
+}
+
+bool claim_cell_values(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                       int components) {
+    if (name == "region" || name == "element") {  // the cell arrays export writes beside them
+        dropped.push_back(name);
+        return false;
+    }
+    return claim_values(names, dropped, name, components, kMaxCellValues);
+}
+
+bool claim_element_data(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                        int components) {
+    const bool seen = std::find(names.begin(), names.end(), name) != names.end() ||
+                      std::find(names.begin(), names.end(), name + ".x") != names.end() ||
+                      std::find(dropped.begin(), dropped.end(), name) != dropped.end();
+    return name != "element" && !seen && claim_cell_values(names, dropped, name, components);
+}
+
+std::vector<CarriedCellArray> vtk_carried_cell_arrays(const std::vector<std::pair<std::string, int>>& arrays,
+                                                      std::vector<std::string>& names,
+                                                      std::vector<std::string>& dropped) {
+    std::vector<std::string> all;
+    for (const auto& a : arrays)
+        all.push_back(a.first);
+    const std::string region = vtk_region_array(all);
+    std::vector<CarriedCellArray> carried;
+    for (std::size_t i = 0; i < arrays.size(); ++i) {
+        const auto& [name, components] = arrays[i];
+        if (name == region || name == "element") continue;
+        if (std::find(all.begin(), all.begin() + std::ptrdiff_t(i), name) != all.begin() + std::ptrdiff_t(i))
+            continue;  // VTK reads the first of a name
+        const std::size_t first = names.size();
+        if (claim_cell_values(names, dropped, name, components)) carried.push_back({name, components, first});
+    }
+    return carried;
 }
 
 std::string level_problem(double v, std::uint64_t node) {
@@ -1687,12 +1807,14 @@ ImportReport import_mesh(const ImportOptions& o) {
     header.generator = o.generator;
     header.tagged = true;
     header.tag_names = names;
+    header.cell_names = mesh.cell_names;
     header.attribute_count = static_cast<std::uint32_t>(mesh.field_names.size());
     for (std::size_t a = 0; a < mesh.field_names.size(); ++a)
         header.attribute_names[a] = mesh.field_names[a];
     report.fields = mesh.field_names;
     report.dropped_fields = mesh.dropped_fields;
     report.dropped_cell_data = mesh.dropped_cell_data;
+    report.cell_values = mesh.cell_names;
     report.levels = !mesh.levels.empty();
     MeshChunkWriter out(o.output, header, (order.size() + o.chunk_tets - 1) / o.chunk_tets, o.progress, "import");
     auto input_vertex = [&](std::uint64_t n) {

@@ -48,14 +48,34 @@ inline constexpr const char* kVtkRegionArrays[] = {"region", "gmsh:physical", "m
 /// The region array of a VTK grid whose cell arrays are `names`: the
 /// first of kVtkRegionArrays there is, or "" for none.
 std::string vtk_region_array(const std::vector<std::string>& names);
-/// Notes cell data import does not carry: `name` appended to `dropped`
-/// unless it is `element` (the input elements, carried) or already there
-/// (a later time step).
-void drop_cell_data(std::vector<std::string>& dropped, const std::string& name);
-/// The cell arrays of a VTK grid, by name in file order, that import does
-/// not carry: all but the region array (the first of kVtkRegionArrays
-/// present) and `element`.
-std::vector<std::string> vtk_dropped_cell_arrays(const std::vector<std::string>& names);
+/// Room for a cell data array of `components` (1 or 3) values named
+/// `name` among the cells' values (OriginTags::cells; NAME.x, .y, .z for
+/// three): appended to `names`, or false with `name` appended to
+/// `dropped` where a cell cannot hold it (claim_field's rules, at most
+/// kMaxCellValues values).
+bool claim_cell_values(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                       int components);
+/// Whether import carries a $ElementData section named `name` of
+/// `components` values as cell values: not `element` (the input elements,
+/// carried apart), not a name carried or dropped before (a later time
+/// step), and with room (claim_cell_values).
+bool claim_element_data(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
+                        int components);
+/// A VTK cell array import carries: its name, components, and the index of
+/// its first value among the cell values.
+struct CarriedCellArray {
+    std::string name;
+    int components = 1;
+    std::size_t first = 0;
+};
+/// The cell arrays of a VTK grid, (name, components) in file order (0
+/// components: a type import cannot read), that import carries as cell
+/// values: all but the region array (the first of kVtkRegionArrays there
+/// is), `element` and a repeated name, while they fit (claim_cell_values,
+/// which names the rest in `dropped`).
+std::vector<CarriedCellArray> vtk_carried_cell_arrays(const std::vector<std::pair<std::string, int>>& arrays,
+                                                      std::vector<std::string>& names,
+                                                      std::vector<std::string>& dropped);
 /// Value of attribute `name` in the XML tag that starts at byte `tag` of
 /// `data`, or "".
 std::string xml_attribute_value(const std::string& data, std::size_t tag, const std::string& name);

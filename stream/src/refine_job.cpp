@@ -254,6 +254,7 @@ TetsHeader PreparedRefineJob::header_for(const TetsReader& input) const {
     TetsHeader h = header_;
     h.tagged = input.header().tagged;
     h.tag_names = input.header().tag_names;
+    h.cell_names = input.header().cell_names;
     const AttributeLayout layout = attribute_layout(input);
     h.attribute_count = static_cast<std::uint32_t>(layout.names.size());
     for (std::size_t a = 0; a < layout.names.size(); ++a)

@@ -49,19 +49,47 @@ std::uint64_t chunk_checksum(const unsigned char* chunk, std::uint64_t payload_b
 }
 
 /// A tagged file's tag list, the block after its header: a u32 count, then
-/// per tag its dimension, tag and name's length (u32 each) and the name.
-std::vector<unsigned char> encode_tag_names(const std::vector<TagName>& names) {
+/// per tag its dimension, tag and name's length (u32 each) and the name;
+/// in 3.1, then a u32 count of cell values and each one's name's length
+/// (u32) and name.
+std::vector<unsigned char> encode_tag_names(const TetsHeader& h) {
     std::vector<unsigned char> out(4);
-    put<std::uint32_t>(out.data(), static_cast<std::uint32_t>(names.size()));
-    for (const TagName& n : names) {
+    const auto put_name = [&out](const std::string& name) {
         const std::size_t at = out.size();
-        out.resize(at + 12 + n.name.size());
+        out.resize(at + 4 + name.size());
+        put<std::uint32_t>(out.data() + at, static_cast<std::uint32_t>(name.size()));
+        std::memcpy(out.data() + at + 4, name.data(), name.size());
+    };
+    put<std::uint32_t>(out.data(), static_cast<std::uint32_t>(h.tag_names.size()));
+    for (const TagName& n : h.tag_names) {
+        const std::size_t at = out.size();
+        out.resize(at + 8);
         put<std::uint32_t>(out.data() + at, n.dimension);
         put<std::uint32_t>(out.data() + at + 4, n.tag);
-        put<std::uint32_t>(out.data() + at + 8, static_cast<std::uint32_t>(n.name.size()));
-        std::memcpy(out.data() + at + 12, n.name.data(), n.name.size());
+        put_name(n.name);
     }
+    if (h.cell_names.empty()) return out;
+    const std::size_t at = out.size();
+    out.resize(at + 4);
+    put<std::uint32_t>(out.data() + at, static_cast<std::uint32_t>(h.cell_names.size()));
+    for (const std::string& name : h.cell_names)
+        put_name(name);
     return out;
+}
+
+/// What is wrong with a file's cell value names, or "".
+std::string cell_names_fault(const std::vector<std::string>& names) {
+    if (names.size() > std::size_t(kMaxCellValues))
+        return std::to_string(names.size()) + " cell values (at most " + std::to_string(kMaxCellValues) + ")";
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        const std::string& n = names[i];
+        if (n.empty() || n.size() > std::size_t(kMaxAttributeNameBytes) || n.find('\0') != std::string::npos)
+            return "cell value " + std::to_string(i) + "'s name is empty, longer than " +
+                   std::to_string(kMaxAttributeNameBytes) + " bytes or holds a NUL";
+        if (std::find(names.begin(), names.begin() + std::ptrdiff_t(i), n) != names.begin() + std::ptrdiff_t(i))
+            return "cell value " + std::to_string(i) + "'s name '" + n + "' is repeated";
+    }
+    return {};
 }
 
 /// What is wrong with a tag list, or "".
@@ -86,7 +114,7 @@ void encode_header(const TetsHeader& h, unsigned char* out) {
     std::memset(out, 0, kFileHeaderBytes);
     std::memcpy(out, kFileMagic, 8);
     put<std::uint32_t>(out + 8, h.version_major);
-    put<std::uint32_t>(out + 12, kTetsVersionMinor);
+    put<std::uint32_t>(out + 12, h.version_minor);
     put<std::uint32_t>(out + 16, static_cast<std::uint32_t>(kFileHeaderBytes));
     put<std::uint32_t>(out + 20, static_cast<std::uint32_t>(h.kind));
     put<std::uint32_t>(out + 24, h.attribute_count);
@@ -99,7 +127,7 @@ void encode_header(const TetsHeader& h, unsigned char* out) {
                     std::min<std::size_t>(h.attribute_names[a].size(), kMaxAttributeNameBytes));
     std::memcpy(out + 168, h.generator.data(), std::min<std::size_t>(h.generator.size(), 191));
     if (h.version_major == kTetsTaggedVersionMajor) {
-        const std::vector<unsigned char> names = encode_tag_names(h.tag_names);
+        const std::vector<unsigned char> names = encode_tag_names(h);
         put<std::uint64_t>(out + 360, names.size());
         put<std::uint64_t>(out + 368, XXH3_64bits(names.data(), names.size()));
     }
@@ -181,15 +209,19 @@ TetsWriter::TetsWriter(std::string path, const TetsHeader& header) : path_(std::
         throw SettingError("format version 3 is the tagged format: a file without tags is version 1 or 2");
     if (header_.tagged) header_.version_major = kTetsTaggedVersionMajor;
     if (!header_.tagged) header_.tag_names.clear();
+    if (!header_.tagged && !header_.cell_names.empty())
+        throw SettingError(path_ + ": cell values need a tagged file (format 3.1)");
     if (const std::string fault = tag_names_fault(header_.tag_names); !fault.empty())
         throw SettingError(path_ + ": " + fault);
-    header_.version_minor = kTetsVersionMinor;
+    if (const std::string fault = cell_names_fault(header_.cell_names); !fault.empty())
+        throw SettingError(path_ + ": " + fault);
+    header_.version_minor = header_.cell_names.empty() ? kTetsVersionMinor : kTetsCellValuesVersionMinor;
     file_ = std::make_unique<AtomicOutputFile>(path_);
     unsigned char h[kFileHeaderBytes];
     encode_header(header_, h);
     write_bytes(h, sizeof h);
     if (header_.tagged) {
-        const std::vector<unsigned char> names = encode_tag_names(header_.tag_names);
+        const std::vector<unsigned char> names = encode_tag_names(header_);
         write_bytes(names.data(), names.size());
     }
     summary_.bbox_min = {INFINITY, INFINITY, INFINITY};
@@ -235,12 +267,15 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
             if (t.v[k] >= vc)
                 throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
                                    " of a chunk with " + std::to_string(vc));
+    const auto cells = static_cast<std::uint32_t>(header_.cell_names.size());
     if (header_.tagged)
-        if (const std::string fault = detail::origin_table_fault(chunk); !fault.empty())
+        if (const std::string fault = detail::origin_table_fault(chunk, cells); !fault.empty())
             throw SettingError(path_ + ": " + fault);
-    Buffer buf = take_buffer(kChunkHeaderBytes + detail::payload_most_bytes(header_.version_major, attributes, vc, tc));
+    Buffer buf =
+        take_buffer(kChunkHeaderBytes + detail::payload_most_bytes(header_.version_major, attributes, vc, tc, cells));
     unsigned char* h = buf.data.get();
-    const std::uint64_t payload = detail::encode_payload(header_.version_major, attributes, chunk, h + kChunkHeaderBytes);
+    const std::uint64_t payload =
+        detail::encode_payload(header_.version_major, attributes, chunk, h + kChunkHeaderBytes, cells);
     const std::size_t bytes = kChunkHeaderBytes + payload;
     std::memcpy(h, kChunkMagic, 4);
     put<std::uint32_t>(h + 4, attributes);
@@ -380,6 +415,8 @@ void TetsReader::open_dataset() {
             throw FormatError(part_file + ": its vertex attributes differ from " + parts_.front().path + "'s");
         } else if (h.tagged != header_.tagged || h.tag_names != header_.tag_names) {
             throw FormatError(part_file + ": its tags differ from " + parts_.front().path + "'s");
+        } else if (h.cell_names != header_.cell_names) {
+            throw FormatError(part_file + ": its cell values differ from " + parts_.front().path + "'s");
         }
         parts_.push_back({part_file, part.parts_.front().bytes, index_.size(), part.chunk_count(), h.version_major});
         index_.insert(index_.end(), part.index().begin(), part.index().end());
@@ -495,9 +532,11 @@ void TetsReader::open_file() {
         const std::uint64_t at = index_offset + k * kIndexEntryBytes;
         if (e.vertex_count > kMaxChunkVertices || e.tet_count > kMaxChunkTets)
             fail(where, at, "chunk counts exceed the limits");
+        const auto cells = static_cast<std::uint32_t>(header_.cell_names.size());
         const std::uint64_t least =
-            detail::payload_least_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count);
-        const std::uint64_t most = detail::payload_most_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count);
+            detail::payload_least_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count, cells);
+        const std::uint64_t most =
+            detail::payload_most_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count, cells);
         if (e.bytes < kChunkHeaderBytes || e.bytes - kChunkHeaderBytes < least || e.bytes - kChunkHeaderBytes > most)
             fail(where, at, "chunk size does not match its counts");
         if (e.offset < data_start || e.offset > index_offset || e.bytes > index_offset - e.offset)
@@ -544,9 +583,32 @@ std::uint64_t TetsReader::read_tag_names(std::uint64_t bytes, std::uint64_t chec
         n.name.assign(reinterpret_cast<const char*>(block.data() + p), length);
         p += length;
     }
-    if (p != bytes) fail("tag list", at + p, std::to_string(bytes - p) + " bytes are left after the last tag");
     if (const std::string fault = tag_names_fault(header_.tag_names); !fault.empty()) fail("tag list", at, fault);
+    if (header_.version_minor >= kTetsCellValuesVersionMinor) p = read_cell_names(block, p);
+    if (p != bytes) fail("tag list", at + p, std::to_string(bytes - p) + " bytes are left after the last tag");
     return bytes;
+}
+
+std::uint64_t TetsReader::read_cell_names(const std::vector<unsigned char>& block, std::uint64_t p) {
+    const std::uint64_t at = kFileHeaderBytes, bytes = block.size();
+    if (bytes - p < 4) fail("tag list", at + p, "truncated before the cell value names (format 3.1)");
+    const std::uint32_t count = get<std::uint32_t>(block.data() + p);
+    if (count == 0 || count > std::uint32_t(kMaxCellValues))
+        fail("tag list", at + p,
+             std::to_string(count) + " cell values (format 3.1: 1 to " + std::to_string(kMaxCellValues) + ")");
+    p += 4;
+    header_.cell_names.resize(count);
+    for (std::string& name : header_.cell_names) {
+        if (bytes - p < 4) fail("tag list", at + p, "truncated inside the cell value names");
+        const std::uint32_t length = get<std::uint32_t>(block.data() + p);
+        p += 4;
+        if (length > std::uint32_t(kMaxAttributeNameBytes) || length > bytes - p)
+            fail("tag list", at + p - 4, "a cell value's name runs past the list or is too long");
+        name.assign(reinterpret_cast<const char*>(block.data() + p), length);
+        p += length;
+    }
+    if (const std::string fault = cell_names_fault(header_.cell_names); !fault.empty()) fail("tag list", at, fault);
+    return p;
 }
 
 TetsReader::~TetsReader() = default;
@@ -607,7 +669,7 @@ void TetsReader::decode_chunk(std::uint64_t k, const std::vector<unsigned char>&
     out.tets.resize(e.tet_count);
     try {
         detail::decode_payload(part.version_major, header_.attribute_count, h + kChunkHeaderBytes,
-                               e.bytes - kChunkHeaderBytes, out);
+                               e.bytes - kChunkHeaderBytes, out, static_cast<std::uint32_t>(header_.cell_names.size()));
     } catch (const detail::PayloadError& error) {
         fail(e.offset + kChunkHeaderBytes + error.offset, error.what);
     }

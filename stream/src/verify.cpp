@@ -131,7 +131,8 @@ struct CoverageRun {
     bool tagged;
 };
 
-/// "element E, region R, faces a b c d" (and the twins, where any).
+/// "element E, region R, faces a b c d" (and the twins and the cell
+/// values, where any).
 std::string describe_tags(const OriginTags& t) {
     std::string text = "element ";
     text += std::to_string(t.element);
@@ -146,6 +147,14 @@ std::string describe_tags(const OriginTags& t) {
         text += " (shared: mask ";
         text += std::to_string(t.twins);
         text += ')';
+    }
+    if (std::any_of(t.cells.begin(), t.cells.end(), [](double v) { return v != 0; })) {
+        text += ", cell values";
+        for (const double v : t.cells) {
+            char value[32];
+            std::snprintf(value, sizeof value, " %.17g", v);
+            text += value;
+        }
     }
     return text;
 }

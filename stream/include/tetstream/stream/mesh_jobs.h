@@ -70,8 +70,11 @@ struct ImportReport {
     std::uint64_t duplicate_triangles = 0;      ///< a tagged triangle given again: the first tag kept
     std::vector<std::string> fields;            ///< point data carried: the vertices' attributes
     std::vector<std::string> dropped_fields;    ///< point data beyond what a vertex holds (4 values)
-    /// Cell arrays and $ElementData not carried: refinement carries each
-    /// cell's region and input element (the `element` array) only.
+    /// Cell data carried: the tetrahedra's cell values (TetsHeader::cell_names),
+    /// a vector as NAME.x, NAME.y, NAME.z.
+    std::vector<std::string> cell_values;
+    /// Cell arrays and $ElementData not carried: beyond the values a cell
+    /// holds (8), not of 1 or 3 components, or of a type not read.
     std::vector<std::string> dropped_cell_data;
     bool levels = false;                        ///< the file gave the vertices' levels
     TetsSummary summary;

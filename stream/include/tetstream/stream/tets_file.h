@@ -55,14 +55,20 @@ public:
 };
 
 /// Writers write version 2.0, or 3.0 for a tagged file (TetsHeader::tagged:
-/// 2.0 plus each chunk's origin table and the file's tag list); readers read
-/// 1.0, 2.0 and 3.0 (docs/format.md).
+/// 2.0 plus each chunk's origin table and the file's tag list), 3.1 for one
+/// whose origins carry cell values; readers read 1.0, 2.0, 3.0 and 3.1
+/// (docs/format.md).
 inline constexpr std::uint32_t kTetsVersionMajor = 2;
 inline constexpr std::uint32_t kTetsTaggedVersionMajor = 3;
 inline constexpr std::uint32_t kTetsVersionMinor = 0;
 inline constexpr std::uint32_t kTetsOldestVersionMajor = 1;
 inline constexpr std::uint32_t kTetsNewestVersionMajor = kTetsTaggedVersionMajor;
 inline constexpr int kMaxAttributeNameBytes = 31;
+/// A tagged file with cell values (TetsHeader::cell_names) is version 3.1:
+/// its tag list ends with their names and each origin entry holds them.
+inline constexpr std::uint32_t kTetsCellValuesVersionMinor = 1;
+/// Cell values an origin carries (the input's cell data, a vector as three).
+inline constexpr int kMaxCellValues = 8;
 
 /// Face code of a tetrahedron record: 4 bits per face (face i is opposite
 /// vertex i); the value is the face of the origin tetrahedron the face lies
@@ -101,6 +107,10 @@ struct TetsHeader {
     /// Every region and boundary tag the file uses, by (dimension, tag);
     /// tagged files only.
     std::vector<TagName> tag_names;
+    /// Tagged files: the names of the cell values every origin carries
+    /// (OriginTags::cells), at most kMaxCellValues, each 1 to
+    /// kMaxAttributeNameBytes bytes, distinct. Not empty: version 3.1.
+    std::vector<std::string> cell_names;
 };
 
 /// A tetrahedron record: chunk-local vertex indices (positively oriented),
@@ -126,6 +136,9 @@ struct OriginTags {
     /// Bit g: face g is tagged and shared with a second input tetrahedron
     /// (an interior surface), so that exports write it from one side only.
     std::uint8_t twins = 0;
+    /// The input cell's data: value i is named TetsHeader::cell_names[i];
+    /// finite; the values past the names' count are 0.
+    std::array<double, kMaxCellValues> cells{};
     friend bool operator==(const OriginTags&, const OriginTags&) = default;
 };
 
@@ -161,6 +174,7 @@ inline OriginTags inherited_tags(const OriginTags& o, std::uint16_t faces, std::
     t.origin = as_origin;
     t.region = o.region;
     t.element = o.element;
+    t.cells = o.cells;
     for (int f = 0; f < 4; ++f) {
         const unsigned code = faces >> (4 * f) & 0xFu;
         if (code > 3) continue;
@@ -324,6 +338,8 @@ private:
     void open_dataset();
     void open_part(std::size_t p);
     std::uint64_t read_tag_names(std::uint64_t bytes, std::uint64_t checksum);  ///< its bytes
+    /// 3.1's cell value names, from byte p of the tag list; returns the end.
+    std::uint64_t read_cell_names(const std::vector<unsigned char>& block, std::uint64_t p);
     std::size_t part_of(std::uint64_t k) const;
     [[noreturn]] void fail(const std::string& where, std::uint64_t offset, const std::string& what) const;
     void read_at(std::uint64_t offset, void* data, std::size_t n, const std::string& where);

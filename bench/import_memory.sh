@@ -18,6 +18,9 @@
 #    70: 2.06 million) under `ulimit -v 256000`: the in-memory import runs out
 #    of memory, the bounded one writes the unlimited import's file; then
 #    the same for the cube exported to .vtu.
+# 3. The same cube with point and cell data (kuhn_msh.py --data: three
+#    point fields, a level, four cell values from $ElementData), in memory
+#    and in 256, 64 and 32 MiB, as .msh and as `export` writes it to .vtu.
 # Work files go to a temporary directory, removed at exit.
 set -eu
 tetstream=$(realpath "${1:-build/ci/stream/tetstream}")
@@ -40,6 +43,14 @@ EOF
 digest() {
     "$tetstream" info "$1" | sed -n 's/.*content digest \([0-9a-f]*\).*/\1/p'
 }
+in_memory_and_bounded() {
+    echo "$1: $(stat -L -c %s "$1") bytes"
+    timed "in memory" "$tetstream" import "$1" -o memory.tets
+    for m in 256 64 32; do
+        timed "--memory-mib $m" "$tetstream" import "$1" -o "m$m.tets" --memory-mib "$m"
+    done
+    echo "digests: $(digest memory.tets) $(digest m256.tets) $(digest m64.tets) $(digest m32.tets)"
+}
 echo "import memory: $(nproc) cores, $(date -u +%Y-%m-%d)"
 if [ "$clmax" != none ]; then
 if [ -f "$clmax" ]; then
@@ -49,14 +60,6 @@ else
     echo "== gmsh box with a ball, -clmax $clmax"
     gmsh -3 -v 1 "$here/../tests/box_ball.geo" -clmax "$clmax" -format msh41 -bin -nt 1 -o ball.msh
 fi
-in_memory_and_bounded() {
-    echo "$1: $(stat -L -c %s "$1") bytes"
-    timed "in memory" "$tetstream" import "$1" -o memory.tets
-    for m in 256 64 32; do
-        timed "--memory-mib $m" "$tetstream" import "$1" -o "m$m.tets" --memory-mib "$m"
-    done
-    echo "digests: $(digest memory.tets) $(digest m256.tets) $(digest m64.tets) $(digest m32.tets)"
-}
 in_memory_and_bounded ball.msh
 "$tetstream" export memory.tets -o ball.vtu --quiet > /dev/null
 rm -f ball.msh memory.tets m*.tets
@@ -89,3 +92,10 @@ timed "in memory, unlimited" "$tetstream" import kuhn.vtu -o unlimited.tets
 timed "in memory, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.vtu -o limited.tets \"\$@\"" sh
 timed "--memory-mib 32, limited" sh -c "ulimit -v 256000 && exec '$tetstream' import kuhn.vtu -o bounded.tets --memory-mib 32 \"\$@\"" sh
 echo "digests: unlimited $(digest unlimited.tets), bounded $(digest bounded.tets); limited in memory: $(test -e limited.tets && echo written || echo 'no file')"
+rm -f kuhn.vtu unlimited.tets bounded.tets limited.tets
+echo "== Kuhn cube, $cells^3 x 6, with point and cell data"
+/usr/bin/python3 "$here/../tests/kuhn_msh.py" "$cells" kuhn_data.msh --data
+in_memory_and_bounded kuhn_data.msh
+"$tetstream" export memory.tets -o kuhn_data.vtu --quiet > /dev/null
+rm -f kuhn_data.msh memory.tets m*.tets
+in_memory_and_bounded kuhn_data.vtu

@@ -101,6 +101,7 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
                                        (dir / "fields.vtu").string()};
     for (const std::string& vtu : vtu_rewrites(dir, "ball.vtu"))
         meshes.push_back(vtu);
+    std::size_t cell_data_seen = 0;
     for (const std::string& msh : meshes) {
         INFO(msh);
         const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
@@ -121,12 +122,17 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
         CHECK(bounded.other_cell_kinds == memory.other_cell_kinds);
         CHECK(bounded.fields == memory.fields);
         CHECK(bounded.dropped_fields == memory.dropped_fields);
+        CHECK(bounded.cell_values == memory.cell_values);
         CHECK(bounded.dropped_cell_data == memory.dropped_cell_data);
         CHECK(bounded.levels == memory.levels);
         CHECK(memory.boundary_triangles > 0);
+        cell_data_seen += !memory.cell_values.empty();
         // The scratch files were unlinked when made.
         CHECK(test::files_named(dir, "scratch") == 0);
     }
+    // Cell values from $ElementData (the cube's) and from cell arrays (the
+    // ball's: gmsh:geometrical and linear_field_vtu.py's, each rewrite).
+    CHECK(cell_data_seen >= 6);
 }
 
 // ASan and TSan reserve terabytes of address space: no `ulimit -v` there.

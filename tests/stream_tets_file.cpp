@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <set>
 
 #include "chunk_payload.h"
 #include "stream_check.h"
@@ -320,6 +321,41 @@ TEST_CASE("tets_file: version 2 payloads hold every field bit for bit, in their 
                 CHECK(payload.size() <= detail::payload_most_bytes(major, attributes, c.vertices.size(), 500));
                 require_same_content(decode(major, attributes, payload, c.vertices.size(), 500), c, attributes);
             }
+        }
+}
+
+TEST_CASE("tets_file: version 3 origin tables with 0 to 8 cell values round-trip within their byte bounds",
+          "[stream][tets_file][tags]") {
+    for (std::uint32_t cells = 0; cells <= std::uint32_t(kMaxCellValues); ++cells)
+        for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+            INFO("cells " << cells << " seed " << seed);
+            ChunkData c = random_chunk(seed, 200, 300);
+            std::set<std::uint32_t> origins;
+            for (const TetRecord& t : c.tets)
+                origins.insert(t.origin);
+            for (const std::uint32_t o : origins) {  // the largest fields there are
+                OriginTags e;
+                e.origin = o;
+                e.region = 0x7FFFFFFF;
+                e.element = ~std::uint64_t(0) - o;
+                e.faces = {0x7FFFFFFF, 1, 0, 0x7FFFFFFF};
+                e.twins = 9;
+                for (std::uint32_t v = 0; v < cells; ++v)
+                    e.cells[v] = double(o) / 3 - double(v) * 1e300;
+                c.origins.push_back(e);
+            }
+            std::vector<unsigned char> payload(detail::payload_most_bytes(3, 1, c.vertices.size(), 300, cells));
+            payload.resize(detail::encode_payload(3, 1, c, payload.data(), cells));
+            CHECK(payload.size() >= detail::payload_least_bytes(3, 1, c.vertices.size(), 300, cells));
+            ChunkData back;
+            back.vertices.resize(c.vertices.size());
+            back.tets.resize(300);
+            detail::decode_payload(3, 1, payload.data(), payload.size(), back, cells);
+            CHECK(back.origins == c.origins);
+            // Read with one value fewer or more, the payload does not add up.
+            if (cells > 0)
+                CHECK_THROWS_AS(detail::decode_payload(3, 1, payload.data(), payload.size(), back, cells - 1),
+                                detail::PayloadError);
         }
 }
 

@@ -7,8 +7,10 @@
 // its place in the file by a reader of its own, side by side, decoding
 // base64 and inflating zlib blocks as it goes). Node coordinates, and each
 // $NodeData section's or point array's values, go to scratch arrays by
-// node; the $ElementData element map to one by element tag; tetrahedra and
-// tagged triangles to scratch files. Every tetrahedron's corners are then fetched through a
+// node; the $ElementData element map and each $ElementData carried to one
+// by element tag; the cell values (a .vtu's cell arrays, the $ElementData
+// carried) to one by tetrahedron, fetched as the chunks are cut; tetrahedra
+// and tagged triangles to scratch files. Every tetrahedron's corners are then fetched through a
 // bounded cache of node blocks (Gmsh's node order is spatially coherent),
 // checked and oriented by the in-memory import's rule, and keyed by its
 // centroid on the Hilbert curve. Boundary tags come from a sort-merge join
@@ -218,6 +220,15 @@ struct CurveOrder {
         return std::tie(a.key, a.index) < std::tie(b.key, b.index);
     }
 };
+struct SortedCells {  // a tetrahedron's cell values, sorted beside its SortedTet
+    std::uint64_t key, index;
+    std::array<double, kMaxCellValues> values;
+};
+struct CellsCurveOrder {
+    bool operator()(const SortedCells& a, const SortedCells& b) const {
+        return std::tie(a.key, a.index) < std::tie(b.key, b.index);
+    }
+};
 
 Corners3 ascending(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
     Corners3 t{{a, b, c}};
@@ -236,6 +247,32 @@ struct ReadMesh {
 };
 
 using CellValues = std::array<double, kMaxCellValues>;
+
+/// A .vtu's tetrahedra's cell values by their place in the file: `values`
+/// doubles a tetrahedron on disk (not kMaxCellValues), written in order
+/// (flush() after the last) as the cells are read, read back in order as
+/// the tetrahedra go onto the curve.
+class CellValueStore {
+public:
+    CellValueStore(const std::string& directory, const std::string& label, std::uint64_t tets, std::size_t values)
+        : array_(directory, label, tets * values), values_(values), writer_(array_) {}
+    void put(std::uint64_t tet, const CellValues& v) {
+        for (std::size_t i = 0; i < values_; ++i)
+            writer_.put(tet * values_ + i, v[i]);
+    }
+    void flush() { writer_.flush(); }
+    CellValues at(std::uint64_t tet) {
+        CellValues v{};
+        for (std::size_t i = 0; i < values_; ++i)
+            v[i] = array_.at(tet * values_ + i);
+        return v;
+    }
+
+private:
+    ScratchArray<double> array_;
+    std::size_t values_;
+    RunWriter<double> writer_;
+};
 
 /// An $ElementData section carried as cell values: its values by element
 /// tag, and the first cell value they fill.
@@ -320,11 +357,13 @@ private:
     void sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags,
                           ExternalSorter<SortedTet, CurveOrder>& sorted, std::set<std::uint32_t>& regions,
                           std::set<std::uint32_t>& boundaries);
+    CellValues cells_of(std::uint64_t tet, std::uint64_t element);
     TetsHeader header(const std::set<std::uint32_t>& regions, const std::set<std::uint32_t>& boundaries,
                       ImportReport& report) const;
     void join_faces(ExternalSorter<FaceRecord, FaceOrder>& faces, ExternalSorter<FaceTag, FaceTagOrder>& tags,
                     ImportReport& report);
     void write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, const TetsHeader& header, ImportReport& report);
+    using CellSorter = ExternalSorter<SortedCells, CellsCurveOrder>;
 
     const ImportOptions& o_;
     std::string directory_;
@@ -337,7 +376,8 @@ private:
     std::vector<PointData> point_data_;
     std::unique_ptr<ScratchArray<std::uint64_t>> element_of_;  // by element tag: 1 + the element named, 0 none
     std::vector<ElementDataColumn> columns_;                   // the $ElementData carried
-    std::unique_ptr<ScratchArray<CellValues>> cells_;          // by tetrahedron, in file order
+    std::unique_ptr<CellValueStore> cells_;                    // a .vtu's, by tetrahedron, in file order
+    std::unique_ptr<CellSorter> sorted_cells_;                 // every mesh's with cell data, on the curve
     std::unique_ptr<NodeBits> bits_;
     detail::Spool tets_;
     std::unique_ptr<ExternalSorter<TriangleRecord, TriangleOrder>> triangles_;
@@ -598,6 +638,12 @@ std::uint64_t BoundedImport::input_element(std::uint64_t element) {
     return named ? named - 1 : element;
 }
 
+/// Tetrahedron `tet`'s cell values, read in file order: a .vtu's, or what
+/// $ElementData gives its element tag `element`.
+CellValues BoundedImport::cells_of(std::uint64_t tet, std::uint64_t element) {
+    return cells_ ? cells_->at(tet) : element_cells(element);
+}
+
 /// The cell values $ElementData gives element tag `element` (0 where a
 /// section does not list it).
 CellValues BoundedImport::element_cells(std::uint64_t element) {
@@ -738,8 +784,6 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
         cell_names.push_back(a.name);
     std::vector<std::unique_ptr<VtuValues>> values;
     read_vtu_cell_values(h, values);
-    std::unique_ptr<RunWriter<CellValues>> cell_writer;
-    if (cells_) cell_writer = std::make_unique<RunWriter<CellValues>>(*cells_);
     std::unique_ptr<VtuValues> regions, elements;
     const std::string region_name = detail::vtk_region_array(cell_names);
     for (const VtuArray& a : h.cell_data) {
@@ -770,7 +814,7 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
                     values[k]->fail(value_at, "(cell array): cell " + std::to_string(c) + " has a non-finite value");
             }
         if (kept == 4) {
-            if (cell_writer) cell_writer->put(mesh_.tets, cell);
+            if (cells_) cells_->put(mesh_.tets, cell);
             tets_.put(FileTet{v, element, region});
             ++mesh_.tets;
         } else if (kept == 3 && region) {
@@ -784,7 +828,7 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
     if (start != connectivity.count())
         connectivity.fail(connectivity.offset(), "has the wrong size: " + std::to_string(connectivity.count()) +
                                                      " values, the last offset is " + std::to_string(start));
-    if (cell_writer) cell_writer->flush();
+    if (cells_) cells_->flush();
 }
 
 /// The cell arrays carried (detail::vtk_carried_cell_arrays: the in-memory
@@ -803,7 +847,8 @@ void BoundedImport::read_vtu_cell_values(const VtuHead& h, std::vector<std::uniq
                 break;
             }
     if (!readers.empty())
-        cells_ = std::make_unique<ScratchArray<CellValues>>(directory_, o_.input + " (cell values)", h.cells);
+        cells_ =
+            std::make_unique<CellValueStore>(directory_, o_.input + " (cell values)", h.cells, mesh_.cell_names.size());
 }
 
 /// Each tetrahedron oriented, its nodes marked used and its key on the curve;
@@ -886,7 +931,12 @@ void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, 
             tags.region = s.region;
             tags.faces = s.faces;
             tags.twins = s.twins;
-            if (cells_) tags.cells = cells_->at(s.index);
+            if (sorted_cells_) {
+                SortedCells cells;
+                if (!sorted_cells_->next(cells) || cells.index != s.index)
+                    throw IoError(o_.input + ": the cell values' sort lost its place (a scratch file changed?)");
+                tags.cells = cells.values;
+            }
             out.add_tet(local, tags);
         }
         out.end_chunk();
@@ -917,14 +967,14 @@ void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTa
                                      std::set<std::uint32_t>& boundaries) {
     // The element map's cache has the share the faces' sort held.
     // The element map's and the $ElementData's caches have the share the
-    // faces' sort held.
-    if (element_of_) element_of_->set_cache(share_ / (1 + columns_.size()));
+    // faces' sort held, halved where the cell values have a sort of their
+    // own: so they follow the curve without a read out of order.
+    const bool cells = !mesh_.cell_names.empty();
+    const std::size_t caches = cells ? share_ / 2 : share_;
+    if (element_of_) element_of_->set_cache(caches / (1 + columns_.size()));
     for (ElementDataColumn& column : columns_)
-        column.values->set_cache(share_ / (1 + columns_.size()));
-    if (!columns_.empty())
-        cells_ = std::make_unique<ScratchArray<CellValues>>(directory_, o_.input + " (cell values)", mesh_.tets);
-    std::unique_ptr<RunWriter<CellValues>> cell_writer;
-    if (!columns_.empty()) cell_writer = std::make_unique<RunWriter<CellValues>>(*cells_);
+        column.values->set_cache(caches / (1 + columns_.size()));
+    if (cells) sorted_cells_ = std::make_unique<CellSorter>(directory_, o_.input + " (cell values)", share_ / 2);
     FaceTag ft;
     bool have_tag = face_tags.next(ft);
     std::uint64_t t = 0;
@@ -938,12 +988,13 @@ void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTa
                 if (ft.twin) s.twins = static_cast<std::uint8_t>(s.twins | 1u << ft.face);
                 boundaries.insert(ft.tag);
             }
-            if (cell_writer) cell_writer->put(t, element_cells(records[i].element));
+            if (cells) sorted_cells_->push({s.key, t, cells_of(t, records[i].element)});
             sorted.push(s);
         }
     });
-    if (cell_writer) cell_writer->flush();
     sorted.finish();
+    if (cells) sorted_cells_->finish();
+    cells_.reset();
 }
 
 /// The output's header: its fields and tags (and the report's).
@@ -986,10 +1037,10 @@ ImportReport BoundedImport::run() {
     sort_along_curve(keyed, face_tags, sorted, regions, boundaries);
     const TetsHeader h = header(regions, boundaries, report);
     // The point data's caches share what the sorts no longer hold.
-    const std::size_t caches = point_data_.size() + (cells_ ? 1 : 0);
+    // (less the half share the cell values' merge holds).
+    const std::size_t point_share = 2 * share_ - (sorted_cells_ ? share_ / 2 : 0);
     for (PointData& d : point_data_)
-        d.values->set_cache(2 * share_ / caches);
-    if (cells_) cells_->set_cache(2 * share_ / caches);
+        d.values->set_cache(point_share / point_data_.size());
     write_chunks(sorted, h, report);
     return report;
 }

@@ -52,7 +52,8 @@ std::string vtk_region_array(const std::vector<std::string>& names);
 /// `name` among the cells' values (OriginTags::cells; NAME.x, .y, .z for
 /// three): appended to `names`, or false with `name` appended to
 /// `dropped` where a cell cannot hold it (claim_field's rules, at most
-/// kMaxCellValues values).
+/// kMaxCellValues values) or where it is named `region` or `element`, the
+/// cell arrays export writes beside the cell values.
 bool claim_cell_values(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
                        int components);
 /// Whether import carries a $ElementData section named `name` of

@@ -443,12 +443,13 @@ DataHeader read_data_header(Source& src, const std::string& kind, std::uint64_t 
     return h;
 }
 
-/// A $ElementData section carried as cell values: its values by element
-/// tag, the first cell value they fill and their components.
+/// A $ElementData section carried as cell values: its values with their
+/// element tags, as read, the first cell value they fill and their
+/// components.
 struct ElementColumn {
     std::size_t first = 0;
     int components = 1;
-    std::unordered_map<std::uint64_t, std::array<double, 3>> values;
+    std::vector<std::pair<std::uint64_t, std::array<double, 3>>> values;
 };
 
 /// An $ElementData section: the one named `element` (what export writes:
@@ -469,12 +470,13 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
     for (std::uint64_t i = 0; i < h.count; ++i) {
         const std::uint64_t tag = binary ? static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"))
                                          : src.number<std::uint64_t>("element tag");
+        if (column) column->values.push_back({tag, {}});
         for (int c = 0; c < h.components; ++c) {
             const double v = binary ? src.binary<double>("value") : src.number<double>("value");
             if (column) {
                 if (!std::isfinite(v))
                     src.fail(section + ": element " + std::to_string(tag) + " has a non-finite value", binary);
-                column->values[tag][std::size_t(c)] = v;
+                column->values.back().second[std::size_t(c)] = v;
             }
             if (!is_element) continue;
             if (!(v >= 0 && v <= 9007199254740992.0 && v == std::floor(v)))
@@ -488,15 +490,24 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
 }
 
 /// Each tetrahedron's cell values from the $ElementData columns, by its
-/// element tag (0 where a section does not list it).
-void join_element_columns(const std::vector<ElementColumn>& columns, RawMesh& mesh) {
+/// element tag (0 where a section does not list it; a tag listed twice,
+/// its last values).
+void join_element_columns(std::vector<ElementColumn>& columns, RawMesh& mesh) {
     if (columns.empty()) return;
     mesh.cell_values.assign(mesh.tets.size(), {});
-    for (const ElementColumn& column : columns)
-        for (std::size_t t = 0; t < mesh.tets.size(); ++t)
-            if (const auto it = column.values.find(mesh.tet_tags[t]); it != column.values.end())
-                for (int c = 0; c < column.components; ++c)
-                    mesh.cell_values[t][column.first + std::size_t(c)] = it->second[std::size_t(c)];
+    const auto by_tag = [](const auto& a, const auto& b) { return a.first < b.first; };
+    for (ElementColumn& column : columns) {
+        auto& values = column.values;
+        std::stable_sort(values.begin(), values.end(), by_tag);
+        for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+            auto it = std::upper_bound(values.begin(), values.end(),
+                                       std::make_pair(mesh.tet_tags[t], std::array<double, 3>{}), by_tag);
+            if (it == values.begin() || (--it)->first != mesh.tet_tags[t]) continue;
+            for (int c = 0; c < column.components; ++c)
+                mesh.cell_values[t][column.first + std::size_t(c)] = it->second[std::size_t(c)];
+        }
+        values = {};
+    }
 }
 
 /// A $NodeData section (Gmsh 2.2 and 4.1 alike): its name, time and

@@ -21,13 +21,14 @@ cp "$w/one.tets" "$w/chunks.tets" "$w/leaves.tets" "$out/tets_reader/"
 "$tetstream" refine "$w/tagged.tets" -o "$w/tagged_leaves.tets" --min-length 0.4 --quiet >/dev/null
 cp "$w/tagged.tets" "$w/tagged_leaves.tets" "$out/tets_reader/"
 # The first chunk's payload of a file, as fuzz_payload.cpp takes it: a byte
-# (bit 0: version 2, with bit 4 version 3; bits 1..3: attributes), V and T
-# as u16, the payload. A tagged file's first chunk follows its tag list.
-payload_seed() {  # FILE ATTRIBUTES OUT [TAGGED]
+# (bit 0: version 2, with bit 4 version 3; bits 1..3: attributes; bits 5..7:
+# cell values), V and T as u16, the payload. A tagged file's first chunk
+# follows its tag list.
+payload_seed() {  # FILE ATTRIBUTES OUT [TAGGED [CELL_VALUES]]
   local v t p at=512 version=1
   if [ -n "${4:-}" ]; then
     at=$((512 + $(od -An -t u8 -j 360 -N 8 "$1" | tr -d ' ')))
-    version=17
+    version=$((17 | ${5:-0} << 5))
   fi
   v=$(od -An -t u8 -j $((at + 8)) -N 8 "$1" | tr -d ' ')
   t=$(od -An -t u8 -j $((at + 16)) -N 8 "$1" | tr -d ' ')
@@ -40,6 +41,13 @@ payload_seed "$w/chunks.tets" 0 "$out/payload/chunk"
 payload_seed "$w/leaves.tets" 1 "$out/payload/leaves"
 payload_seed "$w/tagged.tets" 0 "$out/payload/tagged" tagged
 payload_seed "$w/tagged_leaves.tets" 1 "$out/payload/tagged_leaves" tagged
+# Cell values (format 3.1): the Kuhn cube with point data and four values
+# from $ElementData, as imported and exported to .vtu.
+/usr/bin/python3 "$(dirname "$0")/../kuhn_msh.py" 2 "$w/cells.msh" --data
+"$tetstream" import "$w/cells.msh" -o "$w/cells.tets" --quiet >/dev/null
+"$tetstream" export "$w/cells.tets" -o "$w/cells.vtu" --quiet >/dev/null
+cp "$w/cells.tets" "$out/tets_reader/"
+payload_seed "$w/cells.tets" 4 "$out/payload/cells" tagged 4
 "$tetstream" export "$w/one.tets" -o "$w/one.msh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.mesh" --quiet >/dev/null
 "$tetstream" export "$w/one.tets" -o "$w/one.vtu" --quiet >/dev/null
@@ -62,6 +70,9 @@ write('_base64.vtu', lambda w: None)
 write('_inline.vtu', lambda w: w.SetDataModeToBinary())" "$w/kuhn.vtu" "$w/kuhn"
 for v in zlib base64 inline; do
     { printf '\x06'; cat "$w/kuhn_$v.vtu"; } >"$out/import/bounded_$v.vtu"
+done
+for f in cells.msh:0 cells.msh:5 cells.vtu:2 cells.vtu:6; do
+    { printf "\\x0${f#*:}"; cat "$w/${f%:*}"; } >"$out/import/data_${f%.*}_${f#*:}"
 done
 { printf '\x01'; cat "$w/one.mesh"; } >"$out/import/ascii.mesh"
 { printf '\x02'; cat "$w/one.vtu"; } >"$out/import/raw.vtu"

@@ -56,10 +56,12 @@ std::string describe(const std::string& path, bool check_chunks) {
                 }
             out << (any ? "" : "none") << "\n";
         }
-        out << "  cell values    " << h.cell_names.size();
+        out << "  cell values    ";
+        if (h.cell_names.empty()) out << "none";
         for (std::size_t i = 0; i < h.cell_names.size(); ++i)
-            out << (i ? ", " : " (") << h.cell_names[i] << (i + 1 == h.cell_names.size() ? ")" : "");
-        out << (h.cell_names.empty() ? "" : ", the input cell's, on every tetrahedron") << "\n";
+            out << (i ? ", " : std::to_string(h.cell_names.size()) + " (") << h.cell_names[i]
+                << (i + 1 == h.cell_names.size() ? "), the input cell's, on every tetrahedron" : "");
+        out << "\n";
         out << "  provenance     every tetrahedron names the input element it came from\n";
     }
     out << "  content digest " << hex_digest(s.digest) << "\n";

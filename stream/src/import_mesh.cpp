@@ -1509,18 +1509,26 @@ void read_legacy_vtk(Source& src, RawMesh& mesh) {
     add_vtk_grid(src, g, mesh);
 }
 
+/// What tag_tetrahedra gives each tetrahedron: OriginTags but the cell
+/// values, which stay in RawMesh::cell_values (the mesh is in memory once).
+struct TetTags {
+    std::uint64_t element = 0;
+    std::uint32_t region = 0;
+    std::array<std::uint32_t, 4> faces{};
+    std::uint8_t twins = 0;
+};
+
 /// The origin tags of every tetrahedron: its element and region, and each
 /// face's boundary tag from the tagged triangles that lie on it. A
 /// triangle on two tetrahedra's faces is an interior surface (both faces
 /// get the tag and a twin bit, so that an export writes it once); one on no
 /// face is counted and dropped; one on more than two faces, or a face two
 /// triangles tag, cannot happen in a conforming mesh and is refused.
-std::vector<OriginTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, ImportReport& report) {
-    std::vector<OriginTags> tags(mesh.tets.size());
+std::vector<TetTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, ImportReport& report) {
+    std::vector<TetTags> tags(mesh.tets.size());
     for (std::size_t t = 0; t < tags.size(); ++t) {
         tags[t].element = mesh.tet_tags[t];
         tags[t].region = mesh.tet_regions[t];
-        if (!mesh.cell_values.empty()) tags[t].cells = mesh.cell_values[t];
     }
     using Face = std::array<std::uint64_t, 3>;
     auto sorted = [](Face f) {
@@ -1566,9 +1574,9 @@ std::vector<OriginTags> tag_tetrahedra(const Source& src, const RawMesh& mesh, I
 }
 
 /// Every tag the mesh uses and every name it gives.
-std::vector<TagName> tag_list(const RawMesh& mesh, const std::vector<OriginTags>& tags) {
+std::vector<TagName> tag_list(const RawMesh& mesh, const std::vector<TetTags>& tags) {
     std::set<std::uint32_t> regions, boundaries;
-    for (const OriginTags& t : tags) {
+    for (const TetTags& t : tags) {
         if (t.region) regions.insert(t.region);
         for (const std::uint32_t f : t.faces)
             if (f) boundaries.insert(f);
@@ -1810,7 +1818,7 @@ ImportReport import_mesh(const ImportOptions& o) {
     }
     std::sort(order.begin(), order.end());
 
-    const std::vector<OriginTags> tags = tag_tetrahedra(Source::named(o.input), mesh, report);
+    const std::vector<TetTags> tags = tag_tetrahedra(Source::named(o.input), mesh, report);
     const std::vector<TagName> names = tag_list(mesh, tags);
     for (const TagName& n : names)
         (n.dimension == 3 ? report.regions : report.boundaries) += 1;
@@ -1841,7 +1849,14 @@ ImportReport import_mesh(const ImportOptions& o) {
             std::array<std::uint32_t, 4> local{};
             for (int c = 0; c < 4; ++c)
                 local[c] = out.intern(v[c], [&] { return input_vertex(v[c]); });
-            out.add_tet(local, tags[order[i].second]);
+            const std::size_t t = order[i].second;
+            OriginTags origin;
+            origin.element = tags[t].element;
+            origin.region = tags[t].region;
+            origin.faces = tags[t].faces;
+            origin.twins = tags[t].twins;
+            if (!mesh.cell_values.empty()) origin.cells = mesh.cell_values[t];
+            out.add_tet(local, origin);
         }
         out.end_chunk();
     }

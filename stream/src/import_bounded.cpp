@@ -530,9 +530,7 @@ detail::GmshDataHeader BoundedImport::read_data_header(StreamReader& in, const s
 void BoundedImport::read_node_data(StreamReader& in) {
     const detail::GmshDataHeader h = read_data_header(in, "$NodeData");
     const std::string section = "$NodeData '" + h.name + "'";
-    const auto& names = mesh_.field_names;
-    bool seen = std::find(names.begin(), names.end(), h.name) != names.end() ||
-                std::find(names.begin(), names.end(), h.name + ".x") != names.end();
+    bool seen = detail::holds_array(mesh_.field_names, h.name);
     for (const PointData& d : point_data_)
         seen = seen || (d.level && h.name == "level");
     const bool is_level = h.name == "level" && h.components == 1;

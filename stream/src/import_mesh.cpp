@@ -520,10 +520,7 @@ void read_node_data(Source& src, bool binary, const NodeIndex& nodes, RawMesh& m
     const int components = h.components;
     const std::uint64_t count = h.count;
     const std::string section = "$NodeData '" + name + "'";
-    const bool seen =
-        std::find(mesh.field_names.begin(), mesh.field_names.end(), name) != mesh.field_names.end() ||
-        std::find(mesh.field_names.begin(), mesh.field_names.end(), name + ".x") != mesh.field_names.end() ||
-        (name == "level" && !mesh.levels.empty());
+    const bool seen = detail::holds_array(mesh.field_names, name) || (name == "level" && !mesh.levels.empty());
     const bool is_level = name == "level" && components == 1;
     const std::size_t first = mesh.field_names.size();
     const bool kept = !seen && (is_level || mesh.add_field(name, components));
@@ -1636,11 +1633,14 @@ bool claim_cell_values(std::vector<std::string>& names, std::vector<std::string>
     return claim_values(names, dropped, name, components, kMaxCellValues);
 }
 
+bool holds_array(const std::vector<std::string>& names, const std::string& name) {
+    return std::find(names.begin(), names.end(), name) != names.end() ||
+           std::find(names.begin(), names.end(), name + ".x") != names.end();
+}
+
 bool claim_element_data(std::vector<std::string>& names, std::vector<std::string>& dropped, const std::string& name,
                         int components) {
-    const bool seen = std::find(names.begin(), names.end(), name) != names.end() ||
-                      std::find(names.begin(), names.end(), name + ".x") != names.end() ||
-                      std::find(dropped.begin(), dropped.end(), name) != dropped.end();
+    const bool seen = holds_array(names, name) || std::find(dropped.begin(), dropped.end(), name) != dropped.end();
     return name != "element" && !seen && claim_cell_values(names, dropped, name, components);
 }
 

@@ -48,6 +48,9 @@ inline constexpr const char* kVtkRegionArrays[] = {"region", "gmsh:physical", "m
 /// The region array of a VTK grid whose cell arrays are `names`: the
 /// first of kVtkRegionArrays there is, or "" for none.
 std::string vtk_region_array(const std::vector<std::string>& names);
+/// Whether `names` (attribute or cell value names) holds the array `name`
+/// already: NAME, or NAME.x for a vector (a later time step of a section).
+bool holds_array(const std::vector<std::string>& names, const std::string& name);
 /// Room for a cell data array of `components` (1 or 3) values named
 /// `name` among the cells' values (OriginTags::cells; NAME.x, .y, .z for
 /// three): appended to `names`, or false with `name` appended to

@@ -271,7 +271,7 @@ void decode_origins(Cursor& at, std::uint32_t cells, ChunkData& out) {
         }
         previous = o.origin;
     }
-    if (const std::string fault = origin_table_fault(out, cells); !fault.empty()) at.fail(fault);
+    if (const std::string fault = origin_table_fault(out); !fault.empty()) at.fail(fault);
 }
 
 void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint64_t bytes, ChunkData& out, bool tagged,
@@ -329,15 +329,20 @@ void decode_v2(std::uint32_t attributes, const unsigned char* payload, std::uint
 
 }  // namespace
 
-std::string origin_table_fault(const ChunkData& chunk, std::uint32_t cells) {
+std::string cell_values_fault(const ChunkData& chunk, std::uint32_t cells) {
     const auto& table = chunk.origins;
-    for (std::size_t i = 1; i < table.size(); ++i)
-        if (table[i].origin <= table[i - 1].origin) return "origin entry " + std::to_string(i) + " is out of order";
     for (std::size_t i = 0; i < table.size(); ++i)
         for (std::uint32_t c = 0; c < std::uint32_t(kMaxCellValues); ++c)
             if (c < cells ? !std::isfinite(table[i].cells[c]) : table[i].cells[c] != 0)
                 return "origin entry " + std::to_string(i) + " has cell value " + std::to_string(c) +
                        (c < cells ? " not finite" : " past the file's " + std::to_string(cells));
+    return {};
+}
+
+std::string origin_table_fault(const ChunkData& chunk) {
+    const auto& table = chunk.origins;
+    for (std::size_t i = 1; i < table.size(); ++i)
+        if (table[i].origin <= table[i - 1].origin) return "origin entry " + std::to_string(i) + " is out of order";
     // Records name their origins in runs, mostly in order: a cursor that
     // moves with them, and a search where one jumps back.
     std::size_t at = 0;

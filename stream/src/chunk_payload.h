@@ -43,10 +43,13 @@ struct PayloadError {
     std::string what;
 };
 
-/// What is wrong with a chunk's origin table (version 3, with `cells` cell
-/// values an entry), or "": entries out of order, a record whose origin
-/// has none, a cell value not finite or one past `cells` not 0.
-std::string origin_table_fault(const ChunkData& chunk, std::uint32_t cells = 0);
+/// What is wrong with a chunk's origin table (version 3), or "": entries
+/// out of order, or a record whose origin has none.
+std::string origin_table_fault(const ChunkData& chunk);
+/// What is wrong with its entries' cell values, `cells` of them an entry
+/// (version 3.1), or "": one not finite, or one past `cells` not 0. The
+/// writer's check; the decoder checks each value as it reads it.
+std::string cell_values_fault(const ChunkData& chunk, std::uint32_t cells);
 
 /// The most bytes a payload of V vertices and T tetrahedra takes, with
 /// `cells` cell values an origin entry (version 3 only).

@@ -268,9 +268,12 @@ ChunkEntry TetsWriter::append_chunk(const ChunkData& chunk) {
                 throw SettingError(path_ + ": tetrahedron refers to vertex " + std::to_string(t.v[k]) +
                                    " of a chunk with " + std::to_string(vc));
     const auto cells = static_cast<std::uint32_t>(header_.cell_names.size());
-    if (header_.tagged)
-        if (const std::string fault = detail::origin_table_fault(chunk, cells); !fault.empty())
+    if (header_.tagged) {
+        if (const std::string fault = detail::origin_table_fault(chunk); !fault.empty())
             throw SettingError(path_ + ": " + fault);
+        if (const std::string fault = detail::cell_values_fault(chunk, cells); !fault.empty())
+            throw SettingError(path_ + ": " + fault);
+    }
     Buffer buf =
         take_buffer(kChunkHeaderBytes + detail::payload_most_bytes(header_.version_major, attributes, vc, tc, cells));
     unsigned char* h = buf.data.get();
@@ -526,13 +529,13 @@ void TetsReader::open_file() {
         fail("index", index_offset, "index checksum mismatch");
     index_.resize(summary_.chunk_count);
     std::uint64_t tets = 0, vertices = 0, digest = 0;
+    const auto cells = static_cast<std::uint32_t>(header_.cell_names.size());
     for (std::uint64_t k = 0; k < summary_.chunk_count; ++k) {
         const ChunkEntry e = decode_entry(index.data() + k * kIndexEntryBytes);
         const std::string where = "index entry " + std::to_string(k);
         const std::uint64_t at = index_offset + k * kIndexEntryBytes;
         if (e.vertex_count > kMaxChunkVertices || e.tet_count > kMaxChunkTets)
             fail(where, at, "chunk counts exceed the limits");
-        const auto cells = static_cast<std::uint32_t>(header_.cell_names.size());
         const std::uint64_t least =
             detail::payload_least_bytes(major, header_.attribute_count, e.vertex_count, e.tet_count, cells);
         const std::uint64_t most =

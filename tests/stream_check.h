@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <string>
 #include <unordered_map>
 
@@ -227,6 +228,24 @@ void rewrite_chunks(const std::string& in, const std::string& out, Edit&& edit) 
         writer.append_chunk(c);
     }
     writer.finish();
+}
+
+/// Each input element's cell value `value` as its leaves in `path` carry
+/// it (all of them the same).
+inline std::map<std::uint64_t, double> value_by_element(const std::string& path, std::size_t value) {
+    std::map<std::uint64_t, double> v;
+    TetsReader r(path);
+    REQUIRE(r.header().cell_names.size() > value);
+    ChunkData c;
+    for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
+        r.read_chunk(k, c);
+        for (std::size_t t = 0; t < c.tets.size(); ++t) {
+            const OriginTags tags = tags_of(c, t);
+            const auto [it, added] = v.try_emplace(tags.element, tags.cells[value]);
+            REQUIRE(it->second == tags.cells[value]);
+        }
+    }
+    return v;
 }
 
 /// Two verify reports agree: the verdict, the errors (in order, or as

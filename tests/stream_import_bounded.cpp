@@ -89,6 +89,13 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
     REQUIRE(test::run(in + " export leaves.tets -o leaves.vtu --quiet").status == 0);
     REQUIRE(test::run(in + " import " + cube + " -o fields.tets --quiet").status == 0);
     REQUIRE(test::run(in + " export fields.tets -o fields.vtu --quiet").status == 0);
+    // The cube with entities that cannot be Gmsh's, which export writes as
+    // $ElementData 'gmsh:geometrical', to be read in their place.
+    test::rewrite_chunks((dir / "fields.tets").string(), (dir / "odd.tets").string(), [](std::uint64_t, ChunkData& c) {
+        for (OriginTags& o : c.origins)
+            o.cells[0] = 0.5 + double(o.element % 3);
+    });
+    REQUIRE(test::run(in + " export odd.tets -o odd.msh --quiet").status == 0);
     REQUIRE(test::run("/usr/bin/python3 " + std::string(TETSTREAM_SOURCE_DIR) + "/tests/linear_field_vtu.py " +
                       test::gmsh_ball(dir, "-format msh41") + " " + (dir / "ball.vtu").string())
                 .status == 0);
@@ -98,10 +105,12 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
                                        cube,
                                        exported,
                                        (dir / "leaves.vtu").string(),
-                                       (dir / "fields.vtu").string()};
+                                       (dir / "fields.vtu").string(),
+                                       (dir / "odd.msh").string()};
     for (const std::string& vtu : vtu_rewrites(dir, "ball.vtu"))
         meshes.push_back(vtu);
     std::size_t cell_data_seen = 0;
+    bool odd_entities = false;
     for (const std::string& msh : meshes) {
         INFO(msh);
         const ImportReport memory = import_to(msh, (dir / "memory.tets").string(), 0);
@@ -127,12 +136,16 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
         CHECK(bounded.levels == memory.levels);
         CHECK(memory.boundary_triangles > 0);
         cell_data_seen += !memory.cell_values.empty();
+        if (msh.ends_with("odd.msh"))  // its entities from the section, not from the blocks
+            odd_entities = test::value_by_element((dir / "bounded.tets").string(), 0) ==
+                           test::value_by_element((dir / "odd.tets").string(), 0);
         // The scratch files were unlinked when made.
         CHECK(test::files_named(dir, "scratch") == 0);
     }
     // Cell values from $ElementData (the cube's) and from cell arrays (the
     // ball's: gmsh:geometrical and linear_field_vtu.py's, each rewrite).
     CHECK(cell_data_seen >= 6);
+    CHECK(odd_entities);
 }
 
 // ASan and TSan reserve terabytes of address space: no `ulimit -v` there.
@@ -234,8 +247,9 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     CHECK_THAT(refusal(test::write_file(dir / "data.msh", data)),
                Catch::Contains("data.msh: byte ") &&
                    Catch::Contains("$NodeData 'f' gives a value for node 28, which is not defined"));
-    // Element data is carried as cell values, and what import does not
-    // carry (two components) is named, by both imports alike.
+    // Element data is carried as cell values, after each tetrahedron's
+    // entity, and what import does not carry (two components) is named,
+    // by both imports alike.
     std::string pressure = good + "$ElementData\n1\n\"pressure\"\n1\n0.0\n3\n0\n1\n1\n";
     const std::int32_t element = 9;  // the first tetrahedron (tests/kuhn_msh.py: 8 triangles first)
     pressure.append(reinterpret_cast<const char*>(&element), 4).append(reinterpret_cast<const char*>(&value), 8);
@@ -246,9 +260,9 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
     for (const std::uint64_t memory : {std::uint64_t(1) << 20, std::uint64_t(0)}) {
         INFO("memory " << memory);
         const ImportReport r = import_to(with_pressure, out, memory);
-        CHECK(r.cell_values == std::vector<std::string>{"pressure"});
+        CHECK(r.cell_values == std::vector<std::string>{kGmshEntityCellValue, "pressure"});
         CHECK(r.dropped_cell_data == std::vector<std::string>{"uv"});
-        // Element 9 has 1.5, the others 0.
+        // Element 9 has 1.5, the others 0; each is in entity 1 or 2.
         TetsReader t(out);
         CHECK(t.header().cell_names == r.cell_values);
         ChunkData c;
@@ -256,8 +270,9 @@ TEST_CASE("import_bounded: what it does not read is refused by name, and damage 
         for (std::uint64_t k = 0; k < t.chunk_count(); ++k) {
             t.read_chunk(k, c);
             for (const OriginTags& o : c.origins) {
-                ones += o.element == 9 && o.cells[0] == 1.5;
-                zeros += o.element != 9 && o.cells[0] == 0;
+                ones += o.element == 9 && o.cells[1] == 1.5;
+                zeros += o.element != 9 && o.cells[1] == 0;
+                CHECK(o.cells[0] == o.region);  // tests/kuhn_msh.py: entity 1 in physical 1, 2 in 2
             }
         }
         CHECK(ones == 1);
@@ -309,9 +324,9 @@ TEST_CASE("import_bounded: a .vtu it does not read is refused by name, and damag
     // Cut inside the last array (uncompressed: its byte count exceeds the
     // file; compressed: a block runs past its end); a byte count that is not the array's; a
     // damaged zlib block; a node past the last.
-    CHECK_THAT(refusal("short.vtu", good.substr(0, good.size() - 300)), Catch::Contains("short.vtu: byte ") &&
-                                                                            Catch::Contains("DataArray element of") &&
-                                                                            Catch::Contains("bytes exceeds the file"));
+    CHECK_THAT(refusal("short.vtu", good.substr(0, good.size() - 300)),
+               Catch::Contains("short.vtu: byte ") && Catch::Contains("DataArray gmsh:geometrical of") &&
+                   Catch::Contains("bytes exceeds the file"));
     CHECK_THAT(refusal("short_zlib.vtu", zlib.substr(0, zlib.size() - 40)),
                Catch::Contains("short_zlib.vtu: byte ") && Catch::Contains("the file ends inside DataArray"));
     std::string size = good;

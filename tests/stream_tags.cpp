@@ -41,6 +41,7 @@ test::Run python_script(const std::string& script, const std::string& arguments)
 /// region_measures.py's answer for a mesh file: tag: measure.
 struct Measures {
     std::map<std::string, double> volumes, areas;
+    std::map<std::string, double> entities;            ///< volume by Gmsh elementary entity, where the file has them
     std::map<std::string, std::pair<int, int>> names;  ///< name: (tag, dimension)
     std::uint64_t tetrahedra = 0, triangles = 0;
 };
@@ -57,6 +58,7 @@ Measures measures(const std::string& mesh) {
         in >> kind >> tag;
         if (kind == "volume") in >> m.volumes[tag];
         if (kind == "area") in >> m.areas[tag];
+        if (kind == "entity") in >> m.entities[tag];
         if (kind == "tetrahedra") m.tetrahedra = std::stoull(tag);
         if (kind == "triangles") m.triangles = std::stoull(tag);
         if (kind == "name") {
@@ -70,9 +72,12 @@ Measures measures(const std::string& mesh) {
     return m;
 }
 
-/// The same tags with the same measures, to `relative` of each.
-void require_same_measures(const Measures& a, const Measures& b, double relative = 1e-9) {
-    for (const auto which : {&Measures::volumes, &Measures::areas}) {
+/// The same tags (and, with `entities`, the same Gmsh entities) with the
+/// same measures, to `relative` of each.
+void require_same_measures(const Measures& a, const Measures& b, double relative = 1e-9, bool entities = false) {
+    if (entities) REQUIRE(!a.entities.empty());
+    for (const auto which : {&Measures::volumes, &Measures::areas, &Measures::entities}) {
+        if (which == &Measures::entities && !entities) continue;
         const auto &x = a.*which, &y = b.*which;
         REQUIRE(x.size() == y.size());
         for (const auto& [tag, value] : x) {
@@ -233,6 +238,8 @@ TEST_CASE(
     const Measures input = measures(msh);
     REQUIRE(input.volumes.size() == 2);
     REQUIRE(input.areas.size() == 4);
+    REQUIRE(input.entities.size() == 2);  // Gmsh's elementary volumes (not the physical tags)
+    REQUIRE(input.entities.count("7") + input.entities.count("8") == 0);
 
     const test::Run imported = test::run(cli + " import " + msh + " -o ball.tets --chunk-tets 300 --quiet");
     INFO(imported.output);
@@ -240,7 +247,8 @@ TEST_CASE(
     CHECK_THAT(imported.output, Catch::Contains("2 regions, 4 boundaries; " + std::to_string(input.triangles) +
                                                 " tagged triangles on tetrahedra's faces"));
     const test::Run info = test::run(cli + " info ball.tets");
-    CHECK_THAT(info.output, Catch::Contains("format 3.0") && Catch::Contains("regions        7 (ball), 8 (shell)") &&
+    CHECK_THAT(info.output, Catch::Contains("format 3.1") && Catch::Contains("cell values    1 (gmsh:geometrical)") &&
+                                Catch::Contains("regions        7 (ball), 8 (shell)") &&
                                 Catch::Contains("boundaries     21 (sphere), 22 (inlet), 23 (outlet), 24 (walls)"));
 
     // Refined about the ball's surface: the leaves crowd the sphere between
@@ -288,7 +296,7 @@ TEST_CASE(
         const std::string pieces = ext == ".vtkhdf" ? " --chunks-per-piece 2" : "";  // partitions
         REQUIRE(test::run(cli + " export leaves.tets -o " + out + pieces + " --quiet").status == 0);
         const Measures m = measures(out);
-        require_same_measures(input, m);
+        require_same_measures(input, m, 1e-9, ext != ".mesh");  // MEDIT's has no entities
         CHECK(m.tetrahedra == leaves.summary().tet_count);
         CHECK(m.triangles > input.triangles);  // the tagged faces, split with their leaves
         if (ext == ".msh") {
@@ -298,13 +306,32 @@ TEST_CASE(
         if (ext == ".mesh") CHECK(m.triangles == leaf_measures.triangles);  // the ball's sphere once, not twice
     }
     // The .msh names each element's input element ($ElementData
-    // "element"), and import reads it back: the old-to-new map survives.
+    // "element"), and import reads it back: the old-to-new map survives,
+    // and each element's Gmsh entity (its block's).
+    const auto entities = test::value_by_element((dir / "leaves.tets").string(), 0);
+    CHECK(entities == test::value_by_element((dir / "ball.tets").string(), 0));
     {
         REQUIRE(test::run(cli + " import leaves.msh -o from_msh.tets --quiet").status == 0);
         const auto back = volume_by_element((dir / "from_msh.tets").string());
         REQUIRE(back.size() == before.size());
         for (const auto& [element, volume] : before)
             REQUIRE(std::fabs(back.at(element) - volume) <= 1e-12 * volume + 1e-15);
+        CHECK(test::value_by_element((dir / "from_msh.tets").string(), 0) == entities);
+    }
+    {  // values that cannot be entities (not whole, or one in two regions) go as $ElementData, and come back
+        for (const bool whole : {false, true}) {
+            INFO("whole " << whole);
+            test::rewrite_chunks((dir / "ball.tets").string(), (dir / "odd.tets").string(),
+                                 [&](std::uint64_t, ChunkData& c) {
+                                     for (OriginTags& o : c.origins)
+                                         o.cells[0] = whole ? 5 : 0.25 * double(o.element % 7);
+                                 });
+            REQUIRE(test::run(cli + " export odd.tets -o odd.msh --quiet").status == 0);
+            REQUIRE(test::run(cli + " import odd.msh -o odd_back.tets --quiet").status == 0);
+            CHECK(test::value_by_element((dir / "odd_back.tets").string(), 0) ==
+                  test::value_by_element((dir / "odd.tets").string(), 0));
+            require_same_measures(input, measures((dir / "odd.msh").string()));  // regions by region
+        }
     }
     // gmsh itself reads the .msh, physical groups and names included.
     const test::Run g = test::run("cd " + dir.string() +
@@ -337,7 +364,7 @@ TEST_CASE(
         REQUIRE(test::run(cli + " refine leaves.tets -o again.tets --max-level 1 --threads 2 --quiet").status == 0);
         REQUIRE(test::run(cli + " export again.tets -o again.msh --quiet").status == 0);
         const Measures again = measures((dir / "again.msh").string());
-        require_same_measures(input, again);
+        require_same_measures(input, again, 1e-9, true);
         CHECK(again.names == input.names);
         CHECK(again.triangles > leaf_measures.triangles);
         CHECK(volume_by_element((dir / "again.tets").string()).size() == before.size());
@@ -353,7 +380,7 @@ TEST_CASE(
         CHECK_THAT(hdf.output,
                    Catch::Contains(std::to_string(TetsReader((dir / "ds").string()).parts().size()) + " pieces"));
         const Measures ds = measures((dir / "ds.vtkhdf").string());
-        require_same_measures(input, ds);
+        require_same_measures(input, ds, 1e-9, true);
         CHECK(ds.tetrahedra == leaf_measures.tetrahedra);
         CHECK(ds.triangles == leaf_measures.triangles);
     }
@@ -362,6 +389,7 @@ TEST_CASE(
         REQUIRE(test::run(cli + " export smooth.tets -o smooth.msh --quiet").status == 0);
         const Measures smooth = measures((dir / "smooth.msh").string());
         CHECK(smooth.names == input.names);
+        CHECK(smooth.entities.size() == input.entities.size());
         CHECK(smooth.tetrahedra == leaf_measures.tetrahedra);
         CHECK(smooth.triangles == leaf_measures.triangles);
         // The input's vertices stay where they are, and so the planar ends.
@@ -394,8 +422,9 @@ TEST_CASE("tags: every flavour of the gmsh mesh imports the same tags", "[stream
         e.output = (dir / "flavour.msh").string();
         export_mesh(e);
         const Measures m = measures(e.output);
-        require_same_measures(reference, m, 1e-12);
-        if (!medit) CHECK(m.names == reference.names);  // MEDIT has no names
+        require_same_measures(reference, m, 1e-12, !medit);  // MEDIT has no entities
+        if (!medit) CHECK(m.names == reference.names);       // nor names
+        CHECK(r.cell_values == (medit ? std::vector<std::string>{} : std::vector<std::string>{kGmshEntityCellValue}));
     }
 }
 
@@ -592,10 +621,14 @@ std::array<double, 4> cell_data_of(std::uint64_t e) {
 }
 
 /// The tetrahedra of a tagged file whose cell values are not their input
-/// cell's (by the element they name), and the tetrahedra checked.
-std::pair<std::uint64_t, std::uint64_t> wrong_cell_values(const std::string& path) {
+/// cell's (by the element they name), and the tetrahedra checked. An
+/// import of a .msh has the entities first (export wrote them by region).
+std::pair<std::uint64_t, std::uint64_t> wrong_cell_values(const std::string& path, bool entities = false) {
     TetsReader r(path);
-    REQUIRE(r.header().cell_names == std::vector<std::string>{"density", "w.x", "w.y", "w.z"});
+    std::vector<std::string> names{"density", "w.x", "w.y", "w.z"};
+    if (entities) names.insert(names.begin(), kGmshEntityCellValue);
+    REQUIRE(r.header().cell_names == names);
+    const std::size_t first = entities ? 1 : 0;
     ChunkData c;
     std::uint64_t wrong = 0, checked = 0;
     for (std::uint64_t k = 0; k < r.chunk_count(); ++k) {
@@ -603,7 +636,8 @@ std::pair<std::uint64_t, std::uint64_t> wrong_cell_values(const std::string& pat
         for (std::size_t t = 0; t < c.tets.size(); ++t, ++checked) {
             const OriginTags tags = tags_of(c, t);
             const std::array<double, 4> want = cell_data_of(tags.element);
-            wrong += std::memcmp(tags.cells.data(), want.data(), sizeof want) != 0 || tags.cells[4] != 0;
+            wrong += std::memcmp(tags.cells.data() + first, want.data(), sizeof want) != 0 ||
+                     tags.cells[first + 4] != 0 || (entities && tags.cells[0] != tags.region);
         }
     }
     return {wrong, checked};
@@ -699,7 +733,8 @@ TEST_CASE(
         CHECK(wrong == 0);
         if (file == "out.vtu" || file == "out.msh") {
             REQUIRE(test::run(cli + " import " + file + " -o back.tets --quiet").status == 0);
-            CHECK(wrong_cell_values((dir / "back.tets").string()) == std::make_pair(std::uint64_t(0), again.tet_count));
+            CHECK(wrong_cell_values((dir / "back.tets").string(), file == "out.msh") ==
+                  std::make_pair(std::uint64_t(0), again.tet_count));
         }
     }
 }

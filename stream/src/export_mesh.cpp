@@ -11,11 +11,13 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
+#include <map>
 #include <memory>
 #include <unordered_map>
 
@@ -398,12 +400,13 @@ void write_vtu(const std::string& path, const TetsHeader& header, Spools& s,
 
 // --- Gmsh MSH 4.1 binary ------------------------------------------------------
 
-/// Runs of equal values in an Int32 spool: each(value, length), in order.
-template <class Each>
+/// Runs of equal values in a spool of T (Int32, or Float64 entities):
+/// each(value, length), in order.
+template <class T = std::int32_t, class Each>
 void for_each_run(Spool& values, Each&& each) {
-    std::int32_t value = 0;
+    T value = 0;
     std::uint64_t length = 0;
-    values.for_each_block<std::int32_t>([&](const std::int32_t* v, std::size_t n) {
+    values.for_each_block<T>([&](const T* v, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i) {
             if (length && v[i] == value) {
                 ++length;
@@ -417,24 +420,68 @@ void for_each_run(Spool& values, Each&& each) {
     if (length) each(value, length);
 }
 
-/// A tagged file's Gmsh model: a volume entity per region (the region's
-/// physical group; the untagged tetrahedra, if any, in one of their own,
-/// in none) and a surface entity per boundary tag, each its physical group.
+/// A tagged file's Gmsh model: a surface entity per boundary tag, its
+/// physical group, and volume entities either those the cell value
+/// kGmshEntityCellValue gives (an import of a .msh: its entities), each
+/// in its region's physical group, or one per region (the untagged
+/// tetrahedra, if any, in one of their own, in none).
 struct GmshModel {
-    std::vector<std::int32_t> volumes, surfaces;  ///< entity tags (= physical tags, but `untagged`)
-    std::int32_t untagged = 0;                    ///< the volume entity of region 0, 0 if none is needed
+    std::vector<std::int32_t> surfaces;                          ///< entity tags = physical tags
+    std::vector<std::pair<std::int32_t, std::int32_t>> volumes;  ///< (entity tag, physical tag or 0)
+    std::int32_t untagged = 0;         ///< by region: the volume entity of region 0, 0 if none is needed
+    std::ptrdiff_t entity_value = -1;  ///< the cell value that gives the entities, -1: by region
     std::int32_t volume_of(std::int32_t region) const { return region ? region : untagged; }
 };
 
-GmshModel gmsh_model(const TetsHeader& header, const TagSpools& tags) {
+/// The volume entities (tag, region) the cell value `v` gives, where each
+/// value is a whole number from 1 to 2^31 - 1 in one region, as an
+/// import of a .msh gives them; empty where they are not (a value of
+/// another source), or more than a model has (then export writes the
+/// value as $ElementData, and entities by region).
+std::vector<std::pair<std::int32_t, std::int32_t>> value_entities(Spool& values, Spool& regions) {
+    constexpr std::size_t kMaxEntities = 1 << 16;
+    std::map<std::int32_t, std::int32_t> region_of;
+    std::vector<std::int32_t> region;
+    bool valid = true;
+    regions.rewind();
+    values.for_each_block<double>([&](const double* v, std::size_t n) {
+        region.resize(n);
+        regions.read(region.data(), n * 4);
+        for (std::size_t i = 0; i < n && valid; ++i) {
+            valid = v[i] >= 1 && v[i] <= 0x7FFFFFFF && v[i] == std::floor(v[i]);
+            if (valid) {
+                const auto it = region_of.try_emplace(static_cast<std::int32_t>(v[i]), region[i]).first;
+                valid = it->second == region[i] && region_of.size() <= kMaxEntities;
+            }
+        }
+    });
+    if (!valid) return {};
+    return {region_of.begin(), region_of.end()};
+}
+
+GmshModel gmsh_model(const TetsHeader& header, TagSpools& tags) {
     GmshModel model;
     for (const TagName& n : header.tag_names)
-        (n.dimension == 3 ? model.volumes : model.surfaces).push_back(static_cast<std::int32_t>(n.tag));
+        if (n.dimension == 2) model.surfaces.push_back(static_cast<std::int32_t>(n.tag));
+    const auto named = std::find(header.cell_names.begin(), header.cell_names.end(), kGmshEntityCellValue);
+    if (named != header.cell_names.end()) {
+        const auto v = named - header.cell_names.begin();
+        model.volumes = value_entities(*tags.cells[std::size_t(v)], tags.regions);
+        if (!model.volumes.empty()) {
+            model.entity_value = v;
+            return model;
+        }
+    }
+    for (const TagName& n : header.tag_names)
+        if (n.dimension == 3) {
+            const auto tag = static_cast<std::int32_t>(n.tag);
+            model.volumes.push_back({tag, tag});
+        }
     if (tags.any_untagged) {
         model.untagged = 1;  // the least positive tag no region has
-        for (const std::int32_t v : model.volumes)
-            if (v == model.untagged) ++model.untagged;
-        model.volumes.push_back(model.untagged);
+        for (const auto& v : model.volumes)
+            if (v.first == model.untagged) ++model.untagged;
+        model.volumes.push_back({model.untagged, 0});
     }
     return model;
 }
@@ -454,29 +501,34 @@ void write_gmsh_model(Output& out, const TetsHeader& header, const TetsSummary& 
     for (std::uint64_t v : {std::uint64_t(0), std::uint64_t(0), std::uint64_t(model.surfaces.size()),
                             std::uint64_t(model.volumes.size())})
         out.put(v);
-    auto entity = [&](std::int32_t tag, bool physical) {
+    auto entity = [&](std::int32_t tag, std::int32_t physical) {
         out.put<std::int32_t>(tag);
         for (const double c : box.bbox_min)
             out.put(c);
         for (const double c : box.bbox_max)
             out.put(c);
         out.put<std::uint64_t>(physical ? 1 : 0);
-        if (physical) out.put<std::int32_t>(tag);
+        if (physical) out.put<std::int32_t>(physical);
         out.put<std::uint64_t>(0);  // no bounding entities
     };
     for (const std::int32_t tag : model.surfaces)
-        entity(tag, true);
-    for (const std::int32_t tag : model.volumes)
-        entity(tag, tag != model.untagged);
+        entity(tag, tag);
+    for (const auto& [tag, physical] : model.volumes)
+        entity(tag, physical);
     out.text("\n$EndEntities\n");
 }
 
-/// A tagged file's elements: the tetrahedra in blocks of one region each
-/// (runs of the region spool), then the tagged triangles by tag.
+/// A tagged file's elements: the tetrahedra in blocks of one entity each
+/// (runs of the entities' cell value spool, or of the region spool), then
+/// the tagged triangles by tag.
 void write_tagged_elements(Output& out, Spools& s, const GmshModel& model) {
     TagSpools& tags = *s.tags;
+    Spool* entities = model.entity_value < 0 ? nullptr : tags.cells[std::size_t(model.entity_value)].get();
     std::uint64_t blocks = 0;
-    for_each_run(tags.regions, [&](std::int32_t, std::uint64_t) { ++blocks; });
+    if (entities)
+        for_each_run<double>(*entities, [&](double, std::uint64_t) { ++blocks; });
+    else
+        for_each_run(tags.regions, [&](std::int32_t, std::uint64_t) { ++blocks; });
     for_each_run(tags.triangle_tags, [&](std::int32_t, std::uint64_t) { ++blocks; });
     const std::uint64_t total = s.tet_count + tags.triangle_count;
     for (std::uint64_t v : {blocks, total, std::uint64_t(total ? 1 : 0), total})
@@ -506,9 +558,14 @@ void write_tagged_elements(Output& out, Spools& s, const GmshModel& model) {
     // Each run of the tag spool is a block, its rows read from the
     // connectivity spool in step (another file).
     s.connectivity.rewind();
-    for_each_run(tags.regions, [&](std::int32_t region, std::uint64_t n) {
-        block(s.connectivity, 3, model.volume_of(region), 4, 4, n);
-    });
+    if (entities)
+        for_each_run<double>(*entities, [&](double entity, std::uint64_t n) {
+            block(s.connectivity, 3, static_cast<std::int32_t>(entity), 4, 4, n);
+        });
+    else
+        for_each_run(tags.regions, [&](std::int32_t region, std::uint64_t n) {
+            block(s.connectivity, 3, model.volume_of(region), 4, 4, n);
+        });
     tags.triangles.rewind();
     for_each_run(tags.triangle_tags, [&](std::int32_t t, std::uint64_t n) { block(tags.triangles, 2, t, 2, 3, n); });
 }
@@ -551,17 +608,18 @@ void write_point_data(Output& out, const TetsHeader& header, Spools& s) {
 
 /// A tagged file's input element of every tetrahedron and tagged triangle
 /// as $ElementData "element" (the old-to-new map, which import reads
-/// back), then each cell value as $ElementData of its name, in the order
-/// $Elements numbers them; none past 2^31 - 1 elements.
-void write_element_data(Output& out, const TetsHeader& header, Spools& s) {
+/// back), then each cell value but the entities as $ElementData of its
+/// name, in the order $Elements numbers them; none past 2^31 - 1 elements.
+void write_element_data(Output& out, const TetsHeader& header, const GmshModel& model, Spools& s) {
     if (!s.tags) return;
     TagSpools& tags = *s.tags;
     const std::uint64_t count = s.tet_count + tags.triangle_count;
     if (count > 0x7FFFFFFFu) return;
     write_data_section<std::int64_t>(out, "ElementData", "element", count, {&tags.elements, &tags.triangle_elements});
     for (std::size_t v = 0; v < tags.cells.size(); ++v)
-        write_data_section<double>(out, "ElementData", cell_value_name(out.path(), header, v), count,
-                                   {tags.cells[v].get(), tags.triangle_cells[v].get()});
+        if (std::ptrdiff_t(v) != model.entity_value)
+            write_data_section<double>(out, "ElementData", cell_value_name(out.path(), header, v), count,
+                                       {tags.cells[v].get(), tags.triangle_cells[v].get()});
 }
 
 void write_msh(const std::string& path, const TetsHeader& header, const TetsSummary& box, Spools& s) {
@@ -579,7 +637,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
     for (std::uint64_t v : {std::uint64_t(1), n, std::uint64_t(n ? 1 : 0), n})
         out.put(v);
     out.put<std::int32_t>(3);  // entity dimension
-    out.put<std::int32_t>(model.volumes.empty() ? 1 : model.volumes.front());
+    out.put<std::int32_t>(model.volumes.empty() ? 1 : model.volumes.front().first);
     out.put<std::int32_t>(0);  // not parametric
     out.put<std::uint64_t>(n);
     write_sequence<std::uint64_t>(out, n, [](std::uint64_t t) { return t + 1; });
@@ -589,7 +647,7 @@ void write_msh(const std::string& path, const TetsHeader& header, const TetsSumm
         write_tagged_elements(out, s, model);
         out.text("\n$EndElements\n");
         write_point_data(out, header, s);
-        write_element_data(out, header, s);
+        write_element_data(out, header, model, s);
         out.commit();
         return;
     }

@@ -10,16 +10,13 @@
 // node; the $ElementData element map and each $ElementData carried to one
 // by element tag; the cell values (a .vtu's cell arrays, the $ElementData
 // carried) to one by tetrahedron, fetched as the chunks are cut; tetrahedra
-// and tagged triangles to scratch files. Every tetrahedron's corners are then fetched through a
-// bounded cache of node blocks (Gmsh's node order is spatially coherent),
-// checked and oriented by the in-memory import's rule, and keyed by its
-// centroid on the Hilbert curve. Boundary tags come from a sort-merge join
-// of the tagged triangles with the tetrahedra's faces, both sorted by their
-// corners; the tetrahedra, with their tags, are sorted by key externally
-// (external_sort.h) and cut into chunks, whose vertices come through the
-// caches again. Memory: the budget (the sorts and the caches), two bits a
-// node (which nodes are defined, then which are used, and their ranks),
-// and one chunk.
+// (with a .msh's elementary entities) and tagged triangles to scratch files. Every tetrahedron's corners are then
+// fetched through a bounded cache of node blocks (Gmsh's node order is spatially coherent), checked and oriented by the
+// in-memory import's rule, and keyed by its centroid on the Hilbert curve. Boundary tags come from a sort-merge join of
+// the tagged triangles with the tetrahedra's faces, both sorted by their corners; the tetrahedra, with their tags, are
+// sorted by key externally (external_sort.h) and cut into chunks, whose vertices come through the caches again. Memory:
+// the budget (the sorts and the caches), two bits a node (which nodes are defined, then which are used, and their
+// ranks), and one chunk.
 #include <algorithm>
 
 #include <unistd.h>
@@ -162,16 +159,21 @@ private:
 };
 
 // The records the passes write and sort.
-struct FileTet {  // as the file gives it: node indices, its element and region
+// A .msh's elementary entity rides in the records (in their padding but
+// in SortedTet's) rather than in the cell values' own sort, which a mesh
+// with no other cell data then does without.
+struct FileTet {  // as the file gives it: node indices, its element, region and entity
     std::array<std::uint64_t, 4> corners;
     std::uint64_t element;
     std::uint32_t region;
+    std::int32_t entity;
 };
 struct KeyedTet {  // oriented, with its place on the curve
     std::uint64_t key;
     std::array<std::uint64_t, 4> corners;
     std::uint64_t element;
     std::uint32_t region;
+    std::int32_t entity;
 };
 struct Corners3 {  // a triangle's or face's nodes, ascending
     std::array<std::uint64_t, 3> v;
@@ -197,6 +199,7 @@ struct SortedTet {  // what a chunk is cut from: its tags but the cell values (b
     std::uint64_t element;
     std::array<std::uint32_t, 4> faces;
     std::uint32_t region;
+    std::int32_t entity;
     std::uint8_t twins;
 };
 
@@ -376,6 +379,7 @@ private:
     std::vector<PointData> point_data_;
     std::unique_ptr<ScratchArray<std::uint64_t>> element_of_;  // by element tag: 1 + the element named, 0 none
     std::vector<ElementDataColumn> columns_;                   // the $ElementData carried
+    detail::GmshEntitySlot entity_;                            // a .msh's tetrahedra's entities' cell value
     std::unique_ptr<CellValueStore> cells_;                    // a .vtu's, by tetrahedron, in file order
     std::unique_ptr<CellSorter> sorted_cells_;                 // every mesh's with cell data, on the curve
     std::unique_ptr<NodeBits> bits_;
@@ -486,6 +490,7 @@ void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysical
         }
         if (type != 4 && type != 2) mesh_.high_order[detail::gmsh_kind(type)] += n;
         const bool tet = detail::gmsh_corners(type) == 4;
+        if (tet && n) entity_.claim(mesh_.cell_names, mesh_.dropped_cell_data);
         std::vector<std::uint64_t> nodes(static_cast<std::size_t>(per) + 1);
         for (std::uint64_t e = 0; e < n; ++e) {
             const std::uint64_t at = in.offset();
@@ -498,7 +503,7 @@ void BoundedImport::read_elements(StreamReader& in, const detail::EntityPhysical
                 nodes[k] -= mesh_.first_tag;
             }
             if (tet) {
-                tets_.put(FileTet{{nodes[1], nodes[2], nodes[3], nodes[4]}, element, region});
+                tets_.put(FileTet{{nodes[1], nodes[2], nodes[3], nodes[4]}, element, region, entity});
                 ++mesh_.tets;
             } else {
                 triangles_->push({ascending(nodes[1], nodes[2], nodes[3]), mesh_.triangles++, element, region});
@@ -573,13 +578,18 @@ std::uint64_t BoundedImport::element_span(StreamReader& in, const std::string& s
 
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element) by element tag, for the tetrahedra's
-/// element numbers; one carried as cell values (claim_element_data) by
-/// element tag too; any other skipped.
+/// element numbers; the first named `gmsh:geometrical` as the entities'
+/// cell value (GmshEntitySlot::claim_data) and one carried as cell values
+/// (claim_element_data), by element tag too; any other skipped.
 void BoundedImport::read_element_data(StreamReader& in) {
     const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
     const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
     in.require_room(h.count, record, "$ElementData '" + h.name + "'");
     const bool is_element = h.name == "element" && h.components == 1 && !element_of_;
+    if (const std::ptrdiff_t entities =
+            entity_.claim_data(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components);
+        entities >= 0)
+        return read_element_column(in, h, std::size_t(entities));
     const std::size_t first = mesh_.cell_names.size();
     if (!is_element && detail::claim_element_data(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components))
         return read_element_column(in, h, first);
@@ -813,7 +823,7 @@ void BoundedImport::read_vtu_cells(const VtuHead& h) {
             }
         if (kept == 4) {
             if (cells_) cells_->put(mesh_.tets, cell);
-            tets_.put(FileTet{v, element, region});
+            tets_.put(FileTet{v, element, region, 0});
             ++mesh_.tets;
         } else if (kept == 3 && region) {
             triangles_->push({ascending(v[0], v[1], v[2]), mesh_.triangles++, element, region});
@@ -856,7 +866,7 @@ void BoundedImport::orient_and_key(detail::Spool& keyed, ExternalSorter<FaceReco
     std::uint64_t t = 0;
     tets_.for_each_block<FileTet>([&](const FileTet* records, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i, ++t) {
-            KeyedTet k{0, records[i].corners, records[i].element, records[i].region};
+            KeyedTet k{0, records[i].corners, records[i].element, records[i].region, records[i].entity};
             std::array<Vec3, 4> p;  // copies: a cache read may evict an earlier corner's block
             for (int c = 0; c < 4; ++c)
                 p[c] = store_->at(k.corners[c]);
@@ -935,6 +945,7 @@ void BoundedImport::write_chunks(ExternalSorter<SortedTet, CurveOrder>& sorted, 
                     throw IoError(o_.input + ": the cell values' sort lost its place (a scratch file changed?)");
                 tags.cells = cells.values;
             }
+            if (entity_.from_elements()) tags.cells[std::size_t(entity_.index)] = s.entity;
             out.add_tet(local, tags);
         }
         out.end_chunk();
@@ -963,11 +974,10 @@ void BoundedImport::orient_and_tag(detail::Spool& keyed, ExternalSorter<FaceTag,
 void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTag, FaceTagOrder>& face_tags,
                                      ExternalSorter<SortedTet, CurveOrder>& sorted, std::set<std::uint32_t>& regions,
                                      std::set<std::uint32_t>& boundaries) {
-    // The element map's cache has the share the faces' sort held.
     // The element map's and the $ElementData's caches have the share the
     // faces' sort held, halved where the cell values have a sort of their
     // own: so they follow the curve without a read out of order.
-    const bool cells = !mesh_.cell_names.empty();
+    const bool cells = cells_ || !columns_.empty();
     const std::size_t caches = cells ? share_ / 2 : share_;
     if (element_of_) element_of_->set_cache(caches / (1 + columns_.size()));
     for (ElementDataColumn& column : columns_)
@@ -978,8 +988,9 @@ void BoundedImport::sort_along_curve(detail::Spool& keyed, ExternalSorter<FaceTa
     std::uint64_t t = 0;
     keyed.for_each_block<KeyedTet>([&](const KeyedTet* records, std::size_t n) {
         for (std::size_t i = 0; i < n; ++i, ++t) {
-            SortedTet s{records[i].key,    t, records[i].corners, input_element(records[i].element), {},
-                        records[i].region, 0};
+            SortedTet s{
+                records[i].key,    t, records[i].corners, input_element(records[i].element), {}, records[i].region,
+                records[i].entity, 0};
             if (s.region) regions.insert(s.region);
             for (; have_tag && ft.tet == t; have_tag = face_tags.next(ft)) {
                 s.faces[ft.face] = ft.tag;

@@ -15,6 +15,7 @@
 #include <functional>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
@@ -191,6 +192,11 @@ struct RawMesh {
     std::vector<std::string> cell_names;
     std::vector<std::array<double, kMaxCellValues>> cell_values;
     std::vector<std::uint32_t> levels;                             ///< a node's level (empty: all 0)
+    /// A .msh's tetrahedra's elementary entities (empty: none carried, or
+    /// a $ElementData section gives them), kept apart from `cell_values`
+    /// so that a mesh with no other cell data holds none.
+    detail::GmshEntitySlot entity;
+    std::vector<std::int32_t> entities;
 
     /// Room for `components` more values a node, named `name` (with .x, .y,
     /// .z for three); false (and the name noted) if a vertex cannot hold them.
@@ -368,13 +374,18 @@ using detail::gmsh_kept;
 using detail::gmsh_kind;
 using detail::gmsh_nodes;
 
-/// Keeps a Gmsh element gmsh_kept() takes: a tetrahedron in its region, a
-/// triangle with a physical tag as a boundary; `v` its corners.
+/// Keeps a Gmsh element gmsh_kept() takes: a tetrahedron in its region
+/// (with its elementary `entity`, where the file gives one), a triangle
+/// with a physical tag as a boundary; `v` its corners.
 void keep_element(RawMesh& mesh, int type, const std::array<std::uint64_t, 4>& v, std::uint64_t element,
-                  std::uint32_t physical) {
-    if (gmsh_corners(type) == 4)
+                  std::uint32_t physical, std::optional<std::int32_t> entity) {
+    if (gmsh_corners(type) == 4) {
         mesh.add_tet(v, element, physical);
-    else
+        if (entity && mesh.entity.claim(mesh.cell_names, mesh.dropped_cell_data)) {
+            mesh.entities.resize(mesh.tets.size() - 1);  // 0: a tetrahedron the file gives none
+            mesh.entities.push_back(*entity);
+        }
+    } else
         mesh.add_triangle({v[0], v[1], v[2]}, element, physical);
     if (type != 4 && type != 2) mesh.high_order[gmsh_kind(type)] += 1;
 }
@@ -454,17 +465,21 @@ struct ElementColumn {
 
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element, the old-to-new map) into `element_of`,
-/// by element tag; one of 1 or 3 components that a cell has room for
-/// (detail::claim_element_data) into `columns`; any other is skipped.
+/// by element tag; the first named `gmsh:geometrical` into `columns` as
+/// the tetrahedra's entities (GmshEntitySlot::claim_data), and one of 1 or
+/// 3 components that a cell has room for (detail::claim_element_data);
+/// any other is skipped.
 void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of,
                        std::vector<ElementColumn>& columns, RawMesh& mesh) {
     const DataHeader h = read_data_header(src, "$ElementData", src.data().size());
     const bool is_element = h.name == "element" && h.components == 1 && element_of.empty();
-    const std::size_t first = mesh.cell_names.size();
-    const bool is_value =
-        !is_element && detail::claim_element_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components);
+    std::ptrdiff_t first = mesh.entity.claim_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components);
+    if (first < 0 && !is_element) {
+        first = static_cast<std::ptrdiff_t>(mesh.cell_names.size());
+        if (!detail::claim_element_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components)) first = -1;
+    }
     ElementColumn* column = nullptr;
-    if (is_value) column = &columns.emplace_back(ElementColumn{first, h.components, {}});
+    if (first >= 0) column = &columns.emplace_back(ElementColumn{std::size_t(first), h.components, {}});
     const std::string section = "$ElementData '" + h.name + "'";
     if (binary) src.end_line();
     for (std::uint64_t i = 0; i < h.count; ++i) {
@@ -696,7 +711,7 @@ void read_msh(Source& src, RawMesh& mesh) {
                                 binary ? src.binary<std::uint64_t>("node") : src.number<std::uint64_t>("node");
                             if (kept && k < 4) v[k] = nodes.find(src, node, tag, binary);
                         }
-                        if (kept) keep_element(mesh, type, v, tag, region);
+                        if (kept) keep_element(mesh, type, v, tag, region, entity);
                     }
                 }
             } else {
@@ -713,9 +728,12 @@ void read_msh(Source& src, RawMesh& mesh) {
                         for (std::uint64_t e = 0; e < n; ++e) {
                             const auto tag = static_cast<std::uint64_t>(src.binary<std::int32_t>("element tag"));
                             std::uint32_t physical = 0;  // the first tag
+                            std::optional<std::int32_t> entity;  // the second
                             for (int t = 0; t < ntags; ++t) {
                                 const std::int32_t value = src.binary<std::int32_t>("element tag list");
                                 if (t == 0) physical = tag_value(src, value, "physical tag", true);
+                                if (t == 1)
+                                    entity = static_cast<std::int32_t>(tag_value(src, value, "elementary tag", true));
                             }
                             const bool kept = gmsh_kept(type, physical);
                             std::array<std::uint64_t, 4> v{};
@@ -724,7 +742,7 @@ void read_msh(Source& src, RawMesh& mesh) {
                                 if (kept && k < 4) v[k] = nodes.find(src, node, tag, true);
                             }
                             if (kept)
-                                keep_element(mesh, type, v, tag, physical);
+                                keep_element(mesh, type, v, tag, physical, entity);
                             else
                                 mesh.other[gmsh_kind(type)] += 1;
                         }
@@ -736,9 +754,11 @@ void read_msh(Source& src, RawMesh& mesh) {
                         const int type = src.number<int>("element type");
                         const int ntags = src.number<int>("tag count");
                         std::uint32_t physical = 0;  // the first tag
+                        std::optional<std::int32_t> entity;  // the second
                         for (int t = 0; t < ntags; ++t) {
                             const long long value = src.number<long long>("element tag list");
                             if (t == 0) physical = tag_value(src, value, "physical tag");
+                            if (t == 1) entity = static_cast<std::int32_t>(tag_value(src, value, "elementary tag"));
                         }
                         const int per = gmsh_nodes(type);
                         if (per < 0) src.fail("unknown element type " + std::to_string(type));
@@ -749,7 +769,7 @@ void read_msh(Source& src, RawMesh& mesh) {
                             if (kept && k < 4) v[k] = nodes.find(src, node, tag, false);
                         }
                         if (kept)
-                            keep_element(mesh, type, v, tag, physical);
+                            keep_element(mesh, type, v, tag, physical, entity);
                         else
                             mesh.other[gmsh_kind(type)] += 1;
                     }
@@ -762,6 +782,10 @@ void read_msh(Source& src, RawMesh& mesh) {
     }
     if (!have_nodes || !have_elements) src.fail("no $Nodes or no $Elements section");
     join_element_columns(columns, mesh);  // by the file's tags, before `element` renumbers them
+    if (mesh.entity.from_elements())
+        mesh.entities.resize(mesh.tets.size());
+    else
+        mesh.entities.clear();
     // A file export wrote names each element's input element: the leaves
     // of a refinement keep numbering the first input's elements.
     if (!element_of.empty())
@@ -1644,6 +1668,29 @@ bool claim_element_data(std::vector<std::string>& names, std::vector<std::string
     return name != "element" && !seen && claim_cell_values(names, dropped, name, components);
 }
 
+bool GmshEntitySlot::claim(std::vector<std::string>& names, std::vector<std::string>& dropped) {
+    if (!tried) {
+        tried = true;
+        const auto first = static_cast<std::ptrdiff_t>(names.size());
+        if (claim_cell_values(names, dropped, kGmshEntityCellValue, 1)) index = first;
+    }
+    return from_elements();
+}
+
+std::ptrdiff_t GmshEntitySlot::claim_data(std::vector<std::string>& names, std::vector<std::string>& dropped,
+                                          const std::string& name, int components) {
+    if (name != kGmshEntityCellValue || components != 1 || from_data) return -1;
+    if (index < 0) {
+        if (tried) return -1;  // no room for it
+        tried = true;
+        const auto first = static_cast<std::ptrdiff_t>(names.size());
+        if (!claim_cell_values(names, dropped, name, 1)) return -1;
+        index = first;
+    }
+    from_data = true;
+    return index;
+}
+
 std::vector<CarriedCellArray> vtk_carried_cell_arrays(const std::vector<std::pair<std::string, int>>& arrays,
                                                       std::vector<std::string>& names,
                                                       std::vector<std::string>& dropped) {
@@ -1856,6 +1903,7 @@ ImportReport import_mesh(const ImportOptions& o) {
             origin.faces = tags[t].faces;
             origin.twins = tags[t].twins;
             if (!mesh.cell_values.empty()) origin.cells = mesh.cell_values[t];
+            if (!mesh.entities.empty()) origin.cells[std::size_t(mesh.entity.index)] = mesh.entities[t];
             out.add_tet(local, origin);
         }
         out.end_chunk();

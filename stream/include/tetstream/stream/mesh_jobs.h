@@ -52,6 +52,11 @@ struct ImportOptions {
     std::uint64_t memory_bytes = 0;
 };
 
+/// The cell value import carries each tetrahedron's Gmsh elementary
+/// entity in (meshio's name for it), and export writes to .msh as the
+/// entities.
+inline constexpr const char* kGmshEntityCellValue = "gmsh:geometrical";
+
 struct ImportReport {
     std::uint64_t nodes = 0;     ///< read from the file
     std::uint64_t vertices = 0;  ///< used by tetrahedra (written)
@@ -83,11 +88,13 @@ struct ImportReport {
 /// Reads the whole mesh (24 bytes a node, 32 a tetrahedron), orders the
 /// tetrahedra along a Hilbert curve through their centroids and cuts the
 /// sequence into chunks: spatially coherent chunks keep the vertices shared
-/// between chunks few. The output is tagged (format 3.0): every tetrahedron
+/// between chunks few. The output is tagged (format 3): every tetrahedron
 /// keeps its element number (the file's: Gmsh's element tag, MEDIT's
-/// 1-based index, the .vtu cell index or its `element` array) and region
+/// 1-based index, the .vtu cell index or its `element` array), region
 /// (Gmsh's physical volume, MEDIT's reference, a .vtu cell array `region`,
-/// `gmsh:physical`, `medit:ref` or `CellEntityIds`), and each face the tag
+/// `gmsh:physical`, `medit:ref` or `CellEntityIds`) and cell values (a
+/// .vtu's other cell arrays, a .msh's elementary entity as
+/// kGmshEntityCellValue and its $ElementData), and each face the tag
 /// of a tagged triangle on it (physical surfaces, MEDIT triangle
 /// references, the same .vtu arrays on triangles), with Gmsh's physical
 /// names. A degenerate tetrahedron, a node index out of range, a

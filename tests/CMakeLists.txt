@@ -42,37 +42,74 @@ set(TETSTREAM_TEST_SOURCES
 if(TARGET tetstream-mpi)
   list(APPEND TETSTREAM_TEST_SOURCES stream_mpi.cpp)
 endif()
-add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES})
-# The test files in unity batches in every build (CMakeLists.txt says why;
-# a file with options of its own, below, is compiled alone).
-set_target_properties(tetstream_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
-# Under the sanitizers, the test files whose own code is mostly OpenVDB's
-# templates (making and damaging grids and .vdb files, sampling them
-# through the header-only criteria) are compiled uninstrumented: they were
-# a fifth of the sanitizer build's time. What they test is instrumented in
-# the library (vdb_file_check.cpp, band_exterior.cpp, bricked_grid.cpp,
-# field_criterion.cpp, the pipeline's instances) and runs instrumented
-# from the other tests and the command line.
+# Under the sanitizers, only the test files that instantiate the
+# header-only parts themselves (the engine, the pipeline, the external
+# sort, the criteria) are instrumented. The others drive the library and
+# the command-line program, which are instrumented whole; instrumenting
+# the drivers' own code cost four times compiling it plain. Apart,
+# uninstrumented, in batches of their own (where OpenVDB's templates, the
+# grid and .vdb file tests', are instantiated once), they took 183 s of
+# CPU where they took 403 s, and the suite ran a minute sooner. (An
+# in-process call of theirs may run a plain copy of a header template
+# they share with the library; the program they mostly run is
+# instrumented whole.)
+set(TETSTREAM_DRIVER_TESTS
+    stream_tets_file.cpp
+    stream_refine_job.cpp
+    stream_dataset.cpp
+    stream_verify_shares.cpp
+    stream_mesh_chunker.cpp
+    stream_import_export.cpp
+    stream_import_bounded.cpp
+    stream_tags.cpp
+    stream_atomic_file.cpp
+    stream_cli.cpp
+    stream_surface_mesh.cpp
+    stream_surface_refine.cpp
+    stream_iso_surface.cpp
+    stream_smooth_mesh.cpp
+    criteria_vdb_file_check.cpp
+    criteria_field.cpp
+    criteria_band_exterior.cpp
+    docs_commands.cpp)
+# The settings every test file compiles with, instrumented or not.
+function(tetstream_test_settings target)
+  target_link_libraries(${target} PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
+                                          tetstream_warnings)
+  # stream/src: the tests of private parts (chunk_payload.h).
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/stream/src)
+  target_compile_definitions(${target} PRIVATE TETSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                               TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
+                                               TETSTREAM_CLI="$<TARGET_FILE:tetstream>")
+  if(TARGET tetstream-mpi)
+    target_compile_definitions(${target} PRIVATE TETSTREAM_MPI_CLI="$<TARGET_FILE:tetstream-mpi>"
+                                                 TETSTREAM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  endif()
+  # The programs the tests run are sanitized (whether or not the file is).
+  if(TETSTREAM_SANITIZE OR TETSTREAM_SANITIZE_THREAD)
+    target_compile_definitions(${target} PRIVATE TETSTREAM_SANITIZED)
+  endif()
+  # The test files in unity batches in every build (CMakeLists.txt says
+  # why; a file with options of its own, below, is compiled alone).
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+endfunction()
+set(TETSTREAM_TEST_OBJECTS)
 if(TETSTREAM_SANITIZE)
-  set_source_files_properties(criteria_vdb_file_check.cpp criteria_field.cpp criteria_band_exterior.cpp
-                              docs_commands.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=all")
+  list(REMOVE_ITEM TETSTREAM_TEST_SOURCES ${TETSTREAM_DRIVER_TESTS})
+  add_library(tetstream_tests_uninstrumented OBJECT ${TETSTREAM_DRIVER_TESTS})
+  target_compile_options(tetstream_tests_uninstrumented PRIVATE -fno-sanitize=all)
+  tetstream_test_settings(tetstream_tests_uninstrumented)
+  set(TETSTREAM_TEST_OBJECTS $<TARGET_OBJECTS:tetstream_tests_uninstrumented>)
   # The two test files that instantiate the engine and the pipeline with
   # many criteria took a quarter of the sanitizer build at -O1 (417 s of
   # CPU) and 118 s at -O0; they stay instrumented, unoptimised. (The
   # library's own instances stay at -O1: every command-line test runs them.)
   set_source_files_properties(stream_refine_stream.cpp core_refine.cpp PROPERTIES COMPILE_OPTIONS "-O0")
 endif()
-target_link_libraries(tetstream_tests PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain
-                                              tetstream_warnings)
-# stream/src: the tests of private parts (chunk_payload.h).
-target_include_directories(tetstream_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/stream/src)
-target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                                   TETSTREAM_TEST_WORK_DIR="${CMAKE_CURRENT_BINARY_DIR}/work"
-                                                   TETSTREAM_CLI="$<TARGET_FILE:tetstream>")
+add_executable(tetstream_tests ${TETSTREAM_TEST_SOURCES} ${TETSTREAM_TEST_OBJECTS})
+tetstream_test_settings(tetstream_tests)
 add_dependencies(tetstream_tests tetstream)
 if(TARGET tetstream-mpi)
-  target_compile_definitions(tetstream_tests PRIVATE TETSTREAM_MPI_CLI="$<TARGET_FILE:tetstream-mpi>"
-                                                     TETSTREAM_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(tetstream_tests tetstream-mpi)
 endif()
 # Under the sanitizers: OpenVDB's own leak on a damaged file's error path

@@ -148,8 +148,9 @@ TEST_CASE("import_bounded: in a 1 MiB bound, a mesh gives the in-memory import's
     CHECK(odd_entities);
 }
 
-// ASan and TSan reserve terabytes of address space: no `ulimit -v` there.
-#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+// ASan and TSan reserve terabytes of address space: no `ulimit -v` for a
+// sanitized program (tests/CMakeLists.txt: this file may not be itself).
+#if !defined(TETSTREAM_SANITIZED)
 TEST_CASE(
     "import_bounded: under a 256 MB memory limit the in-memory import cannot meet, the bounded one writes its file "
     "(.msh and .vtu)",

@@ -188,9 +188,10 @@ struct RawMesh {
     std::vector<std::string> dropped_fields;                       ///< beyond the values a vertex holds
     std::vector<std::string> dropped_cell_data;                    ///< cell arrays and element data not carried
     /// Cell data: at most kMaxCellValues values a tetrahedron, named as
-    /// the fields are; a tetrahedron's values (empty: no cell data).
+    /// the fields are; tetrahedron t's values from t * cell_names.size()
+    /// (empty: no cell data), as many as it has, not kMaxCellValues.
     std::vector<std::string> cell_names;
-    std::vector<std::array<double, kMaxCellValues>> cell_values;
+    std::vector<double> cell_values;
     std::vector<std::uint32_t> levels;                             ///< a node's level (empty: all 0)
     /// A .msh's tetrahedra's elementary entities (empty: none carried, or
     /// a $ElementData section gives them), kept apart from `cell_values`
@@ -509,7 +510,8 @@ void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_
 /// its last values).
 void join_element_columns(std::vector<ElementColumn>& columns, RawMesh& mesh) {
     if (columns.empty()) return;
-    mesh.cell_values.assign(mesh.tets.size(), {});
+    const std::size_t stride = mesh.cell_names.size();  // every section's names claimed
+    mesh.cell_values.assign(mesh.tets.size() * stride, 0.0);
     const auto by_tag = [](const auto& a, const auto& b) { return a.first < b.first; };
     for (ElementColumn& column : columns) {
         auto& values = column.values;
@@ -519,7 +521,7 @@ void join_element_columns(std::vector<ElementColumn>& columns, RawMesh& mesh) {
                                        std::make_pair(mesh.tet_tags[t], std::array<double, 3>{}), by_tag);
             if (it == values.begin() || (--it)->first != mesh.tet_tags[t]) continue;
             for (int c = 0; c < column.components; ++c)
-                mesh.cell_values[t][column.first + std::size_t(c)] = it->second[std::size_t(c)];
+                mesh.cell_values[t * stride + column.first + std::size_t(c)] = it->second[std::size_t(c)];
         }
         values = {};
     }
@@ -1110,14 +1112,12 @@ std::vector<CellArrayValues> read_vtk_cell_values(Source& src, const VtkGrid& g,
     return arrays;
 }
 
-/// The values of VTK cell c in `arrays`, as the cell values of the
-/// tetrahedron added last.
+/// The values of VTK cell c in `arrays` (mesh.cell_names, all of them),
+/// as the cell values of the tetrahedron added last.
 void add_cell_values(const std::vector<CellArrayValues>& arrays, std::uint64_t c, RawMesh& mesh) {
-    std::array<double, kMaxCellValues>& out = mesh.cell_values.emplace_back();
-    std::size_t k = 0;
     for (const CellArrayValues& a : arrays)
         for (std::size_t i = 0; i < a.components; ++i)
-            out[k++] = a.values[c * a.components + i];
+            mesh.cell_values.push_back(a.values[c * a.components + i]);
 }
 
 /// Adds a VTK grid's points, point data, tetrahedra and tagged triangles:
@@ -1902,7 +1902,10 @@ ImportReport import_mesh(const ImportOptions& o) {
             origin.region = tags[t].region;
             origin.faces = tags[t].faces;
             origin.twins = tags[t].twins;
-            if (!mesh.cell_values.empty()) origin.cells = mesh.cell_values[t];
+            if (!mesh.cell_values.empty()) {
+                const std::size_t n = mesh.cell_names.size();
+                std::copy_n(mesh.cell_values.begin() + std::ptrdiff_t(t * n), n, origin.cells.begin());
+            }
             if (!mesh.entities.empty()) origin.cells[std::size_t(mesh.entity.index)] = mesh.entities[t];
             out.add_tet(local, origin);
         }

@@ -53,25 +53,12 @@ endif()
 # in-process call of theirs may run a plain copy of a header template
 # they share with the library; the program they mostly run is
 # instrumented whole.)
-set(TETSTREAM_DRIVER_TESTS
-    stream_tets_file.cpp
-    stream_refine_job.cpp
-    stream_dataset.cpp
-    stream_verify_shares.cpp
-    stream_mesh_chunker.cpp
-    stream_import_export.cpp
-    stream_import_bounded.cpp
-    stream_tags.cpp
-    stream_atomic_file.cpp
-    stream_cli.cpp
-    stream_surface_mesh.cpp
-    stream_surface_refine.cpp
-    stream_iso_surface.cpp
-    stream_smooth_mesh.cpp
-    criteria_vdb_file_check.cpp
-    criteria_field.cpp
-    criteria_band_exterior.cpp
-    docs_commands.cpp)
+# The drivers: the stream and docs tests but those of the header-only
+# parts, then the grid and .vdb file tests (in one batch).
+set(TETSTREAM_DRIVER_TESTS ${TETSTREAM_TEST_SOURCES})
+list(FILTER TETSTREAM_DRIVER_TESTS INCLUDE REGEX "^(stream_|docs_)")
+list(REMOVE_ITEM TETSTREAM_DRIVER_TESTS stream_external_sort.cpp stream_chunk_pipeline.cpp stream_refine_stream.cpp)
+list(APPEND TETSTREAM_DRIVER_TESTS criteria_vdb_file_check.cpp criteria_field.cpp criteria_band_exterior.cpp)
 # The settings every test file compiles with, instrumented or not.
 function(tetstream_test_settings target)
   target_link_libraries(${target} PRIVATE tetstream::core tetstream::criteria tetstream::stream Catch2::Catch2WithMain

@@ -3,20 +3,23 @@
 // in-memory import (import_mesh.cpp) makes of it, byte for byte (for .msh,
 // where the file's node tags ascend through it, as Gmsh writes them).
 //
-// The file is read once, in order (a .vtu: its XML, then each array from
-// its place in the file by a reader of its own, side by side, decoding
-// base64 and inflating zlib blocks as it goes). Node coordinates, and each
-// $NodeData section's or point array's values, go to scratch arrays by
-// node; the $ElementData element map and each $ElementData carried to one
-// by element tag; the cell values (a .vtu's cell arrays, the $ElementData
-// carried) to one by tetrahedron, fetched as the chunks are cut; tetrahedra
-// (with a .msh's elementary entities) and tagged triangles to scratch files. Every tetrahedron's corners are then
-// fetched through a bounded cache of node blocks (Gmsh's node order is spatially coherent), checked and oriented by the
-// in-memory import's rule, and keyed by its centroid on the Hilbert curve. Boundary tags come from a sort-merge join of
-// the tagged triangles with the tetrahedra's faces, both sorted by their corners; the tetrahedra, with their tags, are
-// sorted by key externally (external_sort.h) and cut into chunks, whose vertices come through the caches again. Memory:
-// the budget (the sorts and the caches), two bits a node (which nodes are defined, then which are used, and their
-// ranks), and one chunk.
+// The file is read once, in order (a .vtu: its XML, then each array from its
+// place in the file by a reader of its own, side by side, decoding base64 and
+// inflating zlib blocks as it goes). Node coordinates, and each $NodeData
+// section's or point array's values, go to scratch arrays by node; the
+// $ElementData element map and each $ElementData carried to one by element
+// tag; a .vtu's cell arrays to one by tetrahedron; tetrahedra (with a
+// .msh's elementary entities) and tagged triangles to scratch files. Every
+// tetrahedron's corners are then fetched through a bounded cache of node
+// blocks (Gmsh's node order is spatially coherent), checked and oriented by
+// the in-memory import's rule, and keyed by its centroid on the Hilbert
+// curve. Boundary tags come from a sort-merge join of the tagged triangles
+// with the tetrahedra's faces, both sorted by their corners; the tetrahedra,
+// with their tags, are sorted by key externally (external_sort.h), their
+// cell values by a sort of their own beside them, and cut into chunks,
+// whose vertices come through the caches again. Memory: the
+// budget (the sorts and the caches), two bits a node (which nodes are
+// defined, then which are used, and their ranks), and one chunk.
 #include <algorithm>
 
 #include <unistd.h>

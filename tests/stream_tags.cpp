@@ -260,19 +260,13 @@ TEST_CASE(
     REQUIRE(leaves.summary().tet_count > 8 * input.tetrahedra);  // 23,142 from 1,443
     test::require_verified((dir / "leaves.tets").string(), (dir / "ball.tets").string());
     {  // verify --input checks the leaves' tags against the input's: one region changed is found
-        TetsReader in((dir / "ball.tets").string());
-        TetsWriter out((dir / "other_tags.tets").string(), in.header());
-        ChunkData c;
         std::uint32_t changed = 0;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (k == 1) {
-                c.origins[5].region = c.origins[5].region == 7 ? 8 : 7;
-                changed = c.origins[5].origin;
-            }
-            out.append_chunk(c);
-        }
-        out.finish();
+        test::rewrite_chunks((dir / "ball.tets").string(), (dir / "other_tags.tets").string(),
+                             [&](std::uint64_t k, ChunkData& c) {
+                                 if (k != 1) return;
+                                 c.origins[5].region = c.origins[5].region == 7 ? 8 : 7;
+                                 changed = c.origins[5].origin;
+                             });
         const test::Run v = test::run(cli + " verify leaves.tets --input other_tags.tets");
         INFO(v.output);
         CHECK(v.status != 0);
@@ -682,15 +676,10 @@ TEST_CASE(
     CHECK(test::content_digest((dir / "ds").string()) == test::content_digest((dir / "leaves.tets").string()));
     test::require_verified((dir / "again.tets").string(), (dir / "leaves.tets").string());
     {  // verify --input finds one cell value changed in the input
-        TetsReader in((dir / "cells.tets").string());
-        TetsWriter out((dir / "other.tets").string(), in.header());
-        ChunkData c;
-        for (std::uint64_t k = 0; k < in.chunk_count(); ++k) {
-            in.read_chunk(k, c);
-            if (k == 2) c.origins[7].cells[3] += 1;
-            out.append_chunk(c);
-        }
-        out.finish();
+        test::rewrite_chunks((dir / "cells.tets").string(), (dir / "other.tets").string(),
+                             [](std::uint64_t k, ChunkData& c) {
+                                 if (k == 2) c.origins[7].cells[3] += 1;
+                             });
         const test::Run v = test::run(cli + " verify leaves.tets --input other.tets");
         INFO(v.output);
         CHECK(v.status != 0);

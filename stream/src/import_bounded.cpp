@@ -17,9 +17,9 @@
 // with the tetrahedra's faces, both sorted by their corners; the tetrahedra,
 // with their tags, are sorted by key externally (external_sort.h), their
 // cell values by a sort of their own beside them, and cut into chunks,
-// whose vertices come through the caches again. Memory: the
-// budget (the sorts and the caches), two bits a node (which nodes are
-// defined, then which are used, and their ranks), and one chunk.
+// whose vertices come through the caches again. Memory: the budget (the
+// sorts and the caches), two bits a node (which nodes are defined, then
+// which are used, and their ranks), and one chunk.
 #include <algorithm>
 
 #include <unistd.h>
@@ -581,21 +581,18 @@ std::uint64_t BoundedImport::element_span(StreamReader& in, const std::string& s
 
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element) by element tag, for the tetrahedra's
-/// element numbers; the first named `gmsh:geometrical` as the entities'
-/// cell value (GmshEntitySlot::claim_data) and one carried as cell values
-/// (claim_element_data), by element tag too; any other skipped.
+/// element numbers; one carried as cell values (GmshEntitySlot::
+/// claim_section: the first `gmsh:geometrical` as the entities, or by
+/// claim_element_data), by element tag too; any other skipped.
 void BoundedImport::read_element_data(StreamReader& in) {
     const detail::GmshDataHeader h = read_data_header(in, "$ElementData");
     const std::uint64_t record = 4 + 8 * std::uint64_t(h.components);
     in.require_room(h.count, record, "$ElementData '" + h.name + "'");
     const bool is_element = h.name == "element" && h.components == 1 && !element_of_;
-    if (const std::ptrdiff_t entities =
-            entity_.claim_data(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components);
-        entities >= 0)
-        return read_element_column(in, h, std::size_t(entities));
-    const std::size_t first = mesh_.cell_names.size();
-    if (!is_element && detail::claim_element_data(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components))
-        return read_element_column(in, h, first);
+    if (const std::ptrdiff_t first =
+            entity_.claim_section(mesh_.cell_names, mesh_.dropped_cell_data, h.name, h.components);
+        first >= 0)
+        return read_element_column(in, h, std::size_t(first));
     if (!is_element) {
         in.skip(h.count * record, "$ElementData");
         return;

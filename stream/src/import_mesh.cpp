@@ -466,19 +466,16 @@ struct ElementColumn {
 
 /// An $ElementData section: the one named `element` (what export writes:
 /// each element's input element, the old-to-new map) into `element_of`,
-/// by element tag; the first named `gmsh:geometrical` into `columns` as
-/// the tetrahedra's entities (GmshEntitySlot::claim_data), and one of 1 or
-/// 3 components that a cell has room for (detail::claim_element_data);
-/// any other is skipped.
+/// by element tag; one carried as cell values into `columns`
+/// (GmshEntitySlot::claim_section: the first `gmsh:geometrical` as the
+/// tetrahedra's entities, or one of 1 or 3 components a cell has room
+/// for); any other is skipped.
 void read_element_data(Source& src, bool binary, std::unordered_map<std::uint64_t, std::uint64_t>& element_of,
                        std::vector<ElementColumn>& columns, RawMesh& mesh) {
     const DataHeader h = read_data_header(src, "$ElementData", src.data().size());
     const bool is_element = h.name == "element" && h.components == 1 && element_of.empty();
-    std::ptrdiff_t first = mesh.entity.claim_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components);
-    if (first < 0 && !is_element) {
-        first = static_cast<std::ptrdiff_t>(mesh.cell_names.size());
-        if (!detail::claim_element_data(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components)) first = -1;
-    }
+    const std::ptrdiff_t first =
+        mesh.entity.claim_section(mesh.cell_names, mesh.dropped_cell_data, h.name, h.components);
     ElementColumn* column = nullptr;
     if (first >= 0) column = &columns.emplace_back(ElementColumn{std::size_t(first), h.components, {}});
     const std::string section = "$ElementData '" + h.name + "'";
@@ -1677,18 +1674,19 @@ bool GmshEntitySlot::claim(std::vector<std::string>& names, std::vector<std::str
     return from_elements();
 }
 
-std::ptrdiff_t GmshEntitySlot::claim_data(std::vector<std::string>& names, std::vector<std::string>& dropped,
-                                          const std::string& name, int components) {
-    if (name != kGmshEntityCellValue || components != 1 || from_data) return -1;
-    if (index < 0) {
-        if (tried) return -1;  // no room for it
-        tried = true;
-        const auto first = static_cast<std::ptrdiff_t>(names.size());
-        if (!claim_cell_values(names, dropped, name, 1)) return -1;
-        index = first;
+std::ptrdiff_t GmshEntitySlot::claim_section(std::vector<std::string>& names, std::vector<std::string>& dropped,
+                                             const std::string& name, int components) {
+    const auto first = static_cast<std::ptrdiff_t>(names.size());
+    if (name == kGmshEntityCellValue && components == 1 && !from_data && (index >= 0 || !tried)) {
+        if (index < 0) {
+            tried = true;
+            if (!claim_cell_values(names, dropped, name, 1)) return -1;
+            index = first;
+        }
+        from_data = true;
+        return index;
     }
-    from_data = true;
-    return index;
+    return claim_element_data(names, dropped, name, components) ? first : -1;
 }
 
 std::vector<CarriedCellArray> vtk_carried_cell_arrays(const std::vector<std::pair<std::string, int>>& arrays,

@@ -69,9 +69,9 @@ bool claim_element_data(std::vector<std::string>& names, std::vector<std::string
 /// Where a .msh's tetrahedra's elementary entities go among the cell
 /// values (kGmshEntityCellValue, meshio's name: a .msh and the .vtu meshio
 /// writes of it give the same cell values): claimed at the first
-/// tetrahedron with one, or given instead by
-/// a $ElementData section of the name (what export writes where the
-/// values cannot be entities), which then fills the same value.
+/// tetrahedron with one, or given instead by a $ElementData section of the
+/// name (what export writes where the values cannot be entities), which
+/// then fills the same value.
 struct GmshEntitySlot {
     std::ptrdiff_t index = -1;  ///< the cell value, -1 for none (not yet, or no room)
     bool tried = false;         ///< claimed once, carried or not
@@ -79,10 +79,12 @@ struct GmshEntitySlot {
     /// At a tetrahedron with an entity: whether its entity is carried
     /// (claim_cell_values at the first).
     bool claim(std::vector<std::string>& names, std::vector<std::string>& dropped);
-    /// At a $ElementData section: the cell value it fills where it is the
-    /// first of `name` kGmshEntityCellValue with one component, else -1.
-    std::ptrdiff_t claim_data(std::vector<std::string>& names, std::vector<std::string>& dropped,
-                              const std::string& name, int components);
+    /// At a $ElementData section named `name`: the first cell value it
+    /// fills, or -1 where it is not carried. The first of kGmshEntityCellValue
+    /// with one component fills the entities' value; another is claimed
+    /// by claim_element_data.
+    std::ptrdiff_t claim_section(std::vector<std::string>& names, std::vector<std::string>& dropped,
+                                 const std::string& name, int components);
     /// Whether the elements' entities are the values.
     bool from_elements() const { return index >= 0 && !from_data; }
 };
